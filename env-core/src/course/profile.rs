@@ -1,0 +1,198 @@
+//! A validated elevation profile over road distance (see the parent module's
+//! "Profile semantics").
+
+use super::{CourseError, MAX_DISTANCE_M};
+
+/// Points `(d_i, h_i)` with `d_0 = 0`, strictly increasing `d`, and the grade
+/// `tan θ_i = Δh / sqrt(Δd² − Δh²)` of each segment `i` (from point `i` to
+/// point `i + 1`), precomputed.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Profile {
+    distance_m: Vec<f64>,
+    elevation_m: Vec<f64>,
+    grade: Vec<f64>,
+}
+
+impl Profile {
+    /// Validates and builds a profile; `field(i)` names point `i` in errors
+    /// (e.g. `course.points[3]`).
+    pub(super) fn new(
+        points: impl ExactSizeIterator<Item = (f64, f64)>,
+        field: impl Fn(usize) -> String,
+    ) -> Result<Profile, CourseError> {
+        let count = points.len();
+        if count < 2 {
+            return Err(CourseError::TooFewPoints {
+                field: "course.points".to_owned(),
+                count,
+            });
+        }
+        let mut distance_m: Vec<f64> = Vec::with_capacity(count);
+        let mut elevation_m: Vec<f64> = Vec::with_capacity(count);
+        let mut grade = Vec::with_capacity(count - 1);
+        for (index, (d, h)) in points.enumerate() {
+            if index == 0 {
+                if d != 0.0 {
+                    return Err(CourseError::OutOfRange {
+                        field: format!("{}.distance", field(0)),
+                        value: d,
+                        allowed: "0 (a profile starts at distance 0)",
+                    });
+                }
+            } else if !(d.is_finite() && d <= MAX_DISTANCE_M) {
+                return Err(CourseError::OutOfRange {
+                    field: format!("{}.distance", field(index)),
+                    value: d,
+                    allowed: "finite, <= 1e9 m",
+                });
+            }
+            if !h.is_finite() {
+                return Err(CourseError::OutOfRange {
+                    field: format!("{}.elevation", field(index)),
+                    value: h,
+                    allowed: "finite",
+                });
+            }
+            if let (Some(&d0), Some(&h0)) = (distance_m.last(), elevation_m.last()) {
+                if d <= d0 {
+                    return Err(CourseError::NotIncreasing {
+                        field: field(index),
+                        distance: d,
+                        previous: d0,
+                    });
+                }
+                let run = d - d0;
+                let rise = h - h0;
+                let g = rise / ((run - rise) * (run + rise)).sqrt();
+                if !(rise.abs() < run && g.is_finite()) {
+                    return Err(CourseError::TooSteep {
+                        field: field(index),
+                        rise,
+                        run,
+                    });
+                }
+                grade.push(g);
+            }
+            distance_m.push(d);
+            elevation_m.push(h);
+        }
+        Ok(Profile {
+            distance_m,
+            elevation_m,
+            grade,
+        })
+    }
+
+    /// Index of the segment containing `d`, for `d_0 <= d < d_last`.
+    #[inline]
+    fn segment(&self, d: f64) -> usize {
+        // The first distance is 0 <= d, so the partition point is at least 1.
+        self.distance_m.partition_point(|&x| x <= d) - 1
+    }
+
+    /// Grade at road distance `d` (m); 0 outside `[0, length)`, NaN for NaN.
+    #[inline]
+    pub(super) fn grade(&self, d: f64) -> f64 {
+        if d.is_nan() {
+            return f64::NAN;
+        }
+        if d < 0.0 || d >= self.length_m() {
+            return 0.0;
+        }
+        self.grade[self.segment(d)]
+    }
+
+    /// Piecewise-linear elevation at road distance `d` (m), held constant
+    /// outside the points; NaN for NaN.
+    pub(super) fn elevation_m(&self, d: f64) -> f64 {
+        let last = self.elevation_m.len() - 1;
+        if d.is_nan() {
+            return f64::NAN;
+        }
+        if d <= 0.0 {
+            return self.elevation_m[0];
+        }
+        if d >= self.length_m() {
+            return self.elevation_m[last];
+        }
+        let i = self.segment(d);
+        let (d0, d1) = (self.distance_m[i], self.distance_m[i + 1]);
+        let (h0, h1) = (self.elevation_m[i], self.elevation_m[i + 1]);
+        h0 + (d - d0) * ((h1 - h0) / (d1 - d0))
+    }
+
+    /// The last distance, m.
+    #[inline]
+    pub(super) fn length_m(&self) -> f64 {
+        self.distance_m[self.distance_m.len() - 1]
+    }
+
+    /// The points as `[distance m, elevation m]`.
+    pub(super) fn points(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        self.distance_m
+            .iter()
+            .zip(&self.elevation_m)
+            .map(|(&d, &h)| [d, h])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field(i: usize) -> String {
+        format!("course.points[{i}]")
+    }
+
+    fn profile(points: &[(f64, f64)]) -> Result<Profile, CourseError> {
+        Profile::new(points.iter().copied(), field)
+    }
+
+    #[test]
+    fn grade_is_tangent_of_the_segment_angle() {
+        let p = profile(&[(0.0, 0.0), (100.0, 6.0), (200.0, 0.0)]).unwrap();
+        let g = 6.0 / (100.0f64 * 100.0 - 36.0).sqrt();
+        assert_eq!(p.grade(0.0), g);
+        assert_eq!(p.grade(99.999), g);
+        assert_eq!(p.grade(100.0), -g);
+        assert_eq!(p.grade(-1.0), 0.0);
+        assert_eq!(p.grade(200.0), 0.0);
+        assert!(p.grade(f64::NAN).is_nan());
+        let sine = g / (1.0 + g * g).sqrt();
+        assert!((sine - 0.06).abs() < 1e-15);
+    }
+
+    #[test]
+    fn elevation_interpolates_and_holds_outside() {
+        let p = profile(&[(0.0, 10.0), (100.0, 16.0), (200.0, 10.0)]).unwrap();
+        assert_eq!(p.elevation_m(-5.0), 10.0);
+        assert_eq!(p.elevation_m(50.0), 13.0);
+        assert_eq!(p.elevation_m(100.0), 16.0);
+        assert_eq!(p.elevation_m(150.0), 13.0);
+        assert_eq!(p.elevation_m(1e6), 10.0);
+        assert_eq!(p.length_m(), 200.0);
+    }
+
+    #[test]
+    fn invalid_points_are_named() {
+        let err = profile(&[(0.0, 0.0), (12.0, 0.0), (11.0, 0.0), (10.0, 0.0)]).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "course.points[2]: distance 11 must be greater than the previous 12"
+        );
+        let err = profile(&[(0.0, 0.0), (10.0, 10.0)]).unwrap_err();
+        assert!(matches!(err, CourseError::TooSteep { .. }), "{err}");
+        let err = profile(&[(1.0, 0.0), (10.0, 0.0)]).unwrap_err();
+        assert!(
+            err.to_string().starts_with("course.points[0].distance: 1"),
+            "{err}"
+        );
+        let err = profile(&[(0.0, 0.0), (10.0, f64::INFINITY)]).unwrap_err();
+        assert!(
+            err.to_string().starts_with("course.points[1].elevation: inf"),
+            "{err}"
+        );
+        let err = profile(&[(0.0, 0.0)]).unwrap_err();
+        assert_eq!(err.to_string(), "course.points: 1 point(s); allowed: at least 2");
+    }
+}

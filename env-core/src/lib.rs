@@ -1,0 +1,34 @@
+//! # velogym-core
+//!
+//! The bicycle-riding model of J. T. Parks, *Simulation of Riding a Bicycle
+//! Using Simulink* (CSU Sacramento, 2010), in SI units, with its fuzzy
+//! controllers and the reinforcement-learning environment logic. Pure Rust:
+//! the Python bindings live in the `velogym-py` crate.
+//!
+//! Modules, one idea each:
+//! - [`bike`]: frame/aerodynamic parameters and the thesis presets (Table 2-2).
+//! - [`rider`]: the rider's mass and pedal force.
+//! - [`drivetrain`]: crank, wheel, efficiency, chainrings, cassette, gear.
+//! - [`dynamics`]: the forces (eqs 2-7..2-15) and the fixed-step RK4 integrator.
+//! - [`course`]: grade by distance or time (constant, thesis ramp, elevation profile, GPX).
+//! - [`wind`]: head/tail wind (steady, Ornstein–Uhlenbeck gusts, drifting mean).
+//! - [`fuzzy`]: a Mamdani engine with MATLAB Fuzzy Logic Toolbox semantics and `.fis` I/O.
+//! - [`command`]: open-loop force and gear commands (constant, time tables).
+//! - [`power_curve`]: resistive power against speed (thesis Figure 4-3).
+//! - [`sim`]: the control-step simulation loop and its trace.
+//! - [`scenario`]: TOML/JSON scenario files.
+
+pub mod bike;
+pub mod command;
+pub mod course;
+pub mod drivetrain;
+pub mod dynamics;
+pub mod fuzzy;
+pub mod power_curve;
+pub mod rider;
+pub mod scenario;
+pub mod sim;
+pub mod wind;
+
+/// Standard gravity, m/s².
+pub const GRAVITY_MPS2: f64 = 9.80665;

@@ -1,0 +1,272 @@
+//! Scenario files: one ride described in TOML or JSON (one serde schema).
+//!
+//! Every section is optional and defaults to the thesis's setup (sports
+//! preset, 42/13, flat, calm, force = rider weight, 60 s). Unknown keys are
+//! errors, and every invalid value is reported with the file, the field, the
+//! value and what is allowed.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::bike::{BikeError, BikeSpec};
+use crate::command::{CommandError, ForceCommand, ShiftCommand};
+use crate::course::{CourseError, CourseSpec};
+use crate::drivetrain::{DrivetrainError, DrivetrainSpec};
+use crate::dynamics::Model;
+use crate::rider::{RiderError, RiderSpec};
+use crate::sim::{Ride, SimConfig, SimError, Trace};
+use crate::wind::{WindError, WindSpec};
+
+/// Longest ride a scenario may ask for, s (one day).
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
+/// A complete ride description.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Free-text name, used in plot titles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The bicycle.
+    #[serde(default)]
+    pub bike: BikeSpec,
+    /// The rider (mass defaults to the bike preset's rider).
+    #[serde(default)]
+    pub rider: RiderSpec,
+    /// Crank, wheel, chainrings, cassette and the starting gear.
+    #[serde(default)]
+    pub drivetrain: DrivetrainSpec,
+    /// The road's grade.
+    #[serde(default)]
+    pub course: CourseSpec,
+    /// Head/tail wind.
+    #[serde(default)]
+    pub wind: WindSpec,
+    /// The pedal-force command.
+    #[serde(default)]
+    pub force: ForceCommand,
+    /// The gear command.
+    #[serde(default)]
+    pub shift: ShiftCommand,
+    /// Speed at t = 0, m/s, in [0, 100].
+    #[serde(default)]
+    pub initial_speed_mps: f64,
+    /// Length of the ride, s, in (0, 86400]; rounded to whole control periods.
+    #[serde(default = "default_duration_s")]
+    pub duration_s: f64,
+    /// Step sizes.
+    #[serde(default)]
+    pub sim: SimConfig,
+    /// Seed of the random wind.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_duration_s() -> f64 {
+    60.0
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: None,
+            bike: BikeSpec::default(),
+            rider: RiderSpec::default(),
+            drivetrain: DrivetrainSpec::default(),
+            course: CourseSpec::default(),
+            wind: WindSpec::default(),
+            force: ForceCommand::default(),
+            shift: ShiftCommand::default(),
+            initial_speed_mps: 0.0,
+            duration_s: default_duration_s(),
+            sim: SimConfig::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// What went wrong with a scenario.
+#[derive(Debug, Error)]
+pub enum ScenarioProblem {
+    /// The file could not be read.
+    #[error("cannot read the file: {0}")]
+    Io(String),
+    /// The file's extension is neither `.toml` nor `.json`.
+    #[error("unknown scenario format {0:?}: use a .toml or .json file")]
+    Format(String),
+    /// The text is not valid TOML/JSON for the schema (includes unknown keys).
+    #[error("{0}")]
+    Parse(String),
+    /// An invalid bicycle.
+    #[error(transparent)]
+    Bike(#[from] BikeError),
+    /// An invalid rider.
+    #[error(transparent)]
+    Rider(#[from] RiderError),
+    /// An invalid drivetrain.
+    #[error(transparent)]
+    Drivetrain(#[from] DrivetrainError),
+    /// An invalid course.
+    #[error(transparent)]
+    Course(#[from] CourseError),
+    /// An invalid wind.
+    #[error(transparent)]
+    Wind(#[from] WindError),
+    /// An invalid command.
+    #[error(transparent)]
+    Command(#[from] CommandError),
+    /// An invalid step size, speed or gear.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// An invalid duration.
+    #[error("duration_s = {0} is outside the allowed range [control_period_s, 86400] s")]
+    Duration(f64),
+}
+
+/// A scenario problem and where it comes from (a file, or `<scenario>`).
+#[derive(Debug)]
+pub struct ScenarioError {
+    /// The file, or `<scenario>` for text.
+    pub origin: String,
+    /// The problem.
+    pub problem: ScenarioProblem,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.origin, self.problem)
+    }
+}
+
+impl std::error::Error for ScenarioError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.problem)
+    }
+}
+
+/// The text format of a scenario.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// TOML.
+    Toml,
+    /// JSON.
+    Json,
+}
+
+/// A scenario and the folder its relative paths (GPX files) are read from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedScenario {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Where relative paths are resolved, if anywhere.
+    pub base_dir: Option<PathBuf>,
+    /// The file, or `<scenario>`, for messages.
+    pub origin: String,
+}
+
+impl Scenario {
+    /// Parses scenario text.
+    pub fn parse(text: &str, format: Format) -> Result<Scenario, ScenarioProblem> {
+        match format {
+            Format::Toml => toml::from_str(text).map_err(|e| ScenarioProblem::Parse(e.to_string())),
+            Format::Json => serde_json::from_str(text).map_err(|e| ScenarioProblem::Parse(e.to_string())),
+        }
+    }
+
+    /// Reads a `.toml` or `.json` file; relative paths in it are resolved
+    /// against its folder.
+    pub fn load(path: &Path) -> Result<LoadedScenario, ScenarioError> {
+        let origin = path.display().to_string();
+        let fail = |problem| ScenarioError {
+            origin: origin.clone(),
+            problem,
+        };
+        let format = match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("toml") => Format::Toml,
+            Some("json") => Format::Json,
+            other => return Err(fail(ScenarioProblem::Format(other.unwrap_or("").to_owned()))),
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| fail(ScenarioProblem::Io(e.to_string())))?;
+        let scenario = Scenario::parse(&text, format).map_err(fail)?;
+        let base_dir = path.parent().map(Path::to_path_buf);
+        Ok(LoadedScenario {
+            scenario,
+            base_dir,
+            origin,
+        })
+    }
+
+    /// Number of control steps in the ride.
+    pub fn steps(&self) -> Result<usize, ScenarioProblem> {
+        let period = self.sim.control_period_s;
+        let d = self.duration_s;
+        if !(d.is_finite() && d >= period && d <= MAX_DURATION_S) {
+            return Err(ScenarioProblem::Duration(d));
+        }
+        Ok((d / period).round() as usize)
+    }
+
+    /// Validates everything and builds the ride at t = 0 (no command applied yet).
+    pub fn build_ride(&self, base_dir: Option<&Path>) -> Result<Ride, ScenarioProblem> {
+        let bike = self.bike.build()?;
+        let rider = self.rider.build(self.bike.preset.data().rider_mass_kg)?;
+        let (drivetrain, gear) = self.drivetrain.build()?;
+        let course = self.course.build(base_dir)?;
+        let wind = self.wind.build(self.seed)?;
+        self.force.validate()?;
+        self.shift.validate(drivetrain.gear_count())?;
+        self.sim.substeps()?;
+        self.steps()?;
+        let model = Model::new(&bike, &rider, &drivetrain, self.sim.cadence_filter_tau_s);
+        Ok(Ride::new(
+            model,
+            drivetrain,
+            course,
+            wind,
+            &self.sim,
+            self.initial_speed_mps,
+            gear,
+        )?)
+    }
+
+    /// Runs the ride, one trace row per control step from t = 0 to the end.
+    pub fn run(&self, base_dir: Option<&Path>) -> Result<Trace, ScenarioProblem> {
+        let mut ride = self.build_ride(base_dir)?;
+        let steps = self.steps()?;
+        let mut trace = Trace {
+            samples: Vec::with_capacity(steps + 1),
+        };
+        for k in 0..=steps {
+            let t = ride.time_s();
+            ride.set_force_fraction(self.force.fraction_at(t))?;
+            if let Some(gear) = self.shift.gear_at(t) {
+                ride.set_gear(gear)?;
+            }
+            trace.samples.push(ride.sample());
+            if k < steps {
+                ride.advance();
+            }
+        }
+        Ok(trace)
+    }
+}
+
+impl LoadedScenario {
+    /// Runs the scenario, naming the file in any error.
+    pub fn run(&self) -> Result<Trace, ScenarioError> {
+        self.scenario
+            .run(self.base_dir.as_deref())
+            .map_err(|problem| ScenarioError {
+                origin: self.origin.clone(),
+                problem,
+            })
+    }
+}

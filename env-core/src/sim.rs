@@ -1,0 +1,406 @@
+//! The simulation loop: a ride advanced one control period at a time.
+//!
+//! Controls (force fraction and gear) change only between control periods;
+//! within one, the RK4 integrator of [`crate::dynamics`] takes fixed physics
+//! steps with the wind held over each step. This is why shifting works here
+//! and failed in Simulink (thesis 4.3.1): a shift changes `G` between steps,
+//! the crank angle is accumulated (never recomputed from distance), and the
+//! cadence jumps by exactly the ratio change.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::course::Course;
+use crate::drivetrain::{Drivetrain, DrivetrainError};
+use crate::dynamics::{Forces, Inputs, Model, State};
+use crate::wind::Wind;
+
+/// Step sizes of the simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Time between control decisions, s, in [physics_step_s, 60].
+    pub control_period_s: f64,
+    /// Fixed RK4 step, s, in [1e-5, 0.1]; the control period must be a whole
+    /// number of physics steps.
+    pub physics_step_s: f64,
+    /// Time constant of the cadence-rate filter `s/(τ s + 1)`, s (eq 3-1), in (0, 100].
+    pub cadence_filter_tau_s: f64,
+}
+
+impl Default for SimConfig {
+    /// 0.1 s control period, 0.01 s RK4 step (meets DESIGN.md's accuracy
+    /// bar: 1e-4 relative speed error after 60 s), τ = 1 s.
+    fn default() -> Self {
+        SimConfig {
+            control_period_s: 0.1,
+            physics_step_s: 0.01,
+            cadence_filter_tau_s: 1.0,
+        }
+    }
+}
+
+/// An invalid simulation setting or command.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    /// A setting or command outside its range.
+    #[error("{field} = {value} is outside the allowed range {allowed}")]
+    OutOfRange {
+        /// The field's name.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// The control period is not a whole number of physics steps.
+    #[error(
+        "control_period_s = {control_period_s} is not a whole multiple of physics_step_s = {physics_step_s}"
+    )]
+    StepMismatch {
+        /// The control period given.
+        control_period_s: f64,
+        /// The physics step given.
+        physics_step_s: f64,
+    },
+    /// An invalid gear.
+    #[error(transparent)]
+    Gear(#[from] DrivetrainError),
+}
+
+fn in_range(
+    field: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    allowed: &'static str,
+) -> Result<f64, SimError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(value)
+    } else {
+        Err(SimError::OutOfRange {
+            field,
+            value,
+            allowed,
+        })
+    }
+}
+
+impl SimConfig {
+    /// Validates the config and returns the physics steps per control period.
+    pub fn substeps(&self) -> Result<usize, SimError> {
+        let dt = in_range("physics_step_s", self.physics_step_s, 1e-5, 0.1, "[1e-5, 0.1] s")?;
+        let period = in_range(
+            "control_period_s",
+            self.control_period_s,
+            dt,
+            60.0,
+            "[physics_step_s, 60] s",
+        )?;
+        in_range(
+            "cadence_filter_tau_s",
+            self.cadence_filter_tau_s,
+            1e-9,
+            100.0,
+            "(0, 100] s",
+        )?;
+        let n = (period / dt).round();
+        if (n * dt - period).abs() > 1e-9 * period {
+            return Err(SimError::StepMismatch {
+                control_period_s: period,
+                physics_step_s: dt,
+            });
+        }
+        Ok(n as usize)
+    }
+}
+
+/// Names of the trace columns, in order (one row per control step).
+pub const TRACE_COLUMNS: [&str; 19] = [
+    "t_s",
+    "distance_m",
+    "speed_mps",
+    "cadence_rpm",
+    "cadence_rate_rpm_s",
+    "grade",
+    "wind_mps",
+    "gear",
+    "front_teeth",
+    "rear_teeth",
+    "force_fraction",
+    "pedal_force_n",
+    "crank_force_n",
+    "propulsion_n",
+    "aero_n",
+    "rolling_n",
+    "slope_n",
+    "resistive_power_w",
+    "rider_power_w",
+];
+
+/// Everything observable about a ride at one instant, with the controls in force.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Time, s.
+    pub t_s: f64,
+    /// Distance along the road, m.
+    pub distance_m: f64,
+    /// Speed, m/s.
+    pub speed_mps: f64,
+    /// Cadence, rpm (eq 2-26).
+    pub cadence_rpm: f64,
+    /// Filtered cadence rate, rpm/s (eq 3-1).
+    pub cadence_rate_rpm_s: f64,
+    /// Road grade, rise over run.
+    pub grade: f64,
+    /// Wind along the road, m/s, positive = headwind.
+    pub wind_mps: f64,
+    /// Gear, 1 = largest cog.
+    pub gear: usize,
+    /// Chainring teeth.
+    pub front_teeth: u32,
+    /// Cog teeth.
+    pub rear_teeth: u32,
+    /// Pedal force as a fraction of the rider's weight.
+    pub force_fraction: f64,
+    /// The forces, N.
+    pub forces: Forces,
+    /// Resistive power `(F_a + F_s + F_r) v`, W (eq 2-22).
+    pub resistive_power_w: f64,
+    /// Crank power `F_c L_c ω_c`, W.
+    pub rider_power_w: f64,
+}
+
+impl Sample {
+    /// The values in the order of [`TRACE_COLUMNS`].
+    pub fn values(&self) -> [f64; 19] {
+        let f = &self.forces;
+        [
+            self.t_s,
+            self.distance_m,
+            self.speed_mps,
+            self.cadence_rpm,
+            self.cadence_rate_rpm_s,
+            self.grade,
+            self.wind_mps,
+            self.gear as f64,
+            f64::from(self.front_teeth),
+            f64::from(self.rear_teeth),
+            self.force_fraction,
+            f.pedal_n,
+            f.crank_n,
+            f.propulsion_n,
+            f.aero_n,
+            f.rolling_n,
+            f.slope_n,
+            self.resistive_power_w,
+            self.rider_power_w,
+        ]
+    }
+}
+
+/// One ride: model, drivetrain, course, wind and the integrated state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Ride {
+    model: Model,
+    drivetrain: Drivetrain,
+    course: Course,
+    wind: Wind,
+    physics_step_s: f64,
+    substeps: usize,
+    state: State,
+    time_s: f64,
+    steps_done: u64,
+    gear: usize,
+    force_fraction: f64,
+}
+
+impl Ride {
+    /// A ride starting at distance 0, time 0 and `initial_speed_mps`, in `gear`,
+    /// with force fraction 0 until [`Ride::set_force_fraction`].
+    pub fn new(
+        model: Model,
+        drivetrain: Drivetrain,
+        course: Course,
+        wind: Wind,
+        config: &SimConfig,
+        initial_speed_mps: f64,
+        gear: usize,
+    ) -> Result<Self, SimError> {
+        let substeps = config.substeps()?;
+        let speed = in_range("initial_speed_mps", initial_speed_mps, 0.0, 100.0, "[0, 100] m/s")?;
+        let gear = drivetrain.check_gear("gear", gear as i64)?;
+        let model = Model {
+            cadence_filter_tau_s: config.cadence_filter_tau_s,
+            ..model
+        };
+        let state = State::start(&model, speed, drivetrain.ratio(gear));
+        Ok(Ride {
+            model,
+            drivetrain,
+            course,
+            wind,
+            physics_step_s: config.physics_step_s,
+            substeps,
+            state,
+            time_s: 0.0,
+            steps_done: 0,
+            gear,
+            force_fraction: 0.0,
+        })
+    }
+
+    /// Sets the pedal force fraction for the coming control periods; must be
+    /// finite and in [0, 1].
+    pub fn set_force_fraction(&mut self, force_fraction: f64) -> Result<(), SimError> {
+        self.force_fraction = in_range("force_fraction", force_fraction, 0.0, 1.0, "[0, 1]")?;
+        Ok(())
+    }
+
+    /// Shifts to `gear` (1-based) for the coming control periods.
+    pub fn set_gear(&mut self, gear: usize) -> Result<(), SimError> {
+        self.gear = self.drivetrain.check_gear("gear", gear as i64)?;
+        Ok(())
+    }
+
+    /// Integrates one control period with the controls in force.
+    pub fn advance(&mut self) {
+        let dt = self.physics_step_s;
+        let course = &self.course;
+        let mut inputs = Inputs {
+            force_fraction: self.force_fraction,
+            ratio: self.drivetrain.ratio(self.gear),
+            grade: 0.0,
+            wind_mps: 0.0,
+        };
+        for _ in 0..self.substeps {
+            inputs.wind_mps = self.wind.speed_mps();
+            self.state = self
+                .model
+                .rk4_step(&self.state, &inputs, self.time_s, dt, |d, t| course.grade(d, t));
+            self.wind.advance(dt);
+            self.steps_done += 1;
+            // Time as a count of steps, so it never drifts by rounding.
+            self.time_s = self.steps_done as f64 * dt;
+        }
+    }
+
+    /// The observable quantities now, with the controls in force.
+    pub fn sample(&self) -> Sample {
+        let ratio = self.drivetrain.ratio(self.gear);
+        let v = self.state.speed_mps;
+        let grade = self.course.grade(self.state.distance_m, self.time_s);
+        let wind_mps = self.wind.speed_mps();
+        let inputs = Inputs {
+            force_fraction: self.force_fraction,
+            ratio,
+            grade,
+            wind_mps,
+        };
+        let forces = self.model.forces(v, self.state.crank_angle_rad, &inputs);
+        let crank_rad_s = v * ratio / self.model.wheel_radius_m;
+        Sample {
+            t_s: self.time_s,
+            distance_m: self.state.distance_m,
+            speed_mps: v,
+            cadence_rpm: self.model.cadence_rpm(v, ratio),
+            cadence_rate_rpm_s: self.state.cadence_rate_rpm_s(&self.model, ratio),
+            grade,
+            wind_mps,
+            gear: self.gear,
+            front_teeth: self.drivetrain.front_teeth,
+            rear_teeth: self.drivetrain.rear_teeth(self.gear),
+            force_fraction: self.force_fraction,
+            forces,
+            resistive_power_w: forces.resistive_power_w(v),
+            rider_power_w: forces.crank_n * self.model.crank_length_m * crank_rad_s,
+        }
+    }
+
+    /// The integrated state (distance, speed, crank angle, work done).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Time since the start, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The gear in use.
+    pub fn gear(&self) -> usize {
+        self.gear
+    }
+
+    /// The force fraction in use.
+    pub fn force_fraction(&self) -> f64 {
+        self.force_fraction
+    }
+
+    /// The model constants.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The drivetrain.
+    pub fn drivetrain(&self) -> &Drivetrain {
+        &self.drivetrain
+    }
+
+    /// The course.
+    pub fn course(&self) -> &Course {
+        &self.course
+    }
+}
+
+/// The samples of a ride, one per control step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    /// The samples in time order.
+    pub samples: Vec<Sample>,
+}
+
+impl Trace {
+    /// Column `index` of [`TRACE_COLUMNS`] as a vector.
+    pub fn column(&self, index: usize) -> Vec<f64> {
+        self.samples.iter().map(|s| s.values()[index]).collect()
+    }
+
+    /// Every column, named.
+    pub fn columns(&self) -> Vec<(&'static str, Vec<f64>)> {
+        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(self.samples.len()); TRACE_COLUMNS.len()];
+        for s in &self.samples {
+            for (col, v) in cols.iter_mut().zip(s.values()) {
+                col.push(v);
+            }
+        }
+        TRACE_COLUMNS.iter().copied().zip(cols).collect()
+    }
+
+    /// Writes the trace as CSV (a header of [`TRACE_COLUMNS`], then one row
+    /// per sample, floats in their shortest exact form).
+    pub fn write_csv(&self, mut out: impl std::io::Write) -> std::io::Result<()> {
+        writeln!(out, "{}", TRACE_COLUMNS.join(","))?;
+        for s in &self.samples {
+            let row: Vec<String> = s.values().iter().map(|v| v.to_string()).collect();
+            writeln!(out, "{}", row.join(","))?;
+        }
+        out.flush()
+    }
+}
+
+impl Trace {
+    /// Writes the CSV to `path` atomically: into a temporary file in the same
+    /// folder, renamed over `path` only once complete, so an interrupted run
+    /// never leaves half a file.
+    pub fn write_csv_atomic(&self, path: &std::path::Path) -> std::io::Result<()> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => std::path::Path::new("."),
+        };
+        let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
+        self.write_csv(std::io::BufWriter::new(tmp.as_file_mut()))?;
+        tmp.persist(path).map_err(|e| e.error)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,19 @@
+//! Python exceptions for the core's errors (all subclasses of ValueError for
+//! bad arguments; OSError for files that cannot be written).
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+create_exception!(
+    velogym,
+    ScenarioError,
+    PyValueError,
+    "An invalid scenario: the message names the file, the field, the value and the allowed range."
+);
+
+/// Adds the exception classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    Ok(())
+}

@@ -1,0 +1,16 @@
+//! Python bindings of `velogym-core`: argument conversion, GIL release and
+//! error mapping only. Every computation happens in the core crate.
+
+use pyo3::prelude::*;
+
+mod errors;
+mod simulate;
+
+/// The compiled core of velogym (`velogym._core`).
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    simulate::register(m)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
