@@ -242,8 +242,8 @@ mod tests {
     #[test]
     fn cadence_matches_eq_2_26_by_hand() {
         let (dt, _) = DrivetrainSpec::default().build().unwrap();
-        // 10 m/s at G = 1: 60*10/(2π·0.325) = 293.8 rpm.
-        assert!((dt.cadence_rpm(10.0, 1.0) - 293.838_053_2).abs() < 1e-6);
+        // 10 m/s at G = 1: 60·10/(2π·0.325) = 293.8245 rpm.
+        assert!((dt.cadence_rpm(10.0, 1.0) - 293.824_510_323_5).abs() < 1e-6);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! The aerodynamic force uses the air speed `v + v_w` (eq 2-11), where `v_w`
 //! is the wind component along the road in m/s, **positive for a headwind**
 //! and negative for a tailwind, as in the thesis's aerodynamic subsystem
-//! (3.1.4). The thesis only has a constant headwind; its future work (5.4)
+//! (3.1.5). The thesis only has a constant headwind; its future work (5.4)
 //! asks for "random wind gusts, a steady head or tail wind, or varying head
 //! and tail wind". Here
 //!

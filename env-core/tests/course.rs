@@ -460,7 +460,6 @@ proptest! {
 /// serde_json's default float parser may be one ulp off; its `float_roundtrip`
 /// feature makes JSON round trips of courses (and winds) bit-exact.
 #[test]
-#[ignore = "needs serde_json's float_roundtrip feature in the workspace Cargo.toml"]
 fn json_round_trip_is_bit_exact() {
     let course = Course::from_profile(&[
         (0.0, 0.0),

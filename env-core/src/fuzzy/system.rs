@@ -265,32 +265,8 @@ impl FuzzySystem {
                 got: outputs.len(),
             });
         }
-        let mut flags = EvalFlags::default();
-        for (j, (&x, var)) in inputs.iter().zip(&spec.inputs).enumerate() {
-            if !x.is_finite() {
-                return Err(FuzzyError::NonFiniteInput {
-                    index: j,
-                    name: var.name.clone(),
-                    value: x,
-                });
-            }
-            if x < var.range[0] || x > var.range[1] {
-                flags.out_of_range |= 1 << j;
-            }
-        }
-        self.fit(scratch);
-        let Scratch { mu, strength, agg } = scratch;
-
-        for ((&x, var), &off) in inputs.iter().zip(&spec.inputs).zip(&self.mf_offset) {
-            for (slot, named) in mu[off..off + var.mfs.len()].iter_mut().zip(&var.mfs) {
-                *slot = named.mf.eval(x);
-            }
-        }
-        let mut total = 0.0;
-        for (s, rule) in strength.iter_mut().zip(&self.rules) {
-            *s = rule.weight * self.premise(rule, mu);
-            total += *s;
-        }
+        let (mut flags, total) = self.fire(inputs, scratch)?;
+        let Scratch { strength, agg, .. } = scratch;
         for (o, (out, compiled)) in outputs.iter_mut().zip(&self.outputs).enumerate() {
             let value = if total == 0.0 {
                 None
@@ -313,6 +289,66 @@ impl FuzzySystem {
             }
         }
         Ok(flags)
+    }
+
+    /// Rule firing strengths, weights applied (MATLAB `evalfis`'s
+    /// `ruleFiring` output), computed into `scratch` and borrowed from it.
+    pub fn rule_firing<'s>(&self, inputs: &[f64], scratch: &'s mut Scratch) -> Result<&'s [f64], FuzzyError> {
+        self.fire(inputs, scratch)?;
+        Ok(&scratch.strength[..self.rules.len()])
+    }
+
+    /// The aggregated output fuzzy set of output `output` sampled on
+    /// [`Self::output_grid`] (MATLAB `evalfis`'s `aggregatedOut`), allocating.
+    pub fn aggregated_output(&self, inputs: &[f64], output: usize) -> Result<Vec<f64>, FuzzyError> {
+        let compiled = self.outputs.get(output).ok_or_else(|| {
+            FuzzyError::invalid("output index", output, format!("0..{}", self.outputs.len()))
+        })?;
+        let mut scratch = self.scratch();
+        self.fire(inputs, &mut scratch)?;
+        // `aggregate` writes only the active part; the rest stays zero.
+        let mut agg = vec![0.0; self.n_points];
+        self.aggregate(compiled, &scratch.strength, &mut agg);
+        Ok(agg)
+    }
+
+    /// Checks the inputs, computes input MF degrees and weighted firing
+    /// strengths into `scratch`; returns the flags so far and the summed
+    /// strength.
+    fn fire(&self, inputs: &[f64], scratch: &mut Scratch) -> Result<(EvalFlags, f64), FuzzyError> {
+        let spec = &self.spec;
+        if inputs.len() != spec.inputs.len() {
+            return Err(FuzzyError::InputCount {
+                expected: spec.inputs.len(),
+                got: inputs.len(),
+            });
+        }
+        let mut flags = EvalFlags::default();
+        for (j, (&x, var)) in inputs.iter().zip(&spec.inputs).enumerate() {
+            if !x.is_finite() {
+                return Err(FuzzyError::NonFiniteInput {
+                    index: j,
+                    name: var.name.clone(),
+                    value: x,
+                });
+            }
+            if x < var.range[0] || x > var.range[1] {
+                flags.out_of_range |= 1 << j;
+            }
+        }
+        self.fit(scratch);
+        let Scratch { mu, strength, .. } = scratch;
+        for ((&x, var), &off) in inputs.iter().zip(&spec.inputs).zip(&self.mf_offset) {
+            for (slot, named) in mu[off..off + var.mfs.len()].iter_mut().zip(&var.mfs) {
+                *slot = named.mf.eval(x);
+            }
+        }
+        let mut total = 0.0;
+        for (s, rule) in strength.iter_mut().zip(&self.rules) {
+            *s = rule.weight * self.premise(rule, mu);
+            total += *s;
+        }
+        Ok((flags, total))
     }
 
     fn fit(&self, scratch: &mut Scratch) {
@@ -350,12 +386,20 @@ impl FuzzySystem {
         }
     }
 
-    /// Implication + aggregation on the active part of the grid, then
-    /// defuzzification; `None` if the aggregated set is zero everywhere.
+    /// Implication + aggregation, then defuzzification; `None` if the
+    /// aggregated set is zero everywhere.
+    fn aggregate_and_defuzz(&self, out: &CompiledOutput, strength: &[f64], agg: &mut [f64]) -> Option<f64> {
+        let (lo, hi) = self.aggregate(out, strength, agg)?;
+        defuzzify(self.spec.defuzz_method, &out.grid[lo..hi], &agg[lo..hi])
+    }
+
+    /// Implication + aggregation into `agg[lo..hi]`, the part of the grid
+    /// where some fired consequent is nonzero (zero elsewhere); `None` if
+    /// there is no such part.
     ///
     /// Rules with zero strength and samples where a consequent is zero add
     /// exactly nothing under max, sum and probor, so they are skipped.
-    fn aggregate_and_defuzz(&self, out: &CompiledOutput, strength: &[f64], agg: &mut [f64]) -> Option<f64> {
+    fn aggregate(&self, out: &CompiledOutput, strength: &[f64], agg: &mut [f64]) -> Option<(usize, usize)> {
         let (mut lo, mut hi) = (usize::MAX, 0);
         for &(r, c) in &out.links {
             let curve = &out.curves[c];
@@ -367,8 +411,8 @@ impl FuzzySystem {
         if lo >= hi {
             return None;
         }
-        let agg = &mut agg[lo..hi];
-        agg.fill(0.0);
+        let active = &mut agg[lo..hi];
+        active.fill(0.0);
         let (imp, aggm) = (self.spec.imp_method, self.spec.agg_method);
         for &(r, c) in &out.links {
             let w = strength[r];
@@ -376,12 +420,12 @@ impl FuzzySystem {
             if w == 0.0 || curve.start >= curve.end {
                 continue;
             }
-            let dst = &mut agg[curve.start - lo..curve.end - lo];
+            let dst = &mut active[curve.start - lo..curve.end - lo];
             for (a, &m) in dst.iter_mut().zip(&curve.values[curve.start..curve.end]) {
                 *a = aggm.apply(*a, imp.apply(w, m));
             }
         }
-        defuzzify(self.spec.defuzz_method, &out.grid[lo..hi], agg)
+        Some((lo, hi))
     }
 }
 
