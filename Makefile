@@ -24,8 +24,9 @@ develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with 
 	$(VENV)/bin/maturin develop --quiet --release --extras test
 
 .PHONY: demo
-demo: develop ## The main job on built-in defaults: example scenario + plots, power curves
+demo: develop ## The main job on built-in defaults: thesis reproduction, example ride, power curves
 	mkdir -p $(OUT)
+	$(VENV)/bin/velogym reproduce --out $(OUT)/reproduce
 	$(VENV)/bin/velogym simulate examples/hilly_ride.toml --out $(OUT)/hilly_ride.csv --plot $(OUT)/hilly_ride.png
 	$(VENV)/bin/velogym power-curve --plot $(OUT)/power_curves.png
 

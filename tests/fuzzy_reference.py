@@ -181,10 +181,21 @@ MF_FUNCTIONS = {
 }
 
 
+# Test-case generation only: when set to (rng, eps), every membership degree
+# strictly between 0 and 1 is shrunk by a random relative amount < eps, to
+# find cases whose result hinges on last-bit rounding (see _well_conditioned).
+_JITTER = None
+
+
 def mf_eval(mf, x):
     """Degree(s) of x for an MF dict {'type', 'params'}."""
     fn, _ = MF_FUNCTIONS[mf["type"]]
-    return fn(x, mf["params"])
+    y = fn(x, mf["params"])
+    if _JITTER is not None:
+        rng, eps = _JITTER
+        inside = (y > 0) & (y < 1)
+        y = np.where(inside, y * (1 - eps * rng.random(np.shape(y))), y)
+    return y
 
 
 # ----------------------------------------------------------------------------
@@ -493,10 +504,24 @@ METHOD_KEYS = {
 
 def _well_conditioned(fis, inputs, n_points, tol=1e-10):
     """False when a discrete choice (bisector index, argmax set) is so close
-    to a tie that last-bit differences between implementations could flip it.
+    to a tie that last-bit differences between implementations could flip it:
+    either the result moves when the membership degrees are perturbed by
+    ~1e-13 relative, or a running sum / near-maximum sits within 1e-10 of the
+    decision threshold.
 
     (The sample grid is computed identically everywhere, so once the argmax
     set is robust, som/lom's |x| comparisons are too.)"""
+    global _JITTER
+    nominal = evaluate(fis, inputs, n_points)
+    rng = np.random.default_rng(12345)
+    for _ in range(4):
+        _JITTER = (rng, 1e-13)
+        try:
+            jittered = evaluate(fis, inputs, n_points)
+        finally:
+            _JITTER = None
+        if np.max(np.abs(jittered - nominal)) > 1e-10:
+            return False
     strengths = firing_strengths(fis, inputs)
     if sum(strengths) == 0:
         return True

@@ -1,7 +1,25 @@
-//! Open-loop commands of a scenario: the force fraction and the gear over time.
+//! Commands of a scenario: the force fraction and the gear over time, open
+//! loop (constants, time tables) or closed loop (the thesis's fuzzy
+//! controllers of [`crate::control`]).
+
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+use crate::control::{
+    ControlError, FuzzyForceController, FuzzyShifter, DEFAULT_MIN_SHIFT_INTERVAL_S,
+    THESIS_PREFERRED_CADENCE_RPM,
+};
+use crate::fuzzy::FuzzySystem;
+
+fn thesis_cadence() -> f64 {
+    THESIS_PREFERRED_CADENCE_RPM
+}
+
+fn default_shift_interval() -> f64 {
+    DEFAULT_MIN_SHIFT_INTERVAL_S
+}
 
 /// How a time table is read between its entries.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -31,6 +49,20 @@ pub enum ForceCommand {
         #[serde(default)]
         interpolation: Interpolation,
     },
+    /// The thesis's fuzzy cadence controller (3.2): at each control step the
+    /// fuzzy output is added to the previous fraction, saturated to [0, 1].
+    Fuzzy {
+        /// Preferred cadence, rpm, in (0, 300]; default 95 (thesis 4.2).
+        #[serde(default = "thesis_cadence")]
+        preferred_cadence_rpm: f64,
+        /// The fraction before the first control step, in [0, 1]; default 0.
+        #[serde(default)]
+        initial_fraction: f64,
+        /// A `.fis` file to use instead of `baselines/fuzzy/forcecontrol.fis`
+        /// (relative to the scenario's folder).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        fis: Option<PathBuf>,
+    },
 }
 
 impl Default for ForceCommand {
@@ -53,6 +85,19 @@ pub enum ShiftCommand {
         /// The entries.
         table: Vec<(f64, i64)>,
     },
+    /// The thesis's fuzzy gear shifter and gear selector (3.3), changing gears.
+    Fuzzy {
+        /// Preferred cadence, rpm, in (0, 300]; default 95.
+        #[serde(default = "thesis_cadence")]
+        preferred_cadence_rpm: f64,
+        /// Minimum time between shifts, s, in [0, 600]; default 1 (0 shifts
+        /// at every control step as the thesis did, which chatters).
+        #[serde(default = "default_shift_interval")]
+        min_shift_interval_s: f64,
+        /// A `.fis` file to use instead of `baselines/fuzzy/gearshift.fis`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        fis: Option<PathBuf>,
+    },
 }
 
 /// An invalid command.
@@ -73,6 +118,24 @@ pub enum CommandError {
     EmptyTable {
         /// The table's field.
         field: &'static str,
+    },
+    /// A fuzzy controller's settings or `.fis` file.
+    #[error("{field}: {source}")]
+    Controller {
+        /// `force` or `shift`.
+        field: &'static str,
+        /// What is wrong.
+        source: ControlError,
+    },
+    /// A `.fis` file that cannot be read.
+    #[error("{field}.fis: cannot read {path}: {message}")]
+    FisFile {
+        /// `force` or `shift`.
+        field: &'static str,
+        /// The path.
+        path: PathBuf,
+        /// The I/O error.
+        message: String,
     },
     /// Times not strictly increasing.
     #[error("{field}[{index}][0] = {time} s must be greater than the previous entry's {previous} s")]
@@ -129,11 +192,60 @@ fn entry_at<T>(table: &[(f64, T)], t: f64) -> Option<usize> {
     table.partition_point(|(ti, _)| *ti <= t).checked_sub(1)
 }
 
+/// Loads a custom `.fis` (relative paths against `base_dir`), if one is named.
+fn load_system(
+    field: &'static str,
+    fis: &Option<PathBuf>,
+    base_dir: Option<&Path>,
+) -> Result<Option<FuzzySystem>, CommandError> {
+    let Some(path) = fis else { return Ok(None) };
+    let path = match base_dir {
+        Some(dir) if path.is_relative() => dir.join(path),
+        _ => path.clone(),
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| CommandError::FisFile {
+        field,
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let system = text
+        .parse::<FuzzySystem>()
+        .map_err(|e| CommandError::Controller {
+            field,
+            source: e.into(),
+        })?;
+    Ok(Some(system))
+}
+
 impl ForceCommand {
+    /// The closed-loop controller of a `Fuzzy` command (`None` for open loop).
+    pub fn controller(&self, base_dir: Option<&Path>) -> Result<Option<FuzzyForceController>, CommandError> {
+        let ForceCommand::Fuzzy {
+            preferred_cadence_rpm,
+            fis,
+            ..
+        } = self
+        else {
+            return Ok(None);
+        };
+        let wrap = |source| CommandError::Controller {
+            field: "force",
+            source,
+        };
+        let controller = match load_system("force", fis, base_dir)? {
+            Some(system) => FuzzyForceController::with_system(system, *preferred_cadence_rpm),
+            None => FuzzyForceController::new(*preferred_cadence_rpm),
+        };
+        controller.map(Some).map_err(wrap)
+    }
+
     /// Checks every value.
     pub fn validate(&self) -> Result<(), CommandError> {
         match self {
             ForceCommand::Constant { fraction } => check_fraction("force.fraction".into(), *fraction),
+            ForceCommand::Fuzzy { initial_fraction, .. } => {
+                check_fraction("force.initial_fraction".into(), *initial_fraction)
+            }
             ForceCommand::Schedule { table, .. } => {
                 check_times("force.table", table)?;
                 for (i, (_, f)) in table.iter().enumerate() {
@@ -144,10 +256,12 @@ impl ForceCommand {
         }
     }
 
-    /// The fraction commanded at `t_s` (of a validated command).
+    /// The fraction commanded at `t_s` by an open-loop command; a fuzzy
+    /// command's initial fraction.
     pub fn fraction_at(&self, t_s: f64) -> f64 {
         match self {
             ForceCommand::Constant { fraction } => *fraction,
+            ForceCommand::Fuzzy { initial_fraction, .. } => *initial_fraction,
             ForceCommand::Schedule { table, interpolation } => match entry_at(table, t_s) {
                 None => table[0].1,
                 Some(i) => match (interpolation, table.get(i + 1)) {
@@ -163,10 +277,31 @@ impl ForceCommand {
 }
 
 impl ShiftCommand {
+    /// The closed-loop shifter of a `Fuzzy` command (`None` for open loop).
+    pub fn controller(&self, base_dir: Option<&Path>) -> Result<Option<FuzzyShifter>, CommandError> {
+        let ShiftCommand::Fuzzy {
+            preferred_cadence_rpm,
+            min_shift_interval_s,
+            fis,
+        } = self
+        else {
+            return Ok(None);
+        };
+        let wrap = |source| CommandError::Controller {
+            field: "shift",
+            source,
+        };
+        let shifter = match load_system("shift", fis, base_dir)? {
+            Some(system) => FuzzyShifter::with_system(system, *preferred_cadence_rpm, *min_shift_interval_s),
+            None => FuzzyShifter::new(*preferred_cadence_rpm, *min_shift_interval_s),
+        };
+        shifter.map(Some).map_err(wrap)
+    }
+
     /// Checks the times and that every gear is in `1..=gear_count`.
     pub fn validate(&self, gear_count: usize) -> Result<(), CommandError> {
         match self {
-            ShiftCommand::Fixed => Ok(()),
+            ShiftCommand::Fixed | ShiftCommand::Fuzzy { .. } => Ok(()),
             ShiftCommand::Schedule { table } => {
                 check_times("shift.table", table)?;
                 for (i, (_, g)) in table.iter().enumerate() {
@@ -183,10 +318,11 @@ impl ShiftCommand {
         }
     }
 
-    /// The gear commanded at `t_s`, or `None` to keep the current one.
+    /// The gear commanded at `t_s` by a schedule, or `None` to keep the
+    /// current one (fixed, or decided by a fuzzy shifter).
     pub fn gear_at(&self, t_s: f64) -> Option<usize> {
         match self {
-            ShiftCommand::Fixed => None,
+            ShiftCommand::Fixed | ShiftCommand::Fuzzy { .. } => None,
             ShiftCommand::Schedule { table } => entry_at(table, t_s).map(|i| table[i].1 as usize),
         }
     }

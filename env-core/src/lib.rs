@@ -13,18 +13,26 @@
 //! - [`course`]: grade by distance or time (constant, thesis ramp, elevation profile, GPX).
 //! - [`wind`]: head/tail wind (steady, Ornstein–Uhlenbeck gusts, drifting mean).
 //! - [`fuzzy`]: a Mamdani engine with MATLAB Fuzzy Logic Toolbox semantics and `.fis` I/O.
+//! - [`control`]: the thesis's fuzzy force controller and gear shifter.
 //! - [`command`]: open-loop force and gear commands (constant, time tables).
 //! - [`power_curve`]: resistive power against speed (thesis Figure 4-3).
+//! - [`reproduce`]: the thesis's chapter 4 recomputed, figures and checks.
 //! - [`sim`]: the control-step simulation loop and its trace.
+//! - [`env`]: the RL environment (tasks, observations, actions, reward, episode end, random draws).
+//! - [`batch`]: many environments stepped in parallel (rayon), bit-identical to single ones.
 //! - [`scenario`]: TOML/JSON scenario files.
 
+pub mod batch;
 pub mod bike;
 pub mod command;
+pub mod control;
 pub mod course;
 pub mod drivetrain;
 pub mod dynamics;
+pub mod env;
 pub mod fuzzy;
 pub mod power_curve;
+pub mod reproduce;
 pub mod rider;
 pub mod scenario;
 pub mod sim;

@@ -131,8 +131,18 @@ pub enum ScenarioProblem {
 pub struct ScenarioError {
     /// The file, or `<scenario>` for text.
     pub origin: String,
-    /// The problem.
-    pub problem: ScenarioProblem,
+    /// The problem (boxed: errors stay small on the success path).
+    pub problem: Box<ScenarioProblem>,
+}
+
+impl ScenarioError {
+    /// A problem found in `origin`.
+    pub fn new(origin: impl Into<String>, problem: ScenarioProblem) -> Self {
+        ScenarioError {
+            origin: origin.into(),
+            problem: Box::new(problem),
+        }
+    }
 }
 
 impl fmt::Display for ScenarioError {
@@ -143,7 +153,7 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        Some(&self.problem)
+        Some(self.problem.as_ref())
     }
 }
 
@@ -180,10 +190,7 @@ impl Scenario {
     /// against its folder.
     pub fn load(path: &Path) -> Result<LoadedScenario, ScenarioError> {
         let origin = path.display().to_string();
-        let fail = |problem| ScenarioError {
-            origin: origin.clone(),
-            problem,
-        };
+        let fail = |problem| ScenarioError::new(origin.clone(), problem);
         let format = match path
             .extension()
             .and_then(|e| e.to_str())
@@ -223,6 +230,8 @@ impl Scenario {
         let wind = self.wind.build(self.seed)?;
         self.force.validate()?;
         self.shift.validate(drivetrain.gear_count())?;
+        self.force.controller(base_dir)?;
+        self.shift.controller(base_dir)?;
         self.sim.substeps()?;
         self.steps()?;
         let model = Model::new(&bike, &rider, &drivetrain, self.sim.cadence_filter_tau_s);
@@ -238,16 +247,36 @@ impl Scenario {
     }
 
     /// Runs the ride, one trace row per control step from t = 0 to the end.
+    ///
+    /// At each control step the commands are decided from the current
+    /// state (fuzzy controllers see the cadence and its filtered rate), then
+    /// the row is recorded with the new commands in force, then the ride
+    /// advances one control period.
     pub fn run(&self, base_dir: Option<&Path>) -> Result<Trace, ScenarioProblem> {
         let mut ride = self.build_ride(base_dir)?;
         let steps = self.steps()?;
+        let mut force_controller = self.force.controller(base_dir)?;
+        let mut shifter = self.shift.controller(base_dir)?;
+        ride.set_force_fraction(self.force.fraction_at(0.0))?;
         let mut trace = Trace {
             samples: Vec::with_capacity(steps + 1),
         };
         for k in 0..=steps {
             let t = ride.time_s();
-            ride.set_force_fraction(self.force.fraction_at(t))?;
-            if let Some(gear) = self.shift.gear_at(t) {
+            let now = ride.sample();
+            let fraction = match force_controller.as_mut() {
+                Some(c) => c.next_fraction(now.cadence_rpm, now.cadence_rate_rpm_s, ride.force_fraction()),
+                None => self.force.fraction_at(t),
+            };
+            ride.set_force_fraction(fraction)?;
+            let gear = match shifter.as_mut() {
+                Some(s) => {
+                    let dt = if k == 0 { 0.0 } else { self.sim.control_period_s };
+                    Some(s.next_gear(now.cadence_rpm, ride.gear(), ride.drivetrain(), dt))
+                }
+                None => self.shift.gear_at(t),
+            };
+            if let Some(gear) = gear {
                 ride.set_gear(gear)?;
             }
             trace.samples.push(ride.sample());
@@ -264,9 +293,6 @@ impl LoadedScenario {
     pub fn run(&self) -> Result<Trace, ScenarioError> {
         self.scenario
             .run(self.base_dir.as_deref())
-            .map_err(|problem| ScenarioError {
-                origin: self.origin.clone(),
-                problem,
-            })
+            .map_err(|problem| ScenarioError::new(self.origin.clone(), problem))
     }
 }

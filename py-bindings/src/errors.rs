@@ -12,8 +12,16 @@ create_exception!(
     "An invalid scenario: the message names the file, the field, the value and the allowed range."
 );
 
+create_exception!(
+    velogym,
+    FuzzyError,
+    PyValueError,
+    "An invalid .fis file or fuzzy input: the message names the line or the field and the allowed values."
+);
+
 /// Adds the exception classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("FuzzyError", m.py().get_type::<FuzzyError>())?;
     Ok(())
 }

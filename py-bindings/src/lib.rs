@@ -4,6 +4,7 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod fuzzy;
 mod simulate;
 
 /// The compiled core of velogym (`velogym._core`).
@@ -11,6 +12,7 @@ mod simulate;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     simulate::register(m)?;
+    fuzzy::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -38,12 +38,8 @@ fn load(source: &str, format: &str, base_dir: Option<PathBuf>) -> PyResult<Loade
         }
     };
     let origin = "<scenario>".to_owned();
-    let scenario = Scenario::parse(source, format).map_err(|problem| {
-        scenario_error(ScenarioError {
-            origin: origin.clone(),
-            problem,
-        })
-    })?;
+    let scenario = Scenario::parse(source, format)
+        .map_err(|problem| scenario_error(ScenarioError::new(origin.clone(), problem)))?;
     Ok(LoadedScenario {
         scenario,
         base_dir,
@@ -90,10 +86,20 @@ fn preset_power_curve<'py>(
     Ok(power_curve(preset, &speeds_mps).into_pyarray(py))
 }
 
+/// Recomputes the thesis's chapter 4 (GIL released); returns the figures'
+/// data and the checks as JSON text (see `velogym_core::reproduce`).
+#[pyfunction]
+fn reproduce_json(py: Python<'_>) -> PyResult<String> {
+    let result = py.detach(velogym_core::reproduce::reproduce);
+    let reproduction = result.map_err(|problem| scenario_error(ScenarioError::new("reproduce", problem)))?;
+    serde_json::to_string(&reproduction).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+}
+
 /// Adds the functions and constants to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(preset_power_curve, m)?)?;
+    m.add_function(wrap_pyfunction!(reproduce_json, m)?)?;
     m.add("TRACE_COLUMNS", TRACE_COLUMNS.to_vec())?;
     let presets: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
     m.add("PRESETS", presets)?;

@@ -58,6 +58,22 @@ def cmd_power_curve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from velogym.reproduce import reproduce
+
+    metrics = reproduce(args.out)
+    checks = metrics["checks"]
+    for c in checks:
+        mark = "ok " if c["pass"] else "OUT"
+        lo, hi = c["band"]
+        print(f"{mark} {c['figure']:<11} {c['quantity']:<45} {c['ours']:9.3g} {c['unit']:<8} "
+              f"[{lo:g}, {hi:g}]")  # fmt: skip
+    passed = sum(c["pass"] for c in checks)
+    print(f"{passed} of {len(checks)} within their bands; computed in "
+          f"{metrics['compute_seconds']:.2f} s; figures and report.md in {args.out}")  # fmt: skip
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="velogym", description=__doc__)
     parser.add_argument("--version", action="version", version=_core.__version__)
@@ -74,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--max-speed", type=float, default=20.0, help="m/s (default 20)")
     pc.add_argument("--step", type=float, default=0.5, help="m/s (default 0.5)")
     pc.set_defaults(run=cmd_power_curve)
+
+    rep = sub.add_parser("reproduce", help="the thesis's chapter 4: figures, metrics.json, report.md")
+    rep.add_argument("--out", default="out/reproduce", help="folder (default out/reproduce)")
+    rep.set_defaults(run=cmd_reproduce)
     return parser
 
 
@@ -81,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
+    except BrokenPipeError:  # e.g. `velogym power-curve | head`
+        sys.stderr.close()
+        return 0
     except (ValueError, OSError) as err:
         print(f"velogym: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

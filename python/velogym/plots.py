@@ -49,7 +49,11 @@ def trace_figure(trace: Mapping[str, np.ndarray], title: str = "velogym ride") -
             ax.plot(t, y)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[4].plot(t, trace["rider_power_w"], label="rider (crank) power", lw=0.6, alpha=0.6)
+    power = trace["rider_power_w"]
+    axes[4].plot(t, power, label="rider (crank) power", lw=0.5, alpha=0.35)
+    window = max(1, round(1.0 / float(np.median(np.diff(t))))) if len(t) > 1 else 1
+    smooth = np.convolve(power, np.ones(window) / window, mode="same")
+    axes[4].plot(t, smooth, label="rider power, 1 s mean")
     axes[4].plot(t, trace["resistive_power_w"], label="resistive power")
     axes[4].set_ylabel("power (W)")
     axes[4].legend(loc="best")

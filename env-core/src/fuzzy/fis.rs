@@ -192,6 +192,25 @@ impl<'a> Section<'a> {
         Ok(found)
     }
 
+    /// Fails on the first key that is neither in `known` nor (if `mf_keys`)
+    /// an `MF…` key.
+    fn reject_unknown(&self, known: &[&str], mf_keys: bool) -> Result<(), FuzzyError> {
+        for &(line, key, _) in &self.pairs {
+            if !(known.contains(&key) || (mf_keys && key.starts_with("MF"))) {
+                let mut allowed = known.join(", ");
+                if mf_keys {
+                    allowed.push_str(", MF1, MF2, ...");
+                }
+                return Err(FuzzyError::parse(
+                    line,
+                    format!("a [{}] key ({allowed})", self.name),
+                    key,
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Fails on the first key nobody asked for.
     fn finish(&self, allowed: &str) -> Result<(), FuzzyError> {
         match self.pairs.first() {
@@ -236,6 +255,22 @@ impl<'a> Parser<'a> {
 
     fn system(&mut self) -> Result<SystemHeader, FuzzyError> {
         let mut sec = self.section("System")?;
+        sec.reject_unknown(
+            &[
+                "Name",
+                "Type",
+                "Version",
+                "NumInputs",
+                "NumOutputs",
+                "NumRules",
+                "AndMethod",
+                "OrMethod",
+                "ImpMethod",
+                "AggMethod",
+                "DefuzzMethod",
+            ],
+            false,
+        )?;
         let (line, ty) = sec.take("Type")?;
         let ty = quoted(line, "Type", ty)?;
         if ty != "mamdani" {
@@ -298,6 +333,7 @@ impl<'a> Parser<'a> {
     fn variable(&mut self, kind: &str, index: usize) -> Result<Variable, FuzzyError> {
         let label = format!("{kind}{index}");
         let mut sec = self.section(&label)?;
+        sec.reject_unknown(&["Name", "Range", "NumMFs"], true)?;
         let (line, name) = sec.take("Name")?;
         let name = quoted(line, "Name", name)?.to_string();
         spec::check_name(&format!("{label}.Name"), &name).map_err(|e| e.at_line(line))?;
@@ -309,10 +345,36 @@ impl<'a> Parser<'a> {
         let (nline, n) = sec.take("NumMFs")?;
         let num_mfs = integer(nline, "NumMFs", n)?;
         let mut mfs = Vec::with_capacity(num_mfs.min(1024));
-        for k in 1..=num_mfs {
-            let key = format!("MF{k}");
-            let (line, value) = sec.take(&key)?;
+        let (mf_pairs, rest): (Vec<_>, Vec<_>) =
+            sec.pairs.drain(..).partition(|(_, key, _)| key.starts_with("MF"));
+        sec.pairs = rest;
+        for (line, key, value) in mf_pairs {
+            let want = format!("MF{}", mfs.len() + 1);
+            if mfs.len() == num_mfs {
+                return Err(FuzzyError::parse(
+                    line,
+                    format!("no more MF lines (NumMFs={num_mfs})"),
+                    key,
+                ));
+            }
+            if key != want {
+                return Err(FuzzyError::parse(
+                    line,
+                    format!("`{want}=` (MF lines numbered in order)"),
+                    key,
+                ));
+            }
             mfs.push(mf_line(line, &format!("{label}.{key}"), value)?);
+        }
+        if mfs.len() < num_mfs {
+            return Err(FuzzyError::parse(
+                sec.header_line,
+                format!(
+                    "a `MF{}=` line in section [{label}] (NumMFs={num_mfs})",
+                    mfs.len() + 1
+                ),
+                format!("[{label}] with {} MF line(s)", mfs.len()),
+            ));
         }
         sec.finish(&format!("Name, Range, NumMFs or MF1..MF{num_mfs} in [{label}]"))?;
         Ok(Variable { name, range, mfs })

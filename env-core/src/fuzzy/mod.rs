@@ -20,6 +20,9 @@
 //! assert!((df - 0.7).abs() < 1e-9 && !flags.any_no_rule_fired());
 //! ```
 
+#![warn(missing_docs)]
+
+mod batch;
 mod defuzz;
 mod error;
 mod fis;
@@ -34,7 +37,7 @@ pub use fis::{format_number, parse_fis, write_fis};
 pub use membership::{MembershipFunction, MfKind};
 pub use ops::{AggMethod, AndMethod, DefuzzMethod, ImpMethod, OrMethod};
 pub use spec::{Connection, FisSpec, NamedMf, Rule, Variable, MAX_VARIABLES};
-pub use system::{EvalFlags, Evaluation, FuzzySystem, Scratch, DEFAULT_POINTS};
+pub use system::{EvalFlags, Evaluation, FuzzySystem, Scratch, DEFAULT_POINTS, MAX_POINTS};
 
 /// The thesis's cadence controller (`forcecontrol.fis`, Tables 3-2..3-6):
 /// inputs `RPMerr` (preferred − actual cadence, rpm) and `RPMrate` (rpm/s),

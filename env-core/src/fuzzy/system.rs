@@ -8,6 +8,9 @@ use super::spec::{Connection, FisSpec};
 /// MATLAB's default number of output samples (`evalfis` `NumSamplePoints`).
 pub const DEFAULT_POINTS: usize = 101;
 
+/// Largest accepted number of output samples.
+pub const MAX_POINTS: usize = 1_000_000;
+
 /// A validated Mamdani fuzzy inference system, ready to evaluate.
 ///
 /// Built from a [`FisSpec`]; the output grids and every output MF sampled on
@@ -131,12 +134,16 @@ impl FuzzySystem {
         Self::with_points(spec, DEFAULT_POINTS)
     }
 
-    /// Validates `spec` and compiles it with `n_points >= 2` output samples
-    /// (MATLAB `evalfis(..., 'NumSamplePoints', n)`).
+    /// Validates `spec` and compiles it with `n_points` output samples,
+    /// `2..=MAX_POINTS` (MATLAB `evalfis(..., 'NumSamplePoints', n)`).
     pub fn with_points(spec: FisSpec, n_points: usize) -> Result<Self, FuzzyError> {
         spec.validate()?;
-        if n_points < 2 {
-            return Err(FuzzyError::invalid("number of output samples", n_points, ">= 2"));
+        if !(2..=MAX_POINTS).contains(&n_points) {
+            return Err(FuzzyError::invalid(
+                "number of output samples",
+                n_points,
+                format!("2..={MAX_POINTS}"),
+            ));
         }
         let mut mf_offset = Vec::with_capacity(spec.inputs.len());
         let mut n_input_mfs = 0;

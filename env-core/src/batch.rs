@@ -1,0 +1,370 @@
+//! A batch of environments stepped in parallel: the native vector env.
+//!
+//! [`Batch`] holds `N` [`Env`]s of one configuration and steps them on its
+//! own rayon thread pool, writing observations, rewards and flags straight
+//! into caller-owned (numpy) buffers. Results are bit-identical to `N`
+//! single envs reset with seeds `seed + i` (wrapping) and given the same
+//! actions, for any thread count: each env owns its random stream and envs
+//! never interact.
+//!
+//! # Autoreset (Gymnasium 1.x)
+//! | mode | step after an env ended | the ending step |
+//! | --- | --- | --- |
+//! | [`AutoresetMode::NextStep`] (default) | resets it (`reset(None)` with the batch's options), ignores its action, returns its first observation, reward 0, terminated = truncated = false | returns the final observation, the reward and the flags |
+//! | [`AutoresetMode::SameStep`] | steps normally | returns the reward and the flags, and the **new** episode's first observation; the final observation and info are kept ([`Batch::final_observation`], [`Batch::final_info`]) until the next step |
+//!
+//! Autoresets continue each env's stream (`reset(None)`), exactly as a
+//! single env reset without a seed would.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use crate::env::Env;
+use crate::env::{Action, EnvConfig, EnvError, ResetOptions, ResolvedOptions, StepInfo};
+
+/// When an ended env is reset (module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AutoresetMode {
+    /// Reset in the step after the one that ended the episode.
+    #[default]
+    NextStep,
+    /// Reset within the step that ended the episode.
+    SameStep,
+}
+
+#[derive(Clone, Debug)]
+struct Slot {
+    env: Env,
+    pending_reset: bool,
+    has_final: bool,
+    final_info: StepInfo,
+}
+
+/// `N` environments stepped in parallel (module docs).
+pub struct Batch {
+    slots: Vec<Slot>,
+    options: ResolvedOptions,
+    pool: rayon::ThreadPool,
+    autoreset: AutoresetMode,
+    obs_dim: usize,
+    act_dim: usize,
+    decoded: Vec<Action>,
+    final_obs: Vec<f32>,
+    chunk: usize,
+}
+
+impl std::fmt::Debug for Batch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Batch")
+            .field("num_envs", &self.slots.len())
+            .field("threads", &self.pool.current_num_threads())
+            .field("autoreset", &self.autoreset)
+            .finish_non_exhaustive()
+    }
+}
+
+fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), EnvError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(EnvError::BufferLength { what, expected, got })
+    }
+}
+
+fn in_env(index: usize) -> impl Fn(EnvError) -> EnvError {
+    move |e| EnvError::InEnv {
+        index,
+        source: Box::new(e),
+    }
+}
+
+/// Largest batch.
+pub const MAX_ENVS: usize = 1 << 24;
+
+impl Batch {
+    /// `num_envs` (1..=2²⁴) envs of `config`, env `i`'s stream seeded from
+    /// `i` until the first seeded reset, on a pool of `threads` threads
+    /// (0 = rayon's default, the number of CPUs). Call [`Batch::reset`]
+    /// before stepping.
+    pub fn new(
+        config: EnvConfig,
+        num_envs: usize,
+        threads: usize,
+        autoreset: AutoresetMode,
+    ) -> Result<Self, EnvError> {
+        if num_envs == 0 || num_envs > MAX_ENVS {
+            return Err(EnvError::OutOfRange {
+                field: "num_envs".into(),
+                value: num_envs as f64,
+                allowed: format!("1..={MAX_ENVS}"),
+            });
+        }
+        if threads > 1024 {
+            return Err(EnvError::OutOfRange {
+                field: "threads".into(),
+                value: threads as f64,
+                allowed: "0..=1024 (0 = one per CPU)".into(),
+            });
+        }
+        let proto = Env::new(config)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| EnvError::ThreadPool(e.to_string()))?;
+        let slots = (0..num_envs)
+            .map(|i| {
+                let mut env = proto.clone();
+                env.reseed(i as u64);
+                Slot {
+                    env,
+                    pending_reset: false,
+                    has_final: false,
+                    final_info: StepInfo::default(),
+                }
+            })
+            .collect();
+        let obs_dim = proto.observation_dim();
+        let act_dim = proto.action_dim();
+        // A few chunks per thread balance the load; the result never depends on it.
+        let per = (num_envs / (4 * pool.current_num_threads().max(1))).max(1);
+        Ok(Batch {
+            slots,
+            options: ResolvedOptions::default(),
+            pool,
+            autoreset,
+            obs_dim,
+            act_dim,
+            decoded: vec![Action::default(); num_envs],
+            final_obs: vec![0.0; num_envs * obs_dim],
+            chunk: per,
+        })
+    }
+
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Threads of the batch's pool.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// The autoreset mode.
+    pub fn autoreset_mode(&self) -> AutoresetMode {
+        self.autoreset
+    }
+
+    /// Values in one env's observation.
+    pub fn observation_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Values in one env's action.
+    pub fn action_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// The shared configuration.
+    pub fn config(&self) -> &EnvConfig {
+        self.slots[0].env.config()
+    }
+
+    /// Env `i`.
+    pub fn env(&self, i: usize) -> Option<&Env> {
+        self.slots.get(i).map(|s| &s.env)
+    }
+
+    /// The last info of env `i` (of its reset, after an autoreset).
+    pub fn info(&self, i: usize) -> Option<&StepInfo> {
+        self.slots.get(i).and_then(|s| s.env.info())
+    }
+
+    /// Whether env `i` ended in the last step and was reset within it
+    /// (`SameStep` only).
+    pub fn has_final(&self, i: usize) -> bool {
+        self.slots.get(i).is_some_and(|s| s.has_final)
+    }
+
+    /// The final info of env `i` if it ended in the last step (`SameStep` only).
+    pub fn final_info(&self, i: usize) -> Option<&StepInfo> {
+        self.slots.get(i).filter(|s| s.has_final).map(|s| &s.final_info)
+    }
+
+    /// The final observation of env `i` if it ended in the last step
+    /// (`SameStep` only).
+    pub fn final_observation(&self, i: usize) -> Option<&[f32]> {
+        if self.has_final(i) {
+            Some(&self.final_obs[i * self.obs_dim..(i + 1) * self.obs_dim])
+        } else {
+            None
+        }
+    }
+
+    /// Whether env `i` will be reset by the next step (`NextStep` only).
+    pub fn pending_reset(&self, i: usize) -> bool {
+        self.slots.get(i).is_some_and(|s| s.pending_reset)
+    }
+
+    /// Resets every env: env `i` with seed `seed + i` (wrapping), or
+    /// continuing its stream for `None`; `options` apply to all, now and at
+    /// every autoreset until the next `reset`. On error nothing is reset.
+    pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(), EnvError> {
+        let resolved = self.slots[0].env.resolve_options(options)?;
+        self.reset_resolved(seed, resolved)
+    }
+
+    fn reset_resolved(&mut self, seed: Option<u64>, options: ResolvedOptions) -> Result<(), EnvError> {
+        // Reset copies so that an error leaves the batch as it was.
+        let mut fresh: Vec<Env> = self.slots.iter().map(|s| s.env.clone()).collect();
+        let opts = &options;
+        let chunk = self.chunk;
+        self.pool.install(|| {
+            fresh
+                .par_chunks_mut(chunk)
+                .enumerate()
+                .try_for_each(|(c, envs)| -> Result<(), EnvError> {
+                    for (j, env) in envs.iter_mut().enumerate() {
+                        let i = c * chunk + j;
+                        env.reset_resolved(seed.map(|s| s.wrapping_add(i as u64)), opts)
+                            .map_err(in_env(i))?;
+                    }
+                    Ok(())
+                })
+        })?;
+        for (slot, env) in self.slots.iter_mut().zip(fresh) {
+            slot.env = env;
+            slot.pending_reset = false;
+            slot.has_final = false;
+        }
+        self.options = options;
+        Ok(())
+    }
+
+    /// Writes every env's observation, row-major `N × observation_dim`.
+    pub fn write_observations(&self, out: &mut [f32]) -> Result<(), EnvError> {
+        check_len("observations", out.len(), self.slots.len() * self.obs_dim)?;
+        for (i, (slot, o)) in self.slots.iter().zip(out.chunks_mut(self.obs_dim)).enumerate() {
+            slot.env.write_observation(o).map_err(in_env(i))?;
+        }
+        Ok(())
+    }
+
+    /// Steps every env in parallel. `actions` is row-major
+    /// `N × action_dim`; `obs_out` (`N × observation_dim`), `rewards`,
+    /// `terminated` and `truncated` (`N` each) receive the results (module
+    /// docs for autoresets). Every action is decoded before any env moves,
+    /// so a bad action (named with its env) changes nothing; actions of envs
+    /// being autoreset are ignored unread.
+    pub fn step(
+        &mut self,
+        actions: &[f64],
+        obs_out: &mut [f32],
+        rewards: &mut [f64],
+        terminated: &mut [bool],
+        truncated: &mut [bool],
+    ) -> Result<(), EnvError> {
+        let n = self.slots.len();
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        check_len("actions", actions.len(), n * ad)?;
+        check_len("observations", obs_out.len(), n * od)?;
+        check_len("rewards", rewards.len(), n)?;
+        check_len("terminated", terminated.len(), n)?;
+        check_len("truncated", truncated.len(), n)?;
+        for (i, ((slot, a), d)) in self
+            .slots
+            .iter()
+            .zip(actions.chunks_exact(ad))
+            .zip(self.decoded.iter_mut())
+            .enumerate()
+        {
+            *d = if slot.pending_reset {
+                Action::default()
+            } else {
+                if slot.env.needs_reset() {
+                    return Err(in_env(i)(EnvError::NeedsReset("has not started")));
+                }
+                slot.env.decode_action(a).map_err(in_env(i))?
+            };
+        }
+        let chunk = self.chunk;
+        let mode = self.autoreset;
+        let opts = &self.options;
+        let decoded = &self.decoded;
+        let slots = &mut self.slots;
+        let final_obs = &mut self.final_obs;
+        self.pool.install(|| {
+            slots
+                .par_chunks_mut(chunk)
+                .zip(decoded.par_chunks(chunk))
+                .zip(obs_out.par_chunks_mut(chunk * od))
+                .zip(rewards.par_chunks_mut(chunk))
+                .zip(terminated.par_chunks_mut(chunk))
+                .zip(truncated.par_chunks_mut(chunk))
+                .zip(final_obs.par_chunks_mut(chunk * od))
+                .enumerate()
+                .try_for_each(|(c, ((((((slots, acts), obs), rew), term), trunc), fin))| {
+                    for j in 0..slots.len() {
+                        let o = &mut obs[j * od..(j + 1) * od];
+                        let f = &mut fin[j * od..(j + 1) * od];
+                        step_slot(
+                            &mut slots[j],
+                            acts[j],
+                            mode,
+                            opts,
+                            o,
+                            f,
+                            &mut rew[j],
+                            &mut term[j],
+                            &mut trunc[j],
+                        )
+                        .map_err(in_env(c * chunk + j))?;
+                    }
+                    Ok(())
+                })
+        })
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn step_slot(
+    slot: &mut Slot,
+    action: Action,
+    mode: AutoresetMode,
+    options: &ResolvedOptions,
+    obs: &mut [f32],
+    final_obs: &mut [f32],
+    reward: &mut f64,
+    terminated: &mut bool,
+    truncated: &mut bool,
+) -> Result<(), EnvError> {
+    slot.has_final = false;
+    if slot.pending_reset {
+        slot.env.reset_resolved(None, options)?;
+        slot.pending_reset = false;
+        *reward = 0.0;
+        *terminated = false;
+        *truncated = false;
+        return slot.env.write_observation(obs);
+    }
+    let r = slot.env.step_action(action)?;
+    *reward = r.reward;
+    *terminated = r.terminated;
+    *truncated = r.truncated;
+    if r.terminated || r.truncated {
+        match mode {
+            AutoresetMode::NextStep => slot.pending_reset = true,
+            AutoresetMode::SameStep => {
+                slot.env.write_observation(final_obs)?;
+                if let Some(info) = slot.env.info() {
+                    slot.final_info = *info;
+                }
+                slot.has_final = true;
+                slot.env.reset_resolved(None, options)?;
+            }
+        }
+    }
+    slot.env.write_observation(obs)
+}

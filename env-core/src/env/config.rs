@@ -1,0 +1,272 @@
+//! The environment's configuration: task, action mode, observation options,
+//! reward, episode end, rider model, drivetrain, step sizes and randomization.
+//!
+//! Every struct is serde with `deny_unknown_fields` and defaults for every
+//! field, so the Python side can pass a partial JSON object.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{check_range, EnvError};
+use super::randomize::RandomizationConfig;
+use super::reward::RewardConfig;
+use super::rider_model::RiderModel;
+use crate::drivetrain::DrivetrainSpec;
+use crate::sim::SimConfig;
+
+/// Which controls the agent has (DESIGN.md "Environments").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Task {
+    /// `velogym/Cadence-v0`: fixed gear; the action changes the force
+    /// fraction (thesis 3.2).
+    Cadence,
+    /// `velogym/Shift-v0`: the [`RiderModel`] supplies the force; the action
+    /// shifts −2..=+2 gears (thesis 3.3).
+    Shift,
+    /// `velogym/Ride-v0`: force change and shift together (thesis 5.3).
+    #[default]
+    Ride,
+}
+
+impl Task {
+    /// The snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::Cadence => "cadence",
+            Task::Shift => "shift",
+            Task::Ride => "ride",
+        }
+    }
+
+    /// Whether the agent controls the force.
+    pub fn controls_force(self) -> bool {
+        matches!(self, Task::Cadence | Task::Ride)
+    }
+
+    /// Whether the agent controls the gear.
+    pub fn controls_gear(self) -> bool {
+        matches!(self, Task::Shift | Task::Ride)
+    }
+}
+
+/// How the flat `f64` action slice is read (see the module docs' action table).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionMode {
+    /// Cadence: `[Δf]`, Box [−1, 1]; Shift: `[shift index]`, Discrete(5);
+    /// Ride: `[Δf, shift index]` (Python's flattened Dict of a Box and a
+    /// Discrete(5)).
+    #[default]
+    Native,
+    /// Every component a Box [−1, 1]: Δf as in `Native`, shift
+    /// `round(2 s)` (halves away from zero).
+    Box,
+    /// Every component discrete: force level `0..force_levels` → Δf =
+    /// `linspace(−max_force_change, +max_force_change, force_levels)[level]`,
+    /// shift index `0..=4` → shift `index − 2`.
+    MultiDiscrete,
+}
+
+impl ActionMode {
+    /// The snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionMode::Native => "native",
+            ActionMode::Box => "box",
+            ActionMode::MultiDiscrete => "multi_discrete",
+        }
+    }
+}
+
+/// When an episode ends (see the module docs' "Episode end").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Speed below which the rider counts as stalling, m/s, in [0, 10].
+    /// Default 0.5.
+    pub stall_speed_mps: f64,
+    /// The episode terminates (reason `stalled`) once the rider has been
+    /// below `stall_speed_mps` on an uphill grade (> 0) for longer than
+    /// this, s, in [0, 3600]. Default 5.
+    pub stall_time_s: f64,
+    /// Control steps after which the episode is truncated (reason
+    /// `time_limit`), in 1..=10⁹; `None` = never. Python passes the
+    /// registration's `max_episode_steps`. Default 10 000 (1000 s at the
+    /// default 0.1 s control period).
+    pub max_episode_steps: Option<u64>,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        EpisodeConfig {
+            stall_speed_mps: 0.5,
+            stall_time_s: 5.0,
+            max_episode_steps: Some(10_000),
+        }
+    }
+}
+
+/// Largest number of look-ahead distances.
+pub const MAX_LOOKAHEAD: usize = 64;
+/// Largest look-ahead distance, m.
+pub const MAX_LOOKAHEAD_M: f64 = 10_000.0;
+
+/// The whole environment configuration. Every field has a default; unknown
+/// keys are rejected. [`EnvConfig::validate`] checks everything and is run
+/// by [`crate::env::Env::new`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// The task. Default `ride`.
+    pub task: Task,
+    /// How actions are read. Default `native`.
+    pub action_mode: ActionMode,
+    /// Largest force-fraction change per control step, in (0, 1]; scales the
+    /// Box component (action 1 → `+max_force_change`) and spans the
+    /// MultiDiscrete levels. Default 1 (the fuzzy controller's output range,
+    /// thesis Table 3-6).
+    pub max_force_change: f64,
+    /// Number of MultiDiscrete force levels, in 2..=1001. Default 21 (steps
+    /// of 0.1 at the default `max_force_change`, 10 = no change).
+    pub force_levels: u32,
+    /// Distances ahead of the rider, m, at which the grade is observed
+    /// (`grade_ahead_1..K`), each in [0, 10000], at most 64. Default empty.
+    pub lookahead_m: Vec<f64>,
+    /// Map each observation affinely from its bounds to [−1, 1] (the Python
+    /// side then declares the Box as [−1, 1]). Default false (raw units).
+    pub normalize: bool,
+    /// Reward weights and scales.
+    pub reward: RewardConfig,
+    /// Episode end.
+    pub episode: EpisodeConfig,
+    /// Who supplies the force in the Shift task (ignored by Cadence and
+    /// Ride, except that its force cap sets the starting force).
+    pub rider_model: RiderModel,
+    /// Crank, wheel, efficiency, chainrings and cassette; its `front_teeth`
+    /// and `gear` are replaced per episode (randomization or reset options).
+    pub drivetrain: DrivetrainSpec,
+    /// Control period, physics step and cadence-rate filter.
+    pub sim: SimConfig,
+    /// Random episode draws.
+    pub randomization: RandomizationConfig,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            task: Task::default(),
+            action_mode: ActionMode::default(),
+            max_force_change: 1.0,
+            force_levels: 21,
+            lookahead_m: Vec::new(),
+            normalize: false,
+            reward: RewardConfig::default(),
+            episode: EpisodeConfig::default(),
+            rider_model: RiderModel::default(),
+            drivetrain: DrivetrainSpec::default(),
+            sim: SimConfig::default(),
+            randomization: RandomizationConfig::default(),
+        }
+    }
+}
+
+impl EnvConfig {
+    /// The default configuration of `task`.
+    pub fn for_task(task: Task) -> Self {
+        EnvConfig {
+            task,
+            ..EnvConfig::default()
+        }
+    }
+
+    /// Parses a (partial) JSON configuration; unknown keys are errors.
+    pub fn from_json(text: &str) -> Result<Self, EnvError> {
+        serde_json::from_str(text).map_err(|e| EnvError::Parse {
+            what: "env config",
+            message: e.to_string(),
+        })
+    }
+
+    /// Checks every field; errors name the field, the value and the range.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        check_range(
+            "max_force_change",
+            self.max_force_change,
+            f64::MIN_POSITIVE,
+            1.0,
+            "(0, 1]",
+        )?;
+        if !(2..=1001).contains(&self.force_levels) {
+            return Err(EnvError::OutOfRange {
+                field: "force_levels".into(),
+                value: f64::from(self.force_levels),
+                allowed: "2..=1001".into(),
+            });
+        }
+        if self.lookahead_m.len() > MAX_LOOKAHEAD {
+            return Err(EnvError::Invalid {
+                field: "lookahead_m".into(),
+                message: format!(
+                    "{} distances; allowed: at most {MAX_LOOKAHEAD}",
+                    self.lookahead_m.len()
+                ),
+            });
+        }
+        for (i, &d) in self.lookahead_m.iter().enumerate() {
+            check_range(
+                &format!("lookahead_m[{i}]"),
+                d,
+                0.0,
+                MAX_LOOKAHEAD_M,
+                "[0, 10000] m",
+            )?;
+        }
+        self.reward.validate()?;
+        let e = &self.episode;
+        check_range(
+            "episode.stall_speed_mps",
+            e.stall_speed_mps,
+            0.0,
+            10.0,
+            "[0, 10] m/s",
+        )?;
+        check_range("episode.stall_time_s", e.stall_time_s, 0.0, 3600.0, "[0, 3600] s")?;
+        if let Some(n) = e.max_episode_steps {
+            if !(1..=1_000_000_000).contains(&n) {
+                return Err(EnvError::OutOfRange {
+                    field: "episode.max_episode_steps".into(),
+                    value: n as f64,
+                    allowed: "1..=1e9, or null for no limit".into(),
+                });
+            }
+        }
+        self.rider_model.validate()?;
+        let (drivetrain, _) = self.drivetrain.build()?;
+        if drivetrain.gear_count() > super::observation::MAX_GEARS {
+            return Err(EnvError::Invalid {
+                field: "drivetrain.cassette".into(),
+                message: format!(
+                    "{} cogs; allowed: at most {}",
+                    drivetrain.gear_count(),
+                    super::observation::MAX_GEARS
+                ),
+            });
+        }
+        self.sim.substeps()?;
+        self.randomization.validate(&self.drivetrain.chainrings)?;
+        Ok(())
+    }
+
+    /// Values in one action (1 for Cadence and Shift, 2 for Ride).
+    pub fn action_dim(&self) -> usize {
+        match self.task {
+            Task::Ride => 2,
+            Task::Cadence | Task::Shift => 1,
+        }
+    }
+
+    /// Values in one observation: 8 + `lookahead_m.len()`.
+    pub fn observation_dim(&self) -> usize {
+        super::observation::BASE_DIM + self.lookahead_m.len()
+    }
+}

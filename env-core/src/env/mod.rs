@@ -1,0 +1,683 @@
+//! The reinforcement-learning environment: one ride as a Gymnasium-style
+//! episode. All env logic (dynamics, rider model, reward, termination,
+//! random draws) is here; the Python classes only convert.
+//!
+//! Three tasks share one observation layout ([`Task`]):
+//!
+//! | task | Gymnasium id | agent controls | force from | gear |
+//! | --- | --- | --- | --- | --- |
+//! | `cadence` | `velogym/Cadence-v0` | force change | agent | fixed for the episode |
+//! | `shift` | `velogym/Shift-v0` | shift −2..=+2 | [`RiderModel`] | agent |
+//! | `ride` | `velogym/Ride-v0` | both | agent | agent |
+//!
+//! # Observation
+//! `f32`, clipped into finite bounds, never NaN (see [`observation`]):
+//!
+//! | index | name | unit | low | high |
+//! | --- | --- | --- | --- | --- |
+//! | 0 | `cadence_rpm` | rpm | 0 | 300 |
+//! | 1 | `cadence_rate_rpm_s` | rpm/s | −300 | 300 |
+//! | 2 | `speed_mps` | m/s | 0 | 40 |
+//! | 3 | `grade` | rise/run | −0.5 | 0.5 |
+//! | 4 | `target_cadence_rpm` | rpm | 0 | 200 |
+//! | 5 | `gear` | 1 = largest cog | 1 | number of cogs (8) |
+//! | 6 | `force_fraction` | fraction of rider weight | 0 | 1 |
+//! | 7 | `target_power_w` | W | 0 | 2000 |
+//! | 8 + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 |
+//!
+//! The look-ahead entries exist only when [`EnvConfig::lookahead_m`] is not
+//! empty (grade at the rider's distance plus `lookahead_m[k]`). With
+//! [`EnvConfig::normalize`] every entry is mapped affinely from its bounds to
+//! [−1, 1].
+//!
+//! # Actions
+//! A flat `f64` slice, decoded per [`ActionMode`] (see [`action`]):
+//!
+//! | task | `native` | `box` | `multi_discrete` |
+//! | --- | --- | --- | --- |
+//! | Cadence | `[Δf ∈ [−1, 1]]` | `[Δf ∈ [−1, 1]]` | `[level ∈ 0..21]` |
+//! | Shift | `[index ∈ 0..=4]` | `[s ∈ [−1, 1]]` | `[index ∈ 0..=4]` |
+//! | Ride | `[Δf, index]` | `[Δf, s]` | `[level, index]` |
+//!
+//! Δf is scaled by `max_force_change` (default 1), added to the previous
+//! force fraction and saturated to [0, 1]; a level maps to
+//! `linspace(−max_force_change, max_force_change, force_levels)`; the shift
+//! is `index − 2`, or `round(2 s)` for a Box, added to the gear and
+//! saturated to 1..=cogs. Box values outside [−1, 1] are clipped; NaN/inf,
+//! a wrong length, non-integer or out-of-range discrete values are errors.
+//! [`Env::step_action`] takes a decoded [`Action`] directly.
+//!
+//! # Reward
+//! The sum of the terms below, each reported in [`StepInfo::reward`] (see
+//! [`reward`]):
+//!
+//! | term | formula | default |
+//! | --- | --- | --- |
+//! | cadence | `−w_cadence · min(|target − cadence| / cadence_scale_rpm, cadence_clip)` | 1, 20 rpm, 1 |
+//! | shift | `−w_shift · |gears actually shifted|` | 0.1 |
+//! | force | `−w_force · |Δf actually applied|` | 0.2 |
+//! | power | `−w_power · min(|P_rider − P_target| / P_target, power_clip)` | Ride 0.5, others 0; clip 1 |
+//! | stall | `−stall_penalty` when the episode ends by stalling | 100 |
+//!
+//! # Starting state
+//! At each reset ([`randomize`] has the ranges and the draw order): a random
+//! elevation profile of 2–5 km (flats, climbs, descents, rollers, |grade| ≤
+//! 0.12), a random wind (steady −4..4 m/s, OU gusts σ 0–1.5 m/s, drifting
+//! mean σ 0–1 m/s), rider mass 55–100 kg, target cadence 70–110 rpm, target
+//! power 100–300 W, a roadster, sports or racing bike, chainring 32 or 42,
+//! start speed 2–8 m/s at distance 0, the gear whose cadence is nearest the
+//! target, and the force fraction of the target-power rider
+//! (`2 P_target / (W L_c ω_c)`, capped). [`ResetOptions`] fix any part.
+//!
+//! # Episode end
+//! | reason | when | flag |
+//! | --- | --- | --- |
+//! | `course_end` | distance ≥ course length (profile and GPX courses) | terminated |
+//! | `stalled` | speed < `stall_speed_mps` (0.5) on a grade > 0 for longer than `stall_time_s` (5 s) | terminated |
+//! | `time_limit` | `max_episode_steps` (10 000) control steps done | truncated |
+//!
+//! `course_end` takes precedence over `stalled`, and both over `time_limit`.
+//!
+//! # Determinism
+//! Each env owns one `ChaCha8Rng` stream: `reset(Some(s))` reseeds it from
+//! `s`, `reset(None)` continues it (an env that was never seeded starts from
+//! seed 0). The same seed and actions give bit-identical episodes, also
+//! after a serde round trip ([`Env`] is `Clone + Serialize + Deserialize`).
+
+pub mod action;
+pub mod config;
+mod error;
+pub mod observation;
+pub mod randomize;
+pub mod reward;
+pub mod rider_model;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+pub use action::{Action, ActionComponent, ActionLayout};
+pub use config::{ActionMode, EnvConfig, EpisodeConfig, Task};
+pub use error::EnvError;
+pub use observation::ObservationLayout;
+pub use randomize::{
+    random_course, random_profile, CourseRandomization, RandomizationConfig, ResetOptions, ResolvedOptions,
+    SegmentWeights, StartGear, WindRandomization,
+};
+pub use reward::{RewardConfig, RewardTerms};
+pub use rider_model::{target_power_fraction, RiderModel};
+
+use crate::bike::{BikeSpec, Preset};
+use crate::drivetrain::Drivetrain;
+use crate::dynamics::Model;
+use crate::rider::Rider;
+use crate::sim::Ride;
+use crate::wind::WindSpec;
+use observation::encode;
+use reward::RewardInput;
+use rider_model::{RiderInputs, RiderState};
+
+/// Why an episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// The rider reached the course's end (terminated).
+    CourseEnd,
+    /// The rider stalled on a climb (terminated).
+    Stalled,
+    /// `max_episode_steps` reached (truncated).
+    TimeLimit,
+}
+
+impl EndReason {
+    /// The snake-case name (`course_end`, `stalled`, `time_limit`).
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::CourseEnd => "course_end",
+            EndReason::Stalled => "stalled",
+            EndReason::TimeLimit => "time_limit",
+        }
+    }
+
+    /// Whether this is a termination (as opposed to a truncation).
+    pub fn is_terminal(self) -> bool {
+        !matches!(self, EndReason::TimeLimit)
+    }
+}
+
+/// What one step (or a reset) reports besides the observation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepInfo {
+    /// The reward, term by term (all 0 after a reset).
+    pub reward: RewardTerms,
+    /// Cadence at the end of the step, rpm (eq 2-26).
+    pub cadence_rpm: f64,
+    /// Filtered cadence rate, rpm/s (eq 3-1).
+    pub cadence_rate_rpm_s: f64,
+    /// Target minus actual cadence, rpm.
+    pub cadence_error_rpm: f64,
+    /// Speed, m/s (≥ 0).
+    pub speed_mps: f64,
+    /// Grade at the rider, rise over run.
+    pub grade: f64,
+    /// Cycle-averaged crank power `½ f W L_c ω_c`, W.
+    pub rider_power_w: f64,
+    /// Wind along the road, m/s, positive = headwind.
+    pub wind_mps: f64,
+    /// Distance along the course, m.
+    pub distance_m: f64,
+    /// Time since the episode's start, s.
+    pub time_s: f64,
+    /// Control steps done in the episode.
+    pub steps: u64,
+    /// Gear in use (1 = largest cog).
+    pub gear: usize,
+    /// Gears actually shifted this step (after saturation), positive = harder.
+    pub shifted_gears: i64,
+    /// Force fraction applied during the step.
+    pub force_fraction: f64,
+    /// Change of the force fraction actually applied this step.
+    pub force_change: f64,
+    /// Why the episode ended this step, if it did.
+    pub end_reason: Option<EndReason>,
+}
+
+/// The fixed values of one episode (drawn or from the reset options).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeScenario {
+    /// Seed of the random course (unused when the options fixed the course).
+    pub course_seed: u64,
+    /// Whether the course is a random profile (false = from the options).
+    pub random_course: bool,
+    /// Course length, m (`None` for constant and ramp courses).
+    pub course_length_m: Option<f64>,
+    /// Seed of the wind's stream.
+    pub wind_seed: u64,
+    /// The wind.
+    pub wind: WindSpec,
+    /// Rider mass, kg.
+    pub rider_mass_kg: f64,
+    /// Target cadence, rpm.
+    pub target_cadence_rpm: f64,
+    /// Target power, W.
+    pub target_power_w: f64,
+    /// Bike preset.
+    pub preset: Preset,
+    /// Chainring teeth.
+    pub front_teeth: u32,
+    /// Start speed, m/s.
+    pub initial_speed_mps: f64,
+    /// Start gear.
+    pub initial_gear: usize,
+    /// Start force fraction.
+    pub initial_force_fraction: f64,
+}
+
+/// The result of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepResult {
+    /// The reward (`info.reward.total`).
+    pub reward: f64,
+    /// The episode terminated (course end or stall).
+    pub terminated: bool,
+    /// The episode was truncated (time limit).
+    pub truncated: bool,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Episode {
+    ride: Ride,
+    rider: RiderState,
+    scenario: EpisodeScenario,
+    stall_steps: u64,
+    info: StepInfo,
+}
+
+/// One environment: a validated configuration, its random stream and the
+/// current episode. `Clone`, and serde round trips (e.g. for pickling)
+/// continue bit-identically; deserializing re-validates.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(try_from = "EnvState")]
+pub struct Env {
+    config: EnvConfig,
+    rng: ChaCha8Rng,
+    episode: Option<Episode>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EnvState {
+    config: EnvConfig,
+    rng: ChaCha8Rng,
+    episode: Option<Episode>,
+}
+
+impl TryFrom<EnvState> for Env {
+    type Error = EnvError;
+
+    fn try_from(s: EnvState) -> Result<Self, EnvError> {
+        s.config.validate()?;
+        if let Some(ep) = &s.episode {
+            let ride = &ep.ride;
+            let gears = ride.drivetrain().gear_count();
+            ride.drivetrain()
+                .check_gear("env state gear", ride.gear() as i64)?;
+            let st = ride.state();
+            let finite = [
+                st.distance_m,
+                st.speed_mps,
+                st.crank_angle_rad,
+                st.cadence_lag_rpm,
+                ride.time_s(),
+            ]
+            .iter()
+            .all(|v| v.is_finite());
+            let f = ride.force_fraction();
+            if !finite
+                || st.speed_mps < 0.0
+                || !(0.0..=1.0).contains(&f)
+                || gears != s.config.drivetrain.cassette.len()
+            {
+                return Err(EnvError::Invalid {
+                    field: "env state".into(),
+                    message: "the saved ride is inconsistent (non-finite state, negative speed, \
+                              force fraction outside [0, 1] or another cassette)"
+                        .into(),
+                });
+            }
+        }
+        Ok(Env {
+            config: s.config,
+            rng: s.rng,
+            episode: s.episode,
+        })
+    }
+}
+
+/// Crank speed `ω_c = v G / R_w`, rad/s.
+#[inline]
+fn crank_rad_s(model: &Model, speed_mps: f64, ratio: f64) -> f64 {
+    speed_mps * ratio / model.wheel_radius_m
+}
+
+/// The gear whose cadence at `speed_mps` is nearest `target_rpm` (ties: lower).
+fn nearest_gear(drivetrain: &Drivetrain, speed_mps: f64, target_rpm: f64) -> usize {
+    let mut best = (1, f64::INFINITY);
+    for g in 1..=drivetrain.gear_count() {
+        let err = (drivetrain.cadence_rpm(speed_mps, drivetrain.ratio(g)) - target_rpm).abs();
+        if err < best.1 {
+            best = (g, err);
+        }
+    }
+    best.0
+}
+
+impl Env {
+    /// An environment of a validated `config`, its stream seeded from 0, not
+    /// yet reset.
+    pub fn new(config: EnvConfig) -> Result<Self, EnvError> {
+        config.validate()?;
+        Ok(Env {
+            config,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            episode: None,
+        })
+    }
+
+    /// Reseeds the env's stream from `seed` without starting an episode (the
+    /// next `reset(None)` continues from there).
+    pub fn reseed(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    /// An environment from a (partial) JSON configuration.
+    pub fn from_config_json(text: &str) -> Result<Self, EnvError> {
+        Env::new(EnvConfig::from_json(text)?)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Values in one observation.
+    pub fn observation_dim(&self) -> usize {
+        self.config.observation_dim()
+    }
+
+    /// Values in one action slice.
+    pub fn action_dim(&self) -> usize {
+        self.config.action_dim()
+    }
+
+    /// The observation layout (names, units, bounds).
+    pub fn observation_layout(&self) -> ObservationLayout {
+        ObservationLayout::new(
+            self.config.drivetrain.cassette.len(),
+            self.config.lookahead_m.len(),
+            self.config.normalize,
+        )
+    }
+
+    /// The action layout (components in slice order).
+    pub fn action_layout(&self) -> ActionLayout {
+        ActionLayout::new(&self.config)
+    }
+
+    /// Validates reset options for this configuration (and reads a GPX
+    /// course), for repeated resets with [`Env::reset_resolved`].
+    pub fn resolve_options(&self, options: &ResetOptions) -> Result<ResolvedOptions, EnvError> {
+        ResolvedOptions::new(
+            options,
+            &self.config.drivetrain.chainrings,
+            self.config.drivetrain.cassette.len(),
+        )
+    }
+
+    /// Starts an episode. `Some(seed)` reseeds the env's stream from `seed`;
+    /// `None` continues it. `options` fix parts of the episode. On error the
+    /// previous episode is kept (the stream may have advanced).
+    pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(), EnvError> {
+        let resolved = self.resolve_options(options)?;
+        self.reset_resolved(seed, &resolved)
+    }
+
+    /// [`Env::reset`] with already resolved options.
+    pub fn reset_resolved(&mut self, seed: Option<u64>, options: &ResolvedOptions) -> Result<(), EnvError> {
+        if let Some(s) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        let cfg = &self.config;
+        let draw = cfg.randomization.draw(&mut self.rng);
+        let (course, random_course_used) = match &options.course {
+            Some(c) => (c.clone(), false),
+            None => (random_course(&cfg.randomization.course, draw.course_seed)?, true),
+        };
+        let wind_spec = options.wind.clone().unwrap_or(draw.wind);
+        let wind = wind_spec.build(draw.wind_seed)?;
+        let preset = options.preset.unwrap_or(draw.preset);
+        let rider_mass_kg = options.rider_mass_kg.unwrap_or(draw.rider_mass_kg);
+        let target_cadence_rpm = options.target_cadence_rpm.unwrap_or(draw.target_cadence_rpm);
+        let target_power_w = options.target_power_w.unwrap_or(draw.target_power_w);
+        let front_teeth = options.front_teeth.unwrap_or(draw.front_teeth);
+        let initial_speed_mps = options.initial_speed_mps.unwrap_or(draw.initial_speed_mps);
+
+        let bike = BikeSpec::preset(preset).build()?;
+        let rider = Rider::new(rider_mass_kg)?;
+        let mut spec = cfg.drivetrain.clone();
+        spec.front_teeth = front_teeth;
+        spec.gear = 1;
+        let (drivetrain, _) = spec.build()?;
+        let n = drivetrain.gear_count();
+        let gear = match options.gear {
+            Some(g) => drivetrain.check_gear("options.gear", g as i64)?,
+            None => match cfg.randomization.start_gear {
+                StartGear::NearestTarget => nearest_gear(&drivetrain, initial_speed_mps, target_cadence_rpm),
+                StartGear::Random => (1 + (draw.gear_uniform * n as f64) as usize).min(n),
+            },
+        };
+        let model = Model::new(&bike, &rider, &drivetrain, cfg.sim.cadence_filter_tau_s);
+        let force_fraction = match options.force_fraction {
+            Some(f) => f,
+            None => target_power_fraction(
+                target_power_w,
+                model.rider_weight_n,
+                model.crank_length_m,
+                crank_rad_s(&model, initial_speed_mps, drivetrain.ratio(gear)),
+                cfg.rider_model.force_cap(),
+            ),
+        };
+        let rider_state = RiderState::new(&cfg.rider_model, target_cadence_rpm)?;
+        let course_length_m = course.length_m();
+        let mut ride = Ride::new(model, drivetrain, course, wind, &cfg.sim, initial_speed_mps, gear)?;
+        ride.set_force_fraction(force_fraction)?;
+        let scenario = EpisodeScenario {
+            course_seed: draw.course_seed,
+            random_course: random_course_used,
+            course_length_m,
+            wind_seed: draw.wind_seed,
+            wind: wind_spec,
+            rider_mass_kg,
+            target_cadence_rpm,
+            target_power_w,
+            preset,
+            front_teeth,
+            initial_speed_mps,
+            initial_gear: gear,
+            initial_force_fraction: force_fraction,
+        };
+        let mut episode = Episode {
+            ride,
+            rider: rider_state,
+            scenario,
+            stall_steps: 0,
+            info: StepInfo::default(),
+        };
+        episode.info = read_info(&episode, RewardTerms::default(), 0, 0, 0.0, None);
+        self.episode = Some(episode);
+        Ok(())
+    }
+
+    /// Decodes an action slice (module docs' action table) without stepping.
+    pub fn decode_action(&self, action: &[f64]) -> Result<Action, EnvError> {
+        action::decode(&self.config, action)
+    }
+
+    /// Decodes `action` and advances one control period.
+    #[inline]
+    pub fn step(&mut self, action: &[f64]) -> Result<StepResult, EnvError> {
+        let a = action::decode(&self.config, action)?;
+        self.step_action(a)
+    }
+
+    /// Advances one control period with a decoded action. Errors (nothing
+    /// changes): before the first reset or after the episode ended
+    /// ([`EnvError::NeedsReset`]), a non-finite force change, a shift outside
+    /// −2..=2, or a control the task does not give the agent.
+    pub fn step_action(&mut self, action: Action) -> Result<StepResult, EnvError> {
+        let cfg = &self.config;
+        let ep = match &mut self.episode {
+            None => return Err(EnvError::NeedsReset("has not started")),
+            Some(ep) if ep.info.end_reason.is_some() => return Err(EnvError::NeedsReset("has ended")),
+            Some(ep) => ep,
+        };
+        action::check(cfg.task, &action)?;
+        let ride = &mut ep.ride;
+        let old_gear = ride.gear();
+        let old_f = ride.force_fraction();
+        let new_gear = if cfg.task.controls_gear() {
+            ride.drivetrain().saturate_gear(old_gear as i64 + action.shift)
+        } else {
+            old_gear
+        };
+        if new_gear != old_gear {
+            ride.set_gear(new_gear)?;
+        }
+        let new_f = if cfg.task.controls_force() {
+            (old_f + action.force_change).clamp(0.0, 1.0)
+        } else {
+            let model = ride.model();
+            let ratio = ride.drivetrain().ratio(new_gear);
+            let v = ride.state().speed_mps;
+            let inputs = RiderInputs {
+                cadence_rpm: model.cadence_rpm(v, ratio),
+                cadence_rate_rpm_s: ride.state().cadence_rate_rpm_s(model, ratio),
+                force_fraction: old_f,
+                target_power_w: ep.scenario.target_power_w,
+                rider_weight_n: model.rider_weight_n,
+                crank_length_m: model.crank_length_m,
+                crank_rad_s: crank_rad_s(model, v, ratio),
+            };
+            ep.rider.force_fraction(&inputs)
+        };
+        ride.set_force_fraction(new_f)?;
+        ride.advance();
+
+        let steps = ep.info.steps + 1;
+        let d = ride.state().distance_m;
+        let v = ride.state().speed_mps;
+        let grade = ride.course().grade(d, ride.time_s());
+        let ep_cfg = &cfg.episode;
+        if v < ep_cfg.stall_speed_mps && grade > 0.0 {
+            ep.stall_steps += 1;
+        } else {
+            ep.stall_steps = 0;
+        }
+        let stalled = ep.stall_steps as f64 * cfg.sim.control_period_s > ep_cfg.stall_time_s;
+        let course_end = ep.scenario.course_length_m.is_some_and(|l| d >= l);
+        let end_reason = if course_end {
+            Some(EndReason::CourseEnd)
+        } else if stalled {
+            Some(EndReason::Stalled)
+        } else if ep_cfg.max_episode_steps.is_some_and(|m| steps >= m) {
+            Some(EndReason::TimeLimit)
+        } else {
+            None
+        };
+        let shifted = new_gear as i64 - old_gear as i64;
+        let df = new_f - old_f;
+        let mut info = read_info(ep, RewardTerms::default(), steps, shifted, df, end_reason);
+        info.reward = cfg.reward.terms(
+            cfg.reward.power_weight(cfg.task),
+            &RewardInput {
+                cadence_error_rpm: info.cadence_error_rpm,
+                shifted_gears: shifted,
+                force_change: df,
+                rider_power_w: info.rider_power_w,
+                target_power_w: ep.scenario.target_power_w,
+                stalled: end_reason == Some(EndReason::Stalled),
+            },
+        );
+        ep.info = info;
+        Ok(StepResult {
+            reward: info.reward.total,
+            terminated: end_reason.is_some_and(EndReason::is_terminal),
+            truncated: end_reason == Some(EndReason::TimeLimit),
+        })
+    }
+
+    /// Writes the current observation (module docs' table) into `out`, whose
+    /// length must be [`Env::observation_dim`]. Errors before the first reset.
+    #[inline]
+    pub fn write_observation(&self, out: &mut [f32]) -> Result<(), EnvError> {
+        let dim = self.observation_dim();
+        if out.len() != dim {
+            return Err(EnvError::BufferLength {
+                what: "observation",
+                expected: dim,
+                got: out.len(),
+            });
+        }
+        let ep = self
+            .episode
+            .as_ref()
+            .ok_or(EnvError::NeedsReset("has not started"))?;
+        let info = &ep.info;
+        let norm = self.config.normalize;
+        let gears = ep.ride.drivetrain().gear_count().max(1) as f32;
+        let values = [
+            info.cadence_rpm,
+            info.cadence_rate_rpm_s,
+            info.speed_mps,
+            info.grade,
+            ep.scenario.target_cadence_rpm,
+            info.gear as f64,
+            info.force_fraction,
+            ep.scenario.target_power_w,
+        ];
+        for (i, (o, x)) in out.iter_mut().zip(values).enumerate() {
+            let hi = if i == observation::GEAR {
+                gears
+            } else {
+                observation::BASE_HIGH[i]
+            };
+            *o = encode(x, observation::BASE_LOW[i], hi, norm);
+        }
+        let [lo, hi] = observation::GRADE_AHEAD_BOUNDS;
+        let course = ep.ride.course();
+        let t = ep.ride.time_s();
+        for (o, ahead) in out[observation::BASE_DIM..]
+            .iter_mut()
+            .zip(&self.config.lookahead_m)
+        {
+            *o = encode(course.grade(info.distance_m + ahead, t), lo, hi, norm);
+        }
+        Ok(())
+    }
+
+    /// The current observation as a new vector.
+    pub fn observation(&self) -> Result<Vec<f32>, EnvError> {
+        let mut out = vec![0.0; self.observation_dim()];
+        self.write_observation(&mut out)?;
+        Ok(out)
+    }
+
+    /// The info of the last step (or of the reset), if an episode exists.
+    pub fn info(&self) -> Option<&StepInfo> {
+        self.episode.as_ref().map(|e| &e.info)
+    }
+
+    /// The fixed values of the current episode.
+    pub fn scenario(&self) -> Option<&EpisodeScenario> {
+        self.episode.as_ref().map(|e| &e.scenario)
+    }
+
+    /// The current ride (model, course, state), e.g. for rendering.
+    pub fn ride(&self) -> Option<&Ride> {
+        self.episode.as_ref().map(|e| &e.ride)
+    }
+
+    /// Whether `step` needs a `reset` first (never reset, or the episode ended).
+    pub fn needs_reset(&self) -> bool {
+        self.episode.as_ref().is_none_or(|e| e.info.end_reason.is_some())
+    }
+
+    /// The whole env (configuration, stream, episode) as JSON, for pickling.
+    pub fn to_json(&self) -> Result<String, EnvError> {
+        serde_json::to_string(self).map_err(|e| EnvError::Parse {
+            what: "env state",
+            message: e.to_string(),
+        })
+    }
+
+    /// An env from [`Env::to_json`]'s output; continues bit-identically.
+    pub fn from_json(text: &str) -> Result<Self, EnvError> {
+        serde_json::from_str(text).map_err(|e| EnvError::Parse {
+            what: "env state",
+            message: e.to_string(),
+        })
+    }
+}
+
+/// The info of `ep`'s current state, with the given step bookkeeping.
+fn read_info(
+    ep: &Episode,
+    reward: RewardTerms,
+    steps: u64,
+    shifted_gears: i64,
+    force_change: f64,
+    end_reason: Option<EndReason>,
+) -> StepInfo {
+    let s = ep.ride.sample();
+    let model = ep.ride.model();
+    let ratio = ep.ride.drivetrain().ratio(s.gear);
+    let omega = crank_rad_s(model, s.speed_mps, ratio);
+    StepInfo {
+        reward,
+        cadence_rpm: s.cadence_rpm,
+        cadence_rate_rpm_s: s.cadence_rate_rpm_s,
+        cadence_error_rpm: ep.scenario.target_cadence_rpm - s.cadence_rpm,
+        speed_mps: s.speed_mps,
+        grade: s.grade,
+        rider_power_w: 0.5 * s.force_fraction * model.rider_weight_n * model.crank_length_m * omega,
+        wind_mps: s.wind_mps,
+        distance_m: s.distance_m,
+        time_s: s.t_s,
+        steps,
+        gear: s.gear,
+        shifted_gears,
+        force_fraction: s.force_fraction,
+        force_change,
+        end_reason,
+    }
+}
