@@ -616,12 +616,17 @@ fn target_power_rider_holds_the_target_power() {
         ..no_options()
     };
     e.reset(Some(2), &opts).unwrap();
-    for _ in 0..600 {
+    let mut mean = 0.0;
+    for k in 0..600 {
         e.step(&[2.0]).unwrap();
+        if k >= 500 {
+            mean += e.info().unwrap().rider_power_w / 100.0;
+        }
     }
     let i = *e.info().unwrap();
-    // Steady state: ½ f W L_c ω = 200 W, within the change over one step.
-    assert!((i.rider_power_w - 200.0).abs() < 1.0, "{}", i.rider_power_w);
+    // Steady state: ½ f W L_c ω = 200 W on average (ω ripples with the
+    // crank angle within a step).
+    assert!((mean - 200.0).abs() < 1.0, "{mean}");
     // 200 W on 3 % with a sports/racing/roadster bike: a few m/s.
     assert!((3.0..8.0).contains(&i.speed_mps), "{}", i.speed_mps);
     // Force cap at standstill.

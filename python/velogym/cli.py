@@ -74,6 +74,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from velogym import bench
+
+    if args.what == "fuzzy":
+        results = bench.bench_fuzzy(args.seconds)
+        bench.print_table("Thesis force controller, evaluations per second (speed-up vs scikit-fuzzy):",
+                          results, "scikit-fuzzy ControlSystemSimulation", "eval/s")  # fmt: skip
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="velogym", description=__doc__)
     parser.add_argument("--version", action="version", version=_core.__version__)
@@ -94,6 +104,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="the thesis's chapter 4: figures, metrics.json, report.md")
     rep.add_argument("--out", default="out/reproduce", help="folder (default out/reproduce)")
     rep.set_defaults(run=cmd_reproduce)
+
+    bench = sub.add_parser("bench", help="throughput benchmarks")
+    bench.add_argument("what", choices=["fuzzy"], help="what to measure")
+    bench.add_argument("--seconds", type=float, default=0.5, help="time per measurement")
+    bench.set_defaults(run=cmd_bench)
     return parser
 
 

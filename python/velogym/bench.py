@@ -1,0 +1,92 @@
+"""``velogym bench``: throughput figures, printed (never asserted in tests)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from velogym import fuzzy
+
+
+def _rate(fn: Callable[[], int], min_seconds: float) -> float:
+    """Items per second of ``fn`` (which returns how many it did), best of 3 runs."""
+    best = 0.0
+    for _ in range(3):
+        done, start = 0, time.perf_counter()
+        while (elapsed := time.perf_counter() - start) < min_seconds:
+            done += fn()
+        best = max(best, done / elapsed)
+    return best
+
+
+def _skfuzzy_force_controller():
+    """The thesis's force controller built with scikit-fuzzy's control API."""
+    import skfuzzy as fz
+    from skfuzzy import control as ctrl
+
+    err = ctrl.Antecedent(np.linspace(-150, 150, 301), "RPMerr")
+    rate = ctrl.Antecedent(np.linspace(-10, 10, 201), "RPMrate")
+    force = ctrl.Consequent(np.linspace(-1, 1, 101), "force")
+    err["veryFast"] = fz.trapmf(err.universe, [-150, -100, -10, -7.5])
+    err["fast"] = fz.trimf(err.universe, [-9, -5.5, -2])
+    err["good"] = fz.trimf(err.universe, [-3, 0, 3])
+    err["slow"] = fz.trimf(err.universe, [2, 5.5, 9])
+    err["verySlow"] = fz.trapmf(err.universe, [7.5, 10, 100, 150])
+    rate["neg"] = fz.trapmf(rate.universe, [-10, -9, -1, -0.02])
+    rate["pos"] = fz.trapmf(rate.universe, [0.02, 1, 9, 10])
+    for name, p in [("wayLess", [-0.9, -0.7, -0.5]), ("less", [-0.1, -0.05, -0.025]),
+                    ("none", [-0.05, 0, 0.05]), ("more", [0.025, 0.05, 0.1]),
+                    ("lotsMore", [0.5, 0.7, 0.9])]:  # fmt: skip
+        force[name] = fz.trimf(force.universe, p)
+    rules = [
+        ctrl.Rule(err["veryFast"], force["wayLess"]),
+        ctrl.Rule(err["fast"], force["less"]),
+        ctrl.Rule(err["good"], force["none"]),
+        ctrl.Rule(err["slow"], force["more"]),
+        ctrl.Rule(err["verySlow"], force["lotsMore"]),
+        ctrl.Rule(err["good"] & rate["pos"], force["less"]),
+        ctrl.Rule(err["good"] & rate["neg"], force["more"]),
+    ]
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+
+
+def bench_fuzzy(seconds: float = 0.5) -> dict[str, float]:
+    """Evaluations per second of the thesis's force controller."""
+    fis = fuzzy.thesis_force_controller()
+    rng = np.random.default_rng(0)
+    inputs = np.column_stack([rng.uniform(-20, 20, 4096), rng.uniform(-5, 5, 4096)])
+    rows = iter(np.tile(inputs, (1000, 1)))
+    results = {
+        "velogym single (Python call)": _rate(lambda: (fis.evaluate(next(rows)), 1)[1], seconds),
+        "velogym batch of 4096": _rate(lambda: (fis.evaluate_batch(inputs), 4096)[1], seconds),
+    }
+    try:
+        sim = _skfuzzy_force_controller()
+    except ImportError:
+        return results
+    x0 = inputs[0]
+    sim.input["RPMerr"], sim.input["RPMrate"] = x0[0], x0[1]
+    sim.compute()
+    gap = abs(sim.output["force"] - fis.evaluate(x0)[0][0])
+    if gap > 0.05:  # same system? (the defuzzifiers differ slightly, see the README)
+        raise RuntimeError(f"scikit-fuzzy's controller disagrees with velogym's by {gap}")
+    k = iter(range(10**9))
+
+    def skfuzzy_once() -> int:
+        x = inputs[next(k) % len(inputs)]
+        sim.input["RPMerr"], sim.input["RPMrate"] = x[0], x[1]
+        sim.compute()
+        return 1
+
+    results["scikit-fuzzy ControlSystemSimulation"] = _rate(skfuzzy_once, seconds)
+    return results
+
+
+def print_table(title: str, results: dict[str, float], baseline: str | None, unit: str) -> None:
+    print(title)
+    base = results.get(baseline) if baseline else None
+    for name, rate in results.items():
+        ratio = f"{rate / base:10.0f}x" if base else ""
+        print(f"  {name:<40} {rate:14,.0f} {unit}  {ratio}")
