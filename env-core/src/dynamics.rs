@@ -82,27 +82,6 @@ impl Model {
         }
     }
 
-    /// Time derivative of the state (eqs 2-9, 2-15, 2-20, 3-1).
-    #[inline]
-    fn derivative(&self, state: &State, inputs: &Inputs) -> State {
-        let v = state.speed_mps.max(0.0);
-        let f = self.forces(v, state.crank_angle_rad, inputs);
-        let net_n = f.propulsion_n - f.aero_n - f.slope_n - f.rolling_n;
-        let cadence = self.cadence_rpm(v, inputs.ratio);
-        State {
-            distance_m: v,
-            speed_mps: net_n / self.total_mass_kg,
-            crank_angle_rad: v * inputs.ratio / self.wheel_radius_m,
-            cadence_lag_rpm: (cadence - state.cadence_lag_rpm) / self.cadence_filter_tau_s,
-            work: Work {
-                propulsion_j: f.propulsion_n * v,
-                aero_j: f.aero_n * v,
-                slope_j: f.slope_n * v,
-                rolling_j: f.rolling_n * v,
-            },
-        }
-    }
-
     /// One classical Runge–Kutta step of `dt_s` from time `time_s`, with the
     /// controls and wind of `inputs` held and the grade taken from
     /// `grade_at(distance_m, time_s)` at each stage. The speed is clamped at
@@ -117,11 +96,8 @@ impl Model {
         grade_at: impl Fn(f64, f64) -> f64,
     ) -> State {
         let half = 0.5 * dt_s;
-        let stage = |s: &State, t: f64| {
-            let mut at = *inputs;
-            at.grade = grade_at(s.distance_m, t);
-            self.derivative(s, &at)
-        };
+        let mut rates = StageRates::new(self, inputs);
+        let mut stage = |s: &State, t: f64| rates.derivative(s, grade_at(s.distance_m, t));
         let k1 = stage(state, time_s);
         let k2 = stage(&state.add_scaled(&k1, half), time_s + half);
         let k3 = stage(&state.add_scaled(&k2, half), time_s + half);
@@ -133,6 +109,79 @@ impl Model {
         next.accumulate(&k4, dt_s / 6.0);
         next.speed_mps = next.speed_mps.max(0.0);
         next
+    }
+}
+
+/// The products of constants and held inputs that every RK4 stage of one
+/// physics step shares, so a stage costs one cosine and multiplications; the
+/// grade terms are recomputed only when the grade changes between stages.
+struct StageRates {
+    /// `½ η (L_c/R_w) G F_pedal`: propulsion is this times `1 + cos 2θ`, N.
+    half_propulsion_n: f64,
+    /// `G / R_w`: crank angular speed per unit speed, rad/m.
+    crank_rate_per_speed: f64,
+    /// `60 G / (2π R_w)`: cadence per unit speed, rpm·s/m.
+    cadence_per_speed: f64,
+    drag_factor: f64,
+    wind_mps: f64,
+    weight_n: f64,
+    rolling_coefficient: f64,
+    inv_mass: f64,
+    inv_tau: f64,
+    grade: f64,
+    slope_n: f64,
+    rolling_moving_n: f64,
+}
+
+impl StageRates {
+    fn new(model: &Model, inputs: &Inputs) -> Self {
+        let crank_rate_per_speed = inputs.ratio / model.wheel_radius_m;
+        let pedal_n = inputs.force_fraction * model.rider_weight_n;
+        StageRates {
+            half_propulsion_n: 0.5 * model.propulsion_gain * inputs.ratio * pedal_n,
+            crank_rate_per_speed,
+            cadence_per_speed: 60.0 / std::f64::consts::TAU * crank_rate_per_speed,
+            drag_factor: model.drag_factor_kg_per_m,
+            wind_mps: inputs.wind_mps,
+            weight_n: model.total_mass_kg * GRAVITY_MPS2,
+            rolling_coefficient: model.rolling_coefficient,
+            inv_mass: 1.0 / model.total_mass_kg,
+            inv_tau: 1.0 / model.cadence_filter_tau_s,
+            grade: f64::NAN,
+            slope_n: 0.0,
+            rolling_moving_n: 0.0,
+        }
+    }
+
+    /// Time derivative of the state (eqs 2-7..2-15, 2-20, 2-26, 3-1) at `grade`.
+    #[inline]
+    fn derivative(&mut self, state: &State, grade: f64) -> State {
+        // `grade != self.grade` is also true for the NaN of a fresh step.
+        if grade != self.grade {
+            // sin(atan g) and cos(atan g) without trigonometry.
+            let cos_angle = 1.0 / (1.0 + grade * grade).sqrt();
+            self.slope_n = self.weight_n * grade * cos_angle;
+            self.rolling_moving_n = self.rolling_coefficient * self.weight_n * cos_angle;
+            self.grade = grade;
+        }
+        let v = state.speed_mps.max(0.0);
+        let propulsion_n = self.half_propulsion_n * (1.0 + (2.0 * state.crank_angle_rad).cos());
+        let air_mps = v + self.wind_mps;
+        let aero_n = self.drag_factor * air_mps * air_mps.abs();
+        let rolling_n = if v > 0.0 { self.rolling_moving_n } else { 0.0 };
+        let net_n = propulsion_n - aero_n - self.slope_n - rolling_n;
+        State {
+            distance_m: v,
+            speed_mps: net_n * self.inv_mass,
+            crank_angle_rad: v * self.crank_rate_per_speed,
+            cadence_lag_rpm: (v * self.cadence_per_speed - state.cadence_lag_rpm) * self.inv_tau,
+            work: Work {
+                propulsion_j: propulsion_n * v,
+                aero_j: aero_n * v,
+                slope_j: self.slope_n * v,
+                rolling_j: rolling_n * v,
+            },
+        }
     }
 }
 

@@ -143,7 +143,7 @@ pub(crate) fn encode(x: f64, lo: f32, hi: f32, normalize: bool) -> f32 {
     let span = f64::from(hi) - f64::from(lo);
     if span > 0.0 {
         let n = 2.0 * ((f64::from(v) - f64::from(lo)) / span) - 1.0;
-        (n as f32).max(-1.0).min(1.0)
+        (n as f32).clamp(-1.0, 1.0)
     } else {
         0.0
     }
