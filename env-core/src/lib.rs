@@ -20,6 +20,7 @@
 //! - [`sim`]: the control-step simulation loop and its trace.
 //! - [`env`]: the RL environment (tasks, observations, actions, reward, episode end, random draws).
 //! - [`batch`]: many environments stepped in parallel (rayon), bit-identical to single ones.
+//! - [`policy`]: baseline policies from observations (fuzzy force, fuzzy shift, both, PID, constant).
 //! - [`scenario`]: TOML/JSON scenario files.
 
 pub mod batch;
@@ -31,6 +32,7 @@ pub mod drivetrain;
 pub mod dynamics;
 pub mod env;
 pub mod fuzzy;
+pub mod policy;
 pub mod power_curve;
 pub mod reproduce;
 pub mod rider;

@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod env;
 mod errors;
 mod fuzzy;
 mod simulate;
@@ -13,6 +14,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     simulate::register(m)?;
     fuzzy::register(m)?;
+    env::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

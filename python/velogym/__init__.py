@@ -2,16 +2,44 @@
 
 The model, the fuzzy controllers and the environment logic live in the
 compiled extension ``velogym._core``; this package adds the Python-facing
-API, the command line (``velogym``) and the plots.
+API, the Gymnasium environments, the command line (``velogym``) and the
+plots. Importing it registers ``velogym/Cadence-v0``, ``velogym/Shift-v0``
+and ``velogym/Ride-v0`` (single envs and native vector envs).
 """
 
-from velogym._core import PRESETS, TRACE_COLUMNS, ScenarioError, __version__
+import gymnasium
+
+from velogym._core import PRESETS, TRACE_COLUMNS, EnvError, ScenarioError, __version__
+from velogym.envs import CadenceEnv, RideEnv, ShiftEnv
 from velogym.simulation import power_curves, simulate
+from velogym.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, VectorEnv
+
+#: Control steps before truncation in the registered tasks (600 s at 0.1 s).
+MAX_EPISODE_STEPS = 6000
+
+for _name in ("Cadence", "Shift", "Ride"):
+    _id = f"velogym/{_name}-v0"
+    if _id not in gymnasium.registry:
+        gymnasium.register(
+            id=_id,
+            entry_point=f"velogym.envs:{_name}Env",
+            vector_entry_point=f"velogym.vector:{_name}VectorEnv",
+            max_episode_steps=MAX_EPISODE_STEPS,
+        )
 
 __all__ = [
+    "MAX_EPISODE_STEPS",
     "PRESETS",
     "TRACE_COLUMNS",
+    "CadenceEnv",
+    "CadenceVectorEnv",
+    "EnvError",
+    "RideEnv",
+    "RideVectorEnv",
     "ScenarioError",
+    "ShiftEnv",
+    "ShiftVectorEnv",
+    "VectorEnv",
     "__version__",
     "power_curves",
     "simulate",

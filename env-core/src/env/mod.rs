@@ -87,6 +87,7 @@
 pub mod action;
 pub mod config;
 mod error;
+mod render;
 pub mod observation;
 pub mod randomize;
 pub mod reward;

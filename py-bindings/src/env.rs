@@ -1,0 +1,393 @@
+//! `velogym._core.Env` and `velogym._core.Batch`: the core's environment and
+//! its parallel batch, with numpy in and out and the GIL released while
+//! stepping.
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+use velogym_core::batch::{AutoresetMode, Batch as CoreBatch};
+use velogym_core::env::{ActionComponent, Env as CoreEnv, EnvConfig, EnvError, ResetOptions, StepInfo};
+
+use crate::errors;
+
+fn env_error(e: EnvError) -> PyErr {
+    match e {
+        EnvError::NeedsReset(_) => errors::ResetNeeded::new_err(e.to_string()),
+        EnvError::InEnv { ref source, .. } if matches!(**source, EnvError::NeedsReset(_)) => {
+            errors::ResetNeeded::new_err(e.to_string())
+        }
+        _ => errors::EnvError::new_err(e.to_string()),
+    }
+}
+
+fn options(options_json: Option<&str>) -> PyResult<ResetOptions> {
+    ResetOptions::from_json(options_json.unwrap_or("")).map_err(env_error)
+}
+
+/// Float entries of the step info, by key (the same keys for one env and a batch).
+const FLOAT_INFO: [&str; 16] = [
+    "reward_cadence",
+    "reward_shift",
+    "reward_force",
+    "reward_power",
+    "reward_stall",
+    "cadence_rpm",
+    "cadence_rate_rpm_s",
+    "cadence_error_rpm",
+    "speed_mps",
+    "grade",
+    "rider_power_w",
+    "wind_mps",
+    "distance_m",
+    "time_s",
+    "force_fraction",
+    "force_change",
+];
+
+/// Integer entries of the step info, by key.
+const INT_INFO: [&str; 3] = ["steps", "gear", "shifted_gears"];
+
+fn float_info(i: &StepInfo) -> [f64; 16] {
+    let r = &i.reward;
+    [
+        r.cadence,
+        r.shift,
+        r.force,
+        r.power,
+        r.stall,
+        i.cadence_rpm,
+        i.cadence_rate_rpm_s,
+        i.cadence_error_rpm,
+        i.speed_mps,
+        i.grade,
+        i.rider_power_w,
+        i.wind_mps,
+        i.distance_m,
+        i.time_s,
+        i.force_fraction,
+        i.force_change,
+    ]
+}
+
+fn int_info(i: &StepInfo) -> [i64; 3] {
+    [i.steps as i64, i.gear as i64, i.shifted_gears]
+}
+
+fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in FLOAT_INFO.iter().zip(float_info(info)) {
+        d.set_item(k, v)?;
+    }
+    for (k, v) in INT_INFO.iter().zip(int_info(info)) {
+        d.set_item(k, v)?;
+    }
+    d.set_item("end_reason", info.end_reason.map(|r| r.name()))?;
+    Ok(d)
+}
+
+/// Gymnasium's vector info layout: each key an array over envs, with a
+/// boolean mask `_key` saying which envs have it.
+fn batch_info_dict<'py>(py: Python<'py>, infos: &[Option<&StepInfo>]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let mask: Array1<bool> = infos.iter().map(Option::is_some).collect();
+    let default = StepInfo::default();
+    let rows: Vec<&StepInfo> = infos.iter().map(|i| i.unwrap_or(&default)).collect();
+    // Each key gets its own mask array, as Gymnasium's `_add_info` builds them.
+    let mask_array = || mask.clone().into_pyarray(py);
+    for (j, k) in FLOAT_INFO.iter().enumerate() {
+        let col: Vec<f64> = rows.iter().map(|i| float_info(i)[j]).collect();
+        d.set_item(k, col.into_pyarray(py))?;
+        d.set_item(format!("_{k}"), mask_array())?;
+    }
+    for (j, k) in INT_INFO.iter().enumerate() {
+        let col: Vec<i64> = rows.iter().map(|i| int_info(i)[j]).collect();
+        d.set_item(k, col.into_pyarray(py))?;
+        d.set_item(format!("_{k}"), mask_array())?;
+    }
+    let reasons: Vec<Option<&str>> = rows.iter().map(|i| i.end_reason.map(|r| r.name())).collect();
+    let numpy = py.import("numpy")?;
+    let object_array = numpy.call_method1("array", (reasons, "object"))?;
+    d.set_item("end_reason", object_array)?;
+    d.set_item("_end_reason", mask_array())?;
+    Ok(d)
+}
+
+fn layout_tuple<'py>(
+    py: Python<'py>,
+    env: &CoreEnv,
+) -> (Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+    let layout = env.observation_layout();
+    let (low, high) = layout.space_bounds();
+    (layout.names, layout.units, low.into_pyarray(py), high.into_pyarray(py))
+}
+
+type Component = (String, String, f64, f64, u32);
+
+fn action_components(env: &CoreEnv) -> Vec<Component> {
+    env.action_layout()
+        .components
+        .iter()
+        .map(|c| match c {
+            ActionComponent::Continuous { name, low, high } => {
+                ("continuous".to_owned(), name.to_string(), *low, *high, 0)
+            }
+            ActionComponent::Discrete { name, n } => ("discrete".to_owned(), name.to_string(), 0.0, 0.0, *n),
+        })
+        .collect()
+}
+
+/// One environment (see `velogym_core::env` for observations, actions,
+/// rewards and episode ends).
+#[pyclass(module = "velogym._core")]
+pub struct Env {
+    inner: CoreEnv,
+}
+
+#[pymethods]
+impl Env {
+    /// An env from an EnvConfig as JSON text (partial; unknown keys are errors).
+    #[new]
+    fn new(config_json: &str) -> PyResult<Self> {
+        let inner = CoreEnv::from_config_json(config_json).map_err(env_error)?;
+        Ok(Env { inner })
+    }
+
+    /// The full EnvConfig as JSON text.
+    #[getter]
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(self.inner.config()).map_err(|e| errors::EnvError::new_err(e.to_string()))
+    }
+
+    /// (names, units, low, high) of the observation vector.
+    fn observation_layout<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        layout_tuple(py, &self.inner)
+    }
+
+    /// The action components: (kind, name, low, high, n) with kind
+    /// "continuous" (low, high) or "discrete" (n choices).
+    fn action_layout(&self) -> Vec<Component> {
+        action_components(&self.inner)
+    }
+
+    /// Starts an episode; `seed` reseeds the env's stream, `options_json`
+    /// fixes parts of the scenario. Returns (observation, info).
+    #[pyo3(signature = (seed=None, options_json=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        options_json: Option<&str>,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
+        let opts = options(options_json)?;
+        self.inner.reset(seed, &opts).map_err(env_error)?;
+        let obs = self.inner.observation().map_err(env_error)?;
+        let info = self.inner.info().copied().unwrap_or_default();
+        Ok((obs.into_pyarray(py), info_dict(py, &info)?))
+    }
+
+    /// One control step with a flat float64 action. Returns (observation,
+    /// reward, terminated, truncated, info).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
+        let result = self.inner.step(action.as_slice()?).map_err(env_error)?;
+        let obs = self.inner.observation().map_err(env_error)?;
+        let info = self.inner.info().copied().unwrap_or_default();
+        Ok((obs.into_pyarray(py), result.reward, result.terminated, result.truncated, info_dict(py, &info)?))
+    }
+
+    /// The fixed values of the current episode, as JSON text.
+    fn scenario_json(&self) -> PyResult<Option<String>> {
+        self.inner
+            .scenario()
+            .map(|s| serde_json::to_string(s).map_err(|e| errors::EnvError::new_err(e.to_string())))
+            .transpose()
+    }
+
+    /// `[distance, elevation]` rows of the road around the rider (for rendering).
+    fn road_around<'py>(
+        &self,
+        py: Python<'py>,
+        behind_m: f64,
+        ahead_m: f64,
+        points: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let road = self.inner.road_around(behind_m, ahead_m, points).map_err(env_error)?;
+        let n = road.len();
+        let flat: Vec<f64> = road.into_iter().flatten().collect();
+        let array = Array2::from_shape_vec((n, 2), flat).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    fn __getnewargs__(&self) -> PyResult<(String,)> {
+        Ok((self.config_json()?,))
+    }
+
+    fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let json = self.inner.to_json().map_err(env_error)?;
+        Ok(PyBytes::new(py, json.as_bytes()))
+    }
+
+    fn __setstate__(&mut self, state: &[u8]) -> PyResult<()> {
+        let text = std::str::from_utf8(state).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
+        self.inner = CoreEnv::from_json(text).map_err(env_error)?;
+        Ok(())
+    }
+}
+
+/// `num_envs` environments stepped in parallel in Rust.
+#[pyclass(module = "velogym._core")]
+pub struct Batch {
+    inner: CoreBatch,
+}
+
+#[pymethods]
+impl Batch {
+    /// A batch of `num_envs` envs of one EnvConfig (JSON text), on `threads`
+    /// threads (0 = one per CPU), autoreset "next_step" or "same_step".
+    #[new]
+    #[pyo3(signature = (config_json, num_envs, threads=0, autoreset="next_step"))]
+    fn new(config_json: &str, num_envs: usize, threads: usize, autoreset: &str) -> PyResult<Self> {
+        let mode = match autoreset {
+            "next_step" => AutoresetMode::NextStep,
+            "same_step" => AutoresetMode::SameStep,
+            other => {
+                return Err(errors::EnvError::new_err(format!(
+                    "autoreset = {other:?} is not one of 'next_step', 'same_step'"
+                )))
+            }
+        };
+        let config = EnvConfig::from_json(config_json).map_err(env_error)?;
+        let inner = CoreBatch::new(config, num_envs, threads, mode).map_err(env_error)?;
+        Ok(Batch { inner })
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.num_envs()
+    }
+
+    /// Threads of the batch's pool.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+
+    /// The full EnvConfig as JSON text.
+    #[getter]
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(self.inner.config()).map_err(|e| errors::EnvError::new_err(e.to_string()))
+    }
+
+    /// (names, units, low, high) of one env's observation vector.
+    fn observation_layout<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>)> {
+        let env = self.inner.env(0).ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
+        Ok(layout_tuple(py, env))
+    }
+
+    /// One env's action components (see `Env.action_layout`).
+    fn action_layout(&self) -> PyResult<Vec<Component>> {
+        let env = self.inner.env(0).ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
+        Ok(action_components(env))
+    }
+
+    /// Resets every env (env i seeded with seed + i); returns the (N, dim) observations.
+    #[pyo3(signature = (seed=None, options_json=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        options_json: Option<&str>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let opts = options(options_json)?;
+        let obs = PyArray2::<f32>::zeros(py, (self.inner.num_envs(), self.inner.observation_dim()), false);
+        {
+            let mut view = obs.readwrite();
+            let out = view.as_slice_mut()?;
+            let inner = &mut self.inner;
+            py.detach(|| {
+                inner.reset(seed, &opts)?;
+                inner.write_observations(out)
+            })
+            .map_err(env_error)?;
+        }
+        Ok(obs)
+    }
+
+    /// Steps every env with an (N, action_dim) float64 array; returns
+    /// (observations, rewards, terminated, truncated), written straight into
+    /// new numpy arrays with the GIL released.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        let n = self.inner.num_envs();
+        let actions = actions.as_array().as_standard_layout().into_owned();
+        let actions = actions.as_slice().unwrap_or(&[]);
+        let obs = PyArray2::<f32>::zeros(py, (n, self.inner.observation_dim()), false);
+        let rewards = PyArray1::<f64>::zeros(py, n, false);
+        let terminated = PyArray1::<bool>::zeros(py, n, false);
+        let truncated = PyArray1::<bool>::zeros(py, n, false);
+        {
+            let (mut o, mut r) = (obs.readwrite(), rewards.readwrite());
+            let (mut te, mut tr) = (terminated.readwrite(), truncated.readwrite());
+            let (o, r, te, tr) = (o.as_slice_mut()?, r.as_slice_mut()?, te.as_slice_mut()?, tr.as_slice_mut()?);
+            let inner = &mut self.inner;
+            py.detach(|| inner.step(actions, o, r, te, tr)).map_err(env_error)?;
+        }
+        Ok((obs, rewards, terminated, truncated))
+    }
+
+    /// The infos of the last step (Gymnasium's vector layout: arrays over
+    /// envs with `_key` masks).
+    fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let infos: Vec<Option<&StepInfo>> = (0..self.inner.num_envs()).map(|i| self.inner.info(i)).collect();
+        batch_info_dict(py, &infos)
+    }
+
+    /// Same-step autoreset: (mask, final observations (N, dim), final infos)
+    /// of the envs whose episode ended in the last step.
+    #[allow(clippy::type_complexity)]
+    fn finals<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyArray1<bool>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
+        let (n, dim) = (self.inner.num_envs(), self.inner.observation_dim());
+        let mask: Vec<bool> = (0..n).map(|i| self.inner.has_final(i)).collect();
+        let mut obs = vec![0.0f32; n * dim];
+        for (i, row) in obs.chunks_mut(dim).enumerate() {
+            if let Some(f) = self.inner.final_observation(i) {
+                row.copy_from_slice(f);
+            }
+        }
+        let infos: Vec<Option<&StepInfo>> = (0..n).map(|i| self.inner.final_info(i)).collect();
+        let obs = Array2::from_shape_vec((n, dim), obs).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
+        Ok((Array1::from(mask).into_pyarray(py), obs.into_pyarray(py), batch_info_dict(py, &infos)?))
+    }
+}
+
+/// Adds the classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Env>()?;
+    m.add_class::<Batch>()?;
+    Ok(())
+}

@@ -1,0 +1,344 @@
+"""Gymnasium environments over the thesis's bicycle model.
+
+The dynamics, rider model, reward, episode end and random draws all live in
+Rust (``velogym_core::env``); these classes build the spaces from the core's
+layouts and convert arrays. ``import velogym`` registers:
+
+| id | class | agent controls |
+| --- | --- | --- |
+| ``velogym/Cadence-v0`` | :class:`CadenceEnv` | pedal-force change, fixed gear |
+| ``velogym/Shift-v0`` | :class:`ShiftEnv` | shift; a rider model supplies the force |
+| ``velogym/Ride-v0`` | :class:`RideEnv` | both |
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+
+from velogym import _core
+
+RENDER_MODES = ["ansi", "rgb_array"]
+
+_COMMON_DOC = """
+    ## Observation space
+
+    ``Box(float32)``, the same layout for all three tasks, every value clipped
+    into its bounds (never NaN). With ``normalize=True`` each entry is mapped
+    affinely from its bounds to [-1, 1] and the Box is [-1, 1].
+
+    | index | name | unit | low | high |
+    | --- | --- | --- | --- | --- |
+    | 0 | cadence | rpm | 0 | 300 |
+    | 1 | cadence rate (filtered, thesis eq 3-1) | rpm/s | -300 | 300 |
+    | 2 | speed | m/s | 0 | 40 |
+    | 3 | grade at the rider | rise/run | -0.5 | 0.5 |
+    | 4 | target cadence | rpm | 0 | 200 |
+    | 5 | gear (1 = largest cog) | gear | 1 | 8 |
+    | 6 | force fraction (pedal force / rider weight) | 1 | 0 | 1 |
+    | 7 | target power | W | 0 | 2000 |
+    | 8+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 |
+
+    ## Rewards
+
+    The sum of these terms, each reported in ``info`` (``reward_cadence`` ...):
+
+    | term | formula | default |
+    | --- | --- | --- |
+    | cadence | -w_cadence * min(abs(target - cadence) / cadence_scale_rpm, cadence_clip) | 1, 20 rpm, 1 |
+    | shift | -w_shift * abs(gears actually shifted) | 0.1 |
+    | force | -w_force * abs(force change actually applied) | 0.2 |
+    | power | -w_power * min(abs(P_rider - P_target) / P_target, power_clip) | Ride 0.5, else 0 |
+    | stall | -stall_penalty when the episode ends by stalling | 100 |
+
+    ## Starting state
+
+    Each reset draws a random elevation profile (2-5 km of flats, climbs,
+    descents and rollers, abs(grade) <= 0.12), a wind (steady -4..4 m/s,
+    Ornstein-Uhlenbeck gusts with sigma 0-1.5 m/s, a drifting mean), a rider
+    of 55-100 kg, a target cadence of 70-110 rpm, a target power of 100-300 W,
+    a roadster, sports or racing bike, chainring 32 or 42, a start speed of
+    2-8 m/s, the gear nearest the target cadence and the force of a rider
+    holding the target power. ``reset(options=...)`` fixes any part:
+    ``course`` (a scenario-file course: constant, ramp, profile or gpx),
+    ``wind`` (a scenario-file wind), ``rider_mass_kg``,
+    ``target_cadence_rpm``, ``target_power_w``, ``preset``,
+    ``initial_speed_mps``, ``gear``, ``force_fraction``, ``front_teeth``.
+    Unknown keys raise ValueError. ``reset(seed=s)`` reseeds the env's Rust
+    stream from ``s``; ``reset()`` continues it.
+
+    ## Episode end
+
+    | reason (``info["end_reason"]``) | when | flag |
+    | --- | --- | --- |
+    | ``course_end`` | the rider reaches the end of the course | terminated |
+    | ``stalled`` | speed < 0.5 m/s on a climb for more than 5 s | terminated |
+    | ``time_limit`` | ``max_episode_steps`` control steps (registration: 6000 = 600 s) | truncated |
+
+    ## Arguments
+
+    | argument | default | meaning |
+    | --- | --- | --- |
+    | ``action_mode`` | ``"native"`` | ``"native"``, ``"box"`` or ``"multi_discrete"`` (SB3 needs box or multi_discrete for Ride) |
+    | ``normalize`` | False | observations in [-1, 1] |
+    | ``lookahead_m`` | () | distances ahead (m) at which the grade is observed |
+    | ``max_force_change`` | 1.0 | the force change of action 1 (thesis fuzzy output range) |
+    | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
+    | ``reward``, ``episode``, ``randomization``, ``rider_model``, ``drivetrain``, ``sim`` | core defaults | dicts overriding the core's config sections (see README) |
+    | ``max_episode_steps`` | None | truncation inside the core (``gym.make`` uses a TimeLimit wrapper instead) |
+    | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
+
+    Box actions outside their bounds are clipped; NaN or infinite actions, a
+    wrong shape and discrete values outside the space raise ValueError.
+"""
+
+
+def _space_from_layout(
+    components: Sequence[tuple[str, str, float, float, int]], action_mode: str
+) -> spaces.Space:
+    """Gymnasium action space of the core's action components."""
+    kinds = {c[0] for c in components}
+    if kinds == {"continuous"}:
+        low = np.array([c[2] for c in components], dtype=np.float32)
+        high = np.array([c[3] for c in components], dtype=np.float32)
+        return spaces.Box(low, high, dtype=np.float32)
+    if action_mode == "multi_discrete":
+        return spaces.MultiDiscrete([c[4] for c in components])
+    if kinds == {"discrete"} and len(components) == 1:
+        return spaces.Discrete(components[0][4])
+    return spaces.Dict(
+        {
+            c[1]: spaces.Box(np.float32(c[2]), np.float32(c[3]), shape=(1,), dtype=np.float32)
+            if c[0] == "continuous"
+            else spaces.Discrete(c[4])
+            for c in components
+        }
+    )
+
+
+def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -> np.ndarray:
+    """The flat float64 action(s) the core reads, with shape checks.
+
+    ``batch`` is the number of envs for batched actions (None for one env).
+    """
+    lead = () if batch is None else (batch,)
+    if isinstance(space, spaces.Dict):
+        if not isinstance(action, Mapping) or set(action) != set(space.spaces):
+            raise ValueError(f"action must be a dict with keys {sorted(space.spaces)}, got {action!r}")
+        parts = []
+        for key, sub in space.spaces.items():
+            width = int(np.prod(sub.shape)) if sub.shape else 1
+            parts.append(_as_array(action[key], lead + ((width,) if sub.shape else ()), key)
+                         .reshape(lead + (width,)))  # fmt: skip
+        return np.concatenate(parts, axis=-1)
+    shape = lead + (space.shape if space.shape else ())
+    flat = _as_array(action, shape, "action")
+    return flat.reshape(lead + (-1,)) if lead else flat.reshape(-1)
+
+
+def _as_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``value`` as a float64 array of exactly ``shape`` (a single number may
+    stand for a one-element shape)."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be numeric, got {value!r}") from err
+    if array.shape != shape:
+        if array.size != 1 or math.prod(shape) != 1:
+            raise ValueError(f"{name} must have shape {shape}, got shape {array.shape}")
+        array = array.reshape(shape)
+    return np.ascontiguousarray(array)
+
+
+def build_config(task: str, **kwargs: Any) -> str:
+    """EnvConfig JSON for the core from constructor arguments (None = core default)."""
+    config: dict[str, Any] = {"task": task}
+    for key, value in kwargs.items():
+        if value is None:
+            continue
+        if key == "lookahead_m":
+            value = [float(v) for v in value]
+        if key == "max_episode_steps":
+            config.setdefault("episode", {})["max_episode_steps"] = int(value)
+            continue
+        if key == "episode":
+            value = {**value, **config.get("episode", {})}
+        config[key] = value
+    if "max_episode_steps" not in config.get("episode", {}):
+        config.setdefault("episode", {})["max_episode_steps"] = None
+    return json.dumps(config)
+
+
+class VelogymEnv(gym.Env):
+    """Base class of the three tasks; see :class:`RideEnv` for the full docs."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10}
+    task: ClassVar[str] = "ride"
+
+    def __init__(
+        self,
+        *,
+        action_mode: str = "native",
+        normalize: bool = False,
+        lookahead_m: Sequence[float] = (),
+        max_force_change: float | None = None,
+        force_levels: int | None = None,
+        reward: Mapping[str, Any] | None = None,
+        episode: Mapping[str, Any] | None = None,
+        randomization: Mapping[str, Any] | None = None,
+        rider_model: Mapping[str, Any] | None = None,
+        drivetrain: Mapping[str, Any] | None = None,
+        sim: Mapping[str, Any] | None = None,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode = {render_mode!r} is not one of {RENDER_MODES} or None")
+        self.render_mode = render_mode
+        config = build_config(
+            self.task, action_mode=action_mode, normalize=normalize, lookahead_m=lookahead_m,
+            max_force_change=max_force_change, force_levels=force_levels, reward=reward,
+            episode=episode, randomization=randomization, rider_model=rider_model,
+            drivetrain=drivetrain, sim=sim, max_episode_steps=max_episode_steps,
+        )  # fmt: skip
+        self._core = _core.Env(config)
+        names, units, low, high = self._core.observation_layout()
+        self.observation_names, self.observation_units = list(names), list(units)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = _space_from_layout(self._core.action_layout(), action_mode)
+        self._last_obs: np.ndarray | None = None
+        self._last_info: dict[str, Any] = {}
+        self._stream_started = False
+        self._renderer = None
+
+    @property
+    def config_json(self) -> str:
+        """The full core EnvConfig (JSON) this env was built from."""
+        return self._core.config_json
+
+    def scenario(self) -> dict[str, Any] | None:
+        """The fixed values of the current episode (course seed, wind, rider...)."""
+        text = self._core.scenario_json()
+        return None if text is None else json.loads(text)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None and not 0 <= int(seed) < 2**64:
+            raise ValueError(f"seed = {seed} is outside the allowed range [0, 2**64)")
+        super().reset(seed=seed)
+        if seed is None and not self._stream_started:
+            # Never seeded: start the Rust stream from Gymnasium's entropy-seeded generator.
+            seed = int(self.np_random.integers(0, 2**63))
+        self._stream_started = True
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options must be a dict, got {type(options).__name__}")
+        options_json = None if not options else json.dumps(options)
+        obs, info = self._core.reset(None if seed is None else int(seed), options_json)
+        self._last_obs, self._last_info = obs, info
+        return obs, info
+
+    def step(self, action):
+        flat = flatten_action(self.action_space, action)
+        try:
+            obs, reward, terminated, truncated, info = self._core.step(flat)
+        except _core.ResetNeeded as err:
+            raise ResetNeeded(str(err)) from err
+        self._last_obs, self._last_info = obs, info
+        return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode (choose 'ansi' or 'rgb_array')")
+            return None
+        if self._last_obs is None:
+            raise ResetNeeded("call reset() before render()")
+        if self.render_mode == "ansi":
+            return status_line(self._last_info, self.scenario() or {})
+        from velogym.render import SideView
+
+        if self._renderer is None:
+            self._renderer = SideView()
+        return self._renderer.draw(self._core, self._last_info)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def status_line(info: Mapping[str, Any], scenario: Mapping[str, Any]) -> str:
+    """One text line: time, distance, speed, cadence against its target, gear,
+    force, grade, and power against its target."""
+    return (
+        f"t={info['time_s']:7.1f}s d={info['distance_m']:8.1f}m v={info['speed_mps']:5.2f}m/s "
+        f"cadence={info['cadence_rpm']:6.1f}/{scenario.get('target_cadence_rpm', 0.0):5.1f}rpm "
+        f"gear={info['gear']} force={info['force_fraction']:.2f} grade={100 * info['grade']:+5.1f}% "
+        f"power={info['rider_power_w']:6.1f}/{scenario.get('target_power_w', 0.0):5.1f}W"
+        + (f" [{info['end_reason']}]" if info.get("end_reason") else "")
+    )
+
+
+class CadenceEnv(VelogymEnv):
+    """Hold a target cadence with the pedal force in a fixed gear (thesis 3.2).
+
+    ## Action space
+
+    | mode | space | meaning |
+    | --- | --- | --- |
+    | native, box | ``Box(-1, 1, (1,))`` | force-fraction change x ``max_force_change``, added and saturated to [0, 1] |
+    | multi_discrete | ``MultiDiscrete([21])`` | level k: change ``linspace(-max, max, 21)[k]`` |
+    """
+
+    __doc__ = (__doc__ or "") + _COMMON_DOC
+    task = "cadence"
+
+
+class ShiftEnv(VelogymEnv):
+    """Hold a target cadence by shifting while a rider model pedals (thesis 3.3).
+
+    The rider model (``rider_model``) is by default a rider holding the
+    target power with a force cap (``{"kind": "target_power",
+    "max_force_fraction": 1.0}``); ``{"kind": "fuzzy_force"}`` uses the
+    thesis's fuzzy force controller instead.
+
+    ## Action space
+
+    | mode | space | meaning |
+    | --- | --- | --- |
+    | native | ``Discrete(5)`` | shift index - 2 gears (-2..+2), saturated to 1..8 |
+    | multi_discrete | ``MultiDiscrete([5])`` | the same |
+    | box | ``Box(-1, 1, (1,))`` | shift round(2 a) gears |
+    """
+
+    __doc__ = (__doc__ or "") + _COMMON_DOC
+    task = "shift"
+
+
+class RideEnv(VelogymEnv):
+    """Pedal and shift together to hold a target cadence at a target power (thesis 5.3).
+
+    ## Action space
+
+    | mode | space | meaning |
+    | --- | --- | --- |
+    | native | ``Dict(force_change=Box(-1, 1, (1,)), shift=Discrete(5))`` | force change, shift index - 2 |
+    | box | ``Box(-1, 1, (2,))`` | force change, shift round(2 a) |
+    | multi_discrete | ``MultiDiscrete([21, 5])`` | force level, shift index |
+
+    Stable-Baselines3 takes neither Dict nor Tuple actions: use
+    ``action_mode="box"`` or ``"multi_discrete"`` with it.
+    """
+
+    __doc__ = (__doc__ or "") + _COMMON_DOC
+    task = "ride"

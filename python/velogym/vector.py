@@ -1,0 +1,135 @@
+"""The native batched vector env: N rides stepped in Rust with rayon.
+
+``gymnasium.make_vec("velogym/Ride-v0", num_envs=4096)`` builds one (each
+task registers its class as the ``vector_entry_point``). Sub-env ``i`` is
+seeded with ``seed + i`` and is bit-identical to a single env with that seed
+given the same actions, for any thread count.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.error import ResetNeeded
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from velogym import _core
+from velogym.envs import _space_from_layout, build_config, flatten_action
+
+_MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
+
+
+class VectorEnv(gym.vector.VectorEnv):
+    """N velogym rides of one task stepped in parallel in Rust.
+
+    Spaces are the single env's, batched (``single_observation_space``,
+    ``single_action_space``). Arguments are those of the single envs
+    (see :class:`velogym.envs.RideEnv`) plus:
+
+    | argument | default | meaning |
+    | --- | --- | --- |
+    | ``num_envs`` | 1 | number of rides |
+    | ``threads`` | 0 | rayon threads (0 = one per CPU); results do not depend on it |
+    | ``autoreset_mode`` | ``NEXT_STEP`` | or ``SAME_STEP`` (final obs/info in ``info["final_obs"]``, ``info["final_info"]``) |
+    | ``max_episode_steps`` | None | truncation (``make_vec`` passes the registration's 6000) |
+
+    Observations are written by Rust straight into the numpy arrays
+    returned, with the GIL released.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    task: ClassVar[str] = "ride"
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        threads: int = 0,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ):
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in _MODES:
+            raise ValueError(f"autoreset_mode = {mode} is not one of {sorted(m.value for m in _MODES)}")
+        if render_mode is not None:
+            raise ValueError("the native vector env does not render; use a single env")
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self.autoreset_mode = mode
+        config = build_config(self.task, max_episode_steps=max_episode_steps, **kwargs)
+        self._batch = _core.Batch(config, int(num_envs), int(threads), _MODES[mode])
+        self.num_envs = self._batch.num_envs
+        names, _, low, high = self._batch.observation_layout()
+        self.observation_names = list(names)
+        self.single_observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        action_mode = json.loads(self._batch.config_json)["action_mode"]
+        self.single_action_space = _space_from_layout(self._batch.action_layout(), action_mode)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._started = False
+
+    @property
+    def config_json(self) -> str:
+        """The full core EnvConfig (JSON) of every sub-env."""
+        return self._batch.config_json
+
+    @property
+    def threads(self) -> int:
+        """Threads of the Rust pool."""
+        return self._batch.threads
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None):
+        if isinstance(seed, Sequence):
+            seeds = [int(s) for s in seed]
+            if len(seeds) != self.num_envs or any(b - a != 1 for a, b in zip(seeds, seeds[1:])):
+                raise ValueError("seed must be an int (sub-env i gets seed + i) or [s, s+1, ..., s+N-1]")
+            seed = seeds[0]
+        super().reset(seed=seed)
+        if seed is None and not self._started:
+            seed = int(self.np_random.integers(0, 2**63))
+        self._started = True
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options must be a dict, got {type(options).__name__}")
+        obs = self._batch.reset(None if seed is None else int(seed), json.dumps(options) if options else None)
+        return obs, self._batch.infos()
+
+    def step(self, actions):
+        flat = flatten_action(self.single_action_space, actions, batch=self.num_envs)
+        try:
+            obs, rewards, terminated, truncated = self._batch.step(flat)
+        except _core.ResetNeeded as err:
+            raise ResetNeeded(str(err)) from err
+        infos = self._batch.infos()
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            mask, final_obs, final_info = self._batch.finals()
+            if mask.any():
+                objects = np.full(self.num_envs, None, dtype=object)
+                for i in np.flatnonzero(mask):
+                    objects[i] = final_obs[i]
+                infos["final_obs"], infos["_final_obs"] = objects, mask
+                infos["final_info"], infos["_final_info"] = final_info, mask.copy()
+        return obs, rewards, terminated, truncated, infos
+
+
+class CadenceVectorEnv(VectorEnv):
+    """Native batch of ``velogym/Cadence-v0``."""
+
+    task = "cadence"
+
+
+class ShiftVectorEnv(VectorEnv):
+    """Native batch of ``velogym/Shift-v0``."""
+
+    task = "shift"
+
+
+class RideVectorEnv(VectorEnv):
+    """Native batch of ``velogym/Ride-v0``."""
+
+    task = "ride"

@@ -1,0 +1,245 @@
+"""The Gymnasium environments: checkers, spaces, determinism, pickling, bad input."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+
+import velogym
+
+TASKS = ["velogym/Cadence-v0", "velogym/Shift-v0", "velogym/Ride-v0"]
+MODES = ["native", "box", "multi_discrete"]
+HILLS = {"kind": "profile", "points": [[0, 0], [300, 10], [600, 0], [900, 25], [1200, 0]]}
+
+
+@pytest.mark.parametrize("env_id", TASKS)
+@pytest.mark.parametrize("mode", MODES)
+def test_gymnasium_check_env_passes_without_warnings(env_id, mode):
+    # pytest turns every warning into an error (pyproject.toml), so this
+    # also asserts check_env warns about nothing.
+    env = gym.make(env_id, action_mode=mode, render_mode="rgb_array")
+    check_env(env.unwrapped)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", TASKS)
+def test_stable_baselines3_check_env(env_id):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    for mode in ["box", "multi_discrete"] + (["native"] if "Ride" not in env_id else []):
+        sb3_checker.check_env(gym.make(env_id, action_mode=mode).unwrapped, warn=True)
+
+
+def test_spaces_follow_the_documented_layout():
+    env = gym.make("velogym/Ride-v0", lookahead_m=[50, 100])
+    assert env.observation_space.shape == (10,)
+    assert env.unwrapped.observation_names[:8] == [
+        "cadence_rpm", "cadence_rate_rpm_s", "speed_mps", "grade",
+        "target_cadence_rpm", "gear", "force_fraction", "target_power_w",
+    ]  # fmt: skip
+    assert isinstance(env.action_space, gym.spaces.Dict)
+    assert gym.make("velogym/Shift-v0").action_space == gym.spaces.Discrete(5)
+    assert gym.make("velogym/Ride-v0", action_mode="multi_discrete").action_space == \
+        gym.spaces.MultiDiscrete([21, 5])  # fmt: skip
+    normalized = gym.make("velogym/Cadence-v0", normalize=True)
+    assert (normalized.observation_space.low == -1).all()
+    obs, _ = normalized.reset(seed=0)
+    assert (np.abs(obs) <= 1).all()
+
+
+def rollout(env, seed, steps, action_seed=0, options=None):
+    env.action_space.seed(action_seed)
+    obs, _ = env.reset(seed=seed, options=options)
+    out = [obs]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+        out.append(np.append(obs, reward))
+        if terminated or truncated:
+            break
+    return out
+
+
+@pytest.mark.parametrize("env_id", TASKS)
+def test_same_seed_same_ride_bit_for_bit(env_id):
+    a = rollout(gym.make(env_id), seed=5, steps=300)
+    b = rollout(gym.make(env_id), seed=5, steps=300)
+    c = rollout(gym.make(env_id), seed=6, steps=300)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b)) and len(a) == len(b)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_reset_options_fix_the_scenario():
+    env = gym.make("velogym/Ride-v0")
+    options = {"course": HILLS, "wind": {"mean_mps": 3.0}, "rider_mass_kg": 70.0,
+               "target_cadence_rpm": 90.0, "initial_speed_mps": 5.0, "preset": "racing",
+               "target_power_w": 200.0, "front_teeth": 42}  # fmt: skip
+    a, _ = env.reset(seed=1, options=options)
+    b, _ = env.reset(seed=2, options=options)
+    np.testing.assert_array_equal(a, b)
+    scenario = env.unwrapped.scenario()
+    assert scenario["rider_mass_kg"] == 70.0 and scenario["course_length_m"] == 1200.0
+    with pytest.raises(ValueError, match="colour"):
+        env.reset(options={"colour": "red"})
+    with pytest.raises(ValueError, match="rider_mass_kg"):
+        env.reset(options={"rider_mass_kg": -3})
+
+
+def test_episode_ends_at_the_course_end_and_by_stalling():
+    env = gym.make("velogym/Cadence-v0")
+    env.reset(seed=0, options={"course": {"kind": "profile", "points": [[0, 0], [60, 0]]},
+                               "initial_speed_mps": 8.0})  # fmt: skip
+    for _ in range(200):
+        *_, terminated, truncated, info = env.step(np.array([0.0], np.float32))
+        if terminated:
+            break
+    assert terminated and info["end_reason"] == "course_end"
+    env.reset(seed=0, options={"course": {"kind": "constant", "grade": 0.2},
+                               "initial_speed_mps": 1.0, "force_fraction": 0.0})  # fmt: skip
+    for _ in range(200):
+        *_, terminated, truncated, info = env.step(np.array([-1.0], np.float32))
+        if terminated:
+            break
+    assert terminated and info["end_reason"] == "stalled" and info["reward_stall"] < 0
+
+
+def test_time_limit_truncates_via_the_registration():
+    env = gym.make("velogym/Ride-v0", max_episode_steps=5)
+    env.reset(seed=0, options={"course": {"kind": "constant", "grade": 0.0}})
+    for _ in range(5):
+        *_, terminated, truncated, _ = env.step(env.action_space.sample())
+    assert truncated and not terminated
+
+
+def test_bad_actions_raise_value_error():
+    ride = gym.make("velogym/Ride-v0", action_mode="box").unwrapped
+    with pytest.raises(ResetNeeded):
+        ride.step(np.zeros(2))
+    ride.reset(seed=0)
+    for bad in [np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.zeros(3), "fast", [[0.0, 0.0]]]:
+        with pytest.raises(ValueError):
+            ride.step(bad)
+    shift = gym.make("velogym/Shift-v0").unwrapped
+    shift.reset(seed=0)
+    for bad in [7, -1, 2.5]:
+        with pytest.raises(ValueError):
+            shift.step(bad)
+    native = gym.make("velogym/Ride-v0").unwrapped
+    native.reset(seed=0)
+    with pytest.raises(ValueError, match="keys"):
+        native.step({"force": [0.0]})
+    with pytest.raises(ValueError):
+        native.reset(seed=-1)
+
+
+def test_box_actions_are_clipped():
+    a = gym.make("velogym/Cadence-v0").unwrapped
+    b = gym.make("velogym/Cadence-v0").unwrapped
+    a.reset(seed=3)
+    b.reset(seed=3)
+    np.testing.assert_array_equal(a.step(np.array([5.0]))[0], b.step(np.array([1.0]))[0])
+
+
+def test_pickle_mid_episode_continues_bit_identically():
+    env = gym.make("velogym/Ride-v0", action_mode="box").unwrapped
+    env.reset(seed=11)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        env.step(rng.uniform(-1, 1, 2))
+    clone = pickle.loads(pickle.dumps(env))
+    actions = rng.uniform(-1, 1, (100, 2))
+    for a in actions:
+        x, y = env.step(a), clone.step(a)
+        np.testing.assert_array_equal(x[0], y[0])
+        assert x[1:4] == y[1:4]
+
+
+def test_render_modes():
+    env = gym.make("velogym/Ride-v0", render_mode="ansi")
+    env.reset(seed=0)
+    line = env.render()
+    assert "cadence=" in line and "gear=" in line
+    env = gym.make("velogym/Ride-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.shape == (320, 480, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    with pytest.raises(ValueError):
+        velogym.RideEnv(render_mode="human")
+
+
+# --- the native vector env ---------------------------------------------------------
+
+
+def singles_like_vector(env_id, n, seed, actions, autoreset, max_steps):
+    """N single envs (seeds seed + i) autoreset by hand as the vector env does."""
+    cls = gym.spec(env_id).entry_point.split(":")[1]
+    # Truncation by the core at the same step as the vector env's.
+    envs = [getattr(velogym, cls)(action_mode="box", max_episode_steps=max_steps) for _ in range(n)]
+    obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)])
+    out = [obs]
+    ended = [False] * n
+    for a in actions:
+        rows, rewards, finals = [], [], {}
+        for i, e in enumerate(envs):
+            if autoreset == AutoresetMode.NEXT_STEP and ended[i]:
+                o, _ = e.reset()
+                r, ended[i] = 0.0, False
+            else:
+                o, r, te, tr, _ = e.step(a[i])
+                ended[i] = te or tr
+                if ended[i] and autoreset == AutoresetMode.SAME_STEP:
+                    finals[i] = o
+                    o, _ = e.reset()
+                    ended[i] = False
+            rows.append(o)
+            rewards.append(r)
+        out.append((np.stack(rows), np.array(rewards), finals))
+    return out
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("autoreset", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_vector_env_matches_single_envs_bit_for_bit(threads, autoreset):
+    n, seed, max_steps = 6, 100, 25
+    vec = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode="box", threads=threads,
+                       autoreset_mode=autoreset, max_episode_steps=max_steps)  # fmt: skip
+    assert vec.metadata["autoreset_mode"] == autoreset
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (80, n, 2)).astype(np.float32)
+    expected = singles_like_vector("velogym/Ride-v0", n, seed, actions, autoreset, max_steps)
+    obs, _ = vec.reset(seed=seed)
+    np.testing.assert_array_equal(obs, expected[0])
+    saw_final = False
+    for a, (rows, rewards, finals) in zip(actions, expected[1:]):
+        obs, reward, terminated, truncated, info = vec.step(a)
+        np.testing.assert_array_equal(obs, rows)
+        np.testing.assert_array_equal(reward, rewards)
+        if autoreset == AutoresetMode.SAME_STEP and finals:
+            saw_final = True
+            for i, final in finals.items():
+                assert info["_final_obs"][i]
+                np.testing.assert_array_equal(info["final_obs"][i], final)
+    assert saw_final or autoreset == AutoresetMode.NEXT_STEP
+
+
+def test_make_vec_uses_the_native_batch_at_scale():
+    vec = gym.make_vec("velogym/Cadence-v0", num_envs=4096)
+    assert isinstance(vec.unwrapped, velogym.VectorEnv)
+    obs, info = vec.reset(seed=0)
+    assert obs.shape == (4096, 8) and obs.dtype == np.float32
+    obs, reward, terminated, truncated, info = vec.step(vec.action_space.sample())
+    assert np.isfinite(obs).all() and np.isfinite(reward).all()
+    assert vec.observation_space.contains(obs)
+    assert info["cadence_rpm"].shape == (4096,) and info["_cadence_rpm"].all()
+
+
+def test_vector_env_rejects_bad_actions():
+    vec = gym.make_vec("velogym/Shift-v0", num_envs=3)
+    vec.reset(seed=0)
+    with pytest.raises(ValueError):
+        vec.step(np.array([0, 9, 1]))
+    with pytest.raises(ValueError):
+        vec.step(np.zeros(4))
