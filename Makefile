@@ -20,8 +20,8 @@ $(VENV)/.created:
 	touch $@
 
 .PHONY: develop
-develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test extras
-	$(VENV)/bin/maturin develop --quiet --release --extras test
+develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test and sb3 extras
+	$(VENV)/bin/maturin develop --quiet --release --extras test,sb3
 
 .PHONY: demo
 demo: develop ## The main job on built-in defaults: thesis reproduction, example ride, power curves

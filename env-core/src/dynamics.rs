@@ -85,7 +85,9 @@ impl Model {
     /// One classical Runge–Kutta step of `dt_s` from time `time_s`, with the
     /// controls and wind of `inputs` held and the grade taken from
     /// `grade_at(distance_m, time_s)` at each stage. The speed is clamped at
-    /// zero after the step (the bicycle does not roll backwards).
+    /// zero after the step (the bicycle does not roll backwards), and a
+    /// cadence-filter state below [`FLUSH_BELOW`] in magnitude is set to
+    /// exactly 0 (see there).
     #[inline]
     pub fn rk4_step(
         &self,
@@ -95,27 +97,85 @@ impl Model {
         dt_s: f64,
         grade_at: impl Fn(f64, f64) -> f64,
     ) -> State {
-        let half = 0.5 * dt_s;
-        let mut rates = StageRates::new(self, inputs);
-        let mut stage = |s: &State, t: f64| rates.derivative(s, grade_at(s.distance_m, t));
-        let k1 = stage(state, time_s);
-        let k2 = stage(&state.add_scaled(&k1, half), time_s + half);
-        let k3 = stage(&state.add_scaled(&k2, half), time_s + half);
-        let k4 = stage(&state.add_scaled(&k3, dt_s), time_s + dt_s);
-        let mut next = *state;
-        next.accumulate(&k1, dt_s / 6.0);
-        next.accumulate(&k2, dt_s / 3.0);
-        next.accumulate(&k3, dt_s / 3.0);
-        next.accumulate(&k4, dt_s / 6.0);
+        let mut rates = [StageRates::new(self, inputs)];
+        let mut states = [*state];
+        rk4_lanes(&mut rates, &mut states, &[time_s], &[dt_s], |_, d, t| grade_at(d, t));
+        states[0]
+    }
+}
+
+/// Magnitude below which the cadence-filter state is flushed to exactly 0
+/// after each RK4 step, rpm.
+///
+/// At rest the cadence is 0 and the filter state `cadence_lag_rpm` decays
+/// geometrically toward 0 (by `e^{-dt/τ}` per step); after about 700 s it
+/// becomes subnormal, and every floating-point operation on a subnormal costs
+/// a microcode assist (~100 cycles), which made a stopped ride several times
+/// slower to simulate than a moving one. 1e-200 rpm is zero for any purpose
+/// and still 10^108 above the subnormal range, so no operation of a step ever
+/// meets a subnormal. It is the only exponentially decaying state of a ride:
+/// the speed is clamped at 0 (it reaches 0 in finite time under rolling
+/// resistance), and the wind's OU processes are driven by noise.
+pub const FLUSH_BELOW: f64 = 1e-200;
+
+/// One RK4 step of each of `K` independent lanes (rides), advanced stage by
+/// stage in lockstep: stage 1 of every lane, then stage 2 of every lane, and
+/// so on. Each lane's arithmetic is exactly that of a lone step (lanes never
+/// mix), so the results are bit-identical for any `K`; interleaving only lets
+/// the CPU overlap the lanes' dependency chains (a lone step waits on its own
+/// cosines). `grade_at(lane, distance_m, time_s)` gives each lane's grade.
+/// The rates' wind must be set for this step; their grade cache is kept.
+#[inline(always)]
+pub(crate) fn rk4_lanes<const K: usize>(
+    rates: &mut [StageRates; K],
+    states: &mut [State; K],
+    times: &[f64; K],
+    dts: &[f64; K],
+    mut grade_at: impl FnMut(usize, f64, f64) -> f64,
+) {
+    let mut k1 = [State::default(); K];
+    for (l, (k, (r, s))) in k1.iter_mut().zip(rates.iter_mut().zip(states.iter())).enumerate() {
+        *k = r.derivative(s, grade_at(l, s.distance_m, times[l]));
+    }
+    let mut k2 = [State::default(); K];
+    for l in 0..K {
+        let half = 0.5 * dts[l];
+        let s = states[l].add_scaled(&k1[l], half);
+        k2[l] = rates[l].derivative(&s, grade_at(l, s.distance_m, times[l] + half));
+    }
+    let mut k3 = [State::default(); K];
+    for l in 0..K {
+        let half = 0.5 * dts[l];
+        let s = states[l].add_scaled(&k2[l], half);
+        k3[l] = rates[l].derivative(&s, grade_at(l, s.distance_m, times[l] + half));
+    }
+    let mut k4 = [State::default(); K];
+    for l in 0..K {
+        let s = states[l].add_scaled(&k3[l], dts[l]);
+        k4[l] = rates[l].derivative(&s, grade_at(l, s.distance_m, times[l] + dts[l]));
+    }
+    for l in 0..K {
+        let dt_s = dts[l];
+        let next = &mut states[l];
+        next.accumulate(&k1[l], dt_s / 6.0);
+        next.accumulate(&k2[l], dt_s / 3.0);
+        next.accumulate(&k3[l], dt_s / 3.0);
+        next.accumulate(&k4[l], dt_s / 6.0);
         next.speed_mps = next.speed_mps.max(0.0);
-        next
+        // See FLUSH_BELOW: keeps a ride at rest out of subnormal arithmetic.
+        if next.cadence_lag_rpm.abs() < FLUSH_BELOW {
+            next.cadence_lag_rpm = 0.0;
+        }
     }
 }
 
 /// The products of constants and held inputs that every RK4 stage of one
 /// physics step shares, so a stage costs one cosine and multiplications; the
 /// grade terms are recomputed only when the grade changes between stages.
-struct StageRates {
+/// Everything but the wind is fixed while the controls are held, so a ride
+/// keeps one for a whole control period ([`StageRates::set_wind`] per step);
+/// the grade cache is a pure function of the grade, hence bit-exact to keep.
+pub(crate) struct StageRates {
     /// `½ η (L_c/R_w) G F_pedal`: propulsion is this times `1 + cos 2θ`, N.
     half_propulsion_n: f64,
     /// `G / R_w`: crank angular speed per unit speed, rad/m.
@@ -134,7 +194,9 @@ struct StageRates {
 }
 
 impl StageRates {
-    fn new(model: &Model, inputs: &Inputs) -> Self {
+    /// The rates of `model` with the controls and wind of `inputs`.
+    #[inline]
+    pub(crate) fn new(model: &Model, inputs: &Inputs) -> Self {
         let crank_rate_per_speed = inputs.ratio / model.wheel_radius_m;
         let pedal_n = inputs.force_fraction * model.rider_weight_n;
         StageRates {
@@ -151,6 +213,12 @@ impl StageRates {
             slope_n: 0.0,
             rolling_moving_n: 0.0,
         }
+    }
+
+    /// Sets the wind held over the next step, m/s.
+    #[inline]
+    pub(crate) fn set_wind(&mut self, wind_mps: f64) {
+        self.wind_mps = wind_mps;
     }
 
     /// Time derivative of the state (eqs 2-7..2-15, 2-20, 2-26, 3-1) at `grade`.
@@ -261,6 +329,7 @@ impl State {
         }
     }
 
+    #[inline]
     fn add_scaled(&self, d: &State, h: f64) -> State {
         let mut s = *self;
         s.accumulate(d, h);
@@ -357,6 +426,42 @@ mod tests {
             assert!(s.speed_mps >= 0.0);
         }
         assert_eq!(s.speed_mps, 0.0);
+    }
+
+    #[test]
+    fn cadence_filter_state_at_rest_flushes_to_exactly_zero() {
+        let (model, dt) = sports();
+        let inputs = Inputs {
+            force_fraction: 0.0,
+            ratio: dt.ratio(4),
+            grade: 0.0,
+            wind_mps: 0.0,
+        };
+        // At rest with the filter still holding 80 rpm: it decays by e^{-0.01}
+        // per step and would pass 1e-200 after about 460 s, subnormals after 708 s.
+        let mut s = State {
+            speed_mps: 0.0,
+            cadence_lag_rpm: 80.0,
+            ..State::default()
+        };
+        let mut flushed_at = None;
+        for k in 0..80_000 {
+            s = model.rk4_step(&s, &inputs, k as f64 * 0.01, 0.01, |_, _| 0.0);
+            assert_eq!(s.speed_mps, 0.0);
+            let lag = s.cadence_lag_rpm;
+            assert!(lag == 0.0 || lag >= FLUSH_BELOW, "step {k}: {lag:e}");
+            if lag == 0.0 && flushed_at.is_none() {
+                flushed_at = Some(k);
+            }
+        }
+        let k = flushed_at.expect("flushed");
+        assert!((45_000..48_000).contains(&k), "flushed at step {k}");
+        assert_eq!(s.cadence_lag_rpm.to_bits(), 0, "exactly +0");
+        assert_eq!(s.cadence_rate_rpm_s(&model, inputs.ratio), 0.0);
+        // A moving ride's filter state is untouched by the flush.
+        let moving = State::start(&model, 5.0, inputs.ratio);
+        let next = model.rk4_step(&moving, &inputs, 0.0, 0.01, |_, _| 0.0);
+        assert!(next.cadence_lag_rpm > 1.0);
     }
 
     #[test]

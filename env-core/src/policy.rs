@@ -78,12 +78,12 @@ use crate::fuzzy::{thesis_force_controller, thesis_gear_shifter, FuzzySystem};
 
 /// Default proportional gain of the PID policy, force fraction per rpm of
 /// cadence error.
-pub const DEFAULT_PID_KP: f64 = 0.02;
+pub const DEFAULT_PID_KP: f64 = 0.03;
 /// Default integral gain of the PID policy, force fraction per rpm·s.
-pub const DEFAULT_PID_KI: f64 = 0.01;
+pub const DEFAULT_PID_KI: f64 = 0.04;
 /// Default derivative gain of the PID policy, force fraction per rpm/s of
 /// cadence-error rate.
-pub const DEFAULT_PID_KD: f64 = 0.004;
+pub const DEFAULT_PID_KD: f64 = 0.003;
 /// Largest allowed PID gain (each of kp, ki, kd, in its own unit).
 pub const MAX_PID_GAIN: f64 = 100.0;
 /// Batches of at least this many envs are computed in parallel (rayon's
@@ -108,7 +108,7 @@ fn default_kd() -> f64 {
 
 /// Which baseline and its parameters (module docs). Serialized with a
 /// `kind` tag in snake case; every parameter has a default; unknown keys are
-/// rejected. In JSON: `{"kind": "pid", "kp": 0.03}`.
+/// rejected. In JSON: `{"kind": "pid", "kp": 0.05}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PolicyConfig {
@@ -130,16 +130,16 @@ pub enum PolicyConfig {
     /// A PID controller of the cadence on the force fraction; Cadence and Ride.
     Pid {
         /// Proportional gain, force fraction per rpm of error, in [0, 100].
-        /// Default [`DEFAULT_PID_KP`] (0.02).
+        /// Default [`DEFAULT_PID_KP`] (0.03).
         #[serde(default = "default_kp")]
         kp: f64,
         /// Integral gain, force fraction per rpm·s, in [0, 100]. Default
-        /// [`DEFAULT_PID_KI`] (0.01).
+        /// [`DEFAULT_PID_KI`] (0.04).
         #[serde(default = "default_ki")]
         ki: f64,
         /// Derivative gain, force fraction per rpm/s, in [0, 100]; applied to
         /// the observed (filtered) cadence rate, so a set-point change never
-        /// kicks. Default [`DEFAULT_PID_KD`] (0.004).
+        /// kicks. Default [`DEFAULT_PID_KD`] (0.003).
         #[serde(default = "default_kd")]
         kd: f64,
     },
@@ -619,6 +619,20 @@ impl Slot {
     }
 }
 
+/// One env's slot, observation row and action row.
+type RowMut<'a> = ((&'a mut Slot, &'a [f32]), &'a mut [f64]);
+
+/// Acts for env `i` of a batch; the error, if any, tagged with the index.
+fn act_row(shared: &Shared, i: usize, slot: &mut Slot, row: &[f32], out: &mut [f64]) -> Option<PolicyError> {
+    slot.act(shared, row)
+        .and_then(|a| encode_action_into(&shared.env, &a, out))
+        .err()
+        .map(|e| PolicyError::InEnv {
+            index: i,
+            source: Box::new(e),
+        })
+}
+
 /// A baseline policy for one env configuration, with a state slot for each
 /// of `num_envs` envs (module docs).
 #[derive(Clone, Debug)]
@@ -787,15 +801,7 @@ impl Policy {
         if let Some(e) = first_error {
             return Err(e);
         }
-        let run = |(i, ((slot, row), out)): (usize, ((&mut Slot, &[f32]), &mut [f64]))| {
-            slot.act(shared, row)
-                .and_then(|a| encode_action_into(&shared.env, &a, out))
-                .err()
-                .map(|e| PolicyError::InEnv {
-                    index: i,
-                    source: Box::new(e),
-                })
-        };
+        let run = |(i, ((slot, row), out)): (usize, RowMut<'_>)| act_row(shared, i, slot, row, out);
         // Rows were checked, so acting cannot fail; report it if it does.
         let error = if n >= PARALLEL_MIN_ENVS {
             self.slots

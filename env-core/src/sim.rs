@@ -12,8 +12,10 @@ use thiserror::Error;
 
 use crate::course::Course;
 use crate::drivetrain::{Drivetrain, DrivetrainError};
-use crate::dynamics::{Forces, Inputs, Model, State};
-use crate::wind::Wind;
+use std::borrow::BorrowMut;
+
+use crate::dynamics::{rk4_lanes, Forces, Inputs, Model, StageRates, State};
+use crate::wind::{Wind, WindStep};
 
 /// Step sizes of the simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,7 +215,19 @@ pub struct Ride {
     steps_done: u64,
     gear: usize,
     force_fraction: f64,
+    /// Profile segment of the last grade lookup (a pure speed-up: any value
+    /// gives the same grades), not serialized.
+    #[serde(skip)]
+    segment_hint: usize,
+    /// The wind's coefficients for `physics_step_s`, computed on first use
+    /// (bit-identical to computing them at every step), not serialized.
+    #[serde(skip)]
+    wind_step: Option<Option<WindStep>>,
 }
+
+/// Rides advanced together by [`Ride::advance_many`]: enough independent
+/// dependency chains to keep the CPU busy while each waits on its cosines.
+pub const LOCKSTEP_LANES: usize = 4;
 
 impl Ride {
     /// A ride starting at distance 0, time 0 and `initial_speed_mps`, in `gear`,
@@ -247,6 +261,8 @@ impl Ride {
             steps_done: 0,
             gear,
             force_fraction: 0.0,
+            segment_hint: 0,
+            wind_step: None,
         })
     }
 
@@ -265,23 +281,92 @@ impl Ride {
 
     /// Integrates one control period with the controls in force.
     pub fn advance(&mut self) {
-        let dt = self.physics_step_s;
-        let course = &self.course;
-        let mut inputs = Inputs {
-            force_fraction: self.force_fraction,
-            ratio: self.drivetrain.ratio(self.gear),
-            grade: 0.0,
-            wind_mps: 0.0,
-        };
-        for _ in 0..self.substeps {
-            inputs.wind_mps = self.wind.speed_mps();
-            self.state = self
-                .model
-                .rk4_step(&self.state, &inputs, self.time_s, dt, |d, t| course.grade(d, t));
-            self.wind.advance(dt);
-            self.steps_done += 1;
-            // Time as a count of steps, so it never drifts by rounding.
-            self.time_s = self.steps_done as f64 * dt;
+        Ride::advance_lanes([self]);
+    }
+
+    /// Integrates one control period of every ride, each with its own
+    /// controls in force: exactly what calling [`Ride::advance`] on each would
+    /// do, bit for bit, but faster. Rides are advanced [`LOCKSTEP_LANES`] at a
+    /// time, one RK4 stage of each in turn, so the CPU overlaps their
+    /// independent computations instead of waiting on one ride's dependency
+    /// chain. Accepts `&mut [Ride]` as well as `&mut [&mut Ride]`.
+    pub fn advance_many<R: BorrowMut<Ride>>(rides: &mut [R]) {
+        let mut quads = rides.chunks_exact_mut(LOCKSTEP_LANES);
+        for quad in &mut quads {
+            let [a, b, c, d] = quad else { unreachable!("chunks of LOCKSTEP_LANES") };
+            let (a, b, c, d) = (a.borrow_mut(), b.borrow_mut(), c.borrow_mut(), d.borrow_mut());
+            if a.substeps == b.substeps && a.substeps == c.substeps && a.substeps == d.substeps {
+                Ride::advance_lanes([a, b, c, d]);
+            } else {
+                for r in [a, b, c, d] {
+                    r.advance();
+                }
+            }
+        }
+        let mut rest = quads.into_remainder();
+        if let [a, b, tail @ ..] = rest {
+            let (a, b) = (a.borrow_mut(), b.borrow_mut());
+            if a.substeps == b.substeps {
+                Ride::advance_lanes([a, b]);
+            } else {
+                a.advance();
+                b.advance();
+            }
+            rest = tail;
+        }
+        for r in rest {
+            r.borrow_mut().advance();
+        }
+    }
+
+    /// One control period of `K` rides with equal `substeps`, in lockstep
+    /// ([`rk4_lanes`]); each ride's arithmetic is that of a lone ride.
+    #[inline(always)]
+    fn advance_lanes<const K: usize>(mut rides: [&mut Ride; K]) {
+        let substeps = rides[0].substeps;
+        debug_assert!(rides.iter().all(|r| r.substeps == substeps));
+        for r in rides.iter_mut() {
+            if r.wind_step.is_none() {
+                r.wind_step = Some(r.wind.step_coefficients(r.physics_step_s));
+            }
+        }
+        let mut rates: [StageRates; K] = std::array::from_fn(|l| {
+            let r = &rides[l];
+            let inputs = Inputs {
+                force_fraction: r.force_fraction,
+                ratio: r.drivetrain.ratio(r.gear),
+                grade: 0.0,
+                wind_mps: 0.0,
+            };
+            StageRates::new(&r.model, &inputs)
+        });
+        let dts: [f64; K] = std::array::from_fn(|l| rides[l].physics_step_s);
+        let wind_steps: [Option<WindStep>; K] = std::array::from_fn(|l| rides[l].wind_step.flatten());
+        let mut states: [State; K] = std::array::from_fn(|l| rides[l].state);
+        let mut times: [f64; K] = std::array::from_fn(|l| rides[l].time_s);
+        let mut hints: [usize; K] = std::array::from_fn(|l| rides[l].segment_hint);
+        for _ in 0..substeps {
+            for (rate, r) in rates.iter_mut().zip(rides.iter()) {
+                rate.set_wind(r.wind.speed_mps());
+            }
+            rk4_lanes(&mut rates, &mut states, &times, &dts, |l, d, t| {
+                rides[l].course.grade_hinted(d, t, &mut hints[l])
+            });
+            for l in 0..K {
+                let r = &mut *rides[l];
+                if let Some(step) = &wind_steps[l] {
+                    r.wind.advance_by(step);
+                }
+                r.steps_done += 1;
+                // Time as a count of steps, so it never drifts by rounding.
+                times[l] = r.steps_done as f64 * dts[l];
+            }
+        }
+        for l in 0..K {
+            let r = &mut *rides[l];
+            r.state = states[l];
+            r.time_s = times[l];
+            r.segment_hint = hints[l];
         }
     }
 

@@ -254,39 +254,74 @@ impl Wind {
     /// negative or NaN) changes nothing and draws nothing.
     #[inline]
     pub fn advance(&mut self, dt_s: f64) {
-        if dt_s.is_nan() || dt_s <= 0.0 {
-            return;
+        if let Some(step) = self.step_coefficients(dt_s) {
+            self.advance_by(&step);
         }
-        let spec = &self.spec;
-        self.gust_mps = ou_step(
-            &mut self.rng,
-            self.gust_mps,
-            spec.gust_sigma_mps,
-            spec.gust_tau_s,
-            dt_s,
-        );
-        self.drift_mps = ou_step(
-            &mut self.rng,
-            self.drift_mps,
-            spec.drift_sigma_mps,
-            spec.drift_tau_s,
-            dt_s,
-        );
+    }
+
+    /// The coefficients of [`Wind::advance`] by `dt_s` (`None` when `dt_s`
+    /// is not > 0), for repeated steps of one size with [`Wind::advance_by`]:
+    /// the exponentials are then computed once instead of at every step, with
+    /// bit-identical results.
+    pub(crate) fn step_coefficients(&self, dt_s: f64) -> Option<WindStep> {
+        if dt_s.is_nan() || dt_s <= 0.0 {
+            return None;
+        }
+        Some(WindStep {
+            gust: OuCoefficients::new(self.spec.gust_sigma_mps, self.spec.gust_tau_s, dt_s),
+            drift: OuCoefficients::new(self.spec.drift_sigma_mps, self.spec.drift_tau_s, dt_s),
+        })
+    }
+
+    /// [`Wind::advance`] with coefficients from this wind's
+    /// [`Wind::step_coefficients`].
+    #[inline]
+    pub(crate) fn advance_by(&mut self, step: &WindStep) {
+        self.gust_mps = step.gust.step(&mut self.rng, self.gust_mps);
+        self.drift_mps = step.drift.step(&mut self.rng, self.drift_mps);
     }
 }
 
-/// One exact OU step of a zero-mean process: `x e^{−dt/τ} + σ sqrt(1 − e^{−2dt/τ}) N`,
-/// with `1 − e^{−dt/τ}` from `expm1` for accuracy at small `dt/τ`.
-#[inline]
-fn ou_step(rng: &mut ChaCha8Rng, x: f64, sigma: f64, tau_s: f64, dt_s: f64) -> f64 {
-    if sigma == 0.0 {
-        return x;
+/// The coefficients of one [`Wind::advance`] step of a fixed size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct WindStep {
+    gust: OuCoefficients,
+    drift: OuCoefficients,
+}
+
+/// `x ← decay · x + spread · N(0, 1)` of one OU process and step size;
+/// `None` for a switched-off process (σ = 0), which draws nothing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct OuCoefficients(Option<(f64, f64)>);
+
+impl OuCoefficients {
+    /// `e^{−dt/τ}` and `σ sqrt(1 − e^{−2dt/τ})`, with `1 − e^{−dt/τ}` from
+    /// `expm1` for accuracy at small `dt/τ`.
+    #[inline]
+    fn new(sigma: f64, tau_s: f64, dt_s: f64) -> Self {
+        if sigma == 0.0 {
+            return OuCoefficients(None);
+        }
+        let em = (-dt_s / tau_s).exp_m1(); // e^{−dt/τ} − 1, in [−1, 0)
+        let decay = 1.0 + em;
+        // 1 − e^{−2dt/τ} = (1 − e^{−dt/τ})(1 + e^{−dt/τ}) = −em (2 + em)
+        let spread = sigma * (-em * (2.0 + em)).sqrt();
+        OuCoefficients(Some((decay, spread)))
     }
-    let em = (-dt_s / tau_s).exp_m1(); // e^{−dt/τ} − 1, in [−1, 0)
-    let decay = 1.0 + em;
-    // 1 − e^{−2dt/τ} = (1 − e^{−dt/τ})(1 + e^{−dt/τ}) = −em (2 + em)
-    let spread = sigma * (-em * (2.0 + em)).sqrt();
-    x * decay + spread * rng.sample::<f64, _>(StandardNormal)
+
+    #[inline]
+    fn step(&self, rng: &mut ChaCha8Rng, x: f64) -> f64 {
+        match self.0 {
+            None => x,
+            Some((decay, spread)) => x * decay + spread * rng.sample::<f64, _>(StandardNormal),
+        }
+    }
+}
+
+/// One exact OU step of a zero-mean process: `x e^{−dt/τ} + σ sqrt(1 − e^{−2dt/τ}) N`.
+#[cfg(test)]
+fn ou_step(rng: &mut ChaCha8Rng, x: f64, sigma: f64, tau_s: f64, dt_s: f64) -> f64 {
+    OuCoefficients::new(sigma, tau_s, dt_s).step(rng, x)
 }
 
 #[cfg(test)]

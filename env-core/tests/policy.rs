@@ -1,5 +1,6 @@
 //! Integration tests of the baseline policies (`velogym_core::policy`).
 
+use velogym_core::env::observation::{FORCE_FRACTION, GEAR, TARGET_CADENCE};
 use velogym_core::env::*;
 use velogym_core::policy::*;
 
@@ -13,6 +14,10 @@ fn all_policies() -> Vec<PolicyConfig> {
         PolicyConfig::fuzzy_both(),
         PolicyConfig::pid(),
         PolicyConfig::hold(),
+        PolicyConfig::Constant {
+            force_change: 0.03,
+            shift: 0,
+        },
     ]
 }
 
@@ -24,10 +29,413 @@ fn env_config(task: Task, mode: ActionMode) -> EnvConfig {
     }
 }
 
+fn applies(p: &PolicyConfig, task: Task) -> bool {
+    match p {
+        PolicyConfig::FuzzyForce {} | PolicyConfig::Pid { .. } => task.controls_force(),
+        PolicyConfig::FuzzyShift { .. } => task.controls_gear(),
+        PolicyConfig::FuzzyBoth { .. } => task == Task::Ride,
+        PolicyConfig::Constant { force_change, shift } => {
+            (task.controls_force() || *force_change == 0.0) && (task.controls_gear() || *shift == 0)
+        }
+    }
+}
+
+/// Steps `env` with `a`, resetting (without a seed) and clearing env `i`'s
+/// policy state when the episode ends.
+fn step_or_reset(env: &mut Env, a: &[f64], policies: &mut [&mut Policy], i: usize) {
+    let r = env.step(a).unwrap();
+    if r.terminated || r.truncated {
+        env.reset(None, &ResetOptions::default()).unwrap();
+        for p in policies.iter_mut() {
+            p.reset_env(i).unwrap();
+        }
+    }
+}
+
+#[test]
+fn every_policy_gives_valid_actions_for_every_applicable_task_and_mode() {
+    for p in all_policies() {
+        for task in ALL_TASKS {
+            for mode in ALL_MODES {
+                for normalize in [false, true] {
+                    let mut cfg = env_config(task, mode);
+                    cfg.normalize = normalize;
+                    cfg.lookahead_m = vec![20.0];
+                    cfg.episode.max_episode_steps = Some(400);
+                    if !applies(&p, task) {
+                        let e = Policy::new(p.clone(), &cfg, 1).unwrap_err();
+                        assert!(matches!(
+                            e,
+                            PolicyError::NotApplicable { .. } | PolicyError::Invalid { .. }
+                        ));
+                        continue;
+                    }
+                    let mut env = Env::new(cfg.clone()).unwrap();
+                    let mut pol = Policy::new(p.clone(), &cfg, 1).unwrap();
+                    assert_eq!(pol.action_dim(), env.action_dim());
+                    assert_eq!(pol.observation_dim(), env.observation_dim());
+                    env.reset(Some(11), &ResetOptions::default()).unwrap();
+                    let mut shifts = 0;
+                    for _ in 0..1000 {
+                        let obs = env.observation().unwrap();
+                        let wanted = pol.clone().desired_action(0, &obs).unwrap();
+                        let a = pol.predict(&obs).unwrap();
+                        let got = env
+                            .decode_action(&a)
+                            .unwrap_or_else(|e| panic!("{} {task:?} {mode:?}: {a:?} invalid: {e}", p.kind()));
+                        // The decoded action is the wanted one (MultiDiscrete: the nearest level).
+                        assert_eq!(got.shift, wanted.shift, "{} {task:?} {mode:?}", p.kind());
+                        let tol = match mode {
+                            ActionMode::MultiDiscrete => 0.05 + 1e-12,
+                            _ => 1e-12,
+                        };
+                        assert!(
+                            (got.force_change - wanted.force_change.clamp(-1.0, 1.0)).abs() <= tol,
+                            "{} {task:?} {mode:?}: {got:?} vs {wanted:?}",
+                            p.kind()
+                        );
+                        if !task.controls_force() {
+                            assert_eq!(got.force_change, 0.0);
+                        }
+                        if !task.controls_gear() {
+                            assert_eq!(got.shift, 0);
+                        }
+                        shifts += got.shift.abs();
+                        step_or_reset(&mut env, &a, &mut [&mut pol], 0);
+                    }
+                    if matches!(
+                        p,
+                        PolicyConfig::FuzzyShift { .. } | PolicyConfig::FuzzyBoth { .. }
+                    ) {
+                        assert!(shifts > 0, "{} {task:?} {mode:?} never shifted", p.kind());
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn inapplicable_combinations_and_bad_parameters_are_errors_that_name_them() {
+    let msg = |p: PolicyConfig, task: Task| {
+        Policy::new(p, &EnvConfig::for_task(task), 1)
+            .unwrap_err()
+            .to_string()
+    };
+    let m = msg(PolicyConfig::fuzzy_shift(), Task::Cadence);
+    assert!(m.contains("fuzzy_shift") && m.contains("cadence"), "{m}");
+    let m = msg(PolicyConfig::FuzzyForce {}, Task::Shift);
+    assert!(m.contains("fuzzy_force") && m.contains("shift"), "{m}");
+    let m = msg(PolicyConfig::pid(), Task::Shift);
+    assert!(m.contains("pid") && m.contains("shift"), "{m}");
+    for t in [Task::Cadence, Task::Shift] {
+        let m = msg(PolicyConfig::fuzzy_both(), t);
+        assert!(
+            m.contains("fuzzy_both") && m.contains(t.name()) && m.contains("ride"),
+            "{m}"
+        );
+    }
+    let m = msg(
+        PolicyConfig::Constant {
+            force_change: 0.0,
+            shift: 1,
+        },
+        Task::Cadence,
+    );
+    assert!(m.contains("constant.shift"), "{m}");
+    let m = msg(
+        PolicyConfig::Constant {
+            force_change: 0.1,
+            shift: 0,
+        },
+        Task::Shift,
+    );
+    assert!(m.contains("constant.force_change"), "{m}");
+    let m = msg(
+        PolicyConfig::Constant {
+            force_change: 0.0,
+            shift: 3,
+        },
+        Task::Ride,
+    );
+    assert!(m.contains("constant.shift = 3") && m.contains("-2..=2"), "{m}");
+    let m = msg(
+        PolicyConfig::Pid {
+            kp: -1.0,
+            ki: 0.0,
+            kd: 0.0,
+        },
+        Task::Ride,
+    );
+    assert!(m.contains("pid.kp = -1"), "{m}");
+    let m = msg(
+        PolicyConfig::FuzzyShift {
+            min_shift_interval_s: f64::NAN,
+        },
+        Task::Shift,
+    );
+    assert!(m.contains("fuzzy_shift.min_shift_interval_s"), "{m}");
+    let m = Policy::new(PolicyConfig::hold(), &EnvConfig::default(), 0)
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("num_envs = 0"), "{m}");
+    let m = Policy::from_json(r#"{"kind": "pid", "kq": 1}"#, "{}", 1)
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("kq"), "{m}");
+    let m = Policy::from_json(r#"{"kind": "pid"}"#, r#"{"taks": "ride"}"#, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("taks"), "{m}");
+    // Env configuration errors pass through.
+    let cfg = EnvConfig {
+        max_force_change: 2.0,
+        ..EnvConfig::default()
+    };
+    let m = Policy::new(PolicyConfig::pid(), &cfg, 1).unwrap_err().to_string();
+    assert!(m.contains("max_force_change"), "{m}");
+}
+
+#[test]
+fn bad_observations_and_buffers_are_errors_that_change_nothing() {
+    let cfg = EnvConfig::default();
+    let mut env = Env::new(cfg.clone()).unwrap();
+    env.reset(Some(1), &ResetOptions::default()).unwrap();
+    let obs = env.observation().unwrap();
+    let mut pol = Policy::new(PolicyConfig::fuzzy_both(), &cfg, 3).unwrap();
+    let m = pol.predict(&obs[..5]).unwrap_err().to_string();
+    assert!(m.contains("observation has length 5; expected 8"), "{m}");
+    let mut bad = obs.clone();
+    bad[1] = f32::NAN;
+    let m = pol.predict(&bad).unwrap_err().to_string();
+    assert!(m.contains("observation[1] (cadence_rate_rpm_s) = NaN"), "{m}");
+    let mut bad = obs.clone();
+    bad[TARGET_CADENCE] = 0.0;
+    let m = pol.predict(&bad).unwrap_err().to_string();
+    assert!(m.contains("target_cadence_rpm") && m.contains("(0, 300]"), "{m}");
+    let m = pol.predict_into(3, &obs, &mut [0.0; 2]).unwrap_err().to_string();
+    assert!(m.contains("env index 3 is outside 0..3"), "{m}");
+    let m = pol.predict_into(0, &obs, &mut [0.0; 3]).unwrap_err().to_string();
+    assert!(m.contains("action has length 3; expected 2"), "{m}");
+    let batch: Vec<f32> = obs.iter().chain(&obs).chain(&obs).copied().collect();
+    let mut out = [7.0; 6];
+    let m = pol.predict_batch(&batch[..16], &mut out).unwrap_err().to_string();
+    assert!(
+        m.contains("observations (3 envs × 8) has length 16; expected 24"),
+        "{m}"
+    );
+    let m = pol.predict_batch(&batch, &mut out[..4]).unwrap_err().to_string();
+    assert!(m.contains("actions (3 envs × 2) has length 4; expected 6"), "{m}");
+    // A bad row: reported with the lowest bad index; nothing written, no state changed.
+    let mut rows = batch.clone();
+    rows[2 * 8] = f32::INFINITY;
+    rows[8 + 2] = f32::NAN;
+    let before = pol.clone();
+    let m = pol.predict_batch(&rows, &mut out).unwrap_err().to_string();
+    assert!(m.starts_with("env 1: observation[2] (speed_mps)"), "{m}");
+    assert_eq!(out, [7.0; 6]);
+    let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+    pol.predict_batch(&batch, &mut a).unwrap();
+    before.clone().predict_batch(&batch, &mut b).unwrap();
+    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+}
+
+/// Runs `n` envs of `cfg` (seeds 100 + i) for `steps` steps with the
+/// batched policy, checking each step against `n` single policies, bit for
+/// bit; returns the batched actions of every step.
+fn batched_vs_single(cfg: &EnvConfig, p: &PolicyConfig, n: usize, steps: usize) -> Vec<u64> {
+    let mut envs: Vec<Env> = (0..n)
+        .map(|i| {
+            let mut e = Env::new(cfg.clone()).unwrap();
+            e.reset(Some(100 + i as u64), &ResetOptions::default()).unwrap();
+            e
+        })
+        .collect();
+    let mut batch = Policy::new(p.clone(), cfg, n).unwrap();
+    let mut singles: Vec<Policy> = (0..n).map(|_| Policy::new(p.clone(), cfg, 1).unwrap()).collect();
+    let (od, ad) = (batch.observation_dim(), batch.action_dim());
+    let mut obs = vec![0.0f32; n * od];
+    let mut actions = vec![0.0; n * ad];
+    let mut record = Vec::new();
+    for _ in 0..steps {
+        for (e, row) in envs.iter().zip(obs.chunks_mut(od)) {
+            e.write_observation(row).unwrap();
+        }
+        batch.predict_batch(&obs, &mut actions).unwrap();
+        for (i, (e, single)) in envs.iter_mut().zip(singles.iter_mut()).enumerate() {
+            let a = single.predict(&obs[i * od..(i + 1) * od]).unwrap();
+            let b = &actions[i * ad..(i + 1) * ad];
+            assert_eq!(
+                a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                b.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "{} env {i}",
+                p.kind()
+            );
+            let r = e.step(b).unwrap();
+            if r.terminated || r.truncated {
+                e.reset(None, &ResetOptions::default()).unwrap();
+                batch.reset_env(i).unwrap();
+                single.reset();
+            }
+        }
+        record.extend(actions.iter().map(|x| x.to_bits()));
+    }
+    record
+}
+
+#[test]
+fn batched_equals_single_bit_for_bit_for_any_thread_count() {
+    let n = PARALLEL_MIN_ENVS + 44; // parallel path
+    for (task, mode, p) in [
+        (Task::Ride, ActionMode::Box, PolicyConfig::fuzzy_both()),
+        (Task::Ride, ActionMode::MultiDiscrete, PolicyConfig::pid()),
+        (Task::Shift, ActionMode::Native, PolicyConfig::fuzzy_shift()),
+        (Task::Cadence, ActionMode::Native, PolicyConfig::FuzzyForce {}),
+    ] {
+        let mut cfg = env_config(task, mode);
+        cfg.episode.max_episode_steps = Some(60); // episode ends and resets within the run
+        let runs: Vec<Vec<u64>> = [1, 3]
+            .iter()
+            .map(|&threads| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| batched_vs_single(&cfg, &p, n, 90))
+            })
+            .collect();
+        assert_eq!(runs[0], runs[1], "{}", p.kind());
+    }
+    // And the sequential path (small batches).
+    let cfg = env_config(Task::Ride, ActionMode::Native);
+    batched_vs_single(&cfg, &PolicyConfig::fuzzy_both(), 5, 300);
+}
+
+#[test]
+fn normalized_observations_give_the_same_decisions_as_raw_ones() {
+    for p in [
+        PolicyConfig::fuzzy_both(),
+        PolicyConfig::pid(),
+        PolicyConfig::FuzzyForce {},
+    ] {
+        let raw_cfg = env_config(Task::Ride, ActionMode::Native);
+        let norm_cfg = EnvConfig {
+            normalize: true,
+            ..raw_cfg.clone()
+        };
+        let mut raw_env = Env::new(raw_cfg.clone()).unwrap();
+        let mut norm_env = Env::new(norm_cfg.clone()).unwrap();
+        let mut raw_pol = Policy::new(p.clone(), &raw_cfg, 1).unwrap();
+        let mut norm_pol = Policy::new(p.clone(), &norm_cfg, 1).unwrap();
+        raw_env.reset(Some(5), &ResetOptions::default()).unwrap();
+        norm_env.reset(Some(5), &ResetOptions::default()).unwrap();
+        let (mut shifts, mut max_df) = (0, 0.0f64);
+        for _ in 0..2000 {
+            let ro = raw_env.observation().unwrap();
+            let no = norm_env.observation().unwrap();
+            assert!(no.iter().all(|x| (-1.0..=1.0).contains(x)));
+            let layout = norm_pol.observation_layout().clone();
+            let s = read_observation(&layout, &no).unwrap();
+            assert_eq!(s.gear, ro[GEAR] as usize);
+            assert!((s.force_fraction - f64::from(ro[FORCE_FRACTION])).abs() < 1e-6);
+            assert!((s.target_cadence_rpm - f64::from(ro[TARGET_CADENCE])).abs() < 1e-4);
+            let a = raw_pol.desired_action(0, &ro).unwrap();
+            let b = norm_pol.desired_action(0, &no).unwrap();
+            assert_eq!(a.shift, b.shift, "{}", p.kind());
+            max_df = max_df.max((a.force_change - b.force_change).abs());
+            shifts += a.shift.abs();
+            // Both envs take the raw policy's action, so they stay in lockstep.
+            let act = [a.force_change, f64::from(a.shift as i32 + 2)];
+            let r = raw_env.step(&act).unwrap();
+            norm_env.step(&act).unwrap();
+            if r.terminated || r.truncated {
+                break;
+            }
+        }
+        assert!(max_df < 1e-3, "{}: {max_df}", p.kind());
+        if matches!(p, PolicyConfig::FuzzyBoth { .. }) {
+            assert!(shifts > 0);
+        }
+    }
+}
+
+#[test]
+fn the_shifter_keeps_its_minimum_interval_and_reset_clears_the_state() {
+    let cfg = env_config(Task::Shift, ActionMode::Native);
+    let mut env = Env::new(cfg.clone()).unwrap();
+    let p = PolicyConfig::FuzzyShift {
+        min_shift_interval_s: 2.0,
+    };
+    let mut pol = Policy::new(p.clone(), &cfg, 1).unwrap();
+    // Start in the hardest gear at a crawl: the shifter must shift down, 2 s apart.
+    let opts = ResetOptions {
+        gear: Some(8),
+        initial_speed_mps: Some(3.0),
+        ..ResetOptions::default()
+    };
+    env.reset(Some(2), &opts).unwrap();
+    let mut shift_steps = Vec::new();
+    for k in 0..300 {
+        let obs = env.observation().unwrap();
+        let a = pol.predict(&obs).unwrap();
+        if a[0] != 2.0 {
+            shift_steps.push(k);
+        }
+        env.step(&a).unwrap();
+    }
+    assert!(shift_steps.len() >= 2, "{shift_steps:?}");
+    assert_eq!(shift_steps[0], 0, "the first shift is immediate");
+    assert!(
+        shift_steps.windows(2).all(|w| w[1] - w[0] >= 20),
+        "{shift_steps:?}"
+    );
+    // Right after a shift the policy holds; reset clears that, and a reset
+    // policy acts like a fresh one.
+    env.reset(Some(2), &opts).unwrap();
+    let obs = env.observation().unwrap();
+    let mut fresh = Policy::new(p, &cfg, 1).unwrap();
+    let first = pol.predict(&obs).unwrap();
+    assert_ne!(first, [2.0], "shifts at once");
+    assert_eq!(pol.predict(&obs).unwrap(), [2.0], "held: 0.1 s since the shift");
+    pol.reset();
+    assert_eq!(pol.predict(&obs).unwrap(), first);
+    assert_eq!(fresh.predict(&obs).unwrap(), first);
+    pol.reset_env(0).unwrap();
+    assert_eq!(pol.predict(&obs).unwrap(), first);
+    assert!(pol.reset_env(1).is_err());
+}
+
+#[test]
+fn pid_starts_bumplessly_and_does_not_wind_up() {
+    let cfg = env_config(Task::Cadence, ActionMode::Native);
+    let mut pol = Policy::new(PolicyConfig::pid(), &cfg, 1).unwrap();
+    // obs: cadence 60, rate 0, target 90, gear 4, force 0.4.
+    let obs = |cadence: f32, force: f32| [cadence, 0.0, 5.0, 0.0, 90.0, 4.0, force, 200.0];
+    let a = pol.predict(&obs(60.0, 0.4)).unwrap();
+    // First step: only the integral's increment ki e dt.
+    let expected = DEFAULT_PID_KI * 30.0 * 0.1;
+    assert!((a[0] - expected).abs() < 1e-9, "{a:?}");
+    // Stuck below the target at full force for a long time (a steep climb):
+    // the force saturates at 1 and stays there, and the integral does not
+    // wind up, so the force drops as soon as the cadence overshoots.
+    let mut f = 0.4 + a[0];
+    for k in 0..1000 {
+        let a = pol.predict(&obs(60.0, f as f32)).unwrap();
+        f = (f + a[0]).clamp(0.0, 1.0);
+        if k > 100 {
+            assert_eq!(f, 1.0);
+            assert!(a[0].abs() < 1e-6, "{a:?}");
+        }
+    }
+    let a = pol.predict(&obs(95.0, 1.0)).unwrap();
+    assert!(a[0] < -0.1, "{a:?}");
+}
+
 /// The fixed hilly course of the closed-loop checks: 6 km with climbs of
-/// 4–6 % and descents of 3–5 % in the first 2.8 km, a 2 m/s steady headwind,
-/// a 75 kg rider on the sports bike, 42-tooth chainring, target 90 rpm and
-/// 200 W, starting at 6 m/s.
+/// 5 % and 6 % and descents of 3 % and 5 % in the first 2.8 km, a 2 m/s
+/// steady headwind, a 75 kg rider on the sports bike, 42-tooth chainring,
+/// target 90 rpm and 200 W, starting at 6 m/s (gear 4, 42/21, in the
+/// Cadence task).
 fn hilly() -> ResetOptions {
     ResetOptions::from_json(
         r#"{
@@ -45,22 +453,23 @@ fn hilly() -> ResetOptions {
 /// Result of one closed-loop episode.
 #[derive(Debug)]
 struct Run {
+    /// Mean |target − cadence| over the steps done, rpm.
     mean_abs_error_rpm: f64,
     steps: usize,
     end: Option<EndReason>,
+    /// Gears shifted in total.
     shifts: i64,
-    total_reward: f64,
 }
 
 /// Runs `policy` on `task` (native mode) over the hilly course for up to
-/// `steps` control steps.
+/// `steps` control steps (0.1 s each).
 fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
     let mut cfg = env_config(task, ActionMode::Native);
     cfg.episode.max_episode_steps = Some(steps);
     let mut env = Env::new(cfg.clone()).unwrap();
     let mut pol = Policy::new(policy, &cfg, 1).unwrap();
     env.reset(Some(3), &hilly()).unwrap();
-    let (mut err, mut n, mut shifts, mut total) = (0.0, 0, 0, 0.0);
+    let (mut err, mut n, mut shifts) = (0.0, 0, 0);
     loop {
         let obs = env.observation().unwrap();
         let a = pol.predict(&obs).unwrap();
@@ -68,7 +477,6 @@ fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
         let info = env.info().unwrap();
         err += info.cadence_error_rpm.abs();
         shifts += info.shifted_gears.abs();
-        total += r.reward;
         n += 1;
         if r.terminated || r.truncated {
             return Run {
@@ -76,86 +484,65 @@ fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
                 steps: n,
                 end: info.end_reason,
                 shifts,
-                total_reward: total,
             };
         }
     }
 }
 
+/// Mean |cadence error| over 3000 steps (300 s) on the hilly course, as
+/// measured (release and debug builds give the same numbers):
+///
+/// | task | policy | mean \|error\| rpm | end |
+/// | --- | --- | --- | --- |
+/// | Cadence | constant | 33.1 | stalls on the 6 % climb after 596 steps |
+/// | Cadence | fuzzy_force | 8.1 | time limit |
+/// | Cadence | pid | 7.4 | time limit |
+/// | Shift | constant | 32.3 | time limit |
+/// | Shift | fuzzy_shift | 7.3 (77 gears shifted) | time limit |
+/// | Ride | constant | 33.1 | stalls after 596 steps |
+/// | Ride | fuzzy_force | 8.1 | time limit |
+/// | Ride | pid | 7.4 | time limit |
+/// | Ride | fuzzy_both | 1.7 (28 gears shifted) | time limit |
+///
+/// In a fixed gear most of the remaining error is on the descents, where
+/// even zero force leaves the cadence above the target; shifting removes it.
 #[test]
-fn closed_loop_numbers() {
-    for (task, p) in [
-        (Task::Cadence, PolicyConfig::hold()),
-        (Task::Cadence, PolicyConfig::FuzzyForce {}),
-        (Task::Cadence, PolicyConfig::pid()),
-        (Task::Shift, PolicyConfig::hold()),
-        (Task::Shift, PolicyConfig::fuzzy_shift()),
-        (Task::Ride, PolicyConfig::hold()),
-        (Task::Ride, PolicyConfig::FuzzyForce {}),
-        (Task::Ride, PolicyConfig::fuzzy_shift()),
-        (Task::Ride, PolicyConfig::fuzzy_both()),
-        (Task::Ride, PolicyConfig::pid()),
-    ] {
+fn baselines_hold_the_cadence_on_a_hilly_course_better_than_constant() {
+    let run = |task, p: PolicyConfig| {
         let r = closed_loop(task, p.clone(), 3000);
         eprintln!("{:8} {:12} {r:?}", task.name(), p.kind());
-    }
-}
-
-#[test]
-fn trace_dbg() {
-    for p in [PolicyConfig::FuzzyForce {}, PolicyConfig::pid()] {
-        let mut cfg = env_config(Task::Cadence, ActionMode::Native);
-        cfg.episode.max_episode_steps = Some(3000);
-        let mut env = Env::new(cfg.clone()).unwrap();
-        let mut pol = Policy::new(p, &cfg, 1).unwrap();
-        env.reset(Some(3), &hilly()).unwrap();
-        for k in 0..3000 {
-            let obs = env.observation().unwrap();
-            let a = pol.predict(&obs).unwrap();
-            env.step(&a).unwrap();
-            let i = env.info().unwrap();
-            if k % 50 == 0 {
-                eprintln!("{k} d {:.0} g {:.3} cad {:.1} f {:.3} v {:.2}", i.distance_m, i.grade, i.cadence_rpm, i.force_fraction, i.speed_mps);
-            }
-        }
-    }
-}
-
-#[test]
-#[ignore]
-fn tune_pid() {
-    let eval = |p: PolicyConfig| -> (f64, f64, f64) {
-        let mut cfg = env_config(Task::Cadence, ActionMode::Native);
-        cfg.episode.max_episode_steps = Some(1500);
-        let (mut tot, mut n, mut df, mut worst) = (0.0, 0usize, 0.0, 0.0f64);
-        for seed in 0..40u64 {
-            let mut env = Env::new(cfg.clone()).unwrap();
-            let mut pol = Policy::new(p.clone(), &cfg, 1).unwrap();
-            let opts = if seed == 0 { hilly() } else { ResetOptions::default() };
-            env.reset(Some(seed), &opts).unwrap();
-            let (mut e, mut k) = (0.0, 0);
-            loop {
-                let obs = env.observation().unwrap();
-                let a = pol.predict(&obs).unwrap();
-                let r = env.step(&a).unwrap();
-                let i = env.info().unwrap();
-                e += i.cadence_error_rpm.abs();
-                df += i.force_change.abs();
-                k += 1;
-                if r.terminated || r.truncated { break; }
-            }
-            tot += e; n += k; worst = worst.max(e / k as f64);
-        }
-        (tot / n as f64, df / n as f64, worst)
+        r
     };
-    eprintln!("fuzzy {:?}", eval(PolicyConfig::FuzzyForce {}));
-    eprintln!("hold {:?}", eval(PolicyConfig::hold()));
-    for kp in [0.01, 0.02, 0.04, 0.08] {
-        for ki in [0.005, 0.01, 0.02, 0.05] {
-            for kd in [0.0, 0.004, 0.01, 0.02] {
-                let r = eval(PolicyConfig::Pid { kp, ki, kd });
-                eprintln!("kp {kp} ki {ki} kd {kd}: {r:?}");
-            }
-        }
+    let constant_cadence = run(Task::Cadence, PolicyConfig::hold());
+    let constant_shift = run(Task::Shift, PolicyConfig::hold());
+    let constant_ride = run(Task::Ride, PolicyConfig::hold());
+    let fuzzy_force = run(Task::Cadence, PolicyConfig::FuzzyForce {});
+    let pid = run(Task::Cadence, PolicyConfig::pid());
+    let fuzzy_shift = run(Task::Shift, PolicyConfig::fuzzy_shift());
+    let fuzzy_both = run(Task::Ride, PolicyConfig::fuzzy_both());
+    let ride_pid = run(Task::Ride, PolicyConfig::pid());
+
+    // The floor: holding the force stalls on the climb; holding the gear
+    // (Shift) leaves the cadence ~32 rpm off.
+    assert!(constant_cadence.mean_abs_error_rpm > 30.0, "{constant_cadence:?}");
+    assert_eq!(constant_cadence.end, Some(EndReason::Stalled));
+    assert!(constant_shift.mean_abs_error_rpm > 30.0, "{constant_shift:?}");
+    assert!(constant_ride.mean_abs_error_rpm > 30.0, "{constant_ride:?}");
+    for r in [&fuzzy_force, &pid, &fuzzy_shift, &fuzzy_both, &ride_pid] {
+        assert_eq!(r.steps, 3000, "{r:?}");
+        assert_eq!(r.end, Some(EndReason::TimeLimit), "{r:?}");
     }
+    // Each baseline at most a third of Constant's error (measured: a quarter
+    // or less).
+    assert!(fuzzy_force.mean_abs_error_rpm < 9.0, "{fuzzy_force:?}");
+    assert!(fuzzy_force.mean_abs_error_rpm < constant_cadence.mean_abs_error_rpm / 3.0);
+    assert!(pid.mean_abs_error_rpm < 8.5, "{pid:?}");
+    assert!(pid.mean_abs_error_rpm < constant_cadence.mean_abs_error_rpm / 3.0);
+    assert!(ride_pid.mean_abs_error_rpm < constant_ride.mean_abs_error_rpm / 3.0);
+    assert!(fuzzy_shift.mean_abs_error_rpm < 8.5, "{fuzzy_shift:?}");
+    assert!(fuzzy_shift.mean_abs_error_rpm < constant_shift.mean_abs_error_rpm / 3.0);
+    assert!(fuzzy_shift.shifts > 0 && constant_shift.shifts == 0);
+    assert!(fuzzy_both.mean_abs_error_rpm < 2.5, "{fuzzy_both:?}");
+    assert!(fuzzy_both.mean_abs_error_rpm < constant_ride.mean_abs_error_rpm / 10.0);
+    assert!(fuzzy_both.mean_abs_error_rpm < fuzzy_force.mean_abs_error_rpm / 2.0);
 }

@@ -5,7 +5,8 @@
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBytes, PyDict, PyString};
 
 use velogym_core::batch::{AutoresetMode, Batch as CoreBatch};
 use velogym_core::env::{ActionComponent, Env as CoreEnv, EnvConfig, EnvError, ResetOptions, StepInfo};
@@ -75,15 +76,33 @@ fn int_info(i: &StepInfo) -> [i64; 3] {
     [i.steps as i64, i.gear as i64, i.shifted_gears]
 }
 
+/// The info keys as Python strings, created once per interpreter.
+struct InfoKeys {
+    float: Vec<Py<PyString>>,
+    int: Vec<Py<PyString>>,
+    end_reason: Py<PyString>,
+}
+
+static INFO_KEYS: PyOnceLock<InfoKeys> = PyOnceLock::new();
+
+fn info_keys(py: Python<'_>) -> &InfoKeys {
+    INFO_KEYS.get_or_init(py, || InfoKeys {
+        float: FLOAT_INFO.iter().map(|k| PyString::intern(py, k).unbind()).collect(),
+        int: INT_INFO.iter().map(|k| PyString::intern(py, k).unbind()).collect(),
+        end_reason: PyString::intern(py, "end_reason").unbind(),
+    })
+}
+
 fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let keys = info_keys(py);
     let d = PyDict::new(py);
-    for (k, v) in FLOAT_INFO.iter().zip(float_info(info)) {
-        d.set_item(k, v)?;
+    for (k, v) in keys.float.iter().zip(float_info(info)) {
+        d.set_item(k.bind(py), v)?;
     }
-    for (k, v) in INT_INFO.iter().zip(int_info(info)) {
-        d.set_item(k, v)?;
+    for (k, v) in keys.int.iter().zip(int_info(info)) {
+        d.set_item(k.bind(py), v)?;
     }
-    d.set_item("end_reason", info.end_reason.map(|r| r.name()))?;
+    d.set_item(keys.end_reason.bind(py), info.end_reason.map(|r| r.name()))?;
     Ok(d)
 }
 

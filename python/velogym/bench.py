@@ -90,3 +90,49 @@ def print_table(title: str, results: dict[str, float], baseline: str | None, uni
     for name, rate in results.items():
         ratio = f"{rate / base:10.0f}x" if base else ""
         print(f"  {name:<40} {rate:14,.0f} {unit}  {ratio}")
+
+
+def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> dict[str, float]:
+    """Env-steps per second of Ride-v0 in several harnesses, and CartPole-v1."""
+    import gymnasium as gym
+
+    import velogym  # noqa: F401  (registers the tasks)
+    from velogym.numpy_ride import NumpyRideBatch
+
+    results: dict[str, float] = {}
+    for n in sizes:
+        vec = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode="box")
+        vec.reset(seed=0)
+        actions = np.zeros((n, 2), np.float32)
+        results[f"velogym native VectorEnv N={n}"] = _rate(lambda v=vec, a=actions, k=n: (v.step(a), k)[1],
+                                                           seconds)  # fmt: skip
+        vec.close()
+        batch = NumpyRideBatch(n)
+        results[f"numpy-vectorized Ride N={n}"] = _rate(
+            lambda b=batch, a=np.zeros((n, 2)), k=n: (b.step(a), k)[1], seconds
+        )
+    sync_n = 16
+    sync = gym.vector.SyncVectorEnv(
+        [lambda: gym.make("velogym/Ride-v0", action_mode="box") for _ in range(sync_n)]
+    )
+    sync.reset(seed=0)
+    sync_actions = np.zeros((sync_n, 2), np.float32)
+    results[f"SyncVectorEnv of {sync_n} velogym envs"] = _rate(
+        lambda: (sync.step(sync_actions), sync_n)[1], seconds
+    )
+    for name, env_id, action in [
+        ("velogym single gym.make env", "velogym/Ride-v0", np.zeros(2, np.float32)),
+        ("CartPole-v1 single gym.make env", "CartPole-v1", 0),
+    ]:
+        kwargs = {"action_mode": "box"} if env_id.startswith("velogym") else {}
+        env = gym.make(env_id, **kwargs)
+        env.reset(seed=0)
+
+        def one_step(e=env, a=action) -> int:
+            _, _, terminated, truncated, _ = e.step(a)
+            if terminated or truncated:
+                e.reset()
+            return 1
+
+        results[name] = _rate(one_step, seconds)
+    return results

@@ -81,6 +81,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         results = bench.bench_fuzzy(args.seconds)
         bench.print_table("Thesis force controller, evaluations per second (speed-up vs scikit-fuzzy):",
                           results, "scikit-fuzzy ControlSystemSimulation", "eval/s")  # fmt: skip
+    else:
+        results = bench.bench_env(args.seconds)
+        bench.print_table("Ride-v0 env-steps per second (ratio to the numpy batch at N=4096):",
+                          results, "numpy-vectorized Ride N=4096", "steps/s")  # fmt: skip
     return 0
 
 
@@ -106,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(run=cmd_reproduce)
 
     bench = sub.add_parser("bench", help="throughput benchmarks")
-    bench.add_argument("what", choices=["fuzzy"], help="what to measure")
+    bench.add_argument("what", choices=["fuzzy", "env"], help="what to measure")
     bench.add_argument("--seconds", type=float, default=0.5, help="time per measurement")
     bench.set_defaults(run=cmd_bench)
     return parser

@@ -129,6 +129,10 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
     ``batch`` is the number of envs for batched actions (None for one env).
     """
     lead = () if batch is None else (batch,)
+    if type(action) is np.ndarray and action.dtype.kind == "f" and space.shape is not None:
+        # Fast path: a float array of exactly the space's shape.
+        if action.shape == lead + space.shape:
+            return action.astype(np.float64).reshape(lead + (-1,) if lead else (-1,))
     if isinstance(space, spaces.Dict):
         if not isinstance(action, Mapping) or set(action) != set(space.spaces):
             raise ValueError(f"action must be a dict with keys {sorted(space.spaces)}, got {action!r}")
@@ -250,7 +254,7 @@ class VelogymEnv(gym.Env):
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
         self._last_obs, self._last_info = obs, info
-        return obs, float(reward), bool(terminated), bool(truncated), info
+        return obs, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode is None:

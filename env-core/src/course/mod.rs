@@ -312,6 +312,20 @@ impl Course {
         }
     }
 
+    /// [`Course::grade`] with a segment hint for profiles: `*hint` (any
+    /// value; start with 0) names the profile segment tried first, then the
+    /// next one, before the binary search, and is updated to the segment
+    /// found. The result is identical to `grade(distance_m, time_s)` whatever
+    /// the hint; along a ride (distance never decreasing) the lookup is O(1).
+    /// Constant and ramp courses ignore the hint.
+    #[inline]
+    pub fn grade_hinted(&self, distance_m: f64, time_s: f64, hint: &mut usize) -> f64 {
+        match &self.kind {
+            Kind::Profile(profile) => profile.grade_hinted(distance_m, hint),
+            _ => self.grade(distance_m, time_s),
+        }
+    }
+
     /// Elevation (m) at road distance `distance_m` (m) for distance-based
     /// courses: the integral of `sin(atan(grade))` along the road, so that
     /// `m g` times its change is the work against the slope force (eq 2-13).

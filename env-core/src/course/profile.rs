@@ -102,6 +102,37 @@ impl Profile {
         self.grade[self.segment(d)]
     }
 
+    /// [`Profile::grade`], trying segment `*hint` and the next one before a
+    /// binary search; `*hint` becomes the segment found. Identical to
+    /// `grade(d)` for any `hint` (a segment is the same whichever way it is
+    /// found); along a ride the distance never decreases, so the first check
+    /// almost always hits.
+    #[inline]
+    pub(super) fn grade_hinted(&self, d: f64, hint: &mut usize) -> f64 {
+        if d.is_nan() {
+            return f64::NAN;
+        }
+        if d < 0.0 || d >= self.length_m() {
+            return 0.0;
+        }
+        let dist = &self.distance_m;
+        let i = *hint;
+        // Segment i holds d iff dist[i] <= d < dist[i + 1]: it is then the
+        // largest index with dist[i] <= d, which is what `segment` returns.
+        if i + 1 < dist.len() && dist[i] <= d {
+            if d < dist[i + 1] {
+                return self.grade[i];
+            }
+            if i + 2 < dist.len() && d < dist[i + 2] {
+                *hint = i + 1;
+                return self.grade[i + 1];
+            }
+        }
+        let i = self.segment(d);
+        *hint = i;
+        self.grade[i]
+    }
+
     /// Piecewise-linear elevation at road distance `d` (m), held constant
     /// outside the points; NaN for NaN.
     pub(super) fn elevation_m(&self, d: f64) -> f64 {
@@ -160,6 +191,27 @@ mod tests {
         assert!(p.grade(f64::NAN).is_nan());
         let sine = g / (1.0 + g * g).sqrt();
         assert!((sine - 0.06).abs() < 1e-15);
+    }
+
+    #[test]
+    fn hinted_grade_equals_the_binary_search_for_any_hint() {
+        let pts: Vec<(f64, f64)> = (0..40)
+            .map(|i| (i as f64 * 7.5 + if i > 0 { 0.25 } else { 0.0 }, ((i * 37) % 11) as f64 * 0.5))
+            .collect();
+        let p = profile(&pts).unwrap();
+        let mut queries: Vec<f64> = vec![-1.0, 0.0, f64::NAN, 1e9, p.length_m(), -0.0];
+        queries.extend(pts.iter().map(|q| q.0));
+        queries.extend(pts.iter().map(|q| q.0 + 1e-9));
+        queries.extend((0..700).map(|k| k as f64 * 0.437));
+        for hint0 in [0usize, 1, 5, 38, 39, 40, 1000, usize::MAX] {
+            let mut hint = hint0;
+            for &d in &queries {
+                let want = p.grade(d);
+                let got = p.grade_hinted(d, &mut hint);
+                assert_eq!(got.to_bits(), want.to_bits(), "d = {d}, hint from {hint0}");
+                assert!(hint < pts.len() - 1 || hint == hint0, "hint {hint}");
+            }
+        }
     }
 
     #[test]

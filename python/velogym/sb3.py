@@ -1,0 +1,105 @@
+"""Stable-Baselines3 on the native batch: a ``VecEnv`` over velogym's Rust batch.
+
+SB3 takes neither Dict nor Tuple actions, so Ride-v0 needs
+``action_mode="box"`` or ``"multi_discrete"``::
+
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+    from velogym.sb3 import make_sb3_vec_env
+
+    venv = VecMonitor(make_sb3_vec_env("velogym/Ride-v0", num_envs=64, action_mode="box"))
+    PPO("MlpPolicy", venv).learn(100_000)
+
+The batch autoresets in the same step (SB3's convention): the observation
+returned for a finished env is the new episode's, and the last one is in
+``infos[i]["terminal_observation"]``; ``infos[i]["TimeLimit.truncated"]``
+says the episode was cut by the time limit.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from velogym import MAX_EPISODE_STEPS, _core
+from velogym.envs import _space_from_layout, build_config, flatten_action
+
+
+class VelogymSB3VecEnv(VecEnv):
+    """``num_envs`` rides of one task stepped by the Rust batch."""
+
+    def __init__(self, task: str, num_envs: int, threads: int = 0, **kwargs: Any):
+        config = build_config(task, **kwargs)
+        self._batch = _core.Batch(config, num_envs, threads, "same_step")
+        _, _, low, high = self._batch.observation_layout()
+        action_mode = json.loads(self._batch.config_json)["action_mode"]
+        action_space = _space_from_layout(self._batch.action_layout(), action_mode)
+        if isinstance(action_space, gym.spaces.Dict):
+            raise ValueError(
+                "Stable-Baselines3 does not support Dict actions: "
+                "pass action_mode='box' or 'multi_discrete' for Ride-v0"
+            )
+        super().__init__(num_envs, gym.spaces.Box(low, high, dtype=np.float32), action_space)
+        self._actions: np.ndarray | None = None
+        self._seed: int | None = None
+
+    def reset(self) -> np.ndarray:
+        seed = self._seeds[0] if any(s is not None for s in self._seeds) else self._seed
+        options = self._options[0] if self._options and self._options[0] else None
+        obs = self._batch.reset(seed, json.dumps(options) if options else None)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = flatten_action(self.action_space, actions, batch=self.num_envs)
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait() without step_async()")
+        obs, rewards, terminated, truncated = self._batch.step(self._actions)
+        self._actions = None
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            _, final_obs, _ = self._batch.finals()
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = final_obs[i]
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return obs, rewards.astype(np.float32), dones, infos
+
+    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+        """Sub-env i gets seed + i at the next reset."""
+        self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        return self._seeds
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name == "render_mode":
+            return [None] * len(self._get_indices(indices))
+        raise AttributeError(f"the native velogym batch has no per-env attribute {attr_name!r}")
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError("the native velogym batch has no settable per-env attributes")
+
+    def env_method(self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs) -> list[Any]:
+        raise AttributeError(f"the native velogym batch has no per-env method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False] * len(self._get_indices(indices))
+
+
+def make_sb3_vec_env(env_id: str, num_envs: int, threads: int = 0, **kwargs: Any) -> VelogymSB3VecEnv:
+    """An SB3 ``VecEnv`` of a registered velogym task on the native batch,
+    truncated at the registration's ``max_episode_steps`` unless given."""
+    spec = gym.spec(env_id)
+    task = spec.entry_point.split(":")[1].removesuffix("Env").lower()
+    kwargs.setdefault("max_episode_steps", spec.max_episode_steps or MAX_EPISODE_STEPS)
+    return VelogymSB3VecEnv(task, num_envs, threads, **kwargs)
