@@ -31,11 +31,12 @@ demo: develop ## The main job on built-in defaults: thesis reproduction, example
 	$(VENV)/bin/velogym power-curve --plot $(OUT)/power_curves.png
 
 .PHONY: lint
-lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff
+lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff, stubtest of the .pyi stubs
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --all-targets --quiet -- -D warnings
+	$(CARGO) clippy --release --all-targets --quiet -- -D warnings
 	$(VENV)/bin/ruff check python tests
 	$(VENV)/bin/ruff format --check python tests
+	$(PY) -m mypy.stubtest velogym._core
 
 .PHONY: test-rust
 test-rust: ## Rust unit, integration and property tests

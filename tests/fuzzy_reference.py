@@ -370,7 +370,7 @@ def aggregated_output(fis, inputs, output, n_points=101, strengths=None):
         strengths = firing_strengths(fis, inputs)
     imp = _IMP[fis["imp_method"]]
     rule_sets = []
-    for rule, w in zip(fis["rules"], strengths):
+    for rule, w in zip(fis["rules"], strengths, strict=False):
         idx = rule["consequents"][output]
         if idx == 0:
             consequent = np.zeros(n_points)
@@ -526,7 +526,7 @@ def _well_conditioned(fis, inputs, n_points, tol=1e-10):
     if sum(strengths) == 0:
         return True
     for o in range(len(fis["outputs"])):
-        grid, agg = aggregated_output(fis, inputs, o, n_points, strengths)
+        _grid, agg = aggregated_output(fis, inputs, o, n_points, strengths)
         running = np.cumsum(agg)
         total = running[-1]
         if total == 0:
@@ -602,7 +602,7 @@ def generate_cases(seed=20100501):
     points_cycle = itertools.cycle([101, 51, 201, 11])
     combos = list(itertools.product(*(v[1] for v in METHOD_KEYS.values())))
     for combo in combos:
-        methods = dict(zip(METHOD_KEYS.keys(), combo))
+        methods = dict(zip(METHOD_KEYS.keys(), combo, strict=False))
         fis = copy.deepcopy(parsed["synthetic"])
         for key, value in methods.items():
             fis[METHOD_KEYS[key][0]] = value
@@ -631,7 +631,9 @@ def write_cases():
     with open(DATA / "fuzzy_cases.json", "w") as f:
         json.dump(data, f, indent=1)
         f.write("\n")
-    print(f"wrote {len(data['cases'])} cases ({data['skipped_ill_conditioned']} near-tie draws skipped)")
+    print(
+        f"wrote {len(data['cases'])} cases ({data['skipped_ill_conditioned']} near-tie draws skipped)"
+    )
 
 
 def check_against_skfuzzy():

@@ -70,8 +70,12 @@ def derivative(p, y, t, fraction, ratio, wind, grade_fn):
     v = np.maximum(v, 0.0)
     _, _, fp, fa, fs, fr = forces(p, v, theta, fraction, ratio, grade_fn(d, t), wind)
     return np.array(
-        [v, (fp - fa - fs - fr) / p.total_mass_kg, v * ratio / p.wheel_radius_m,
-         (cadence(p, v, ratio) - lag) / p.tau_s]
+        [
+            v,
+            (fp - fa - fs - fr) / p.total_mass_kg,
+            v * ratio / p.wheel_radius_m,
+            (cadence(p, v, ratio) - lag) / p.tau_s,
+        ]
     )
 
 

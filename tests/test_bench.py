@@ -1,7 +1,6 @@
 """velogym bench runs and reports every contender (figures are not asserted)."""
 
 import pytest
-
 from velogym import bench
 
 

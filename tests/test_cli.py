@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 import velogym
 from velogym.cli import main
 
@@ -35,7 +34,9 @@ def test_simulate_writes_the_csv_and_plot(tmp_path):
 
 def test_csv_matches_the_python_api(tmp_path):
     out = tmp_path / "t.csv"
-    assert main(["simulate", str(ROOT / "examples/thesis_uncontrolled.json"), "--out", str(out)]) == 0
+    assert (
+        main(["simulate", str(ROOT / "examples/thesis_uncontrolled.json"), "--out", str(out)]) == 0
+    )
     trace = velogym.simulate(ROOT / "examples/thesis_uncontrolled.json")
     with out.open() as f:
         rows = list(csv.DictReader(f))

@@ -5,11 +5,10 @@ import pickle
 import gymnasium as gym
 import numpy as np
 import pytest
+import velogym
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
-
-import velogym
 
 TASKS = ["velogym/Cadence-v0", "velogym/Shift-v0", "velogym/Ride-v0"]
 MODES = ["native", "box", "multi_discrete"]
@@ -67,7 +66,7 @@ def test_same_seed_same_ride_bit_for_bit(env_id):
     a = rollout(gym.make(env_id), seed=5, steps=300)
     b = rollout(gym.make(env_id), seed=5, steps=300)
     c = rollout(gym.make(env_id), seed=6, steps=300)
-    assert all(np.array_equal(x, y) for x, y in zip(a, b)) and len(a) == len(b)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=False)) and len(a) == len(b)
     assert not np.array_equal(a[0], c[0])
 
 
@@ -92,14 +91,14 @@ def test_episode_ends_at_the_course_end_and_by_stalling():
     env.reset(seed=0, options={"course": {"kind": "profile", "points": [[0, 0], [60, 0]]},
                                "initial_speed_mps": 8.0})  # fmt: skip
     for _ in range(200):
-        *_, terminated, truncated, info = env.step(np.array([0.0], np.float32))
+        *_, terminated, _truncated, info = env.step(np.array([0.0], np.float32))
         if terminated:
             break
     assert terminated and info["end_reason"] == "course_end"
     env.reset(seed=0, options={"course": {"kind": "constant", "grade": 0.2},
                                "initial_speed_mps": 1.0, "force_fraction": 0.0})  # fmt: skip
     for _ in range(200):
-        *_, terminated, truncated, info = env.step(np.array([-1.0], np.float32))
+        *_, terminated, _truncated, info = env.step(np.array([-1.0], np.float32))
         if terminated:
             break
     assert terminated and info["end_reason"] == "stalled" and info["reward_stall"] < 0
@@ -118,7 +117,13 @@ def test_bad_actions_raise_value_error():
     with pytest.raises(ResetNeeded):
         ride.step(np.zeros(2))
     ride.reset(seed=0)
-    for bad in [np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.zeros(3), "fast", [[0.0, 0.0]]]:
+    for bad in [
+        np.array([np.nan, 0.0]),
+        np.array([np.inf, 0.0]),
+        np.zeros(3),
+        "fast",
+        [[0.0, 0.0]],
+    ]:
         with pytest.raises(ValueError):
             ride.step(bad)
     shift = gym.make("velogym/Shift-v0").unwrapped
@@ -213,8 +218,8 @@ def test_vector_env_matches_single_envs_bit_for_bit(threads, autoreset):
     obs, _ = vec.reset(seed=seed)
     np.testing.assert_array_equal(obs, expected[0])
     saw_final = False
-    for a, (rows, rewards, finals) in zip(actions, expected[1:]):
-        obs, reward, terminated, truncated, info = vec.step(a)
+    for a, (rows, rewards, finals) in zip(actions, expected[1:], strict=False):
+        obs, reward, _terminated, _truncated, info = vec.step(a)
         np.testing.assert_array_equal(obs, rows)
         np.testing.assert_array_equal(reward, rewards)
         if autoreset == AutoresetMode.SAME_STEP and finals:
@@ -230,7 +235,7 @@ def test_make_vec_uses_the_native_batch_at_scale():
     assert isinstance(vec.unwrapped, velogym.VectorEnv)
     obs, info = vec.reset(seed=0)
     assert obs.shape == (4096, 8) and obs.dtype == np.float32
-    obs, reward, terminated, truncated, info = vec.step(vec.action_space.sample())
+    obs, reward, _terminated, _truncated, info = vec.step(vec.action_space.sample())
     assert np.isfinite(obs).all() and np.isfinite(reward).all()
     assert vec.observation_space.contains(obs)
     assert info["cadence_rpm"].shape == (4096,) and info["_cadence_rpm"].all()
@@ -243,3 +248,22 @@ def test_vector_env_rejects_bad_actions():
         vec.step(np.array([0, 9, 1]))
     with pytest.raises(ValueError):
         vec.step(np.zeros(4))
+
+
+def test_soak_a_million_random_steps_keep_the_invariants():
+    """10^6 env-steps of random actions over random scenarios, all three tasks."""
+    steps_per_task = {"velogym/Cadence-v0": 110, "velogym/Shift-v0": 110, "velogym/Ride-v0": 110}
+    total = 0
+    for env_id, steps in steps_per_task.items():
+        vec = gym.make_vec(env_id, num_envs=3072, action_mode="box", max_episode_steps=60,
+                           randomization={"course": {"max_abs_grade": 0.2}})  # fmt: skip
+        obs, _ = vec.reset(seed=total)
+        vec.action_space.seed(total)
+        for _ in range(steps):
+            actions = vec.action_space.sample() * 1.5  # some outside the Box: clipped
+            obs, reward, _terminated, _truncated, info = vec.step(actions)
+            assert np.isfinite(obs).all() and np.isfinite(reward).all()
+            assert vec.observation_space.contains(obs)
+            assert (info["speed_mps"] >= 0).all() and (reward <= 0).all()
+            total += vec.num_envs
+    assert total >= 1_000_000

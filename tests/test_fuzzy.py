@@ -7,7 +7,6 @@ from pathlib import Path
 import fuzzy_reference as ref
 import numpy as np
 import pytest
-
 from velogym import fuzzy
 
 DATA = Path(__file__).parent / "data"
@@ -109,7 +108,7 @@ def _skfuzzy_aggregate(spec, inputs, n_points=101):
     mf = {"trimf": skfuzzy.trimf, "trapmf": skfuzzy.trapmf}
     for rule in spec["rules"]:
         degrees = []
-        for var, idx, x in zip(spec["inputs"], rule["antecedents"], inputs):
+        for var, idx, x in zip(spec["inputs"], rule["antecedents"], inputs, strict=False):
             if idx == 0:
                 continue
             m = var["mfs"][abs(idx) - 1]

@@ -3,12 +3,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-
 import velogym
 
 sb3 = pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import VecMonitor  # noqa: E402
-
 from velogym.sb3 import make_sb3_vec_env  # noqa: E402
 
 
@@ -23,7 +21,7 @@ def test_vec_env_follows_sb3_conventions():
     for _ in range(25):
         obs, rewards, dones, infos = venv.step(np.zeros((4, 2), np.float32))
         assert obs.shape == (4, 8) and rewards.shape == (4,) and len(infos) == 4
-        for done, info in zip(dones, infos):
+        for done, info in zip(dones, infos, strict=False):
             if done:
                 saw_end = True
                 assert info["terminal_observation"].shape == (8,)

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import reference_model as ref
-
 import velogym
 
 PRESET_TABLE = {  # Table 2-2: bike kg, rider kg, K_A kg/m, C_r (DESIGN.md)
@@ -99,7 +98,7 @@ def test_bad_scenarios_raise_scenario_error_which_is_a_value_error():
 
 
 def test_power_curves_pass_the_thesis_checks():
-    speeds, curves = velogym.power_curves(np.array([5.0, 10.0, 15.0]))
+    _speeds, curves = velogym.power_curves(np.array([5.0, 10.0, 15.0]))
     assert set(curves) == set(PRESET_TABLE)
     # Roadster: 73 W at 5 m/s against the thesis's "just under 100 W" (README).
     assert curves["roadster"][0] == pytest.approx(73.0, abs=0.1)

@@ -20,7 +20,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use crate::env::Env;
-use crate::env::{Action, EnvConfig, EnvError, ResetOptions, ResolvedOptions, StepInfo};
+use crate::env::{Action, EnvConfig, EnvError, PendingStep, ResetOptions, ResolvedOptions, StepInfo, StepResult};
+use crate::sim::Ride;
 
 /// When an ended env is reset (module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -305,54 +306,126 @@ impl Batch {
                 .zip(final_obs.par_chunks_mut(chunk * od))
                 .enumerate()
                 .try_for_each(|(c, ((((((slots, acts), obs), rew), term), trunc), fin))| {
-                    for j in 0..slots.len() {
-                        let o = &mut obs[j * od..(j + 1) * od];
-                        let f = &mut fin[j * od..(j + 1) * od];
-                        step_slot(
-                            &mut slots[j],
-                            acts[j],
-                            mode,
-                            opts,
-                            o,
-                            f,
-                            &mut rew[j],
-                            &mut term[j],
-                            &mut trunc[j],
-                        )
-                        .map_err(in_env(c * chunk + j))?;
-                    }
-                    Ok(())
+                    let outs = Outputs {
+                        obs,
+                        final_obs: fin,
+                        rewards: rew,
+                        terminated: term,
+                        truncated: trunc,
+                        obs_dim: od,
+                    };
+                    step_chunk(slots, acts, mode, opts, outs).map_err(|(j, e)| in_env(c * chunk + j)(e))
                 })
         })
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// Envs stepped together by [`step_chunk`]: their rides advance in lockstep
+/// ([`Ride::advance_many`]); a small group keeps their states in L1.
+const GROUP: usize = 16;
+
+/// The output rows of a chunk of envs.
+struct Outputs<'a> {
+    obs: &'a mut [f32],
+    final_obs: &'a mut [f32],
+    rewards: &'a mut [f64],
+    terminated: &'a mut [bool],
+    truncated: &'a mut [bool],
+    obs_dim: usize,
+}
+
+/// Steps a chunk of slots, [`GROUP`] at a time: the bookkeeping of each env
+/// (autoreset, action, episode end, observation) is exactly that of
+/// [`Env::step_action`] on its own; only the ride integration in between runs
+/// for the whole group at once. The first error is returned with the index of
+/// its env in the chunk (the other envs of its group still complete their step).
+fn step_chunk(
+    slots: &mut [Slot],
+    actions: &[Action],
+    mode: AutoresetMode,
+    options: &ResolvedOptions,
+    out: Outputs<'_>,
+) -> Result<(), (usize, EnvError)> {
+    let od = out.obs_dim;
+    let mut first_err: Option<(usize, EnvError)> = None;
+    fn record(j: usize, e: EnvError, first_err: &mut Option<(usize, EnvError)>) {
+        if first_err.is_none() {
+            *first_err = Some((j, e));
+        }
+    }
+    for (g, group) in slots.chunks_mut(GROUP).enumerate() {
+        let base = g * GROUP;
+        // Before the rides move: autoresets (NextStep), actions and controls.
+        let mut pending: [Option<PendingStep>; GROUP] = [None; GROUP];
+        for (k, slot) in group.iter_mut().enumerate() {
+            let j = base + k;
+            slot.has_final = false;
+            if slot.pending_reset {
+                let obs = &mut out.obs[j * od..(j + 1) * od];
+                if let Err(e) = reset_slot(slot, options, obs) {
+                    record(j, e, &mut first_err);
+                }
+                out.rewards[j] = 0.0;
+                out.terminated[j] = false;
+                out.truncated[j] = false;
+                continue;
+            }
+            match slot.env.begin_step(actions[j]) {
+                Ok(p) => pending[k] = Some(p),
+                Err(e) => record(j, e, &mut first_err),
+            }
+        }
+        // The rides of the envs that step, together.
+        let mut rides: Vec<&mut Ride> = group
+            .iter_mut()
+            .zip(&pending)
+            .filter(|(_, p)| p.is_some())
+            .filter_map(|(slot, _)| slot.env.ride_mut())
+            .collect();
+        Ride::advance_many(&mut rides);
+        drop(rides);
+        // After: episode end, reward, autoreset (SameStep), observation.
+        for (k, (slot, p)) in group.iter_mut().zip(pending).enumerate() {
+            let Some(p) = p else { continue };
+            let j = base + k;
+            let obs = &mut out.obs[j * od..(j + 1) * od];
+            let fin = &mut out.final_obs[j * od..(j + 1) * od];
+            match finish_slot(slot, p, mode, options, obs, fin) {
+                Ok(r) => {
+                    out.rewards[j] = r.reward;
+                    out.terminated[j] = r.terminated;
+                    out.truncated[j] = r.truncated;
+                }
+                Err(e) => record(j, e, &mut first_err),
+            }
+        }
+        if first_err.is_some() {
+            break;
+        }
+    }
+    first_err.map_or(Ok(()), Err)
+}
+
+/// The autoreset of a slot that ended in the previous step (`NextStep`).
 #[inline]
-fn step_slot(
+fn reset_slot(slot: &mut Slot, options: &ResolvedOptions, obs: &mut [f32]) -> Result<(), EnvError> {
+    slot.env.reset_resolved(None, options)?;
+    slot.pending_reset = false;
+    slot.env.write_observation(obs)
+}
+
+/// The rest of a step after the ride advanced: the env's own bookkeeping,
+/// then the autoreset of `mode` and the observation.
+#[inline]
+fn finish_slot(
     slot: &mut Slot,
-    action: Action,
+    pending: PendingStep,
     mode: AutoresetMode,
     options: &ResolvedOptions,
     obs: &mut [f32],
     final_obs: &mut [f32],
-    reward: &mut f64,
-    terminated: &mut bool,
-    truncated: &mut bool,
-) -> Result<(), EnvError> {
-    slot.has_final = false;
-    if slot.pending_reset {
-        slot.env.reset_resolved(None, options)?;
-        slot.pending_reset = false;
-        *reward = 0.0;
-        *terminated = false;
-        *truncated = false;
-        return slot.env.write_observation(obs);
-    }
-    let r = slot.env.step_action(action)?;
-    *reward = r.reward;
-    *terminated = r.terminated;
-    *truncated = r.truncated;
+) -> Result<StepResult, EnvError> {
+    let r = slot.env.finish_step(pending)?;
     if r.terminated || r.truncated {
         match mode {
             AutoresetMode::NextStep => slot.pending_reset = true,
@@ -366,5 +439,7 @@ fn step_slot(
             }
         }
     }
-    slot.env.write_observation(obs)
+    slot.env.write_observation(obs)?;
+    Ok(r)
 }
+

@@ -496,12 +496,12 @@ fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
 /// | --- | --- | --- | --- |
 /// | Cadence | constant | 33.1 | stalls on the 6 % climb after 596 steps |
 /// | Cadence | fuzzy_force | 8.1 | time limit |
-/// | Cadence | pid | 7.4 | time limit |
+/// | Cadence | pid | 7.5 | time limit |
 /// | Shift | constant | 32.3 | time limit |
 /// | Shift | fuzzy_shift | 7.3 (77 gears shifted) | time limit |
 /// | Ride | constant | 33.1 | stalls after 596 steps |
 /// | Ride | fuzzy_force | 8.1 | time limit |
-/// | Ride | pid | 7.4 | time limit |
+/// | Ride | pid | 7.5 | time limit |
 /// | Ride | fuzzy_both | 1.7 (28 gears shifted) | time limit |
 ///
 /// In a fixed gear most of the remaining error is on the descents, where

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -99,18 +100,21 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> di
     import velogym  # noqa: F401  (registers the tasks)
     from velogym.numpy_ride import NumpyRideBatch
 
+    def batched(stepper: Any, actions: np.ndarray) -> Callable[[], int]:
+        def run() -> int:
+            stepper.step(actions)
+            return len(actions)
+
+        return run
+
     results: dict[str, float] = {}
     for n in sizes:
         vec = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode="box")
         vec.reset(seed=0)
-        actions = np.zeros((n, 2), np.float32)
-        results[f"velogym native VectorEnv N={n}"] = _rate(lambda v=vec, a=actions, k=n: (v.step(a), k)[1],
-                                                           seconds)  # fmt: skip
+        zeros = np.zeros((n, 2), np.float32)
+        results[f"velogym native VectorEnv N={n}"] = _rate(batched(vec, zeros), seconds)
         vec.close()
-        batch = NumpyRideBatch(n)
-        results[f"numpy-vectorized Ride N={n}"] = _rate(
-            lambda b=batch, a=np.zeros((n, 2)), k=n: (b.step(a), k)[1], seconds
-        )
+        results[f"numpy-vectorized Ride N={n}"] = _rate(batched(NumpyRideBatch(n), zeros), seconds)
     sync_n = 16
     sync = gym.vector.SyncVectorEnv(
         [lambda: gym.make("velogym/Ride-v0", action_mode="box") for _ in range(sync_n)]

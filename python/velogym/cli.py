@@ -105,7 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--step", type=float, default=0.5, help="m/s (default 0.5)")
     pc.set_defaults(run=cmd_power_curve)
 
-    rep = sub.add_parser("reproduce", help="the thesis's chapter 4: figures, metrics.json, report.md")
+    rep = sub.add_parser(
+        "reproduce", help="the thesis's chapter 4: figures, metrics.json, report.md"
+    )
     rep.add_argument("--out", default="out/reproduce", help="folder (default out/reproduce)")
     rep.set_defaults(run=cmd_reproduce)
 

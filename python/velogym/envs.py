@@ -129,22 +129,24 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
     ``batch`` is the number of envs for batched actions (None for one env).
     """
     lead = () if batch is None else (batch,)
-    if type(action) is np.ndarray and action.dtype.kind == "f" and space.shape is not None:
+    fast = type(action) is np.ndarray and action.dtype.kind == "f" and space.shape is not None
+    if fast and action.shape == lead + space.shape:
         # Fast path: a float array of exactly the space's shape.
-        if action.shape == lead + space.shape:
-            return action.astype(np.float64).reshape(lead + (-1,) if lead else (-1,))
+        return action.astype(np.float64).reshape((*lead, -1) if lead else (-1,))
     if isinstance(space, spaces.Dict):
         if not isinstance(action, Mapping) or set(action) != set(space.spaces):
-            raise ValueError(f"action must be a dict with keys {sorted(space.spaces)}, got {action!r}")
+            raise ValueError(
+                f"action must be a dict with keys {sorted(space.spaces)}, got {action!r}"
+            )
         parts = []
         for key, sub in space.spaces.items():
             width = int(np.prod(sub.shape)) if sub.shape else 1
             parts.append(_as_array(action[key], lead + ((width,) if sub.shape else ()), key)
-                         .reshape(lead + (width,)))  # fmt: skip
+                         .reshape((*lead, width)))  # fmt: skip
         return np.concatenate(parts, axis=-1)
     shape = lead + (space.shape if space.shape else ())
     flat = _as_array(action, shape, "action")
-    return flat.reshape(lead + (-1,)) if lead else flat.reshape(-1)
+    return flat.reshape((*lead, -1)) if lead else flat.reshape(-1)
 
 
 def _as_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:

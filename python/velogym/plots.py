@@ -10,9 +10,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
 
 def save_atomically(fig: Figure, path: str | os.PathLike[str]) -> Path:
@@ -41,7 +41,7 @@ def trace_figure(trace: Mapping[str, np.ndarray], title: str = "velogym ride") -
         ("grade", "grade (%)", 100.0),
         ("gear", "gear (1 = largest cog)", None),
     ]
-    for ax, (key, label, scale) in zip(axes, panels):
+    for ax, (key, label, scale) in zip(axes, panels, strict=False):
         y = trace[key] * (scale or 1.0)
         if key == "gear":
             ax.step(t, y, where="post")

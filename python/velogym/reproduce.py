@@ -37,7 +37,7 @@ def draw(figure: dict[str, Any], path: Path) -> None:
     panels = figure["panels"]
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 + 2.3 * len(panels)), sharex=True,
                              squeeze=False)  # fmt: skip
-    for ax, panel in zip(axes[:, 0], panels):
+    for ax, panel in zip(axes[:, 0], panels, strict=False):
         for s in panel["series"]:
             if s["step"]:
                 ax.step(s["x"], s["y"], where="post", label=s["label"])
@@ -77,7 +77,10 @@ def report_markdown(checks: list[dict[str, Any]], seconds: float) -> str:
     failed = [c for c in checks if not c["pass"]]
     lines += ["", f"{len(checks) - len(failed)} of {len(checks)} rows within their bands."]
     if failed:
-        lines += ["", "Rows outside their band are explained in the README (section 'Power curves')."]
+        lines += [
+            "",
+            "Rows outside their band are explained in the README (section 'Power curves').",
+        ]
     return "\n".join(lines) + "\n"
 
 

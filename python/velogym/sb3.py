@@ -73,7 +73,7 @@ class VelogymSB3VecEnv(VecEnv):
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return obs, rewards.astype(np.float32), dones, infos
 
-    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Sub-env i gets seed + i at the next reset."""
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
         return self._seeds
@@ -89,14 +89,18 @@ class VelogymSB3VecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError("the native velogym batch has no settable per-env attributes")
 
-    def env_method(self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs) -> list[Any]:
+    def env_method(
+        self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs
+    ) -> list[Any]:
         raise AttributeError(f"the native velogym batch has no per-env method {method_name!r}")
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
         return [False] * len(self._get_indices(indices))
 
 
-def make_sb3_vec_env(env_id: str, num_envs: int, threads: int = 0, **kwargs: Any) -> VelogymSB3VecEnv:
+def make_sb3_vec_env(
+    env_id: str, num_envs: int, threads: int = 0, **kwargs: Any
+) -> VelogymSB3VecEnv:
     """An SB3 ``VecEnv`` of a registered velogym task on the native batch,
     truncated at the registration's ``max_episode_steps`` unless given."""
     spec = gym.spec(env_id)

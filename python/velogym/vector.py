@@ -8,6 +8,7 @@ given the same actions, for any thread count.
 
 from __future__ import annotations
 
+import itertools
 import json
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
@@ -42,7 +43,10 @@ class VectorEnv(gym.vector.VectorEnv):
     returned, with the GIL released.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
     task: ClassVar[str] = "ride"
 
     def __init__(
@@ -57,7 +61,9 @@ class VectorEnv(gym.vector.VectorEnv):
     ):
         mode = AutoresetMode(autoreset_mode)
         if mode not in _MODES:
-            raise ValueError(f"autoreset_mode = {mode} is not one of {sorted(m.value for m in _MODES)}")
+            raise ValueError(
+                f"autoreset_mode = {mode} is not one of {sorted(m.value for m in _MODES)}"
+            )
         if render_mode is not None:
             raise ValueError("the native vector env does not render; use a single env")
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
@@ -84,11 +90,15 @@ class VectorEnv(gym.vector.VectorEnv):
         """Threads of the Rust pool."""
         return self._batch.threads
 
-    def reset(self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
+    ):
         if isinstance(seed, Sequence):
             seeds = [int(s) for s in seed]
-            if len(seeds) != self.num_envs or any(b - a != 1 for a, b in zip(seeds, seeds[1:])):
-                raise ValueError("seed must be an int (sub-env i gets seed + i) or [s, s+1, ..., s+N-1]")
+            if len(seeds) != self.num_envs or any(b - a != 1 for a, b in itertools.pairwise(seeds)):
+                raise ValueError(
+                    "seed must be an int (sub-env i gets seed + i) or [s, s+1, ..., s+N-1]"
+                )
             seed = seeds[0]
         super().reset(seed=seed)
         if seed is None and not self._started:
@@ -96,7 +106,9 @@ class VectorEnv(gym.vector.VectorEnv):
         self._started = True
         if options is not None and not isinstance(options, Mapping):
             raise ValueError(f"options must be a dict, got {type(options).__name__}")
-        obs = self._batch.reset(None if seed is None else int(seed), json.dumps(options) if options else None)
+        obs = self._batch.reset(
+            None if seed is None else int(seed), json.dumps(options) if options else None
+        )
         return obs, self._batch.infos()
 
     def step(self, actions):

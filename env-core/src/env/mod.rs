@@ -225,6 +225,15 @@ pub struct StepResult {
     pub truncated: bool,
 }
 
+/// The controls [`Env::begin_step`] set, for [`Env::finish_step`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PendingStep {
+    old_gear: usize,
+    new_gear: usize,
+    old_f: f64,
+    new_f: f64,
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Episode {
     ride: Ride,
@@ -476,6 +485,17 @@ impl Env {
     /// ([`EnvError::NeedsReset`]), a non-finite force change, a shift outside
     /// −2..=2, or a control the task does not give the agent.
     pub fn step_action(&mut self, action: Action) -> Result<StepResult, EnvError> {
+        let pending = self.begin_step(action)?;
+        if let Some(ep) = &mut self.episode {
+            ep.ride.advance();
+        }
+        self.finish_step(pending)
+    }
+
+    /// The part of [`Env::step_action`] before the ride advances: checks the
+    /// action and sets the controls. The batch advances the rides of several
+    /// envs together between this and [`Env::finish_step`].
+    pub(crate) fn begin_step(&mut self, action: Action) -> Result<PendingStep, EnvError> {
         let cfg = &self.config;
         let ep = match &mut self.episode {
             None => return Err(EnvError::NeedsReset("has not started")),
@@ -512,7 +532,34 @@ impl Env {
             ep.rider.force_fraction(&inputs)
         };
         ride.set_force_fraction(new_f)?;
-        ride.advance();
+        Ok(PendingStep {
+            old_gear,
+            new_gear,
+            old_f,
+            new_f,
+        })
+    }
+
+    /// The ride to advance between [`Env::begin_step`] and [`Env::finish_step`].
+    pub(crate) fn ride_mut(&mut self) -> Option<&mut Ride> {
+        self.episode.as_mut().map(|ep| &mut ep.ride)
+    }
+
+    /// The part of [`Env::step_action`] after the ride advanced: episode end,
+    /// info and reward.
+    pub(crate) fn finish_step(&mut self, pending: PendingStep) -> Result<StepResult, EnvError> {
+        let PendingStep {
+            old_gear,
+            new_gear,
+            old_f,
+            new_f,
+        } = pending;
+        let cfg = &self.config;
+        let ep = self
+            .episode
+            .as_mut()
+            .ok_or(EnvError::NeedsReset("has not started"))?;
+        let ride = &mut ep.ride;
 
         let steps = ep.info.steps + 1;
         let d = ride.state().distance_m;
