@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod env;
 mod errors;
 mod fuzzy;
+mod policy;
 mod simulate;
 
 /// The compiled core of velogym (`velogym._core`).
@@ -15,6 +16,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     simulate::register(m)?;
     fuzzy::register(m)?;
     env::register(m)?;
+    policy::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -48,6 +48,11 @@ class VelogymSB3VecEnv(VecEnv):
         self._actions: np.ndarray | None = None
         self._seed: int | None = None
 
+    @property
+    def config_json(self) -> str:
+        """The full core EnvConfig (JSON) of every sub-env."""
+        return self._batch.config_json
+
     def reset(self) -> np.ndarray:
         seed = self._seeds[0] if any(s is not None for s in self._seeds) else self._seed
         options = self._options[0] if self._options and self._options[0] else None

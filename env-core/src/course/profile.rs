@@ -119,7 +119,7 @@ impl Profile {
         let i = *hint;
         // Segment i holds d iff dist[i] <= d < dist[i + 1]: it is then the
         // largest index with dist[i] <= d, which is what `segment` returns.
-        if i + 1 < dist.len() && dist[i] <= d {
+        if i < dist.len() - 1 && dist[i] <= d {
             if d < dist[i + 1] {
                 return self.grade[i];
             }

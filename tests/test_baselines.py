@@ -1,0 +1,210 @@
+"""Baseline policies (velogym.baselines): valid actions for every task and
+mode, batched == single, SB3-style predict, errors, and closed-loop numbers."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import velogym  # noqa: F401  (registers the tasks)
+from velogym.baselines import (
+    POLICIES,
+    ConstantPolicy,
+    FuzzyBothPolicy,
+    FuzzyForcePolicy,
+    FuzzyShiftPolicy,
+    PidPolicy,
+    PolicyError,
+    make_policy,
+)
+
+TASKS = {"cadence": "velogym/Cadence-v0", "shift": "velogym/Shift-v0", "ride": "velogym/Ride-v0"}
+MODES = ["native", "box", "multi_discrete"]
+APPLIES = {
+    "fuzzy_force": {"cadence", "ride"},
+    "fuzzy_shift": {"shift", "ride"},
+    "fuzzy_both": {"ride"},
+    "pid": {"cadence", "ride"},
+    "constant": {"cadence", "shift", "ride"},
+}
+
+# The fixed hilly course of the closed-loop check (the same as the Rust test
+# env-core/tests/policy.rs): climbs of 5 % and 6 %, descents of 3 % and 5 %,
+# a steady 2 m/s headwind, 75 kg rider, sports bike, 42 teeth, 90 rpm, 200 W.
+POINTS = [
+    [0, 0], [200, 0], [500, 15], [700, 15], [900, 5], [1100, 5], [1300, 17],
+    [1500, 11], [1800, 11], [2100, -4], [2500, -4], [2800, 8], [6000, 8],
+]  # fmt: skip
+HILLY = {
+    "course": {"kind": "profile", "points": POINTS},
+    "wind": {"mean_mps": 2.0},
+    "rider_mass_kg": 75,
+    "preset": "sports",
+    "front_teeth": 42,
+    "target_cadence_rpm": 90,
+    "target_power_w": 200,
+    "initial_speed_mps": 6,
+}
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("kind", list(POLICIES))
+def test_every_policy_gives_actions_in_the_action_space(task, mode, kind):
+    env = gym.make(TASKS[task], action_mode=mode)
+    if task not in APPLIES[kind]:
+        with pytest.raises(PolicyError, match=rf"{kind}.*{task}"):
+            make_policy(kind, env)
+        return
+    policy = make_policy(kind, env)
+    assert (policy.task, policy.action_mode, policy.num_envs) == (task, mode, 1)
+    obs, _ = env.reset(seed=3)
+    for _ in range(300):
+        action, state = policy.predict(obs)
+        assert state is None
+        assert env.action_space.contains(action), (action, env.action_space)
+        if isinstance(env.action_space, gym.spaces.Discrete):
+            assert isinstance(action, int)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            obs, _ = env.reset()
+            policy.reset()
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_batched_vector_env_actions_equal_single_policies(mode):
+    n = 6
+    venv = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode=mode)
+    batch = FuzzyBothPolicy(venv)
+    assert batch.num_envs == n
+    singles = [FuzzyBothPolicy(env_config=venv.unwrapped.config_json) for _ in range(n)]
+    obs, _ = venv.reset(seed=10)
+    starts = np.ones(n, dtype=bool)
+    for _ in range(200):
+        actions, _ = batch.predict(obs, episode_start=starts)
+        assert venv.action_space.contains(actions), (actions, venv.action_space)
+        for i, single in enumerate(singles):
+            a, _ = single.predict(obs[i], episode_start=bool(starts[i]))
+            if isinstance(actions, dict):
+                assert a["shift"] == actions["shift"][i]
+                np.testing.assert_array_equal(a["force_change"], actions["force_change"][i])
+            else:
+                np.testing.assert_array_equal(a, actions[i])
+        obs, _, terminated, truncated, _ = venv.step(actions)
+        starts = terminated | truncated
+
+
+def test_normalized_observations_are_mapped_back_to_raw_units():
+    raw = gym.make("velogym/Ride-v0", action_mode="box")
+    norm = gym.make("velogym/Ride-v0", action_mode="box", normalize=True)
+    p_raw, p_norm = FuzzyBothPolicy(raw), FuzzyBothPolicy(norm)
+    o_raw, _ = raw.reset(seed=4)
+    o_norm, _ = norm.reset(seed=4)
+    for _ in range(300):
+        assert np.all(np.abs(o_norm) <= 1)
+        a, _ = p_raw.predict(o_raw)
+        b, _ = p_norm.predict(o_norm)
+        assert a[1] == b[1]  # the same shift
+        assert abs(a[0] - b[0]) < 1e-3
+        o_raw, *_ = raw.step(a)
+        o_norm, *_ = norm.step(a)
+
+
+def test_policies_from_a_config_without_an_env_and_their_errors():
+    p = PidPolicy(env_config={"task": "cadence"}, kp=0.05)
+    assert p.config == {"kind": "pid", "kp": 0.05, "ki": 0.04, "kd": 0.003}
+    obs = np.array([60, 0, 5, 0, 90, 4, 0.4, 200], dtype=np.float32)
+    action = p(obs)
+    assert action.dtype == np.float32 and action.shape == (1,) and action[0] > 0
+    shift = FuzzyShiftPolicy(env_config='{"task": "shift"}')
+    assert shift(obs) == 0  # index 0: two gears easier when 30 rpm too slow
+    shift.reset()
+    a_bit_slow = obs.copy()
+    a_bit_slow[0] = 80
+    assert shift(a_bit_slow) == 1  # index 1: one gear easier when 10 rpm too slow
+    assert ConstantPolicy(env_config={"task": "ride"}, shift=1)(obs) == {
+        "force_change": np.zeros(1, np.float32),
+        "shift": 3,
+    }
+    with pytest.raises(PolicyError, match=r"fuzzy_both.*cadence"):
+        FuzzyBothPolicy(env_config={"task": "cadence"})
+    with pytest.raises(PolicyError, match=r"pid.kp = -1"):
+        PidPolicy(env_config={"task": "ride"}, kp=-1)
+    with pytest.raises(PolicyError, match=r"constant.shift"):
+        ConstantPolicy(env_config={"task": "cadence"}, shift=1)
+    with pytest.raises(ValueError, match=r"min_shift"):
+        FuzzyShiftPolicy(env_config={"task": "shift"}, min_shift_interval_s=-1)
+    with pytest.raises(ValueError, match=r"taks"):
+        FuzzyForcePolicy(env_config={"taks": "ride"})
+    with pytest.raises(ValueError, match=r"expected 8"):
+        p(obs[:5])
+    bad = obs.copy()
+    bad[0] = np.nan
+    with pytest.raises(ValueError, match=r"cadence_rpm"):
+        p(bad)
+    with pytest.raises(ValueError, match=r"expected \(1, 8\)"):
+        p(np.stack([obs, obs]))
+    with pytest.raises(ValueError, match=r"kind"):
+        make_policy("bang_bang", env_config={"task": "ride"})
+    assert issubclass(PolicyError, ValueError)
+
+
+def test_episode_start_and_reset_clear_the_shifter_state():
+    policy = FuzzyShiftPolicy(env_config={"task": "shift"}, min_shift_interval_s=2.0)
+    slow = np.array([40, 0, 3, 0, 90, 8, 0.4, 200], dtype=np.float32)
+    assert policy(slow) == 0  # shift down two gears at once
+    assert policy(slow) == 2  # held: 0.1 s since the last shift
+    assert policy.predict(slow, episode_start=np.array([True]))[0] == 0
+    assert policy(slow) == 2
+    policy.reset()
+    assert policy(slow) == 0
+
+
+def _mean_abs_error(task, policy_cls, steps=3000, **params):
+    env = gym.make(TASKS[task])
+    policy = policy_cls(env, **params)
+    obs, info = env.reset(seed=3, options=HILLY)
+    errors = []
+    for _ in range(steps):
+        action, _ = policy.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        errors.append(abs(info["cadence_error_rpm"]))
+        if terminated or truncated:
+            break
+    return float(np.mean(errors)), len(errors)
+
+
+def test_baselines_hold_the_cadence_on_a_hilly_course_better_than_constant():
+    # Measured (identical to the Rust test): constant 33.1 rpm (stalls on the
+    # 6 % climb after 596 steps), fuzzy force 8.1, PID 7.5, fuzzy both 1.7 in
+    # Ride-v0; in Shift-v0 constant 32.3 and the fuzzy shifter 7.3.
+    constant, n_constant = _mean_abs_error("ride", ConstantPolicy)
+    fuzzy_force, n1 = _mean_abs_error("ride", FuzzyForcePolicy)
+    pid, n2 = _mean_abs_error("cadence", PidPolicy)
+    both, n3 = _mean_abs_error("ride", FuzzyBothPolicy)
+    assert n_constant < 3000 and constant > 30
+    assert n1 == n2 == n3 == 3000
+    assert fuzzy_force < 9.0 and fuzzy_force < constant / 3
+    assert pid < 8.5 and pid < constant / 3
+    assert both < 2.5 and both < constant / 10
+    shift_constant, _ = _mean_abs_error("shift", ConstantPolicy)
+    shift_fuzzy, _ = _mean_abs_error("shift", FuzzyShiftPolicy)
+    assert shift_constant > 30
+    assert shift_fuzzy < 8.5 and shift_fuzzy < shift_constant / 3
+
+
+def test_policies_work_on_gymnasium_sync_vector_envs_and_the_sb3_adapter():
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("velogym/Shift-v0") for _ in range(3)])
+    policy = FuzzyShiftPolicy(sync)
+    assert policy.num_envs == 3
+    obs, _ = sync.reset(seed=1)
+    actions, _ = policy.predict(obs)
+    assert sync.action_space.contains(actions)
+    sync.close()
+    sb3 = pytest.importorskip("velogym.sb3")
+    venv = sb3.make_sb3_vec_env("velogym/Ride-v0", num_envs=4, action_mode="multi_discrete")
+    policy = FuzzyBothPolicy(venv)
+    obs = venv.reset()
+    starts = np.ones(4, dtype=bool)
+    for _ in range(50):
+        actions, _ = policy.predict(obs, episode_start=starts)
+        assert actions.shape == (4, 2) and actions.dtype == np.int64
+        obs, _, starts, _ = venv.step(actions)
