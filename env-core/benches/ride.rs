@@ -9,11 +9,12 @@ use velogym_core::scenario::Scenario;
 use velogym_core::wind::WindSpec;
 
 fn hilly_gusty() -> Scenario {
-    let mut s = Scenario::default();
-    s.course = CourseSpec::Profile { points: vec![[0.0, 0.0], [500.0, 20.0], [900.0, 10.0], [3000.0, 40.0]] };
-    s.wind = WindSpec { mean_mps: 2.0, gust_sigma_mps: 1.0, ..WindSpec::default() };
-    s.initial_speed_mps = 6.0;
-    s
+    Scenario {
+        course: CourseSpec::Profile { points: vec![[0.0, 0.0], [500.0, 20.0], [900.0, 10.0], [3000.0, 40.0]] },
+        wind: WindSpec { mean_mps: 2.0, gust_sigma_mps: 1.0, ..WindSpec::default() },
+        initial_speed_mps: 6.0,
+        ..Scenario::default()
+    }
 }
 
 fn control_period(c: &mut Criterion) {

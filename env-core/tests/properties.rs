@@ -5,6 +5,7 @@ use proptest::prelude::*;
 
 use velogym_core::bike::{BikeSpec, Preset};
 use velogym_core::course::CourseSpec;
+use velogym_core::drivetrain::DrivetrainSpec;
 use velogym_core::rider::RiderSpec;
 use velogym_core::scenario::Scenario;
 use velogym_core::wind::WindSpec;
@@ -49,15 +50,16 @@ prop_compose! {
         seed in any::<u64>(),
         commands in prop::collection::vec((0.0..=1.0f64, -2i64..=2), 40..120),
     ) -> (Scenario, Vec<(f64, i64)>) {
-        let mut s = Scenario::default();
-        s.bike = BikeSpec { mass_kg: Some(bike_mass), ..BikeSpec::preset(preset) };
-        s.rider = RiderSpec { mass_kg: Some(rider_mass) };
-        s.course = course;
-        s.wind = WindSpec { mean_mps: wind_mean, gust_sigma_mps: gust, drift_sigma_mps: drift, ..WindSpec::default() };
-        s.initial_speed_mps = v0;
-        s.drivetrain.gear = gear;
-        s.drivetrain.front_teeth = front;
-        s.seed = seed;
+        let s = Scenario {
+            bike: BikeSpec { mass_kg: Some(bike_mass), ..BikeSpec::preset(preset) },
+            rider: RiderSpec { mass_kg: Some(rider_mass) },
+            course,
+            wind: WindSpec { mean_mps: wind_mean, gust_sigma_mps: gust, drift_sigma_mps: drift, ..WindSpec::default() },
+            initial_speed_mps: v0,
+            drivetrain: DrivetrainSpec { gear, front_teeth: front, ..DrivetrainSpec::default() },
+            seed,
+            ..Scenario::default()
+        };
         (s, commands)
     }
 }

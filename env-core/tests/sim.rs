@@ -61,27 +61,25 @@ fn thesis_22_32_uncontrolled_cadence_passes_1000_rpm_within_15_s() {
 
 #[test]
 fn energy_balances_over_a_hilly_windy_ride() {
-    let mut s = Scenario::default();
-    s.course = CourseSpec::Profile {
-        points: vec![
-            [0.0, 0.0],
-            [300.0, 12.0],
-            [600.0, 4.0],
-            [900.0, 20.0],
-            [1500.0, 0.0],
-            [4000.0, 60.0],
-        ],
+    let mut s = Scenario {
+        course: CourseSpec::Profile {
+            points: vec![
+                [0.0, 0.0],
+                [300.0, 12.0],
+                [600.0, 4.0],
+                [900.0, 20.0],
+                [1500.0, 0.0],
+                [4000.0, 60.0],
+            ],
+        },
+        wind: WindSpec { mean_mps: 2.0, gust_sigma_mps: 1.5, ..WindSpec::default() },
+        force: ForceCommand::Constant { fraction: 0.6 },
+        initial_speed_mps: 5.0,
+        duration_s: 200.0,
+        seed: 7,
+        ..Scenario::default()
     };
-    s.wind = WindSpec {
-        mean_mps: 2.0,
-        gust_sigma_mps: 1.5,
-        ..WindSpec::default()
-    };
-    s.force = ForceCommand::Constant { fraction: 0.6 };
     s.drivetrain.gear = 4;
-    s.initial_speed_mps = 5.0;
-    s.duration_s = 200.0;
-    s.seed = 7;
     let mut ride = s.build_ride(None).unwrap();
     ride.set_force_fraction(0.6).unwrap();
     let m = ride.model().total_mass_kg;
@@ -112,9 +110,11 @@ fn energy_balances_over_a_hilly_windy_ride() {
 
 #[test]
 fn a_shift_changes_cadence_by_exactly_the_ratio_and_keeps_the_crank_angle() {
-    let mut s = Scenario::default();
-    s.force = ForceCommand::Constant { fraction: 0.3 };
-    s.initial_speed_mps = 6.0;
+    let s = Scenario {
+        force: ForceCommand::Constant { fraction: 0.3 },
+        initial_speed_mps: 6.0,
+        ..Scenario::default()
+    };
     let mut ride = s.build_ride(None).unwrap();
     ride.set_force_fraction(0.3).unwrap();
     for _ in 0..20 {
@@ -134,13 +134,11 @@ fn a_shift_changes_cadence_by_exactly_the_ratio_and_keeps_the_crank_angle() {
 
 #[test]
 fn same_seed_gives_bit_identical_traces() {
-    let mut s = Scenario::default();
-    s.wind = WindSpec {
-        gust_sigma_mps: 2.0,
-        drift_sigma_mps: 1.0,
-        ..WindSpec::default()
+    let mut s = Scenario {
+        wind: WindSpec { gust_sigma_mps: 2.0, drift_sigma_mps: 1.0, ..WindSpec::default() },
+        seed: 42,
+        ..Scenario::default()
     };
-    s.seed = 42;
     let a = s.run(None).unwrap();
     let b = s.run(None).unwrap();
     assert_eq!(a, b);

@@ -133,10 +133,10 @@ fn batch_info_dict<'py>(py: Python<'py>, infos: &[Option<&StepInfo>]) -> PyResul
     Ok(d)
 }
 
-fn layout_tuple<'py>(
-    py: Python<'py>,
-    env: &CoreEnv,
-) -> (Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+/// (names, units, low, high) of an observation vector.
+type Layout<'py> = (Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
+
+fn layout_tuple<'py>(py: Python<'py>, env: &CoreEnv) -> Layout<'py> {
     let layout = env.observation_layout();
     let (low, high) = layout.space_bounds();
     (layout.names, layout.units, low.into_pyarray(py), high.into_pyarray(py))
@@ -180,10 +180,7 @@ impl Env {
     }
 
     /// (names, units, low, high) of the observation vector.
-    fn observation_layout<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> (Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+    fn observation_layout<'py>(&self, py: Python<'py>) -> Layout<'py> {
         layout_tuple(py, &self.inner)
     }
 
@@ -308,10 +305,7 @@ impl Batch {
     }
 
     /// (names, units, low, high) of one env's observation vector.
-    fn observation_layout<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>)> {
+    fn observation_layout<'py>(&self, py: Python<'py>) -> PyResult<Layout<'py>> {
         let env = self.inner.env(0).ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
         Ok(layout_tuple(py, env))
     }

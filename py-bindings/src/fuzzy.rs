@@ -12,6 +12,9 @@ fn fuzzy_error(e: FuzzyError) -> PyErr {
     errors::FuzzyError::new_err(e.to_string())
 }
 
+/// (outputs, no_rule_fired) of a batch, each (n, n_outputs).
+type BatchEvaluation<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<bool>>);
+
 /// A Mamdani fuzzy inference system with MATLAB Fuzzy Logic Toolbox
 /// semantics (evalfis on `n_points` output samples).
 #[pyclass(module = "velogym._core", frozen)]
@@ -152,7 +155,7 @@ impl FuzzySystem {
         &self,
         py: Python<'py>,
         inputs: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<bool>>)> {
+    ) -> PyResult<BatchEvaluation<'py>> {
         let view = inputs.as_array();
         let (rows, cols) = view.dim();
         let (ni, no) = (self.inner.num_inputs(), self.inner.num_outputs());
