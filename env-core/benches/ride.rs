@@ -1,17 +1,26 @@
 //! Criterion benchmarks of the simulation loop: one control period (10 RK4
-//! steps of 0.01 s) of a ride, and a whole 60 s scenario with its trace.
+//! steps of 0.01 s) of a ride, the same for 64 rides advanced one by one
+//! ([`Ride::advance_many`]) and four at a time in lockstep
+//! ([`Ride::advance_lockstep`]), and a whole 60 s scenario with its trace.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 
 use velogym_core::course::CourseSpec;
 use velogym_core::scenario::Scenario;
+use velogym_core::sim::Ride;
 use velogym_core::wind::WindSpec;
 
 fn hilly_gusty() -> Scenario {
     Scenario {
-        course: CourseSpec::Profile { points: vec![[0.0, 0.0], [500.0, 20.0], [900.0, 10.0], [3000.0, 40.0]] },
-        wind: WindSpec { mean_mps: 2.0, gust_sigma_mps: 1.0, ..WindSpec::default() },
+        course: CourseSpec::Profile {
+            points: vec![[0.0, 0.0], [500.0, 20.0], [900.0, 10.0], [3000.0, 40.0]],
+        },
+        wind: WindSpec {
+            mean_mps: 2.0,
+            gust_sigma_mps: 1.0,
+            ..WindSpec::default()
+        },
         initial_speed_mps: 6.0,
         ..Scenario::default()
     }
@@ -28,10 +37,64 @@ fn control_period(c: &mut Criterion) {
     });
 }
 
-fn whole_scenario(c: &mut Criterion) {
-    let scenario = hilly_gusty();
-    c.bench_function("scenario 60 s with trace", |b| b.iter(|| black_box(scenario.run(None).expect("runs"))));
+/// 64 moving rides on a long rolling course, each with its own seed and
+/// force; reset to the start every 2000 control periods so they stay moving
+/// (and the crank angles stay in cos's medium range).
+fn many_rides() -> Vec<Ride> {
+    let points: Vec<[f64; 2]> = (0..200)
+        .map(|i| [i as f64 * 250.0, if i % 2 == 0 { 0.0 } else { 8.0 }])
+        .collect();
+    (0..64)
+        .map(|i| {
+            let mut s = hilly_gusty();
+            s.course = CourseSpec::Profile {
+                points: points.clone(),
+            };
+            s.seed = i;
+            let mut ride = s.build_ride(None).expect("valid scenario");
+            ride.set_force_fraction(0.3 + 0.005 * i as f64)
+                .expect("valid fraction");
+            ride
+        })
+        .collect()
 }
 
-criterion_group!(benches, control_period, whole_scenario);
+fn lockstep(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rides64");
+    group.throughput(Throughput::Elements(64));
+    for lockstep in [false, true] {
+        let fresh = many_rides();
+        let mut rides = fresh.clone();
+        let mut k = 0;
+        let name = if lockstep {
+            "advance_lockstep4"
+        } else {
+            "advance_many"
+        };
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                k += 1;
+                if k % 2000 == 0 {
+                    rides.clone_from(&fresh);
+                }
+                if lockstep {
+                    Ride::advance_lockstep::<4, _>(&mut rides);
+                } else {
+                    Ride::advance_many(&mut rides);
+                }
+                black_box(rides[63].state().speed_mps)
+            })
+        });
+    }
+    group.finish();
+}
+
+fn whole_scenario(c: &mut Criterion) {
+    let scenario = hilly_gusty();
+    c.bench_function("scenario 60 s with trace", |b| {
+        b.iter(|| black_box(scenario.run(None).expect("runs")))
+    });
+}
+
+criterion_group!(benches, control_period, lockstep, whole_scenario);
 criterion_main!(benches);

@@ -20,7 +20,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use crate::env::Env;
-use crate::env::{Action, EnvConfig, EnvError, PendingStep, ResetOptions, ResolvedOptions, StepInfo, StepResult};
+use crate::env::{
+    Action, EnvConfig, EnvError, PendingStep, ResetOptions, ResolvedOptions, StepInfo, StepResult,
+};
 use crate::sim::Ride;
 
 /// When an ended env is reset (module docs).
@@ -273,23 +275,32 @@ impl Batch {
         check_len("rewards", rewards.len(), n)?;
         check_len("terminated", terminated.len(), n)?;
         check_len("truncated", truncated.len(), n)?;
-        for (i, ((slot, a), d)) in self
-            .slots
-            .iter()
-            .zip(actions.chunks_exact(ad))
-            .zip(self.decoded.iter_mut())
-            .enumerate()
-        {
-            *d = if slot.pending_reset {
-                Action::default()
-            } else {
-                if slot.env.needs_reset() {
-                    return Err(in_env(i)(EnvError::NeedsReset("has not started")));
-                }
-                slot.env.decode_action(a).map_err(in_env(i))?
-            };
-        }
+        // Decode every action (in parallel) before any env moves; the error
+        // of the lowest-numbered bad env is returned, whatever the threads.
         let chunk = self.chunk;
+        let (slots, decoded) = (&self.slots, &mut self.decoded);
+        let first_bad = self.pool.install(|| {
+            decoded
+                .par_chunks_mut(chunk)
+                .zip(slots.par_chunks(chunk))
+                .zip(actions.par_chunks(chunk * ad))
+                .enumerate()
+                .filter_map(|(c, ((dec, slots), acts))| {
+                    for (j, ((d, slot), a)) in
+                        dec.iter_mut().zip(slots).zip(acts.chunks_exact(ad)).enumerate()
+                    {
+                        match decode_slot(slot, a) {
+                            Ok(action) => *d = action,
+                            Err(e) => return Some((c * chunk + j, e)),
+                        }
+                    }
+                    None
+                })
+                .min_by_key(|(i, _)| *i)
+        });
+        if let Some((i, e)) = first_bad {
+            return Err(in_env(i)(e));
+        }
         let mode = self.autoreset;
         let opts = &self.options;
         let decoded = &self.decoded;
@@ -320,8 +331,21 @@ impl Batch {
     }
 }
 
-/// Envs stepped together by [`step_chunk`]: their rides advance in lockstep
-/// ([`Ride::advance_many`]); a small group keeps their states in L1.
+/// The decoded action of a slot (the default for one being autoreset, whose
+/// action is ignored unread).
+#[inline]
+fn decode_slot(slot: &Slot, action: &[f64]) -> Result<Action, EnvError> {
+    if slot.pending_reset {
+        Ok(Action::default())
+    } else if slot.env.needs_reset() {
+        Err(EnvError::NeedsReset("has not started"))
+    } else {
+        slot.env.decode_action(action)
+    }
+}
+
+/// Envs stepped together by [`step_chunk`]: their rides advance in one
+/// [`Ride::advance_many`] call; a small group keeps their states in L1.
 const GROUP: usize = 16;
 
 /// The output rows of a chunk of envs.
@@ -442,4 +466,3 @@ fn finish_slot(
     slot.env.write_observation(obs)?;
     Ok(r)
 }
-

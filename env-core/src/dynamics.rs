@@ -99,7 +99,9 @@ impl Model {
     ) -> State {
         let mut rates = [StageRates::new(self, inputs)];
         let mut states = [*state];
-        rk4_lanes(&mut rates, &mut states, &[time_s], &[dt_s], |_, d, t| grade_at(d, t));
+        rk4_lanes(&mut rates, &mut states, &[time_s], &[dt_s], |_, d, t| {
+            grade_at(d, t)
+        });
         states[0]
     }
 }

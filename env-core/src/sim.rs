@@ -225,10 +225,6 @@ pub struct Ride {
     wind_step: Option<Option<WindStep>>,
 }
 
-/// Rides advanced together by [`Ride::advance_many`]: enough independent
-/// dependency chains to keep the CPU busy while each waits on its cosines.
-pub const LOCKSTEP_LANES: usize = 4;
-
 impl Ride {
     /// A ride starting at distance 0, time 0 and `initial_speed_mps`, in `gear`,
     /// with force fraction 0 until [`Ride::set_force_fraction`].
@@ -285,36 +281,45 @@ impl Ride {
     }
 
     /// Integrates one control period of every ride, each with its own
-    /// controls in force: exactly what calling [`Ride::advance`] on each would
-    /// do, bit for bit, but faster. Rides are advanced [`LOCKSTEP_LANES`] at a
-    /// time, one RK4 stage of each in turn, so the CPU overlaps their
-    /// independent computations instead of waiting on one ride's dependency
-    /// chain. Accepts `&mut [Ride]` as well as `&mut [&mut Ride]`.
+    /// controls in force: exactly what calling [`Ride::advance`] on each
+    /// would do, bit for bit. Accepts `&mut [Ride]` as well as
+    /// `&mut [&mut Ride]`; the batch env calls it for its envs' rides.
+    ///
+    /// The rides are advanced one after the other: advancing several in
+    /// lockstep ([`Ride::advance_lockstep`]) was measured slower on random
+    /// rides (see there).
     pub fn advance_many<R: BorrowMut<Ride>>(rides: &mut [R]) {
-        let mut quads = rides.chunks_exact_mut(LOCKSTEP_LANES);
-        for quad in &mut quads {
-            let [a, b, c, d] = quad else { unreachable!("chunks of LOCKSTEP_LANES") };
-            let (a, b, c, d) = (a.borrow_mut(), b.borrow_mut(), c.borrow_mut(), d.borrow_mut());
-            if a.substeps == b.substeps && a.substeps == c.substeps && a.substeps == d.substeps {
-                Ride::advance_lanes([a, b, c, d]);
+        Ride::advance_lockstep::<1, R>(rides);
+    }
+
+    /// [`Ride::advance_many`] with `K` rides at a time advanced in lockstep,
+    /// one RK4 stage of each in turn, so that the CPU can overlap their
+    /// independent dependency chains; bit-identical to advancing each alone
+    /// for any `K` (rides never mix; a group whose rides take different
+    /// numbers of physics steps is advanced ride by ride).
+    ///
+    /// Measured on the 2-core Xeon (Sapphire Rapids) of the benchmarks with
+    /// the batch's random rides, K = 2 is as fast as K = 1 and K = 4 or 8 is
+    /// 25–30 % slower: a step is not bound by the latency of its chain but by
+    /// libm's `cos`, whose range and quadrant branches mispredict more often
+    /// when the calls of several rides interleave. Kept for experiments (and
+    /// as the place for a SIMD version across rides).
+    pub fn advance_lockstep<const K: usize, R: BorrowMut<Ride>>(rides: &mut [R]) {
+        const { assert!(K > 0, "K must be at least 1") };
+        let mut groups = rides.chunks_exact_mut(K);
+        for group in &mut groups {
+            let mut it = group.iter_mut().map(|r| r.borrow_mut());
+            let lanes: [&mut Ride; K] = std::array::from_fn(|_| it.next().expect("a group holds K rides"));
+            let substeps = lanes[0].substeps;
+            if lanes.iter().all(|r| r.substeps == substeps) {
+                Ride::advance_lanes(lanes);
             } else {
-                for r in [a, b, c, d] {
+                for r in lanes {
                     r.advance();
                 }
             }
         }
-        let mut rest = quads.into_remainder();
-        if let [a, b, tail @ ..] = rest {
-            let (a, b) = (a.borrow_mut(), b.borrow_mut());
-            if a.substeps == b.substeps {
-                Ride::advance_lanes([a, b]);
-            } else {
-                a.advance();
-                b.advance();
-            }
-            rest = tail;
-        }
-        for r in rest {
+        for r in groups.into_remainder() {
             r.borrow_mut().advance();
         }
     }
@@ -370,7 +375,10 @@ impl Ride {
         }
     }
 
-    /// The observable quantities now, with the controls in force.
+    /// The observable quantities now, with the controls in force. Inlined so
+    /// that a caller using only some of them (the env's step info) does not
+    /// pay for the others (the forces' cosine).
+    #[inline]
     pub fn sample(&self) -> Sample {
         let ratio = self.drivetrain.ratio(self.gear);
         let v = self.state.speed_mps;

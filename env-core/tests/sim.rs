@@ -72,7 +72,11 @@ fn energy_balances_over_a_hilly_windy_ride() {
                 [4000.0, 60.0],
             ],
         },
-        wind: WindSpec { mean_mps: 2.0, gust_sigma_mps: 1.5, ..WindSpec::default() },
+        wind: WindSpec {
+            mean_mps: 2.0,
+            gust_sigma_mps: 1.5,
+            ..WindSpec::default()
+        },
         force: ForceCommand::Constant { fraction: 0.6 },
         initial_speed_mps: 5.0,
         duration_s: 200.0,
@@ -135,7 +139,11 @@ fn a_shift_changes_cadence_by_exactly_the_ratio_and_keeps_the_crank_angle() {
 #[test]
 fn same_seed_gives_bit_identical_traces() {
     let mut s = Scenario {
-        wind: WindSpec { gust_sigma_mps: 2.0, drift_sigma_mps: 1.0, ..WindSpec::default() },
+        wind: WindSpec {
+            gust_sigma_mps: 2.0,
+            drift_sigma_mps: 1.0,
+            ..WindSpec::default()
+        },
         seed: 42,
         ..Scenario::default()
     };

@@ -87,8 +87,14 @@ static INFO_KEYS: PyOnceLock<InfoKeys> = PyOnceLock::new();
 
 fn info_keys(py: Python<'_>) -> &InfoKeys {
     INFO_KEYS.get_or_init(py, || InfoKeys {
-        float: FLOAT_INFO.iter().map(|k| PyString::intern(py, k).unbind()).collect(),
-        int: INT_INFO.iter().map(|k| PyString::intern(py, k).unbind()).collect(),
+        float: FLOAT_INFO
+            .iter()
+            .map(|k| PyString::intern(py, k).unbind())
+            .collect(),
+        int: INT_INFO
+            .iter()
+            .map(|k| PyString::intern(py, k).unbind())
+            .collect(),
         end_reason: PyString::intern(py, "end_reason").unbind(),
     })
 }
@@ -134,12 +140,22 @@ fn batch_info_dict<'py>(py: Python<'py>, infos: &[Option<&StepInfo>]) -> PyResul
 }
 
 /// (names, units, low, high) of an observation vector.
-type Layout<'py> = (Vec<String>, Vec<String>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
+type Layout<'py> = (
+    Vec<String>,
+    Vec<String>,
+    Bound<'py, PyArray1<f32>>,
+    Bound<'py, PyArray1<f32>>,
+);
 
 fn layout_tuple<'py>(py: Python<'py>, env: &CoreEnv) -> Layout<'py> {
     let layout = env.observation_layout();
     let (low, high) = layout.space_bounds();
-    (layout.names, layout.units, low.into_pyarray(py), high.into_pyarray(py))
+    (
+        layout.names,
+        layout.units,
+        low.into_pyarray(py),
+        high.into_pyarray(py),
+    )
 }
 
 type Component = (String, String, f64, f64, u32);
@@ -217,7 +233,13 @@ impl Env {
         let result = self.inner.step(action.as_slice()?).map_err(env_error)?;
         let obs = self.inner.observation().map_err(env_error)?;
         let info = self.inner.info().copied().unwrap_or_default();
-        Ok((obs.into_pyarray(py), result.reward, result.terminated, result.truncated, info_dict(py, &info)?))
+        Ok((
+            obs.into_pyarray(py),
+            result.reward,
+            result.terminated,
+            result.truncated,
+            info_dict(py, &info)?,
+        ))
     }
 
     /// The fixed values of the current episode, as JSON text.
@@ -236,10 +258,14 @@ impl Env {
         ahead_m: f64,
         points: usize,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let road = self.inner.road_around(behind_m, ahead_m, points).map_err(env_error)?;
+        let road = self
+            .inner
+            .road_around(behind_m, ahead_m, points)
+            .map_err(env_error)?;
         let n = road.len();
         let flat: Vec<f64> = road.into_iter().flatten().collect();
-        let array = Array2::from_shape_vec((n, 2), flat).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
+        let array =
+            Array2::from_shape_vec((n, 2), flat).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
         Ok(array.into_pyarray(py))
     }
 
@@ -306,13 +332,19 @@ impl Batch {
 
     /// (names, units, low, high) of one env's observation vector.
     fn observation_layout<'py>(&self, py: Python<'py>) -> PyResult<Layout<'py>> {
-        let env = self.inner.env(0).ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
+        let env = self
+            .inner
+            .env(0)
+            .ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
         Ok(layout_tuple(py, env))
     }
 
     /// One env's action components (see `Env.action_layout`).
     fn action_layout(&self) -> PyResult<Vec<Component>> {
-        let env = self.inner.env(0).ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
+        let env = self
+            .inner
+            .env(0)
+            .ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
         Ok(action_components(env))
     }
 
@@ -363,9 +395,15 @@ impl Batch {
         {
             let (mut o, mut r) = (obs.readwrite(), rewards.readwrite());
             let (mut te, mut tr) = (terminated.readwrite(), truncated.readwrite());
-            let (o, r, te, tr) = (o.as_slice_mut()?, r.as_slice_mut()?, te.as_slice_mut()?, tr.as_slice_mut()?);
+            let (o, r, te, tr) = (
+                o.as_slice_mut()?,
+                r.as_slice_mut()?,
+                te.as_slice_mut()?,
+                tr.as_slice_mut()?,
+            );
             let inner = &mut self.inner;
-            py.detach(|| inner.step(actions, o, r, te, tr)).map_err(env_error)?;
+            py.detach(|| inner.step(actions, o, r, te, tr))
+                .map_err(env_error)?;
         }
         Ok((obs, rewards, terminated, truncated))
     }
@@ -383,7 +421,11 @@ impl Batch {
     fn finals<'py>(
         &self,
         py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray1<bool>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
+    ) -> PyResult<(
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyDict>,
+    )> {
         let (n, dim) = (self.inner.num_envs(), self.inner.observation_dim());
         let mask: Vec<bool> = (0..n).map(|i| self.inner.has_final(i)).collect();
         let mut obs = vec![0.0f32; n * dim];
@@ -393,8 +435,13 @@ impl Batch {
             }
         }
         let infos: Vec<Option<&StepInfo>> = (0..n).map(|i| self.inner.final_info(i)).collect();
-        let obs = Array2::from_shape_vec((n, dim), obs).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
-        Ok((Array1::from(mask).into_pyarray(py), obs.into_pyarray(py), batch_info_dict(py, &infos)?))
+        let obs =
+            Array2::from_shape_vec((n, dim), obs).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
+        Ok((
+            Array1::from(mask).into_pyarray(py),
+            obs.into_pyarray(py),
+            batch_info_dict(py, &infos)?,
+        ))
     }
 }
 

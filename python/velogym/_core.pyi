@@ -6,10 +6,24 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
-    "ScenarioError", "FuzzyError", "EnvError", "ResetNeeded", "run_scenario", "preset_power_curve",
-    "reproduce_json", "TRACE_COLUMNS", "PRESETS", "FuzzySystem", "FORCE_CONTROLLER_FIS",
-    "GEAR_SHIFTER_FIS", "Env", "Batch", "PolicyError", "Policy", "__version__",
-]  # fmt: skip
+    "FORCE_CONTROLLER_FIS",
+    "GEAR_SHIFTER_FIS",
+    "PRESETS",
+    "TRACE_COLUMNS",
+    "Batch",
+    "Env",
+    "EnvError",
+    "FuzzyError",
+    "FuzzySystem",
+    "Policy",
+    "PolicyError",
+    "ResetNeeded",
+    "ScenarioError",
+    "__version__",
+    "preset_power_curve",
+    "reproduce_json",
+    "run_scenario",
+]
 
 __version__: str
 TRACE_COLUMNS: list[str]
@@ -20,7 +34,7 @@ GEAR_SHIFTER_FIS: str
 class ScenarioError(ValueError): ...
 class FuzzyError(ValueError): ...
 class EnvError(ValueError): ...
-class ResetNeeded(RuntimeError): ...
+class ResetNeeded(RuntimeError): ...  # noqa: N818 (named after gymnasium.error.ResetNeeded)
 class PolicyError(ValueError): ...
 
 def run_scenario(
@@ -72,7 +86,9 @@ class Env:
         self, action: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
     def scenario_json(self) -> str | None: ...
-    def road_around(self, behind_m: float, ahead_m: float, points: int) -> npt.NDArray[np.float64]: ...
+    def road_around(
+        self, behind_m: float, ahead_m: float, points: int
+    ) -> npt.NDArray[np.float64]: ...
     def __getnewargs__(self) -> tuple[str]: ...
     def __getstate__(self) -> bytes: ...
     def __setstate__(self, state: bytes) -> None: ...
@@ -96,7 +112,10 @@ class Batch:
     def step(
         self, actions: npt.NDArray[np.float64]
     ) -> tuple[
-        npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_]
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
     ]: ...
     def infos(self) -> dict[str, Any]: ...
     def finals(
@@ -105,7 +124,9 @@ class Batch:
 
 @final
 class Policy:
-    def __new__(cls, policy_config_json: str, env_config_json: str, num_envs: int = ...) -> Policy: ...
+    def __new__(
+        cls, policy_config_json: str, env_config_json: str, num_envs: int = ...
+    ) -> Policy: ...
     def predict(self, obs: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def reset(self, index: int | None = None) -> None: ...
     @property

@@ -196,7 +196,12 @@ mod tests {
     #[test]
     fn hinted_grade_equals_the_binary_search_for_any_hint() {
         let pts: Vec<(f64, f64)> = (0..40)
-            .map(|i| (i as f64 * 7.5 + if i > 0 { 0.25 } else { 0.0 }, ((i * 37) % 11) as f64 * 0.5))
+            .map(|i| {
+                (
+                    i as f64 * 7.5 + if i > 0 { 0.25 } else { 0.0 },
+                    ((i * 37) % 11) as f64 * 0.5,
+                )
+            })
             .collect();
         let p = profile(&pts).unwrap();
         let mut queries: Vec<f64> = vec![-1.0, 0.0, f64::NAN, 1e9, p.length_m(), -0.0];

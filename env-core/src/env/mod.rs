@@ -87,9 +87,9 @@
 pub mod action;
 pub mod config;
 mod error;
-mod render;
 pub mod observation;
 pub mod randomize;
+mod render;
 pub mod reward;
 pub mod rider_model;
 

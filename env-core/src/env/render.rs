@@ -17,7 +17,9 @@ impl Env {
         Ok((0..n)
             .map(|i| {
                 let d = here - behind_m.max(0.0) + span * i as f64 / (n - 1) as f64;
-                let h = course.elevation_m(d).unwrap_or((d - here) * grade_now / grade_now.hypot(1.0));
+                let h = course
+                    .elevation_m(d)
+                    .unwrap_or((d - here) * grade_now / grade_now.hypot(1.0));
                 [d, h]
             })
             .collect())
@@ -34,7 +36,9 @@ mod tests {
         let mut env = Env::new(EnvConfig::default()).unwrap();
         assert!(env.road_around(10.0, 50.0, 5).is_err());
         let options = ResetOptions {
-            course: Some(CourseSpec::Profile { points: vec![[0.0, 100.0], [1000.0, 150.0]] }),
+            course: Some(CourseSpec::Profile {
+                points: vec![[0.0, 100.0], [1000.0, 150.0]],
+            }),
             ..ResetOptions::default()
         };
         env.reset(Some(1), &options).unwrap();
