@@ -115,27 +115,38 @@ fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDic
 /// Gymnasium's vector info layout: each key an array over envs, with a
 /// boolean mask `_key` saying which envs have it.
 fn batch_info_dict<'py>(py: Python<'py>, infos: &[Option<&StepInfo>]) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let n = infos.len();
+    let keys = info_keys(py);
     let mask: Array1<bool> = infos.iter().map(Option::is_some).collect();
-    let default = StepInfo::default();
-    let rows: Vec<&StepInfo> = infos.iter().map(|i| i.unwrap_or(&default)).collect();
-    // Each key gets its own mask array, as Gymnasium's `_add_info` builds them.
-    let mask_array = || mask.clone().into_pyarray(py);
-    for (j, k) in FLOAT_INFO.iter().enumerate() {
-        let col: Vec<f64> = rows.iter().map(|i| float_info(i)[j]).collect();
-        d.set_item(k, col.into_pyarray(py))?;
-        d.set_item(format!("_{k}"), mask_array())?;
-    }
-    for (j, k) in INT_INFO.iter().enumerate() {
-        let col: Vec<i64> = rows.iter().map(|i| int_info(i)[j]).collect();
-        d.set_item(k, col.into_pyarray(py))?;
-        d.set_item(format!("_{k}"), mask_array())?;
-    }
-    let reasons: Vec<Option<&str>> = rows.iter().map(|i| i.end_reason.map(|r| r.name())).collect();
+    // One pass over the envs, filling every column.
+    let mut floats = Array2::<f64>::zeros((FLOAT_INFO.len(), n));
+    let mut ints = Array2::<i64>::zeros((INT_INFO.len(), n));
     let numpy = py.import("numpy")?;
-    let object_array = numpy.call_method1("array", (reasons, "object"))?;
-    d.set_item("end_reason", object_array)?;
-    d.set_item("_end_reason", mask_array())?;
+    let reasons = numpy.call_method1("full", (n, py.None(), "object"))?;
+    for (i, info) in infos.iter().enumerate() {
+        let Some(info) = info else { continue };
+        for (j, v) in float_info(info).into_iter().enumerate() {
+            floats[[j, i]] = v;
+        }
+        for (j, v) in int_info(info).into_iter().enumerate() {
+            ints[[j, i]] = v;
+        }
+        if let Some(reason) = info.end_reason {
+            reasons.set_item(i, reason.name())?;
+        }
+    }
+    // Each key gets its own mask array, as Gymnasium's `_add_info` builds them.
+    let d = PyDict::new(py);
+    for (j, k) in keys.float.iter().enumerate() {
+        d.set_item(k.bind(py), floats.row(j).to_owned().into_pyarray(py))?;
+        d.set_item(format!("_{}", FLOAT_INFO[j]), mask.clone().into_pyarray(py))?;
+    }
+    for (j, k) in keys.int.iter().enumerate() {
+        d.set_item(k.bind(py), ints.row(j).to_owned().into_pyarray(py))?;
+        d.set_item(format!("_{}", INT_INFO[j]), mask.clone().into_pyarray(py))?;
+    }
+    d.set_item(keys.end_reason.bind(py), reasons)?;
+    d.set_item("_end_reason", mask.into_pyarray(py))?;
     Ok(d)
 }
 
