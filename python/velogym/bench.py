@@ -89,7 +89,7 @@ def print_table(title: str, results: dict[str, float], baseline: str | None, uni
     print(title)
     base = results.get(baseline) if baseline else None
     for name, rate in results.items():
-        ratio = f"{rate / base:10.0f}x" if base else ""
+        ratio = f"{rate / base:10.1f}x" if base else ""
         print(f"  {name:<40} {rate:14,.0f} {unit}  {ratio}")
 
 
