@@ -13,3 +13,15 @@ def test_bench_fuzzy_reports_every_contender():
         "scikit-fuzzy ControlSystemSimulation",
     }
     assert all(rate > 0 for rate in results.values())
+
+
+def test_bench_env_reports_every_harness():
+    results = bench.bench_env(seconds=0.01, sizes=(8,))
+    assert set(results) == {
+        "velogym native VectorEnv N=8",
+        "numpy-vectorized Ride N=8",
+        "SyncVectorEnv of 16 velogym envs",
+        "velogym single gym.make env",
+        "CartPole-v1 single gym.make env",
+    }
+    assert all(rate > 0 for rate in results.values())
