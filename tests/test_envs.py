@@ -267,3 +267,17 @@ def test_soak_a_million_random_steps_keep_the_invariants():
             assert (info["speed_mps"] >= 0).all() and (reward <= 0).all()
             total += vec.num_envs
     assert total >= 1_000_000
+
+
+def test_async_vector_env_runs_velogym_in_subprocesses():
+    env = gym.vector.AsyncVectorEnv(
+        [lambda: gym.make("velogym/Ride-v0", action_mode="box") for _ in range(2)]
+    )
+    try:
+        obs, _ = env.reset(seed=3)
+        single = velogym.RideEnv(action_mode="box")
+        np.testing.assert_array_equal(obs[1], single.reset(seed=4)[0])
+        obs, *_ = env.step(np.zeros((2, 2), np.float32))
+        np.testing.assert_array_equal(obs[1], single.step(np.zeros(2, np.float32))[0])
+    finally:
+        env.close()
