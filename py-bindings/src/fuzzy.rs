@@ -1,6 +1,6 @@
 //! `velogym._core.FuzzySystem`: MATLAB-compatible Mamdani systems from Python.
 
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -139,10 +139,10 @@ impl FuzzySystem {
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
-        inputs: PyReadonlyArray1<'py, f64>,
+        inputs: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, Vec<bool>)> {
-        let x = inputs.as_slice()?;
-        let eval = self.inner.evaluate(x).map_err(fuzzy_error)?;
+        let x: Vec<f64> = inputs.as_array().iter().copied().collect();
+        let eval = self.inner.evaluate(&x).map_err(fuzzy_error)?;
         let fired = (0..self.inner.num_outputs())
             .map(|k| eval.flags.no_rule_fired(k))
             .collect();
@@ -154,7 +154,7 @@ impl FuzzySystem {
     fn evaluate_batch<'py>(
         &self,
         py: Python<'py>,
-        inputs: PyReadonlyArray2<'py, f64>,
+        inputs: PyArrayLike2<'py, f64, AllowTypeChange>,
     ) -> PyResult<BatchEvaluation<'py>> {
         let view = inputs.as_array();
         let (rows, cols) = view.dim();
