@@ -8,6 +8,19 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// Crank speed `ω_c = v G / R_w`, rad/s, at speed `v` m/s and ratio `G`
+/// (eq 2-20).
+#[inline]
+pub fn crank_rad_s(speed_mps: f64, ratio: f64, wheel_radius_m: f64) -> f64 {
+    speed_mps * ratio / wheel_radius_m
+}
+
+/// Cadence `60 v G / (2π R_w)`, rpm, at speed `v` m/s and ratio `G` (eq 2-26).
+#[inline]
+pub fn cadence_rpm(speed_mps: f64, ratio: f64, wheel_radius_m: f64) -> f64 {
+    60.0 / std::f64::consts::TAU * speed_mps * ratio / wheel_radius_m
+}
+
 /// A drivetrain as written in a scenario (every field has a default).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -215,9 +228,9 @@ impl Drivetrain {
         self.efficiency * self.crank_length_m / self.wheel_radius_m
     }
 
-    /// Cadence, rpm, at speed `v` m/s and ratio `G`: `60 v G / (2π R_w)` (eq 2-26).
+    /// Cadence, rpm, at speed `v` m/s and ratio `G` (eq 2-26, [`cadence_rpm`]).
     pub fn cadence_rpm(&self, speed_mps: f64, ratio: f64) -> f64 {
-        60.0 * speed_mps * ratio / (std::f64::consts::TAU * self.wheel_radius_m)
+        cadence_rpm(speed_mps, ratio, self.wheel_radius_m)
     }
 
     /// The gear whose cog has `rear_teeth`, if any.

@@ -52,7 +52,13 @@ impl Model {
     /// Cadence, rpm: `60 v G / (2π R_w)` (eq 2-26).
     #[inline]
     pub fn cadence_rpm(&self, speed_mps: f64, ratio: f64) -> f64 {
-        60.0 / std::f64::consts::TAU * speed_mps * ratio / self.wheel_radius_m
+        crate::drivetrain::cadence_rpm(speed_mps, ratio, self.wheel_radius_m)
+    }
+
+    /// Crank speed `ω_c = v G / R_w`, rad/s (eq 2-20).
+    #[inline]
+    pub fn crank_rad_s(&self, speed_mps: f64, ratio: f64) -> f64 {
+        crate::drivetrain::crank_rad_s(speed_mps, ratio, self.wheel_radius_m)
     }
 
     /// Every force at one instant.

@@ -391,7 +391,7 @@ impl Ride {
             wind_mps,
         };
         let forces = self.model.forces(v, self.state.crank_angle_rad, &inputs);
-        let crank_rad_s = v * ratio / self.model.wheel_radius_m;
+        let crank_rad_s = self.model.crank_rad_s(v, ratio);
         Sample {
             t_s: self.time_s,
             distance_m: self.state.distance_m,
@@ -454,11 +454,6 @@ pub struct Trace {
 }
 
 impl Trace {
-    /// Column `index` of [`TRACE_COLUMNS`] as a vector.
-    pub fn column(&self, index: usize) -> Vec<f64> {
-        self.samples.iter().map(|s| s.values()[index]).collect()
-    }
-
     /// Every column, named.
     pub fn columns(&self) -> Vec<(&'static str, Vec<f64>)> {
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(self.samples.len()); TRACE_COLUMNS.len()];

@@ -100,6 +100,15 @@ _COMMON_DOC = """
 """
 
 
+def core_spaces(core: Any) -> tuple[list[str], spaces.Box, spaces.Space]:
+    """(observation names, observation Box, action space) of one env of a
+    ``_core.Env`` or ``_core.Batch``, from the core's layouts."""
+    names, _, low, high = core.observation_layout()
+    action_mode = json.loads(core.config_json)["action_mode"]
+    action_space = _space_from_layout(core.action_layout(), action_mode)
+    return list(names), spaces.Box(low, high, dtype=np.float32), action_space
+
+
 def _space_from_layout(
     components: Sequence[tuple[str, str, float, float, int]], action_mode: str
 ) -> spaces.Space:
@@ -215,10 +224,8 @@ class VelogymEnv(gym.Env):
             drivetrain=drivetrain, sim=sim, max_episode_steps=max_episode_steps,
         )  # fmt: skip
         self._core = _core.Env(config)
-        names, units, low, high = self._core.observation_layout()
-        self.observation_names, self.observation_units = list(names), list(units)
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.action_space = _space_from_layout(self._core.action_layout(), action_mode)
+        self.observation_names, self.observation_space, self.action_space = core_spaces(self._core)
+        self.observation_units = list(self._core.observation_layout()[1])
         self._last_obs: np.ndarray | None = None
         self._last_info: dict[str, Any] = {}
         self._stream_started = False

@@ -27,7 +27,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from velogym import MAX_EPISODE_STEPS, _core
-from velogym.envs import _space_from_layout, build_config, flatten_action
+from velogym.envs import build_config, core_spaces, flatten_action
 
 
 class VelogymSB3VecEnv(VecEnv):
@@ -36,15 +36,13 @@ class VelogymSB3VecEnv(VecEnv):
     def __init__(self, task: str, num_envs: int, threads: int = 0, **kwargs: Any):
         config = build_config(task, **kwargs)
         self._batch = _core.Batch(config, num_envs, threads, "same_step")
-        _, _, low, high = self._batch.observation_layout()
-        action_mode = json.loads(self._batch.config_json)["action_mode"]
-        action_space = _space_from_layout(self._batch.action_layout(), action_mode)
+        _, observation_space, action_space = core_spaces(self._batch)
         if isinstance(action_space, gym.spaces.Dict):
             raise ValueError(
                 "Stable-Baselines3 does not support Dict actions: "
                 "pass action_mode='box' or 'multi_discrete' for Ride-v0"
             )
-        super().__init__(num_envs, gym.spaces.Box(low, high, dtype=np.float32), action_space)
+        super().__init__(num_envs, observation_space, action_space)
         self._actions: np.ndarray | None = None
         self._seed: int | None = None
 

@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from velogym import _core
-from velogym.envs import _space_from_layout, build_config, flatten_action
+from velogym.envs import build_config, core_spaces, flatten_action
 
 _MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 
@@ -71,11 +71,8 @@ class VectorEnv(gym.vector.VectorEnv):
         config = build_config(self.task, max_episode_steps=max_episode_steps, **kwargs)
         self._batch = _core.Batch(config, int(num_envs), int(threads), _MODES[mode])
         self.num_envs = self._batch.num_envs
-        names, _, low, high = self._batch.observation_layout()
-        self.observation_names = list(names)
-        self.single_observation_space = gym.spaces.Box(low, high, dtype=np.float32)
-        action_mode = json.loads(self._batch.config_json)["action_mode"]
-        self.single_action_space = _space_from_layout(self._batch.action_layout(), action_mode)
+        names, self.single_observation_space, self.single_action_space = core_spaces(self._batch)
+        self.observation_names = names
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._started = False

@@ -304,12 +304,6 @@ impl TryFrom<EnvState> for Env {
     }
 }
 
-/// Crank speed `ω_c = v G / R_w`, rad/s.
-#[inline]
-fn crank_rad_s(model: &Model, speed_mps: f64, ratio: f64) -> f64 {
-    speed_mps * ratio / model.wheel_radius_m
-}
-
 /// The gear whose cadence at `speed_mps` is nearest `target_rpm` (ties: lower).
 fn nearest_gear(drivetrain: &Drivetrain, speed_mps: f64, target_rpm: f64) -> usize {
     let mut best = (1, f64::INFINITY);
@@ -433,7 +427,7 @@ impl Env {
                 target_power_w,
                 model.rider_weight_n,
                 model.crank_length_m,
-                crank_rad_s(&model, initial_speed_mps, drivetrain.ratio(gear)),
+                model.crank_rad_s(initial_speed_mps, drivetrain.ratio(gear)),
                 cfg.rider_model.force_cap(),
             ),
         };
@@ -527,7 +521,7 @@ impl Env {
                 target_power_w: ep.scenario.target_power_w,
                 rider_weight_n: model.rider_weight_n,
                 crank_length_m: model.crank_length_m,
-                crank_rad_s: crank_rad_s(model, v, ratio),
+                crank_rad_s: model.crank_rad_s(v, ratio),
             };
             ep.rider.force_fraction(&inputs)
         };
@@ -709,7 +703,7 @@ fn read_info(
     let s = ep.ride.sample();
     let model = ep.ride.model();
     let ratio = ep.ride.drivetrain().ratio(s.gear);
-    let omega = crank_rad_s(model, s.speed_mps, ratio);
+    let omega = model.crank_rad_s(s.speed_mps, ratio);
     StepInfo {
         reward,
         cadence_rpm: s.cadence_rpm,
