@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the simulation loop: one control period (10 RK4
 //! steps of 0.01 s) of a ride, the same for 64 rides advanced one by one
-//! ([`Ride::advance_many`]) and four at a time in lockstep
-//! ([`Ride::advance_lockstep`]), and a whole 60 s scenario with its trace.
+//! ([`Ride::advance`]) and in SIMD groups ([`Ride::advance_many`]), and a
+//! whole 60 s scenario with its trace.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
@@ -59,28 +59,24 @@ fn many_rides() -> Vec<Ride> {
         .collect()
 }
 
-fn lockstep(c: &mut Criterion) {
+fn many(c: &mut Criterion) {
     let mut group = c.benchmark_group("rides64");
     group.throughput(Throughput::Elements(64));
-    for lockstep in [false, true] {
+    for simd in [false, true] {
         let fresh = many_rides();
         let mut rides = fresh.clone();
         let mut k = 0;
-        let name = if lockstep {
-            "advance_lockstep4"
-        } else {
-            "advance_many"
-        };
+        let name = if simd { "advance_many" } else { "advance_each" };
         group.bench_function(name, |b| {
             b.iter(|| {
                 k += 1;
                 if k % 2000 == 0 {
                     rides.clone_from(&fresh);
                 }
-                if lockstep {
-                    Ride::advance_lockstep::<4, _>(&mut rides);
-                } else {
+                if simd {
                     Ride::advance_many(&mut rides);
+                } else {
+                    rides.iter_mut().for_each(Ride::advance);
                 }
                 black_box(rides[63].state().speed_mps)
             })
@@ -96,5 +92,5 @@ fn whole_scenario(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, control_period, lockstep, whole_scenario);
+criterion_group!(benches, control_period, many, whole_scenario);
 criterion_main!(benches);

@@ -44,9 +44,40 @@ struct Slot {
     final_info: StepInfo,
 }
 
+/// What the next step does with a slot's action, kept beside the slots so
+/// that decoding every action first does not touch the (large) envs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// Steps with its action.
+    Running,
+    /// Is autoreset, its action ignored unread.
+    PendingReset,
+    /// Cannot step (never reset, or ended without an autoreset).
+    NeedsReset,
+}
+
+impl Phase {
+    fn of(slot: &Slot) -> Phase {
+        if slot.pending_reset {
+            Phase::PendingReset
+        } else if slot.env.needs_reset() {
+            Phase::NeedsReset
+        } else {
+            Phase::Running
+        }
+    }
+}
+
 /// `N` environments stepped in parallel (module docs).
 pub struct Batch {
+    /// The configuration every env shares.
+    config: EnvConfig,
     slots: Vec<Slot>,
+    phases: Vec<Phase>,
+    /// Every env's last info side by side ([`Batch::infos`]).
+    infos: Vec<StepInfo>,
+    /// Whether a reset succeeded: then every env has an episode, for good.
+    started: bool,
     options: ResolvedOptions,
     pool: rayon::ThreadPool,
     autoreset: AutoresetMode,
@@ -132,7 +163,11 @@ impl Batch {
         // A few chunks per thread balance the load; the result never depends on it.
         let per = (num_envs / (4 * pool.current_num_threads().max(1))).max(1);
         Ok(Batch {
+            config: proto.config().clone(),
             slots,
+            phases: vec![Phase::NeedsReset; num_envs],
+            infos: vec![StepInfo::default(); num_envs],
+            started: false,
             options: ResolvedOptions::default(),
             pool,
             autoreset,
@@ -171,12 +206,20 @@ impl Batch {
 
     /// The shared configuration.
     pub fn config(&self) -> &EnvConfig {
-        self.slots[0].env.config()
+        &self.config
     }
 
     /// Env `i`.
     pub fn env(&self, i: usize) -> Option<&Env> {
         self.slots.get(i).map(|s| &s.env)
+    }
+
+    /// Every env's last info (of its reset, after an autoreset), in env
+    /// order: a contiguous copy kept up to date by [`Batch::step`] and
+    /// [`Batch::reset`], so reading all of them does not touch the envs.
+    /// `None` before the first reset.
+    pub fn infos(&self) -> Option<&[StepInfo]> {
+        self.started.then_some(self.infos.as_slice())
     }
 
     /// The last info of env `i` (of its reset, after an autoreset).
@@ -236,11 +279,15 @@ impl Batch {
                     Ok(())
                 })
         })?;
-        for (slot, env) in self.slots.iter_mut().zip(fresh) {
+        let rows = self.slots.iter_mut().zip(&mut self.phases).zip(&mut self.infos);
+        for (((slot, phase), info), env) in rows.zip(fresh) {
             slot.env = env;
             slot.pending_reset = false;
             slot.has_final = false;
+            *phase = Phase::of(slot);
+            *info = slot.env.info().copied().unwrap_or_default();
         }
+        self.started = true;
         self.options = options;
         Ok(())
     }
@@ -275,72 +322,82 @@ impl Batch {
         check_len("rewards", rewards.len(), n)?;
         check_len("terminated", terminated.len(), n)?;
         check_len("truncated", truncated.len(), n)?;
-        // Decode every action (in parallel) before any env moves; the error
-        // of the lowest-numbered bad env is returned, whatever the threads.
         let chunk = self.chunk;
-        let (slots, decoded) = (&self.slots, &mut self.decoded);
-        let first_bad = self.pool.install(|| {
-            decoded
+        let mode = self.autoreset;
+        let Batch {
+            config,
+            slots,
+            phases,
+            options,
+            pool,
+            decoded,
+            final_obs,
+            infos,
+            ..
+        } = self;
+        pool.install(|| {
+            // Decode every action (in parallel) before any env moves; the
+            // error of the lowest-numbered bad env is returned, whatever the
+            // threads.
+            let first_bad = decoded
                 .par_chunks_mut(chunk)
-                .zip(slots.par_chunks(chunk))
+                .zip(phases.par_chunks(chunk))
                 .zip(actions.par_chunks(chunk * ad))
                 .enumerate()
-                .filter_map(|(c, ((dec, slots), acts))| {
-                    for (j, ((d, slot), a)) in
-                        dec.iter_mut().zip(slots).zip(acts.chunks_exact(ad)).enumerate()
+                .filter_map(|(c, ((dec, phases), acts))| {
+                    for (j, ((d, &phase), a)) in
+                        dec.iter_mut().zip(phases).zip(acts.chunks_exact(ad)).enumerate()
                     {
-                        match decode_slot(slot, a) {
+                        match decode_slot(config, phase, a) {
                             Ok(action) => *d = action,
                             Err(e) => return Some((c * chunk + j, e)),
                         }
                     }
                     None
                 })
-                .min_by_key(|(i, _)| *i)
-        });
-        if let Some((i, e)) = first_bad {
-            return Err(in_env(i)(e));
-        }
-        let mode = self.autoreset;
-        let opts = &self.options;
-        let decoded = &self.decoded;
-        let slots = &mut self.slots;
-        let final_obs = &mut self.final_obs;
-        self.pool.install(|| {
+                .min_by_key(|(i, _)| *i);
+            if let Some((i, e)) = first_bad {
+                return Err(in_env(i)(e));
+            }
             slots
                 .par_chunks_mut(chunk)
+                .zip(phases.par_chunks_mut(chunk))
                 .zip(decoded.par_chunks(chunk))
                 .zip(obs_out.par_chunks_mut(chunk * od))
                 .zip(rewards.par_chunks_mut(chunk))
                 .zip(terminated.par_chunks_mut(chunk))
                 .zip(truncated.par_chunks_mut(chunk))
                 .zip(final_obs.par_chunks_mut(chunk * od))
+                .zip(infos.par_chunks_mut(chunk))
                 .enumerate()
-                .try_for_each(|(c, ((((((slots, acts), obs), rew), term), trunc), fin))| {
-                    let outs = Outputs {
-                        obs,
-                        final_obs: fin,
-                        rewards: rew,
-                        terminated: term,
-                        truncated: trunc,
-                        obs_dim: od,
-                    };
-                    step_chunk(slots, acts, mode, opts, outs).map_err(|(j, e)| in_env(c * chunk + j)(e))
-                })
+                .try_for_each(
+                    |(c, ((((((((slots, phases), acts), obs), rew), term), trunc), fin), infos))| {
+                        let outs = Outputs {
+                            phases,
+                            infos,
+                            obs,
+                            final_obs: fin,
+                            rewards: rew,
+                            terminated: term,
+                            truncated: trunc,
+                            obs_dim: od,
+                        };
+                        step_chunk(slots, acts, mode, options, outs)
+                            .map_err(|(j, e)| in_env(c * chunk + j)(e))
+                    },
+                )
         })
     }
 }
 
-/// The decoded action of a slot (the default for one being autoreset, whose
-/// action is ignored unread).
+/// The decoded action of a slot in `phase` (the default for one being
+/// autoreset, whose action is ignored unread).
 #[inline]
-fn decode_slot(slot: &Slot, action: &[f64]) -> Result<Action, EnvError> {
-    if slot.pending_reset {
-        Ok(Action::default())
-    } else if slot.env.needs_reset() {
-        Err(EnvError::NeedsReset("has not started"))
-    } else {
-        slot.env.decode_action(action)
+fn decode_slot(config: &EnvConfig, phase: Phase, action: &[f64]) -> Result<Action, EnvError> {
+    match phase {
+        Phase::PendingReset => Ok(Action::default()),
+        Phase::NeedsReset => Err(EnvError::NeedsReset("has not started")),
+        Phase::Running => crate::env::action::decode(config, action),
     }
 }
 
@@ -350,6 +407,8 @@ const GROUP: usize = 16;
 
 /// The output rows of a chunk of envs.
 struct Outputs<'a> {
+    phases: &'a mut [Phase],
+    infos: &'a mut [StepInfo],
     obs: &'a mut [f32],
     final_obs: &'a mut [f32],
     rewards: &'a mut [f64],
@@ -422,6 +481,12 @@ fn step_chunk(
                 }
                 Err(e) => record(j, e, &mut first_err),
             }
+        }
+        // While the group's envs are in cache: what the next step does with
+        // them, and their infos side by side.
+        for (k, slot) in group.iter().enumerate() {
+            out.phases[base + k] = Phase::of(slot);
+            out.infos[base + k] = slot.env.info().copied().unwrap_or_default();
         }
         if first_err.is_some() {
             break;

@@ -18,6 +18,7 @@
 //! - [`power_curve`]: resistive power against speed (thesis Figure 4-3).
 //! - [`reproduce`]: the thesis's chapter 4 recomputed, figures and checks.
 //! - [`sim`]: the control-step simulation loop and its trace.
+//! - [`trig`]: a branch-free cosine (the crank force), the same bits scalar or SIMD.
 //! - [`env`]: the RL environment (tasks, observations, actions, reward, episode end, random draws).
 //! - [`batch`]: many environments stepped in parallel (rayon), bit-identical to single ones.
 //! - [`policy`]: baseline policies from observations (fuzzy force, fuzzy shift, both, PID, constant).
@@ -38,6 +39,7 @@ pub mod reproduce;
 pub mod rider;
 pub mod scenario;
 pub mod sim;
+pub mod trig;
 pub mod wind;
 
 /// Standard gravity, m/s².

@@ -12,9 +12,10 @@ use thiserror::Error;
 
 use crate::course::Course;
 use crate::drivetrain::{Drivetrain, DrivetrainError};
+use multiversion::multiversion;
 use std::borrow::BorrowMut;
 
-use crate::dynamics::{rk4_lanes, Forces, Inputs, Model, StageRates, State};
+use crate::dynamics::{lanes, Forces, Inputs, LaneRates, LaneStates, Model, State};
 use crate::wind::{Wind, WindStep};
 
 /// Step sizes of the simulation.
@@ -225,6 +226,19 @@ pub struct Ride {
     wind_step: Option<Option<WindStep>>,
 }
 
+/// Rides advanced together by [`Ride::advance_many`]: eight `f64` lanes, one
+/// AVX-512 register or two AVX2 ones.
+pub const LANES: usize = 8;
+
+/// [`Ride::advance_lanes`] for a full group, compiled for each of the listed
+/// CPU feature sets and dispatched at run time to the best the CPU has. The
+/// lane code uses no fused multiply-add (Rust never contracts `a * b + c`),
+/// so every version computes the same bits.
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl", "x86_64+avx2"))]
+fn advance_group(rides: [&mut Ride; LANES]) {
+    Ride::advance_lanes(rides);
+}
+
 impl Ride {
     /// A ride starting at distance 0, time 0 and `initial_speed_mps`, in `gear`,
     /// with force fraction 0 until [`Ride::set_force_fraction`].
@@ -285,34 +299,19 @@ impl Ride {
     /// would do, bit for bit. Accepts `&mut [Ride]` as well as
     /// `&mut [&mut Ride]`; the batch env calls it for its envs' rides.
     ///
-    /// The rides are advanced one after the other: advancing several in
-    /// lockstep ([`Ride::advance_lockstep`]) was measured slower on random
-    /// rides (see there).
+    /// Rides go [`LANES`] at a time through SIMD code (AVX-512 or AVX2 when
+    /// the CPU has them, chosen at run time; SSE2 otherwise), the rest one by
+    /// one; a group whose rides take different numbers of physics steps per
+    /// period is also advanced ride by ride.
     pub fn advance_many<R: BorrowMut<Ride>>(rides: &mut [R]) {
-        Ride::advance_lockstep::<1, R>(rides);
-    }
-
-    /// [`Ride::advance_many`] with `K` rides at a time advanced in lockstep,
-    /// one RK4 stage of each in turn, so that the CPU can overlap their
-    /// independent dependency chains; bit-identical to advancing each alone
-    /// for any `K` (rides never mix; a group whose rides take different
-    /// numbers of physics steps is advanced ride by ride).
-    ///
-    /// Measured on the 2-core Xeon (Sapphire Rapids) of the benchmarks with
-    /// the batch's random rides, K = 2 is as fast as K = 1 and K = 4 or 8 is
-    /// 25–30 % slower: a step is not bound by the latency of its chain but by
-    /// libm's `cos`, whose range and quadrant branches mispredict more often
-    /// when the calls of several rides interleave. Kept for experiments (and
-    /// as the place for a SIMD version across rides).
-    pub fn advance_lockstep<const K: usize, R: BorrowMut<Ride>>(rides: &mut [R]) {
-        const { assert!(K > 0, "K must be at least 1") };
-        let mut groups = rides.chunks_exact_mut(K);
+        let mut groups = rides.chunks_exact_mut(LANES);
         for group in &mut groups {
             let mut it = group.iter_mut().map(|r| r.borrow_mut());
-            let lanes: [&mut Ride; K] = std::array::from_fn(|_| it.next().expect("a group holds K rides"));
+            let lanes: [&mut Ride; LANES] =
+                std::array::from_fn(|_| it.next().expect("a group holds LANES rides"));
             let substeps = lanes[0].substeps;
             if lanes.iter().all(|r| r.substeps == substeps) {
-                Ride::advance_lanes(lanes);
+                advance_group(lanes);
             } else {
                 for r in lanes {
                     r.advance();
@@ -324,10 +323,10 @@ impl Ride {
         }
     }
 
-    /// One control period of `K` rides with equal `substeps`, in lockstep
-    /// ([`rk4_lanes`]); each ride's arithmetic is that of a lone ride.
+    /// One control period of `L` rides with equal `substeps`, one ride per
+    /// lane of [`lanes::rk4`]; each ride's arithmetic is that of a lone ride.
     #[inline(always)]
-    fn advance_lanes<const K: usize>(mut rides: [&mut Ride; K]) {
+    fn advance_lanes<const L: usize>(mut rides: [&mut Ride; L]) {
         let substeps = rides[0].substeps;
         debug_assert!(rides.iter().all(|r| r.substeps == substeps));
         for r in rides.iter_mut() {
@@ -335,54 +334,57 @@ impl Ride {
                 r.wind_step = Some(r.wind.step_coefficients(r.physics_step_s));
             }
         }
-        let mut rates: [StageRates; K] = std::array::from_fn(|l| {
-            let r = &rides[l];
-            let inputs = Inputs {
-                force_fraction: r.force_fraction,
-                ratio: r.drivetrain.ratio(r.gear),
-                grade: 0.0,
-                wind_mps: 0.0,
-            };
-            StageRates::new(&r.model, &inputs)
-        });
-        let dts: [f64; K] = std::array::from_fn(|l| rides[l].physics_step_s);
-        let wind_steps: [Option<WindStep>; K] = std::array::from_fn(|l| rides[l].wind_step.flatten());
-        let mut states: [State; K] = std::array::from_fn(|l| rides[l].state);
-        let mut times: [f64; K] = std::array::from_fn(|l| rides[l].time_s);
-        let mut hints: [usize; K] = std::array::from_fn(|l| rides[l].segment_hint);
-        for _ in 0..substeps {
-            for (rate, r) in rates.iter_mut().zip(rides.iter()) {
-                rate.set_wind(r.wind.speed_mps());
-            }
-            rk4_lanes(&mut rates, &mut states, &times, &dts, |l, d, t| {
-                rides[l].course.grade_hinted(d, t, &mut hints[l])
-            });
-            for l in 0..K {
-                let r = &mut *rides[l];
-                if let Some(step) = &wind_steps[l] {
-                    r.wind.advance_by(step);
+        let mut rates = LaneRates::new(
+            std::array::from_fn(|l| &rides[l].model),
+            std::array::from_fn(|l| {
+                let r = &rides[l];
+                Inputs {
+                    force_fraction: r.force_fraction,
+                    ratio: r.drivetrain.ratio(r.gear),
+                    grade: 0.0,
+                    wind_mps: 0.0,
                 }
-                r.steps_done += 1;
+            }),
+        );
+        let dts: [f64; L] = std::array::from_fn(|l| rides[l].physics_step_s);
+        let wind_steps: [Option<WindStep>; L] = std::array::from_fn(|l| rides[l].wind_step.flatten());
+        let mut states = LaneStates::gather(std::array::from_fn(|l| rides[l].state));
+        let mut times: [f64; L] = std::array::from_fn(|l| rides[l].time_s);
+        let mut steps_done: [u64; L] = std::array::from_fn(|l| rides[l].steps_done);
+        let mut hints: [usize; L] = std::array::from_fn(|l| rides[l].segment_hint);
+        let mut scratch = LaneStates::default();
+        for _ in 0..substeps {
+            let winds: [f64; L] = std::array::from_fn(|l| rides[l].wind.speed_mps());
+            rates.set_winds(&winds);
+            lanes::rk4(&mut rates, &mut states, &mut scratch, &times, &dts, |l, d, t| {
+                rides[l].course.grade_span(d, t, &mut hints[l])
+            });
+            for l in 0..L {
+                if let Some(step) = &wind_steps[l] {
+                    rides[l].wind.advance_by(step);
+                }
+                steps_done[l] += 1;
                 // Time as a count of steps, so it never drifts by rounding.
-                times[l] = r.steps_done as f64 * dts[l];
+                times[l] = steps_done[l] as f64 * dts[l];
             }
         }
-        for l in 0..K {
+        for l in 0..L {
             let r = &mut *rides[l];
-            r.state = states[l];
+            r.state = states.lane(l);
             r.time_s = times[l];
+            r.steps_done = steps_done[l];
             r.segment_hint = hints[l];
         }
     }
 
-    /// The observable quantities now, with the controls in force. Inlined so
-    /// that a caller using only some of them (the env's step info) does not
-    /// pay for the others (the forces' cosine).
-    #[inline]
+    /// The observable quantities now, with the controls in force. Always
+    /// inlined, so that a caller using only some of them (the env's step
+    /// info) does not pay for the others (the forces' cosine).
+    #[inline(always)]
     pub fn sample(&self) -> Sample {
         let ratio = self.drivetrain.ratio(self.gear);
         let v = self.state.speed_mps;
-        let grade = self.course.grade(self.state.distance_m, self.time_s);
+        let grade = self.grade();
         let wind_mps = self.wind.speed_mps();
         let inputs = Inputs {
             force_fraction: self.force_fraction,
@@ -408,6 +410,16 @@ impl Ride {
             resistive_power_w: forces.resistive_power_w(v),
             rider_power_w: forces.crank_n * self.model.crank_length_m * crank_rad_s,
         }
+    }
+
+    /// The grade where the ride is now: [`Course::grade`] at its distance and
+    /// time, found in O(1) from the segment of the last step.
+    #[inline]
+    pub fn grade(&self) -> f64 {
+        let mut hint = self.segment_hint;
+        self.course
+            .grade_span(self.state.distance_m, self.time_s, &mut hint)
+            .grade
     }
 
     /// The integrated state (distance, speed, crank angle, work done).

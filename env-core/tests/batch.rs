@@ -124,6 +124,12 @@ fn compare(
             bits(&s.env.observation().unwrap())
         );
     }
+    let infos: Vec<StepInfo> = (0..N).map(|i| *batch.info(i).unwrap()).collect();
+    assert_eq!(
+        batch.infos(),
+        Some(infos.as_slice()),
+        "infos side by side after reset"
+    );
     let layout = singles[0].env.action_layout();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (mut rew, mut term, mut trunc) = (vec![0.0; N], vec![false; N], vec![false; N]);
@@ -140,7 +146,7 @@ fn compare(
                 reward: rew[i].to_bits(),
                 terminated: term[i],
                 truncated: trunc[i],
-                info: *batch.info(i).unwrap(),
+                info: batch.infos().unwrap()[i],
                 final_obs: batch.final_observation(i).map(bits),
                 final_info: batch.final_info(i).copied(),
             };
@@ -149,6 +155,7 @@ fn compare(
                 "env {i}, {task:?} {mode:?} {autoreset:?} {threads} threads"
             );
             ends += usize::from(term[i] || trunc[i]);
+            assert_eq!(batch.info(i), Some(&batch.infos().unwrap()[i]));
         }
     }
     ends

@@ -1,15 +1,17 @@
-//! Advancing many rides at once (`Ride::advance_many`, `Ride::advance_lockstep`)
-//! against advancing each alone, bit for bit.
+//! Advancing many rides at once (`Ride::advance_many`: SIMD groups of
+//! `LANES` rides) against advancing each alone, bit for bit.
 
 use velogym_core::bike::Preset;
 use velogym_core::course::CourseSpec;
 use velogym_core::scenario::Scenario;
-use velogym_core::sim::{Ride, SimConfig};
+use velogym_core::sim::{Ride, SimConfig, LANES};
 use velogym_core::wind::WindSpec;
 
-/// Twelve different rides: every course kind, calm to gusty clamped winds,
-/// presets, start speeds (some at rest), and two physics steps (so a lockstep
-/// group can hold rides with different step counts).
+/// Twenty different rides: every course kind, calm to gusty clamped winds,
+/// presets, start speeds (some at rest), and two physics steps. In slice
+/// order the first group of [`LANES`] goes through the SIMD code, the second
+/// holds ride 11 with a smaller step (so it falls back to one by one), and
+/// four rides are left over.
 fn rides() -> Vec<Ride> {
     let courses = [
         CourseSpec::Constant { grade: 0.0 },
@@ -23,21 +25,21 @@ fn rides() -> Vec<Ride> {
             points: vec![[0.0, 0.0], [30.0, 2.0], [31.0, 2.5], [90.0, -1.0], [200.0, 6.0]],
         },
     ];
-    (0..12u64)
+    (0..20u64)
         .map(|i| {
             let mut s = Scenario::default();
             s.bike.preset = [Preset::Roadster, Preset::Sports, Preset::Racing][i as usize % 3];
             s.course = courses[i as usize % 4].clone();
             s.wind = WindSpec {
-                mean_mps: i as f64 * 0.5 - 2.0,
+                mean_mps: (i % 12) as f64 * 0.5 - 2.0,
                 gust_sigma_mps: if i % 3 == 0 { 0.0 } else { 1.5 },
                 drift_sigma_mps: if i % 2 == 0 { 0.5 } else { 0.0 },
-                max_abs_mps: (i % 4 == 1).then_some(3.0),
+                max_abs_mps: (i % 4 == 1).then_some(4.0),
                 ..WindSpec::default()
             };
             s.seed = 100 + i;
             s.initial_speed_mps = [0.0, 3.0, 7.5][i as usize % 3];
-            if i == 7 {
+            if i == 11 {
                 s.sim = SimConfig {
                     physics_step_s: 0.005,
                     ..SimConfig::default()
@@ -84,21 +86,26 @@ fn run(advance: impl Fn(&mut [Ride])) -> Vec<Vec<String>> {
 
 #[test]
 fn many_rides_at_once_are_bit_identical_to_each_alone() {
+    assert_eq!(LANES, 8, "the groups of `rides` assume 8 lanes");
     let alone = run(|rides| rides.iter_mut().for_each(Ride::advance));
     assert_eq!(alone, run(Ride::advance_many), "advance_many");
-    assert_eq!(alone, run(Ride::advance_lockstep::<2, _>), "K = 2");
-    assert_eq!(alone, run(Ride::advance_lockstep::<4, _>), "K = 4");
-    assert_eq!(
-        alone,
-        run(Ride::advance_lockstep::<8, _>),
-        "K = 8 (with a remainder)"
-    );
-    // Slices of references (as the batch passes them), in another order.
-    let by_ref = run(|rides| {
+    // Slices of references (as the batch passes them), in other orders: the
+    // reversed order puts ride 11 in the first group, the rotated one makes
+    // every ride change lanes.
+    let reversed = run(|rides| {
         let mut refs: Vec<&mut Ride> = rides.iter_mut().rev().collect();
-        Ride::advance_lockstep::<4, _>(&mut refs);
+        Ride::advance_many(&mut refs);
     });
-    assert_eq!(alone, by_ref, "references");
+    assert_eq!(alone, reversed, "reversed references");
+    let rotated = run(|rides| {
+        let mut refs: Vec<&mut Ride> = rides.iter_mut().collect();
+        refs.rotate_left(3);
+        Ride::advance_many(&mut refs);
+    });
+    assert_eq!(alone, rotated, "rotated references");
+    let one_group = run(|rides| Ride::advance_many(&mut rides[..LANES]));
+    let alone_first = run(|rides| rides[..LANES].iter_mut().for_each(Ride::advance));
+    assert_eq!(alone_first, one_group, "a single full group");
 }
 
 #[test]
@@ -110,7 +117,7 @@ fn a_serde_round_trip_between_periods_changes_nothing() {
         for r in rides.iter_mut() {
             *r = serde_json::from_str(&serde_json::to_string(r).unwrap()).unwrap();
         }
-        Ride::advance_lockstep::<4, _>(rides);
+        Ride::advance_many(rides);
     });
     assert_eq!(alone, restored);
 }

@@ -394,6 +394,8 @@ fn the_shifter_keeps_its_minimum_interval_and_reset_clears_the_state() {
     env.reset(Some(2), &opts).unwrap();
     let obs = env.observation().unwrap();
     let mut fresh = Policy::new(p, &cfg, 1).unwrap();
+    // Forget the ride above, whose last shift may be recent.
+    pol.reset();
     let first = pol.predict(&obs).unwrap();
     assert_ne!(first, [2.0], "shifts at once");
     assert_eq!(pol.predict(&obs).unwrap(), [2.0], "held: 0.1 s since the shift");

@@ -2,7 +2,7 @@
 //! its parallel batch, with numpy in and out and the GIL released while
 //! stepping.
 
-use numpy::ndarray::{Array1, Array2};
+use numpy::ndarray::{s, Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -27,85 +27,39 @@ fn options(options_json: Option<&str>) -> PyResult<ResetOptions> {
     ResetOptions::from_json(options_json.unwrap_or("")).map_err(env_error)
 }
 
-/// Float entries of the step info, by key (the same keys for one env and a batch).
-const FLOAT_INFO: [&str; 16] = [
-    "reward_cadence",
-    "reward_shift",
-    "reward_force",
-    "reward_power",
-    "reward_stall",
-    "cadence_rpm",
-    "cadence_rate_rpm_s",
-    "cadence_error_rpm",
-    "speed_mps",
-    "grade",
-    "rider_power_w",
-    "wind_mps",
-    "distance_m",
-    "time_s",
-    "force_fraction",
-    "force_change",
-];
-
-/// Integer entries of the step info, by key.
-const INT_INFO: [&str; 3] = ["steps", "gear", "shifted_gears"];
-
-fn float_info(i: &StepInfo) -> [f64; 16] {
-    let r = &i.reward;
-    [
-        r.cadence,
-        r.shift,
-        r.force,
-        r.power,
-        r.stall,
-        i.cadence_rpm,
-        i.cadence_rate_rpm_s,
-        i.cadence_error_rpm,
-        i.speed_mps,
-        i.grade,
-        i.rider_power_w,
-        i.wind_mps,
-        i.distance_m,
-        i.time_s,
-        i.force_fraction,
-        i.force_change,
-    ]
-}
-
-fn int_info(i: &StepInfo) -> [i64; 3] {
-    [i.steps as i64, i.gear as i64, i.shifted_gears]
-}
-
 /// The info keys as Python strings, created once per interpreter.
 struct InfoKeys {
     float: Vec<Py<PyString>>,
     int: Vec<Py<PyString>>,
     end_reason: Py<PyString>,
+    /// `_key` for each key above, in the same order (float, int, end_reason).
+    masks: Vec<Py<PyString>>,
 }
 
 static INFO_KEYS: PyOnceLock<InfoKeys> = PyOnceLock::new();
 
 fn info_keys(py: Python<'_>) -> &InfoKeys {
+    let intern = |k: &str| PyString::intern(py, k).unbind();
     INFO_KEYS.get_or_init(py, || InfoKeys {
-        float: FLOAT_INFO
+        float: StepInfo::FLOAT_KEYS.iter().map(|k| intern(k)).collect(),
+        int: StepInfo::INT_KEYS.iter().map(|k| intern(k)).collect(),
+        end_reason: intern("end_reason"),
+        masks: StepInfo::FLOAT_KEYS
             .iter()
-            .map(|k| PyString::intern(py, k).unbind())
+            .chain(&StepInfo::INT_KEYS)
+            .chain(&["end_reason"])
+            .map(|k| intern(&format!("_{k}")))
             .collect(),
-        int: INT_INFO
-            .iter()
-            .map(|k| PyString::intern(py, k).unbind())
-            .collect(),
-        end_reason: PyString::intern(py, "end_reason").unbind(),
     })
 }
 
 fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
     let keys = info_keys(py);
     let d = PyDict::new(py);
-    for (k, v) in keys.float.iter().zip(float_info(info)) {
+    for (k, v) in keys.float.iter().zip(info.float_values()) {
         d.set_item(k.bind(py), v)?;
     }
-    for (k, v) in keys.int.iter().zip(int_info(info)) {
+    for (k, v) in keys.int.iter().zip(info.int_values()) {
         d.set_item(k.bind(py), v)?;
     }
     d.set_item(keys.end_reason.bind(py), info.end_reason.map(|r| r.name()))?;
@@ -113,40 +67,58 @@ fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDic
 }
 
 /// Gymnasium's vector info layout: each key an array over envs, with a
-/// boolean mask `_key` saying which envs have it.
-fn batch_info_dict<'py>(py: Python<'py>, infos: &[Option<&StepInfo>]) -> PyResult<Bound<'py, PyDict>> {
+/// boolean mask `_key` saying which envs have it (`present`).
+fn batch_info_dict<'py>(
+    py: Python<'py>,
+    infos: &[StepInfo],
+    present: impl Fn(usize) -> bool,
+) -> PyResult<Bound<'py, PyDict>> {
     let n = infos.len();
     let keys = info_keys(py);
-    let mask: Array1<bool> = infos.iter().map(Option::is_some).collect();
-    // One pass over the envs, filling every column.
-    let mut floats = Array2::<f64>::zeros((FLOAT_INFO.len(), n));
-    let mut ints = Array2::<i64>::zeros((INT_INFO.len(), n));
-    let numpy = py.import("numpy")?;
-    let reasons = numpy.call_method1("full", (n, py.None(), "object"))?;
+    let mask: Array1<bool> = (0..n).map(present).collect();
+    // One pass over the envs, filling every column. The rows are padded by
+    // a cache line: at a whole number of pages apart, the writes of one env
+    // to all its columns would fall into one L1 cache set and evict each
+    // other (4 times slower at N = 4096).
+    let padded = n + 8;
+    let mut floats = Array2::<f64>::zeros((StepInfo::FLOAT_KEYS.len(), padded));
+    let mut ints = Array2::<i64>::zeros((StepInfo::INT_KEYS.len(), padded));
+    let mut ended = Vec::new();
     for (i, info) in infos.iter().enumerate() {
-        let Some(info) = info else { continue };
-        for (j, v) in float_info(info).into_iter().enumerate() {
+        if !mask[i] {
+            continue;
+        }
+        for (j, v) in info.float_values().into_iter().enumerate() {
             floats[[j, i]] = v;
         }
-        for (j, v) in int_info(info).into_iter().enumerate() {
+        for (j, v) in info.int_values().into_iter().enumerate() {
             ints[[j, i]] = v;
         }
         if let Some(reason) = info.end_reason {
-            reasons.set_item(i, reason.name())?;
+            ended.push((i, reason.name()));
         }
+    }
+    let reasons = py
+        .import("numpy")?
+        .call_method1("full", (n, py.None(), "object"))?;
+    for (i, reason) in ended {
+        reasons.set_item(i, reason)?;
     }
     // Each key gets its own mask array, as Gymnasium's `_add_info` builds them.
     let d = PyDict::new(py);
-    for (j, k) in keys.float.iter().enumerate() {
-        d.set_item(k.bind(py), floats.row(j).to_owned().into_pyarray(py))?;
-        d.set_item(format!("_{}", FLOAT_INFO[j]), mask.clone().into_pyarray(py))?;
+    let mut masks = keys.masks.iter();
+    let mut add = |key: &Py<PyString>, values: Bound<'py, PyAny>| -> PyResult<()> {
+        d.set_item(key.bind(py), values)?;
+        let mask_key = masks.next().expect("a mask key per key");
+        d.set_item(mask_key.bind(py), mask.clone().into_pyarray(py))
+    };
+    for (k, row) in keys.float.iter().zip(floats.rows()) {
+        add(k, row.slice(s![..n]).to_owned().into_pyarray(py).into_any())?;
     }
-    for (j, k) in keys.int.iter().enumerate() {
-        d.set_item(k.bind(py), ints.row(j).to_owned().into_pyarray(py))?;
-        d.set_item(format!("_{}", INT_INFO[j]), mask.clone().into_pyarray(py))?;
+    for (k, row) in keys.int.iter().zip(ints.rows()) {
+        add(k, row.slice(s![..n]).to_owned().into_pyarray(py).into_any())?;
     }
-    d.set_item(keys.end_reason.bind(py), reasons)?;
-    d.set_item("_end_reason", mask.into_pyarray(py))?;
+    add(&keys.end_reason, reasons)?;
     Ok(d)
 }
 
@@ -422,8 +394,13 @@ impl Batch {
     /// The infos of the last step (Gymnasium's vector layout: arrays over
     /// envs with `_key` masks).
     fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let infos: Vec<Option<&StepInfo>> = (0..self.inner.num_envs()).map(|i| self.inner.info(i)).collect();
-        batch_info_dict(py, &infos)
+        match self.inner.infos() {
+            Some(infos) => batch_info_dict(py, infos, |_| true),
+            None => {
+                let none = vec![StepInfo::default(); self.inner.num_envs()];
+                batch_info_dict(py, &none, |_| false)
+            }
+        }
     }
 
     /// Same-step autoreset: (mask, final observations (N, dim), final infos)
@@ -445,14 +422,13 @@ impl Batch {
                 row.copy_from_slice(f);
             }
         }
-        let infos: Vec<Option<&StepInfo>> = (0..n).map(|i| self.inner.final_info(i)).collect();
+        let infos: Vec<StepInfo> = (0..n)
+            .map(|i| self.inner.final_info(i).copied().unwrap_or_default())
+            .collect();
         let obs =
             Array2::from_shape_vec((n, dim), obs).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
-        Ok((
-            Array1::from(mask).into_pyarray(py),
-            obs.into_pyarray(py),
-            batch_info_dict(py, &infos)?,
-        ))
+        let info = batch_info_dict(py, &infos, |i| mask[i])?;
+        Ok((Array1::from(mask).into_pyarray(py), obs.into_pyarray(py), info))
     }
 }
 

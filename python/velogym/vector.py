@@ -115,7 +115,8 @@ class VectorEnv(gym.vector.VectorEnv):
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
         infos = self._batch.infos()
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+        # Same-step autoresets happen exactly where an episode ended.
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated | truncated).any():
             mask, final_obs, final_info = self._batch.finals()
             if mask.any():
                 objects = np.full(self.num_envs, None, dtype=object)

@@ -59,6 +59,36 @@ pub const MAX_ABS_GRADE: f64 = 100.0;
 /// keeps `Δd²` and `Δd + Δh` far from overflow.
 pub const MAX_DISTANCE_M: f64 = 1e9;
 
+/// A grade and the road distances `[from_m, to_m)` over which it holds at
+/// any time ([`Course::grade_span`]), so that a ride can reuse it until it
+/// leaves them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GradeSpan {
+    /// The grade, rise over run.
+    pub grade: f64,
+    /// First distance of the span, m.
+    pub from_m: f64,
+    /// Distance just past the span, m.
+    pub to_m: f64,
+}
+
+impl GradeSpan {
+    fn new(grade: f64, from_m: f64, to_m: f64) -> Self {
+        GradeSpan { grade, from_m, to_m }
+    }
+
+    /// A grade known only at the point asked for: a span holding nowhere.
+    pub(crate) fn at_one_point(grade: f64) -> Self {
+        GradeSpan::new(grade, f64::INFINITY, f64::NEG_INFINITY)
+    }
+
+    /// Whether the grade holds at `distance_m` (false for NaN).
+    #[inline]
+    pub fn holds_at(&self, distance_m: f64) -> bool {
+        (self.from_m <= distance_m) & (distance_m < self.to_m)
+    }
+}
+
 /// Default window of the GPX elevation moving average, m.
 pub const DEFAULT_GPX_SMOOTHING_M: f64 = 50.0;
 
@@ -312,17 +342,20 @@ impl Course {
         }
     }
 
-    /// [`Course::grade`] with a segment hint for profiles: `*hint` (any
-    /// value; start with 0) names the profile segment tried first, then the
-    /// next one, before the binary search, and is updated to the segment
-    /// found. The result is identical to `grade(distance_m, time_s)` whatever
-    /// the hint; along a ride (distance never decreasing) the lookup is O(1).
-    /// Constant and ramp courses ignore the hint.
+    /// [`Course::grade`] at `distance_m` and `time_s`, with the distances
+    /// over which that grade holds at any time: the whole road for a
+    /// constant course, the profile segment (or the flat road before or
+    /// after it) for a profile, none for a ramp (its grade changes with
+    /// time). For profiles, `*hint` (any value; start with 0) names the
+    /// segment tried first, then the next one, before the binary search, and
+    /// is updated to the segment found; the result is the same whatever the
+    /// hint, and along a ride (distance never decreasing) the lookup is O(1).
     #[inline]
-    pub fn grade_hinted(&self, distance_m: f64, time_s: f64, hint: &mut usize) -> f64 {
+    pub fn grade_span(&self, distance_m: f64, time_s: f64, hint: &mut usize) -> GradeSpan {
         match &self.kind {
-            Kind::Profile(profile) => profile.grade_hinted(distance_m, hint),
-            _ => self.grade(distance_m, time_s),
+            Kind::Constant { grade } => GradeSpan::new(*grade, f64::NEG_INFINITY, f64::INFINITY),
+            Kind::Ramp { .. } => GradeSpan::at_one_point(self.grade(distance_m, time_s)),
+            Kind::Profile(profile) => profile.span_hinted(distance_m, hint),
         }
     }
 

@@ -1,7 +1,7 @@
 //! A validated elevation profile over road distance (see the parent module's
 //! "Profile semantics").
 
-use super::{CourseError, MAX_DISTANCE_M};
+use super::{CourseError, GradeSpan, MAX_DISTANCE_M};
 
 /// Points `(d_i, h_i)` with `d_0 = 0`, strictly increasing `d`, and the grade
 /// `tan θ_i = Δh / sqrt(Δd² − Δh²)` of each segment `i` (from point `i` to
@@ -102,35 +102,37 @@ impl Profile {
         self.grade[self.segment(d)]
     }
 
-    /// [`Profile::grade`], trying segment `*hint` and the next one before a
-    /// binary search; `*hint` becomes the segment found. Identical to
-    /// `grade(d)` for any `hint` (a segment is the same whichever way it is
-    /// found); along a ride the distance never decreases, so the first check
-    /// almost always hits.
+    /// The grade at road distance `d` (m) as [`Profile::grade`] gives it, with
+    /// the distances over which it holds: the segment containing `d`, or the
+    /// flat road before 0 or from the end on. Tries segment `*hint` and the
+    /// next one before a binary search; `*hint` becomes the segment found.
+    /// The span is the same for any `hint`; along a ride (distance never
+    /// decreasing) the first check almost always hits.
     #[inline]
-    pub(super) fn grade_hinted(&self, d: f64, hint: &mut usize) -> f64 {
+    pub(super) fn span_hinted(&self, d: f64, hint: &mut usize) -> GradeSpan {
         if d.is_nan() {
-            return f64::NAN;
+            return GradeSpan::at_one_point(f64::NAN);
         }
-        if d < 0.0 || d >= self.length_m() {
-            return 0.0;
+        let length = self.length_m();
+        if d < 0.0 {
+            return GradeSpan::new(0.0, f64::NEG_INFINITY, 0.0);
+        }
+        if d >= length {
+            return GradeSpan::new(0.0, length, f64::INFINITY);
         }
         let dist = &self.distance_m;
         let i = *hint;
         // Segment i holds d iff dist[i] <= d < dist[i + 1]: it is then the
         // largest index with dist[i] <= d, which is what `segment` returns.
-        if i < dist.len() - 1 && dist[i] <= d {
-            if d < dist[i + 1] {
-                return self.grade[i];
-            }
-            if i + 2 < dist.len() && d < dist[i + 2] {
-                *hint = i + 1;
-                return self.grade[i + 1];
-            }
-        }
-        let i = self.segment(d);
+        let i = if i < dist.len() - 1 && dist[i] <= d && d < dist[i + 1] {
+            i
+        } else if i + 2 < dist.len() && dist[i + 1] <= d && d < dist[i + 2] {
+            i + 1
+        } else {
+            self.segment(d)
+        };
         *hint = i;
-        self.grade[i]
+        GradeSpan::new(self.grade[i], dist[i], dist[i + 1])
     }
 
     /// Piecewise-linear elevation at road distance `d` (m), held constant
@@ -194,7 +196,7 @@ mod tests {
     }
 
     #[test]
-    fn hinted_grade_equals_the_binary_search_for_any_hint() {
+    fn hinted_span_holds_the_binary_search_grade_for_any_hint() {
         let pts: Vec<(f64, f64)> = (0..40)
             .map(|i| {
                 (
@@ -212,9 +214,20 @@ mod tests {
             let mut hint = hint0;
             for &d in &queries {
                 let want = p.grade(d);
-                let got = p.grade_hinted(d, &mut hint);
-                assert_eq!(got.to_bits(), want.to_bits(), "d = {d}, hint from {hint0}");
+                let span = p.span_hinted(d, &mut hint);
+                assert_eq!(span.grade.to_bits(), want.to_bits(), "d = {d}, hint from {hint0}");
                 assert!(hint < pts.len() - 1 || hint == hint0, "hint {hint}");
+                if d.is_nan() {
+                    assert!(!span.holds_at(d));
+                    continue;
+                }
+                assert!(span.holds_at(d), "d = {d}: {span:?}");
+                // Every distance of the span has the span's grade.
+                for x in [span.from_m, span.from_m + 1e-7, span.to_m - 1e-7] {
+                    if span.holds_at(x) && x.is_finite() {
+                        assert_eq!(p.grade(x).to_bits(), want.to_bits(), "x = {x} of {span:?}");
+                    }
+                }
             }
         }
     }

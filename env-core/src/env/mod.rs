@@ -183,6 +183,63 @@ pub struct StepInfo {
     pub end_reason: Option<EndReason>,
 }
 
+impl StepInfo {
+    /// Names of [`StepInfo::float_values`]: the info's float entries by key,
+    /// the same for one env (a dict of numbers) and a batch (arrays over
+    /// envs). The reward terms are `reward_*`; the total is the reward itself.
+    pub const FLOAT_KEYS: [&'static str; 16] = [
+        "reward_cadence",
+        "reward_shift",
+        "reward_force",
+        "reward_power",
+        "reward_stall",
+        "cadence_rpm",
+        "cadence_rate_rpm_s",
+        "cadence_error_rpm",
+        "speed_mps",
+        "grade",
+        "rider_power_w",
+        "wind_mps",
+        "distance_m",
+        "time_s",
+        "force_fraction",
+        "force_change",
+    ];
+
+    /// Names of [`StepInfo::int_values`].
+    pub const INT_KEYS: [&'static str; 3] = ["steps", "gear", "shifted_gears"];
+
+    /// The float entries, in the order of [`StepInfo::FLOAT_KEYS`].
+    #[inline]
+    pub fn float_values(&self) -> [f64; 16] {
+        let r = &self.reward;
+        [
+            r.cadence,
+            r.shift,
+            r.force,
+            r.power,
+            r.stall,
+            self.cadence_rpm,
+            self.cadence_rate_rpm_s,
+            self.cadence_error_rpm,
+            self.speed_mps,
+            self.grade,
+            self.rider_power_w,
+            self.wind_mps,
+            self.distance_m,
+            self.time_s,
+            self.force_fraction,
+            self.force_change,
+        ]
+    }
+
+    /// The integer entries, in the order of [`StepInfo::INT_KEYS`].
+    #[inline]
+    pub fn int_values(&self) -> [i64; 3] {
+        [self.steps as i64, self.gear as i64, self.shifted_gears]
+    }
+}
+
 /// The fixed values of one episode (drawn or from the reset options).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeScenario {
@@ -553,12 +610,11 @@ impl Env {
             .episode
             .as_mut()
             .ok_or(EnvError::NeedsReset("has not started"))?;
-        let ride = &mut ep.ride;
-
         let steps = ep.info.steps + 1;
-        let d = ride.state().distance_m;
-        let v = ride.state().speed_mps;
-        let grade = ride.course().grade(d, ride.time_s());
+        let shifted = new_gear as i64 - old_gear as i64;
+        let df = new_f - old_f;
+        let mut info = read_info(ep, RewardTerms::default(), steps, shifted, df, None);
+        let (d, v, grade) = (info.distance_m, info.speed_mps, info.grade);
         let ep_cfg = &cfg.episode;
         if v < ep_cfg.stall_speed_mps && grade > 0.0 {
             ep.stall_steps += 1;
@@ -576,9 +632,7 @@ impl Env {
         } else {
             None
         };
-        let shifted = new_gear as i64 - old_gear as i64;
-        let df = new_f - old_f;
-        let mut info = read_info(ep, RewardTerms::default(), steps, shifted, df, end_reason);
+        info.end_reason = end_reason;
         info.reward = cfg.reward.terms(
             cfg.reward.power_weight(cfg.task),
             &RewardInput {

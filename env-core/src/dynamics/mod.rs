@@ -9,9 +9,14 @@
 use serde::{Deserialize, Serialize};
 
 use crate::bike::Bike;
+use crate::course::GradeSpan;
 use crate::drivetrain::Drivetrain;
 use crate::rider::Rider;
+use crate::trig;
 use crate::GRAVITY_MPS2;
+
+pub(crate) mod lanes;
+pub(crate) use lanes::{LaneRates, LaneStates};
 
 /// The constants of the force equations, resolved once per ride.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,7 +70,7 @@ impl Model {
     #[inline]
     pub fn forces(&self, speed_mps: f64, crank_angle_rad: f64, inputs: &Inputs) -> Forces {
         let pedal_n = inputs.force_fraction * self.rider_weight_n;
-        let crank_n = 0.5 * (1.0 + (2.0 * crank_angle_rad).cos()) * pedal_n;
+        let crank_n = 0.5 * (1.0 + trig::cos(2.0 * crank_angle_rad)) * pedal_n;
         let propulsion_n = self.propulsion_gain * inputs.ratio * crank_n;
         let air_mps = speed_mps + inputs.wind_mps;
         let aero_n = self.drag_factor_kg_per_m * air_mps * air_mps.abs();
@@ -103,12 +108,18 @@ impl Model {
         dt_s: f64,
         grade_at: impl Fn(f64, f64) -> f64,
     ) -> State {
-        let mut rates = [StageRates::new(self, inputs)];
-        let mut states = [*state];
-        rk4_lanes(&mut rates, &mut states, &[time_s], &[dt_s], |_, d, t| {
-            grade_at(d, t)
-        });
-        states[0]
+        let mut rates = LaneRates::new([self], [*inputs]);
+        rates.set_winds(&[inputs.wind_mps]);
+        let mut lanes = LaneStates::gather([*state]);
+        lanes::rk4(
+            &mut rates,
+            &mut lanes,
+            &mut LaneStates::default(),
+            &[time_s],
+            &[dt_s],
+            |_, d, t| GradeSpan::at_one_point(grade_at(d, t)),
+        );
+        lanes.lane(0)
     }
 }
 
@@ -125,141 +136,6 @@ impl Model {
 /// the speed is clamped at 0 (it reaches 0 in finite time under rolling
 /// resistance), and the wind's OU processes are driven by noise.
 pub const FLUSH_BELOW: f64 = 1e-200;
-
-/// One RK4 step of each of `K` independent lanes (rides), advanced stage by
-/// stage in lockstep: stage 1 of every lane, then stage 2 of every lane, and
-/// so on. Each lane's arithmetic is exactly that of a lone step (lanes never
-/// mix), so the results are bit-identical for any `K`; interleaving only lets
-/// the CPU overlap the lanes' dependency chains (a lone step waits on its own
-/// cosines). `grade_at(lane, distance_m, time_s)` gives each lane's grade.
-/// The rates' wind must be set for this step; their grade cache is kept.
-#[inline(always)]
-pub(crate) fn rk4_lanes<const K: usize>(
-    rates: &mut [StageRates; K],
-    states: &mut [State; K],
-    times: &[f64; K],
-    dts: &[f64; K],
-    mut grade_at: impl FnMut(usize, f64, f64) -> f64,
-) {
-    let mut k1 = [State::default(); K];
-    for (l, (k, (r, s))) in k1.iter_mut().zip(rates.iter_mut().zip(states.iter())).enumerate() {
-        *k = r.derivative(s, grade_at(l, s.distance_m, times[l]));
-    }
-    let mut k2 = [State::default(); K];
-    for l in 0..K {
-        let half = 0.5 * dts[l];
-        let s = states[l].add_scaled(&k1[l], half);
-        k2[l] = rates[l].derivative(&s, grade_at(l, s.distance_m, times[l] + half));
-    }
-    let mut k3 = [State::default(); K];
-    for l in 0..K {
-        let half = 0.5 * dts[l];
-        let s = states[l].add_scaled(&k2[l], half);
-        k3[l] = rates[l].derivative(&s, grade_at(l, s.distance_m, times[l] + half));
-    }
-    let mut k4 = [State::default(); K];
-    for l in 0..K {
-        let s = states[l].add_scaled(&k3[l], dts[l]);
-        k4[l] = rates[l].derivative(&s, grade_at(l, s.distance_m, times[l] + dts[l]));
-    }
-    for l in 0..K {
-        let dt_s = dts[l];
-        let next = &mut states[l];
-        next.accumulate(&k1[l], dt_s / 6.0);
-        next.accumulate(&k2[l], dt_s / 3.0);
-        next.accumulate(&k3[l], dt_s / 3.0);
-        next.accumulate(&k4[l], dt_s / 6.0);
-        next.speed_mps = next.speed_mps.max(0.0);
-        // See FLUSH_BELOW: keeps a ride at rest out of subnormal arithmetic.
-        if next.cadence_lag_rpm.abs() < FLUSH_BELOW {
-            next.cadence_lag_rpm = 0.0;
-        }
-    }
-}
-
-/// The products of constants and held inputs that every RK4 stage of one
-/// physics step shares, so a stage costs one cosine and multiplications; the
-/// grade terms are recomputed only when the grade changes between stages.
-/// Everything but the wind is fixed while the controls are held, so a ride
-/// keeps one for a whole control period ([`StageRates::set_wind`] per step);
-/// the grade cache is a pure function of the grade, hence bit-exact to keep.
-pub(crate) struct StageRates {
-    /// `½ η (L_c/R_w) G F_pedal`: propulsion is this times `1 + cos 2θ`, N.
-    half_propulsion_n: f64,
-    /// `G / R_w`: crank angular speed per unit speed, rad/m.
-    crank_rate_per_speed: f64,
-    /// `60 G / (2π R_w)`: cadence per unit speed, rpm·s/m.
-    cadence_per_speed: f64,
-    drag_factor: f64,
-    wind_mps: f64,
-    weight_n: f64,
-    rolling_coefficient: f64,
-    inv_mass: f64,
-    inv_tau: f64,
-    grade: f64,
-    slope_n: f64,
-    rolling_moving_n: f64,
-}
-
-impl StageRates {
-    /// The rates of `model` with the controls and wind of `inputs`.
-    #[inline]
-    pub(crate) fn new(model: &Model, inputs: &Inputs) -> Self {
-        let crank_rate_per_speed = inputs.ratio / model.wheel_radius_m;
-        let pedal_n = inputs.force_fraction * model.rider_weight_n;
-        StageRates {
-            half_propulsion_n: 0.5 * model.propulsion_gain * inputs.ratio * pedal_n,
-            crank_rate_per_speed,
-            cadence_per_speed: 60.0 / std::f64::consts::TAU * crank_rate_per_speed,
-            drag_factor: model.drag_factor_kg_per_m,
-            wind_mps: inputs.wind_mps,
-            weight_n: model.total_mass_kg * GRAVITY_MPS2,
-            rolling_coefficient: model.rolling_coefficient,
-            inv_mass: 1.0 / model.total_mass_kg,
-            inv_tau: 1.0 / model.cadence_filter_tau_s,
-            grade: f64::NAN,
-            slope_n: 0.0,
-            rolling_moving_n: 0.0,
-        }
-    }
-
-    /// Sets the wind held over the next step, m/s.
-    #[inline]
-    pub(crate) fn set_wind(&mut self, wind_mps: f64) {
-        self.wind_mps = wind_mps;
-    }
-
-    /// Time derivative of the state (eqs 2-7..2-15, 2-20, 2-26, 3-1) at `grade`.
-    #[inline]
-    fn derivative(&mut self, state: &State, grade: f64) -> State {
-        // `grade != self.grade` is also true for the NaN of a fresh step.
-        if grade != self.grade {
-            // sin(atan g) and cos(atan g) without trigonometry.
-            let cos_angle = 1.0 / (1.0 + grade * grade).sqrt();
-            self.slope_n = self.weight_n * grade * cos_angle;
-            self.rolling_moving_n = self.rolling_coefficient * self.weight_n * cos_angle;
-            self.grade = grade;
-        }
-        let v = state.speed_mps.max(0.0);
-        let propulsion_n = self.half_propulsion_n * (1.0 + (2.0 * state.crank_angle_rad).cos());
-        let air_mps = v + self.wind_mps;
-        let aero_n = self.drag_factor * air_mps * air_mps.abs();
-        let rolling_n = if v > 0.0 { self.rolling_moving_n } else { 0.0 };
-        let net_n = propulsion_n - aero_n - self.slope_n - rolling_n;
-        State {
-            distance_m: v,
-            speed_mps: net_n * self.inv_mass,
-            crank_angle_rad: v * self.crank_rate_per_speed,
-            cadence_lag_rpm: (v * self.cadence_per_speed - state.cadence_lag_rpm) * self.inv_tau,
-            work: Work {
-                propulsion_j: propulsion_n * v,
-                aero_j: aero_n * v,
-                slope_j: self.slope_n * v,
-                rolling_j: rolling_n * v,
-            },
-        }
-    }
-}
 
 /// Inputs held over a physics step (the grade is refreshed at each stage).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -337,25 +213,6 @@ impl State {
         }
     }
 
-    #[inline]
-    fn add_scaled(&self, d: &State, h: f64) -> State {
-        let mut s = *self;
-        s.accumulate(d, h);
-        s
-    }
-
-    #[inline]
-    fn accumulate(&mut self, d: &State, h: f64) {
-        self.distance_m += h * d.distance_m;
-        self.speed_mps += h * d.speed_mps;
-        self.crank_angle_rad += h * d.crank_angle_rad;
-        self.cadence_lag_rpm += h * d.cadence_lag_rpm;
-        self.work.propulsion_j += h * d.work.propulsion_j;
-        self.work.aero_j += h * d.work.aero_j;
-        self.work.slope_j += h * d.work.slope_j;
-        self.work.rolling_j += h * d.work.rolling_j;
-    }
-
     /// Filtered cadence rate `s/(τ s + 1)` of the cadence, rpm/s (eq 3-1).
     pub fn cadence_rate_rpm_s(&self, model: &Model, ratio: f64) -> f64 {
         (model.cadence_rpm(self.speed_mps, ratio) - self.cadence_lag_rpm) / model.cadence_filter_tau_s
@@ -388,7 +245,7 @@ mod tests {
         let g = 9.80665;
         let pedal = 0.5 * 75.0 * g;
         assert!((f.pedal_n - pedal).abs() < 1e-12);
-        let crank = 0.5 * (1.0 + (0.6f64).cos()) * pedal;
+        let crank = 0.5 * (1.0 + trig::cos(0.6)) * pedal;
         assert!((f.crank_n - crank).abs() < 1e-12);
         assert!((f.propulsion_n - 0.95 * 0.175 / 0.325 * 0.5 * crank).abs() < 1e-12);
         assert!((f.aero_n - 0.2451 * 100.0).abs() < 1e-12);

@@ -1,0 +1,358 @@
+//! The RK4 step of `L` independent rides at once, structure-of-arrays.
+//!
+//! Each RK4 stage is one loop over the lanes (rides) whose body is plain
+//! scalar arithmetic (`+ − × ÷`, comparisons, selects and the branch-free
+//! [`trig::cos_in_range`]) on arrays indexed by the lane: the compiler's
+//! loop vectorizer turns it into SIMD code, and each lane computes exactly
+//! the bits of a lone ride, which gives the same result stepped alone
+//! (`L = 1`) or in any lane of any group. Only the grade lookups (a
+//! different course per lane) are a scalar loop between the stages.
+
+// Loops index many arrays by the same lane, which is the point of the layout.
+#![allow(clippy::needless_range_loop)]
+
+use super::{Inputs, Model, State, Work, FLUSH_BELOW};
+use crate::course::GradeSpan;
+use crate::trig;
+use crate::GRAVITY_MPS2;
+
+/// The state of `L` rides, one array per [`State`] field.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LaneStates<const L: usize> {
+    distance_m: [f64; L],
+    speed_mps: [f64; L],
+    crank_angle_rad: [f64; L],
+    cadence_lag_rpm: [f64; L],
+    propulsion_j: [f64; L],
+    aero_j: [f64; L],
+    slope_j: [f64; L],
+    rolling_j: [f64; L],
+}
+
+impl<const L: usize> Default for LaneStates<L> {
+    fn default() -> Self {
+        LaneStates {
+            distance_m: [0.0; L],
+            speed_mps: [0.0; L],
+            crank_angle_rad: [0.0; L],
+            cadence_lag_rpm: [0.0; L],
+            propulsion_j: [0.0; L],
+            aero_j: [0.0; L],
+            slope_j: [0.0; L],
+            rolling_j: [0.0; L],
+        }
+    }
+}
+
+impl<const L: usize> LaneStates<L> {
+    /// The lanes holding `states`.
+    pub(crate) fn gather(states: [State; L]) -> Self {
+        let mut lanes = LaneStates::default();
+        for (l, s) in states.iter().enumerate() {
+            lanes.distance_m[l] = s.distance_m;
+            lanes.speed_mps[l] = s.speed_mps;
+            lanes.crank_angle_rad[l] = s.crank_angle_rad;
+            lanes.cadence_lag_rpm[l] = s.cadence_lag_rpm;
+            lanes.propulsion_j[l] = s.work.propulsion_j;
+            lanes.aero_j[l] = s.work.aero_j;
+            lanes.slope_j[l] = s.work.slope_j;
+            lanes.rolling_j[l] = s.work.rolling_j;
+        }
+        lanes
+    }
+
+    /// The state of lane `l`.
+    pub(crate) fn lane(&self, l: usize) -> State {
+        State {
+            distance_m: self.distance_m[l],
+            speed_mps: self.speed_mps[l],
+            crank_angle_rad: self.crank_angle_rad[l],
+            cadence_lag_rpm: self.cadence_lag_rpm[l],
+            work: Work {
+                propulsion_j: self.propulsion_j[l],
+                aero_j: self.aero_j[l],
+                slope_j: self.slope_j[l],
+                rolling_j: self.rolling_j[l],
+            },
+        }
+    }
+
+    /// Sets lane `l` to `state`.
+    #[inline(always)]
+    fn set_lane(&mut self, l: usize, state: &State) {
+        self.distance_m[l] = state.distance_m;
+        self.speed_mps[l] = state.speed_mps;
+        self.crank_angle_rad[l] = state.crank_angle_rad;
+        self.cadence_lag_rpm[l] = state.cadence_lag_rpm;
+        self.propulsion_j[l] = state.work.propulsion_j;
+        self.aero_j[l] = state.work.aero_j;
+        self.slope_j[l] = state.work.slope_j;
+        self.rolling_j[l] = state.work.rolling_j;
+    }
+}
+
+impl State {
+    /// `self + h · rate`.
+    #[inline(always)]
+    fn add_scaled(&self, rate: &State, h: f64) -> State {
+        let mut s = *self;
+        s.accumulate(rate, h);
+        s
+    }
+
+    /// `self += h · rate`.
+    #[inline(always)]
+    fn accumulate(&mut self, rate: &State, h: f64) {
+        self.distance_m += h * rate.distance_m;
+        self.speed_mps += h * rate.speed_mps;
+        self.crank_angle_rad += h * rate.crank_angle_rad;
+        self.cadence_lag_rpm += h * rate.cadence_lag_rpm;
+        self.work.propulsion_j += h * rate.work.propulsion_j;
+        self.work.aero_j += h * rate.work.aero_j;
+        self.work.slope_j += h * rate.work.slope_j;
+        self.work.rolling_j += h * rate.work.rolling_j;
+    }
+
+    /// The end of a step: speed clamped at 0, and the cadence-filter state
+    /// flushed to 0 below [`FLUSH_BELOW`] (see there).
+    #[inline(always)]
+    fn finish_step(&mut self) {
+        self.speed_mps = self.speed_mps.max(0.0);
+        if self.cadence_lag_rpm.abs() < FLUSH_BELOW {
+            self.cadence_lag_rpm = 0.0;
+        }
+    }
+}
+
+/// The products of constants and held inputs that every RK4 stage of a
+/// physics step shares, per lane, so a stage costs one cosine and
+/// multiplications. Everything but the wind is fixed while the controls are
+/// held, so a group of rides keeps one for a whole control period
+/// ([`LaneRates::set_winds`] per step). The slope and rolling forces of a
+/// lane are recomputed only when its distance leaves the span of road over
+/// which its grade holds ([`GradeSpan`]); checking that is one vector
+/// comparison for all lanes, and the forces are a pure function of the
+/// grade, hence bit-exact to keep.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LaneRates<const L: usize> {
+    /// `½ η (L_c/R_w) G F_pedal`: propulsion is this times `1 + cos 2θ`, N.
+    half_propulsion_n: [f64; L],
+    /// `G / R_w`: crank angular speed per unit speed, rad/m.
+    crank_rate_per_speed: [f64; L],
+    /// `60 G / (2π R_w)`: cadence per unit speed, rpm·s/m.
+    cadence_per_speed: [f64; L],
+    /// `K_A`, kg/m.
+    drag_factor: [f64; L],
+    /// Wind held over the step, m/s.
+    wind_mps: [f64; L],
+    /// `m g`, N.
+    weight_n: [f64; L],
+    /// `C_r`.
+    rolling_coefficient: [f64; L],
+    /// `1/m`, 1/kg.
+    inv_mass: [f64; L],
+    /// `1/τ` of the cadence filter, 1/s.
+    inv_tau: [f64; L],
+    /// Start of the span of road where the forces below hold, m.
+    span_from_m: [f64; L],
+    /// End (excluded) of that span, m; a fresh group's spans are empty.
+    span_to_m: [f64; L],
+    /// `m g sin(atan grade)`, N.
+    slope_n: [f64; L],
+    /// `C_r m g cos(atan grade)`: rolling resistance when moving, N.
+    rolling_moving_n: [f64; L],
+}
+
+impl<const L: usize> LaneRates<L> {
+    /// The rates of each lane's model with the controls of its inputs (their
+    /// grade and wind are ignored: see [`LaneRates::set_winds`]).
+    #[inline]
+    pub(crate) fn new(models: [&Model; L], inputs: [Inputs; L]) -> Self {
+        let mut r = LaneRates {
+            half_propulsion_n: [0.0; L],
+            crank_rate_per_speed: [0.0; L],
+            cadence_per_speed: [0.0; L],
+            drag_factor: [0.0; L],
+            wind_mps: [0.0; L],
+            weight_n: [0.0; L],
+            rolling_coefficient: [0.0; L],
+            inv_mass: [0.0; L],
+            inv_tau: [0.0; L],
+            span_from_m: [f64::INFINITY; L],
+            span_to_m: [f64::NEG_INFINITY; L],
+            slope_n: [0.0; L],
+            rolling_moving_n: [0.0; L],
+        };
+        for (l, (model, inputs)) in models.iter().zip(inputs).enumerate() {
+            let crank_rate_per_speed = inputs.ratio / model.wheel_radius_m;
+            let pedal_n = inputs.force_fraction * model.rider_weight_n;
+            r.half_propulsion_n[l] = 0.5 * model.propulsion_gain * inputs.ratio * pedal_n;
+            r.crank_rate_per_speed[l] = crank_rate_per_speed;
+            r.cadence_per_speed[l] = 60.0 / std::f64::consts::TAU * crank_rate_per_speed;
+            r.drag_factor[l] = model.drag_factor_kg_per_m;
+            r.weight_n[l] = model.total_mass_kg * GRAVITY_MPS2;
+            r.rolling_coefficient[l] = model.rolling_coefficient;
+            r.inv_mass[l] = 1.0 / model.total_mass_kg;
+            r.inv_tau[l] = 1.0 / model.cadence_filter_tau_s;
+        }
+        r
+    }
+
+    /// Sets each lane's wind held over the next step, m/s.
+    #[inline(always)]
+    pub(crate) fn set_winds(&mut self, wind_mps: &[f64; L]) {
+        self.wind_mps = *wind_mps;
+    }
+
+    /// Makes the slope and rolling forces those of each lane's grade at
+    /// `distance_m[l]`, looking up `span_at(l, distance_m[l])` for the lanes
+    /// that left their span.
+    #[inline(always)]
+    fn update_grades(&mut self, distance_m: &[f64; L], mut span_at: impl FnMut(usize, f64) -> GradeSpan) {
+        let mut all_hold = true;
+        for l in 0..L {
+            all_hold &= (self.span_from_m[l] <= distance_m[l]) & (distance_m[l] < self.span_to_m[l]);
+        }
+        if all_hold {
+            return;
+        }
+        for l in 0..L {
+            let d = distance_m[l];
+            if (self.span_from_m[l] <= d) & (d < self.span_to_m[l]) {
+                continue;
+            }
+            let span = span_at(l, d);
+            let grade = span.grade;
+            // sin(atan g) and cos(atan g) without trigonometry.
+            let cos_angle = 1.0 / (1.0 + grade * grade).sqrt();
+            self.slope_n[l] = self.weight_n[l] * grade * cos_angle;
+            self.rolling_moving_n[l] = self.rolling_coefficient[l] * self.weight_n[l] * cos_angle;
+            self.span_from_m[l] = span.from_m;
+            self.span_to_m[l] = span.to_m;
+        }
+    }
+
+    /// Time derivative of lane `l` at `state` (eqs 2-7..2-15, 2-20, 2-26,
+    /// 3-1), at the grade last set and with `cos_two_theta = cos 2θ`.
+    #[inline(always)]
+    fn derivative(&self, l: usize, state: &State, cos_two_theta: f64) -> State {
+        let v = state.speed_mps.max(0.0);
+        let propulsion_n = self.half_propulsion_n[l] * (1.0 + cos_two_theta);
+        let air_mps = v + self.wind_mps[l];
+        let aero_n = self.drag_factor[l] * air_mps * air_mps.abs();
+        let rolling_n = if v > 0.0 { self.rolling_moving_n[l] } else { 0.0 };
+        let slope_n = self.slope_n[l];
+        let net_n = propulsion_n - aero_n - slope_n - rolling_n;
+        State {
+            distance_m: v,
+            speed_mps: net_n * self.inv_mass[l],
+            crank_angle_rad: v * self.crank_rate_per_speed[l],
+            cadence_lag_rpm: (v * self.cadence_per_speed[l] - state.cadence_lag_rpm) * self.inv_tau[l],
+            work: Work {
+                propulsion_j: propulsion_n * v,
+                aero_j: aero_n * v,
+                slope_j: slope_n * v,
+                rolling_j: rolling_n * v,
+            },
+        }
+    }
+}
+
+/// One classical Runge–Kutta step of every lane: lane `l` advances by
+/// `dts[l]` from time `times[l]`, its controls and wind held (`rates`), its
+/// grade at each stage taken from `span_at(l, distance_m, time_s)` (asked
+/// only when the lane leaves the span of the last one); `scratch` holds the
+/// stages (any content: a caller keeps one across steps). The speed is
+/// clamped at zero after the step and a cadence-filter state below
+/// [`FLUSH_BELOW`] set to 0.
+///
+/// The stages use the branch-free cosine; if any lane's `2θ` turns out
+/// beyond its range (a crank turned for many hours, or NaN), the step is
+/// redone with [`trig::cos`] itself, which gives the same bits for the other
+/// lanes and libm's for that one.
+#[inline(always)]
+pub(crate) fn rk4<const L: usize>(
+    rates: &mut LaneRates<L>,
+    states: &mut LaneStates<L>,
+    scratch: &mut LaneStates<L>,
+    times: &[f64; L],
+    dts: &[f64; L],
+    mut span_at: impl FnMut(usize, f64, f64) -> GradeSpan,
+) {
+    let fast = rk4_with(
+        rates,
+        states,
+        scratch,
+        times,
+        dts,
+        &mut span_at,
+        trig::cos_in_range,
+    );
+    *states = match fast {
+        (next, true) => next,
+        (_, false) => rk4_with(rates, states, scratch, times, dts, &mut span_at, trig::cos).0,
+    };
+}
+
+/// [`rk4`] with the cosine `cos`; also tells whether every cosine argument
+/// was [`trig::in_range`].
+#[inline(always)]
+fn rk4_with<const L: usize>(
+    rates: &mut LaneRates<L>,
+    states: &LaneStates<L>,
+    stage: &mut LaneStates<L>,
+    times: &[f64; L],
+    dts: &[f64; L],
+    span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
+    cos: impl Fn(f64) -> f64,
+) -> (LaneStates<L>, bool) {
+    // Lanes with an argument out of range (an integer, so the loops vectorize).
+    let mut out_of_range = 0u64;
+    let mut stage_derivative = |rates: &LaneRates<L>, l: usize, s: &State| {
+        let two_theta = 2.0 * s.crank_angle_rad;
+        out_of_range |= u64::from(!trig::in_range(two_theta));
+        rates.derivative(l, s, cos(two_theta))
+    };
+    let mut next = *states;
+    // k1 at the start; stage 2 at start + dt/2 k1.
+    rates.update_grades(&states.distance_m, |l, d| span_at(l, d, times[l]));
+    for l in 0..L {
+        let s = states.lane(l);
+        let k = stage_derivative(rates, l, &s);
+        let dt = dts[l];
+        stage.set_lane(l, &s.add_scaled(&k, 0.5 * dt));
+        let mut n = next.lane(l);
+        n.accumulate(&k, dt / 6.0);
+        next.set_lane(l, &n);
+    }
+    // k2 at stage 2; stage 3 at start + dt/2 k2.
+    rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + 0.5 * dts[l]));
+    for l in 0..L {
+        let k = stage_derivative(rates, l, &stage.lane(l));
+        let dt = dts[l];
+        stage.set_lane(l, &states.lane(l).add_scaled(&k, 0.5 * dt));
+        let mut n = next.lane(l);
+        n.accumulate(&k, dt / 3.0);
+        next.set_lane(l, &n);
+    }
+    // k3 at stage 3; stage 4 at start + dt k3.
+    rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + 0.5 * dts[l]));
+    for l in 0..L {
+        let k = stage_derivative(rates, l, &stage.lane(l));
+        let dt = dts[l];
+        stage.set_lane(l, &states.lane(l).add_scaled(&k, dt));
+        let mut n = next.lane(l);
+        n.accumulate(&k, dt / 3.0);
+        next.set_lane(l, &n);
+    }
+    // k4 at stage 4, and the end of the step.
+    rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + dts[l]));
+    for l in 0..L {
+        let k = stage_derivative(rates, l, &stage.lane(l));
+        let mut n = next.lane(l);
+        n.accumulate(&k, dts[l] / 6.0);
+        n.finish_step();
+        next.set_lane(l, &n);
+    }
+    (next, out_of_range == 0)
+}
