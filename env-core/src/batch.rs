@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::env::Env;
 use crate::env::{
-    Action, EnvConfig, EnvError, PendingStep, ResetOptions, ResolvedOptions, StepInfo, StepResult,
+    Action, EndReason, EnvConfig, EnvError, PendingStep, ResetOptions, ResolvedOptions, StepInfo, StepResult,
 };
 use crate::sim::Ride;
 
@@ -42,6 +42,62 @@ struct Slot {
     pending_reset: bool,
     has_final: bool,
     final_info: StepInfo,
+}
+
+/// Infos of many envs column by column, Gymnasium's vector layout: one
+/// array per key of [`StepInfo::FLOAT_KEYS`] and [`StepInfo::INT_KEYS`] over
+/// the envs (0 where an env has no info), and the envs whose episode ended.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InfoColumns {
+    /// `floats[k][i]`: float entry `k` of env `i`.
+    pub floats: Vec<Vec<f64>>,
+    /// `ints[k][i]`: integer entry `k` of env `i`.
+    pub ints: Vec<Vec<i64>>,
+    /// `(i, why)` for each env `i` whose episode ended, in env order.
+    pub end_reasons: Vec<(usize, EndReason)>,
+}
+
+impl InfoColumns {
+    /// The columns of `infos`, counting only those where `present(i)`.
+    pub fn of(infos: &[StepInfo], present: impl Fn(usize) -> bool) -> Self {
+        // A block of envs at a time: their values gathered into a small
+        // table, then appended key by key. (Writing each env's values
+        // straight into every column touches 19 arrays a whole number of
+        // pages apart, which share one L1 cache set and evict each other:
+        // four times slower at N = 4096.)
+        const BLOCK: usize = 128;
+        const F: usize = StepInfo::FLOAT_KEYS.len();
+        const I: usize = StepInfo::INT_KEYS.len();
+        let n = infos.len();
+        let mut cols = InfoColumns {
+            floats: (0..F).map(|_| Vec::with_capacity(n)).collect(),
+            ints: (0..I).map(|_| Vec::with_capacity(n)).collect(),
+            end_reasons: Vec::new(),
+        };
+        for (b, block) in infos.chunks(BLOCK).enumerate() {
+            let mut float_rows = [[0.0; F]; BLOCK];
+            let mut int_rows = [[0; I]; BLOCK];
+            for (k, info) in block.iter().enumerate() {
+                let i = b * BLOCK + k;
+                if !present(i) {
+                    continue;
+                }
+                float_rows[k] = info.float_values();
+                int_rows[k] = info.int_values();
+                if let Some(reason) = info.end_reason {
+                    cols.end_reasons.push((i, reason));
+                }
+            }
+            let len = block.len();
+            for (j, column) in cols.floats.iter_mut().enumerate() {
+                column.extend(float_rows[..len].iter().map(|row| row[j]));
+            }
+            for (j, column) in cols.ints.iter_mut().enumerate() {
+                column.extend(int_rows[..len].iter().map(|row| row[j]));
+            }
+        }
+        cols
+    }
 }
 
 /// What the next step does with a slot's action, kept beside the slots so
@@ -220,6 +276,12 @@ impl Batch {
     /// `None` before the first reset.
     pub fn infos(&self) -> Option<&[StepInfo]> {
         self.started.then_some(self.infos.as_slice())
+    }
+
+    /// [`Batch::infos`] column by column (all zero and absent before the
+    /// first reset).
+    pub fn info_columns(&self) -> InfoColumns {
+        InfoColumns::of(&self.infos, |_| self.started)
     }
 
     /// The last info of env `i` (of its reset, after an autoreset).
@@ -402,7 +464,8 @@ fn decode_slot(config: &EnvConfig, phase: Phase, action: &[f64]) -> Result<Actio
 }
 
 /// Envs stepped together by [`step_chunk`]: their rides advance in one
-/// [`Ride::advance_many`] call; a small group keeps their states in L1.
+/// [`Ride::advance_many`] call (two SIMD groups of [`crate::sim::LANES`]);
+/// a small group keeps their states in L1.
 const GROUP: usize = 16;
 
 /// The output rows of a chunk of envs.

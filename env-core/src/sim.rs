@@ -504,3 +504,77 @@ impl Trace {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::course::CourseSpec;
+    use crate::scenario::Scenario;
+    use crate::wind::WindSpec;
+
+    /// Eight rides on hills with gusts, some starting at rest.
+    fn group() -> Vec<Ride> {
+        (0..LANES)
+            .map(|i| {
+                let s = Scenario {
+                    course: CourseSpec::Profile {
+                        points: vec![[0.0, 0.0], [40.0, 3.0], [41.0, 3.2], [120.0, -2.0], [400.0, 9.0]],
+                    },
+                    wind: WindSpec {
+                        mean_mps: i as f64 - 3.0,
+                        gust_sigma_mps: 1.5,
+                        drift_sigma_mps: 0.5,
+                        ..WindSpec::default()
+                    },
+                    seed: 7 + i as u64,
+                    initial_speed_mps: (i % 3) as f64 * 3.0,
+                    ..Scenario::default()
+                };
+                let mut ride = s.build_ride(None).unwrap();
+                ride.set_force_fraction(0.1 * i as f64).unwrap();
+                ride
+            })
+            .collect()
+    }
+
+    fn run(advance: impl Fn(&mut [Ride])) -> Vec<String> {
+        let mut rides = group();
+        (0..200)
+            .map(|_| {
+                advance(&mut rides);
+                serde_json::to_string(&rides).unwrap()
+            })
+            .collect()
+    }
+
+    fn lanes_of(rides: &mut [Ride]) -> [&mut Ride; LANES] {
+        let mut it = rides.iter_mut();
+        std::array::from_fn(|_| it.next().unwrap())
+    }
+
+    /// The lane code compiled for AVX2 only.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn advance_avx2(rides: [&mut Ride; LANES]) {
+        Ride::advance_lanes(rides);
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_bits_of_a_lone_ride() {
+        let alone = run(|rides| rides.iter_mut().for_each(Ride::advance));
+        // Dispatched (AVX-512 or AVX2 where the CPU has them).
+        assert_eq!(run(|rides| advance_group(lanes_of(rides))), alone, "dispatched");
+        // Baseline x86-64 (SSE2) or whatever the build targets.
+        assert_eq!(
+            run(|rides| Ride::advance_lanes(lanes_of(rides))),
+            alone,
+            "baseline"
+        );
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            let avx2 = run(|rides| unsafe { advance_avx2(lanes_of(rides)) });
+            assert_eq!(avx2, alone, "AVX2");
+        }
+    }
+}

@@ -2,13 +2,13 @@
 //! its parallel batch, with numpy in and out and the GIL released while
 //! stepping.
 
-use numpy::ndarray::{s, Array1, Array2};
+use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
-use velogym_core::batch::{AutoresetMode, Batch as CoreBatch};
+use velogym_core::batch::{AutoresetMode, Batch as CoreBatch, InfoColumns};
 use velogym_core::env::{ActionComponent, Env as CoreEnv, EnvConfig, EnvError, ResetOptions, StepInfo};
 
 use crate::errors;
@@ -67,44 +67,17 @@ fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDic
 }
 
 /// Gymnasium's vector info layout: each key an array over envs, with a
-/// boolean mask `_key` saying which envs have it (`present`).
-fn batch_info_dict<'py>(
-    py: Python<'py>,
-    infos: &[StepInfo],
-    present: impl Fn(usize) -> bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let n = infos.len();
+/// boolean mask `_key` saying which envs have it.
+fn batch_info_dict<'py>(py: Python<'py>, cols: InfoColumns, mask: Vec<bool>) -> PyResult<Bound<'py, PyDict>> {
     let keys = info_keys(py);
-    let mask: Array1<bool> = (0..n).map(present).collect();
-    // One pass over the envs, filling every column. The rows are padded by
-    // a cache line: at a whole number of pages apart, the writes of one env
-    // to all its columns would fall into one L1 cache set and evict each
-    // other (4 times slower at N = 4096).
-    let padded = n + 8;
-    let mut floats = Array2::<f64>::zeros((StepInfo::FLOAT_KEYS.len(), padded));
-    let mut ints = Array2::<i64>::zeros((StepInfo::INT_KEYS.len(), padded));
-    let mut ended = Vec::new();
-    for (i, info) in infos.iter().enumerate() {
-        if !mask[i] {
-            continue;
-        }
-        for (j, v) in info.float_values().into_iter().enumerate() {
-            floats[[j, i]] = v;
-        }
-        for (j, v) in info.int_values().into_iter().enumerate() {
-            ints[[j, i]] = v;
-        }
-        if let Some(reason) = info.end_reason {
-            ended.push((i, reason.name()));
-        }
-    }
     let reasons = py
         .import("numpy")?
-        .call_method1("full", (n, py.None(), "object"))?;
-    for (i, reason) in ended {
-        reasons.set_item(i, reason)?;
+        .call_method1("full", (mask.len(), py.None(), "object"))?;
+    for (i, reason) in cols.end_reasons {
+        reasons.set_item(i, reason.name())?;
     }
     // Each key gets its own mask array, as Gymnasium's `_add_info` builds them.
+    let mask = Array1::from(mask);
     let d = PyDict::new(py);
     let mut masks = keys.masks.iter();
     let mut add = |key: &Py<PyString>, values: Bound<'py, PyAny>| -> PyResult<()> {
@@ -112,11 +85,11 @@ fn batch_info_dict<'py>(
         let mask_key = masks.next().expect("a mask key per key");
         d.set_item(mask_key.bind(py), mask.clone().into_pyarray(py))
     };
-    for (k, row) in keys.float.iter().zip(floats.rows()) {
-        add(k, row.slice(s![..n]).to_owned().into_pyarray(py).into_any())?;
+    for (k, column) in keys.float.iter().zip(cols.floats) {
+        add(k, column.into_pyarray(py).into_any())?;
     }
-    for (k, row) in keys.int.iter().zip(ints.rows()) {
-        add(k, row.slice(s![..n]).to_owned().into_pyarray(py).into_any())?;
+    for (k, column) in keys.int.iter().zip(cols.ints) {
+        add(k, column.into_pyarray(py).into_any())?;
     }
     add(&keys.end_reason, reasons)?;
     Ok(d)
@@ -368,39 +341,40 @@ impl Batch {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
     )> {
-        let n = self.inner.num_envs();
-        let actions = actions.as_array().as_standard_layout().into_owned();
-        let actions = actions.as_slice().unwrap_or(&[]);
-        let obs = PyArray2::<f32>::zeros(py, (n, self.inner.observation_dim()), false);
-        let rewards = PyArray1::<f64>::zeros(py, n, false);
-        let terminated = PyArray1::<bool>::zeros(py, n, false);
-        let truncated = PyArray1::<bool>::zeros(py, n, false);
-        {
-            let (mut o, mut r) = (obs.readwrite(), rewards.readwrite());
-            let (mut te, mut tr) = (terminated.readwrite(), truncated.readwrite());
-            let (o, r, te, tr) = (
-                o.as_slice_mut()?,
-                r.as_slice_mut()?,
-                te.as_slice_mut()?,
-                tr.as_slice_mut()?,
-            );
-            let inner = &mut self.inner;
-            py.detach(|| inner.step(actions, o, r, te, tr))
-                .map_err(env_error)?;
-        }
-        Ok((obs, rewards, terminated, truncated))
+        let (outputs, ()) = self.step_then(py, actions, |_| ())?;
+        Ok(outputs)
     }
 
+    /// [`Batch::step`] and [`Batch::infos`] in one call, the info columns
+    /// gathered with the GIL still released: (observations, rewards,
+    /// terminated, truncated, infos).
+    #[allow(clippy::type_complexity)]
+    fn step_with_infos<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyDict>,
+    )> {
+        let n = self.inner.num_envs();
+        let ((obs, rewards, terminated, truncated), cols) =
+            self.step_then(py, actions, CoreBatch::info_columns)?;
+        let infos = batch_info_dict(py, cols, vec![true; n])?;
+        Ok((obs, rewards, terminated, truncated, infos))
+    }
     /// The infos of the last step (Gymnasium's vector layout: arrays over
     /// envs with `_key` masks).
     fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        match self.inner.infos() {
-            Some(infos) => batch_info_dict(py, infos, |_| true),
-            None => {
-                let none = vec![StepInfo::default(); self.inner.num_envs()];
-                batch_info_dict(py, &none, |_| false)
-            }
-        }
+        let cols = py.detach(|| self.inner.info_columns());
+        batch_info_dict(
+            py,
+            cols,
+            vec![self.inner.infos().is_some(); self.inner.num_envs()],
+        )
     }
 
     /// Same-step autoreset: (mask, final observations (N, dim), final infos)
@@ -427,8 +401,52 @@ impl Batch {
             .collect();
         let obs =
             Array2::from_shape_vec((n, dim), obs).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
-        let info = batch_info_dict(py, &infos, |i| mask[i])?;
+        let cols = InfoColumns::of(&infos, |i| mask[i]);
+        let info = batch_info_dict(py, cols, mask.clone())?;
         Ok((Array1::from(mask).into_pyarray(py), obs.into_pyarray(py), info))
+    }
+}
+
+type StepArrays<'py> = (
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
+impl Batch {
+    /// Steps with the GIL released, writing into new numpy arrays, then
+    /// runs `after` on the batch (still without the GIL).
+    fn step_then<'py, T: Send>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+        after: impl FnOnce(&CoreBatch) -> T + Send,
+    ) -> PyResult<(StepArrays<'py>, T)> {
+        let n = self.inner.num_envs();
+        let actions = actions.as_array().as_standard_layout().into_owned();
+        let actions = actions.as_slice().unwrap_or(&[]);
+        let obs = PyArray2::<f32>::zeros(py, (n, self.inner.observation_dim()), false);
+        let rewards = PyArray1::<f64>::zeros(py, n, false);
+        let terminated = PyArray1::<bool>::zeros(py, n, false);
+        let truncated = PyArray1::<bool>::zeros(py, n, false);
+        let extra = {
+            let (mut o, mut r) = (obs.readwrite(), rewards.readwrite());
+            let (mut te, mut tr) = (terminated.readwrite(), truncated.readwrite());
+            let (o, r, te, tr) = (
+                o.as_slice_mut()?,
+                r.as_slice_mut()?,
+                te.as_slice_mut()?,
+                tr.as_slice_mut()?,
+            );
+            let inner = &mut self.inner;
+            py.detach(|| {
+                inner.step(actions, o, r, te, tr)?;
+                Ok(after(inner))
+            })
+            .map_err(env_error)?
+        };
+        Ok(((obs, rewards, terminated, truncated), extra))
     }
 }
 

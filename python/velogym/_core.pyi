@@ -117,6 +117,15 @@ class Batch:
         npt.NDArray[np.bool_],
         npt.NDArray[np.bool_],
     ]: ...
+    def step_with_infos(
+        self, actions: npt.NDArray[np.float64]
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]: ...
     def infos(self) -> dict[str, Any]: ...
     def finals(
         self,

@@ -111,10 +111,9 @@ class VectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         flat = flatten_action(self.single_action_space, actions, batch=self.num_envs)
         try:
-            obs, rewards, terminated, truncated = self._batch.step(flat)
+            obs, rewards, terminated, truncated, infos = self._batch.step_with_infos(flat)
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
-        infos = self._batch.infos()
         # Same-step autoresets happen exactly where an episode ended.
         if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated | truncated).any():
             mask, final_obs, final_info = self._batch.finals()
