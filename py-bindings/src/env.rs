@@ -187,10 +187,14 @@ impl Env {
         action: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
         let result = self.inner.step(action.as_slice()?).map_err(env_error)?;
-        let obs = self.inner.observation().map_err(env_error)?;
+        // Written straight into a numpy-owned array (cheaper than wrapping a Vec).
+        let obs = PyArray1::<f32>::zeros(py, self.inner.observation_dim(), false);
+        self.inner
+            .write_observation(obs.readwrite().as_slice_mut()?)
+            .map_err(env_error)?;
         let info = self.inner.info().copied().unwrap_or_default();
         Ok((
-            obs.into_pyarray(py),
+            obs,
             result.reward,
             result.terminated,
             result.truncated,
