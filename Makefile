@@ -21,7 +21,9 @@ $(VENV)/.created:
 
 .PHONY: develop
 develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test and sb3 extras
-	$(VENV)/bin/maturin develop --quiet --release --extras test,sb3
+	# VIRTUAL_ENV names the target: maturin would otherwise install into
+	# whatever environment the caller has activated.
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,sb3
 
 .PHONY: demo
 demo: develop ## The main job on built-in defaults: thesis reproduction, example ride, power curves
