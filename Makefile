@@ -19,10 +19,10 @@ $(VENV)/.created:
 	$(PY) -m pip install --quiet --upgrade pip "maturin>=1.8,<2"
 	touch $@
 
+# VIRTUAL_ENV names maturin's target: it would otherwise install into
+# whatever environment the caller has activated.
 .PHONY: develop
 develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test and sb3 extras
-	# VIRTUAL_ENV names the target: maturin would otherwise install into
-	# whatever environment the caller has activated.
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,sb3
 
 .PHONY: demo
