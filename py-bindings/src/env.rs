@@ -9,7 +9,9 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
 use velogym_core::batch::{AutoresetMode, Batch as CoreBatch, InfoColumns};
-use velogym_core::env::{ActionComponent, Env as CoreEnv, EnvConfig, EnvError, ResetOptions, StepInfo};
+use velogym_core::env::{
+    observation, ActionComponent, Env as CoreEnv, EnvConfig, EnvError, ResetOptions, StepInfo,
+};
 
 use crate::errors;
 
@@ -187,14 +189,14 @@ impl Env {
         action: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyDict>)> {
         let result = self.inner.step(action.as_slice()?).map_err(env_error)?;
-        // Written straight into a numpy-owned array (cheaper than wrapping a Vec).
-        let obs = PyArray1::<f32>::zeros(py, self.inner.observation_dim(), false);
-        self.inner
-            .write_observation(obs.readwrite().as_slice_mut()?)
-            .map_err(env_error)?;
+        // Through a stack buffer into a numpy-owned array: cheaper than
+        // wrapping a Vec or borrowing the new array mutably.
+        let mut buffer = [0.0f32; observation::MAX_DIM];
+        let obs = &mut buffer[..self.inner.observation_dim()];
+        self.inner.write_observation(obs).map_err(env_error)?;
         let info = self.inner.info().copied().unwrap_or_default();
         Ok((
-            obs,
+            PyArray1::from_slice(py, obs),
             result.reward,
             result.terminated,
             result.truncated,

@@ -138,10 +138,15 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
     ``batch`` is the number of envs for batched actions (None for one env).
     """
     lead = () if batch is None else (batch,)
-    fast = type(action) is np.ndarray and action.dtype.kind == "f" and space.shape is not None
-    if fast and action.shape == lead + space.shape:
-        # Fast path: a float array of exactly the space's shape.
-        return action.astype(np.float64).reshape((*lead, -1) if lead else (-1,))
+    if type(action) is np.ndarray and action.dtype.kind == "f":
+        shape = space.shape
+        if shape is not None and action.shape == lead + shape:
+            # Fast path: a float array of exactly the space's shape (the core
+            # copies what it reads, so a float64 array is passed as it is).
+            flat = action.astype(np.float64, copy=False)
+            if len(shape) == 1:
+                return flat
+            return flat.reshape((*lead, -1) if lead else (-1,))
     if isinstance(space, spaces.Dict):
         if not isinstance(action, Mapping) or set(action) != set(space.spaces):
             raise ValueError(

@@ -25,6 +25,9 @@ use serde::{Deserialize, Serialize};
 
 /// Number of observation entries before the grade look-ahead.
 pub const BASE_DIM: usize = 8;
+
+/// Largest observation: the base values and the most grade look-aheads.
+pub const MAX_DIM: usize = BASE_DIM + super::config::MAX_LOOKAHEAD;
 /// Largest cassette the observation bounds allow.
 pub const MAX_GEARS: usize = 64;
 
