@@ -336,41 +336,26 @@ impl Batch {
     /// Steps every env with an (N, action_dim) float64 array; returns
     /// (observations, rewards, terminated, truncated), written straight into
     /// new numpy arrays with the GIL released.
-    #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<StepArrays<'py>> {
         let (outputs, ()) = self.step_then(py, actions, |_| ())?;
         Ok(outputs)
     }
 
     /// [`Batch::step`] and [`Batch::infos`] in one call, the info columns
-    /// gathered with the GIL still released: (observations, rewards,
-    /// terminated, truncated, infos).
-    #[allow(clippy::type_complexity)]
+    /// gathered with the GIL still released: ((observations, rewards,
+    /// terminated, truncated), infos).
     fn step_with_infos<'py>(
         &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f32>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyDict>,
-    )> {
+    ) -> PyResult<(StepArrays<'py>, Bound<'py, PyDict>)> {
         let n = self.inner.num_envs();
-        let ((obs, rewards, terminated, truncated), cols) =
-            self.step_then(py, actions, CoreBatch::info_columns)?;
-        let infos = batch_info_dict(py, cols, vec![true; n])?;
-        Ok((obs, rewards, terminated, truncated, infos))
+        let (arrays, cols) = self.step_then(py, actions, CoreBatch::info_columns)?;
+        Ok((arrays, batch_info_dict(py, cols, vec![true; n])?))
     }
     /// The infos of the last step (Gymnasium's vector layout: arrays over
     /// envs with `_key` masks).
@@ -413,6 +398,7 @@ impl Batch {
     }
 }
 
+/// (observations, rewards, terminated, truncated) of a batch step.
 type StepArrays<'py> = (
     Bound<'py, PyArray2<f32>>,
     Bound<'py, PyArray1<f64>>,

@@ -71,6 +71,9 @@ class FuzzySystem:
 
 _Layout = tuple[list[str], list[str], npt.NDArray[np.float32], npt.NDArray[np.float32]]
 _Component = tuple[str, str, float, float, int]
+_StepArrays = tuple[
+    npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_]
+]
 
 @final
 class Env:
@@ -109,23 +112,10 @@ class Batch:
     def reset(
         self, seed: int | None = None, options_json: str | None = None
     ) -> npt.NDArray[np.float32]: ...
-    def step(
-        self, actions: npt.NDArray[np.float64]
-    ) -> tuple[
-        npt.NDArray[np.float32],
-        npt.NDArray[np.float64],
-        npt.NDArray[np.bool_],
-        npt.NDArray[np.bool_],
-    ]: ...
+    def step(self, actions: npt.NDArray[np.float64]) -> _StepArrays: ...
     def step_with_infos(
         self, actions: npt.NDArray[np.float64]
-    ) -> tuple[
-        npt.NDArray[np.float32],
-        npt.NDArray[np.float64],
-        npt.NDArray[np.bool_],
-        npt.NDArray[np.bool_],
-        dict[str, Any],
-    ]: ...
+    ) -> tuple[_StepArrays, dict[str, Any]]: ...
     def infos(self) -> dict[str, Any]: ...
     def finals(
         self,

@@ -111,7 +111,7 @@ class VectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         flat = flatten_action(self.single_action_space, actions, batch=self.num_envs)
         try:
-            obs, rewards, terminated, truncated, infos = self._batch.step_with_infos(flat)
+            (obs, rewards, terminated, truncated), infos = self._batch.step_with_infos(flat)
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
         # Same-step autoresets happen exactly where an episode ended.

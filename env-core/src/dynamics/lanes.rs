@@ -325,25 +325,18 @@ fn rk4_with<const L: usize>(
         n.accumulate(&k, dt / 6.0);
         next.set_lane(l, &n);
     }
-    // k2 at stage 2; stage 3 at start + dt/2 k2.
-    rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + 0.5 * dts[l]));
-    for l in 0..L {
-        let k = stage_derivative(rates, l, &stage.lane(l));
-        let dt = dts[l];
-        stage.set_lane(l, &states.lane(l).add_scaled(&k, 0.5 * dt));
-        let mut n = next.lane(l);
-        n.accumulate(&k, dt / 3.0);
-        next.set_lane(l, &n);
-    }
-    // k3 at stage 3; stage 4 at start + dt k3.
-    rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + 0.5 * dts[l]));
-    for l in 0..L {
-        let k = stage_derivative(rates, l, &stage.lane(l));
-        let dt = dts[l];
-        stage.set_lane(l, &states.lane(l).add_scaled(&k, dt));
-        let mut n = next.lane(l);
-        n.accumulate(&k, dt / 3.0);
-        next.set_lane(l, &n);
+    // k2 at stage 2, then stage 3 at start + dt/2 k2; k3 at stage 3, then
+    // stage 4 at start + dt k3 (`1.0 * dt` is exactly `dt`).
+    for to_next_stage in [0.5, 1.0] {
+        rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + 0.5 * dts[l]));
+        for l in 0..L {
+            let k = stage_derivative(rates, l, &stage.lane(l));
+            let dt = dts[l];
+            stage.set_lane(l, &states.lane(l).add_scaled(&k, to_next_stage * dt));
+            let mut n = next.lane(l);
+            n.accumulate(&k, dt / 3.0);
+            next.set_lane(l, &n);
+        }
     }
     // k4 at stage 4, and the end of the step.
     rates.update_grades(&stage.distance_m, |l, d| span_at(l, d, times[l] + dts[l]));
