@@ -15,7 +15,8 @@
 //! the cadence (rpm), the filtered cadence rate (rpm/s), the target cadence
 //! (rpm), the gear and the force fraction. A normalized observation
 //! ([`crate::env::EnvConfig::normalize`]) is mapped back to raw units through
-//! the [`ObservationLayout`] bounds: `raw = low + (x + 1) (high − low) / 2`.
+//! the [`ObservationLayout`]'s centers and scales: `raw = center + x · scale`
+//! (clipped into the raw bounds).
 //! The cadence error is `target − cadence`, rpm (positive = pedalling too
 //! slowly), as the thesis's `RPMerr`.
 //!
@@ -428,13 +429,8 @@ pub fn read_observation(layout: &ObservationLayout, obs: &[f32]) -> Result<Obser
         });
     }
     let raw = |i: usize| -> f64 {
-        let x = f64::from(obs[i]);
-        if layout.normalized {
-            let (lo, hi) = (f64::from(layout.low[i]), f64::from(layout.high[i]));
-            lo + (x.clamp(-1.0, 1.0) + 1.0) * 0.5 * (hi - lo)
-        } else {
-            x
-        }
+        let (lo, hi) = (f64::from(layout.low[i]), f64::from(layout.high[i]));
+        layout.raw(i, obs[i]).clamp(lo, hi)
     };
     let target = raw(TARGET_CADENCE);
     if !(target > 0.0 && target <= 300.0) {
@@ -832,7 +828,10 @@ mod tests {
 
     #[test]
     fn nearest_level_rounds_to_the_closest_and_ties_toward_zero() {
-        let cfg = EnvConfig::default(); // 21 levels of 0.1
+        let cfg = EnvConfig {
+            max_force_change: 1.0,
+            ..EnvConfig::default()
+        }; // 21 levels of 0.1
         assert_eq!(nearest_force_level(&cfg, 0.0), 10);
         assert_eq!(nearest_force_level(&cfg, 0.04), 10);
         assert_eq!(nearest_force_level(&cfg, 0.06), 11);

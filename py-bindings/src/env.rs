@@ -10,7 +10,8 @@ use pyo3::types::{PyBytes, PyDict, PyString};
 
 use velogym_core::batch::{AutoresetMode, Batch as CoreBatch, InfoColumns};
 use velogym_core::env::{
-    observation, ActionComponent, Env as CoreEnv, EnvConfig, EnvError, ResetOptions, StepInfo,
+    observation, ActionComponent, Env as CoreEnv, EnvConfig, EnvError, EpisodeStats, RandomizationConfig,
+    ResetOptions, StepInfo, DEFAULT_MAX_EPISODE_STEPS,
 };
 
 use crate::errors;
@@ -256,6 +257,21 @@ impl Env {
         ))
     }
 
+    /// The statistics of the current episode (or of the one that just
+    /// ended), in the order of `EPISODE_STAT_KEYS`, and its end reason;
+    /// None before the first reset.
+    fn episode_stats(&self) -> Option<(Vec<f64>, Option<&'static str>)> {
+        let stats = self.inner.episode_stats()?;
+        let reason = self.inner.info().and_then(|i| i.end_reason).map(|r| r.name());
+        Some((stats.values().to_vec(), reason))
+    }
+
+    /// Reset options fixing every part of the current episode, as JSON text
+    /// (None before the first reset).
+    fn replay_options_json(&self) -> PyResult<Option<String>> {
+        self.inner.replay_options().map(|o| to_json(&o)).transpose()
+    }
+
     /// The fixed values of the current episode, as JSON text.
     fn scenario_json(&self) -> PyResult<Option<String>> {
         self.inner
@@ -385,6 +401,60 @@ impl Batch {
         Ok(obs)
     }
 
+    /// Resets env i with `seeds[i]` (None continues its stream) and the
+    /// reset options `options_json[i]` (JSON text or None), kept for its
+    /// autoresets; returns the (N, dim) observations.
+    fn reset_each<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<Option<u64>>,
+        options_json: Vec<Option<String>>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let opts = options_json
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                options(o.as_deref()).map_err(|e| errors::EnvError::new_err(format!("options[{i}]: {e}")))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let obs = PyArray2::<f32>::zeros(py, (self.inner.num_envs(), self.inner.observation_dim()), false);
+        {
+            let mut view = obs.readwrite();
+            let out = view.as_slice_mut()?;
+            let inner = &mut self.inner;
+            py.detach(|| {
+                inner.reset_each(&seeds, &opts)?;
+                inner.write_observations(out)
+            })
+            .map_err(env_error)?;
+        }
+        Ok(obs)
+    }
+
+    /// Every env's episode statistics: an (N, len(EPISODE_STAT_KEYS)) array
+    /// and the end reasons (None while running); see the core's
+    /// `Batch::episode_stats`.
+    #[allow(clippy::type_complexity)]
+    fn episode_stats<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Vec<Option<&'static str>>)> {
+        let (values, reasons) = self.inner.episode_stats();
+        let k = EpisodeStats::KEYS.len();
+        let array = Array2::from_shape_vec((self.inner.num_envs(), k), values)
+            .map_err(|e| errors::EnvError::new_err(e.to_string()))?;
+        Ok((
+            array.into_pyarray(py),
+            reasons.into_iter().map(|r| r.map(|r| r.name())).collect(),
+        ))
+    }
+
+    /// Reset options fixing every part of env `index`'s current episode, as
+    /// JSON text.
+    fn replay_options_json(&self, index: usize) -> PyResult<String> {
+        to_json(&self.inner.replay_options(index).map_err(env_error)?)
+    }
+
     /// Steps every env with an (N, action_dim) float64 array; returns
     /// (observations, rewards, terminated, truncated), written straight into
     /// new numpy arrays with the GIL released.
@@ -487,9 +557,24 @@ impl Batch {
     }
 }
 
+fn to_json<T: serde::Serialize>(value: &T) -> PyResult<String> {
+    serde_json::to_string(value).map_err(|e| errors::EnvError::new_err(e.to_string()))
+}
+
+/// The named randomization distributions (`default` for training, `harsh`
+/// for stress tests) as JSON text, for an env's `randomization` argument.
+#[pyfunction]
+fn randomization_profile(name: &str) -> PyResult<String> {
+    to_json(&RandomizationConfig::profile(name).map_err(env_error)?)
+}
+
 /// Adds the classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_class::<Batch>()?;
+    m.add_function(wrap_pyfunction!(randomization_profile, m)?)?;
+    m.add("EPISODE_STAT_KEYS", EpisodeStats::KEYS.to_vec())?;
+    m.add("RANDOMIZATION_PROFILES", velogym_core::env::PROFILES.to_vec())?;
+    m.add("DEFAULT_MAX_EPISODE_STEPS", DEFAULT_MAX_EPISODE_STEPS)?;
     Ok(())
 }

@@ -3,22 +3,32 @@
 The model, the fuzzy controllers and the environment logic live in the
 compiled extension ``velogym._core``; this package adds the Python-facing
 API, the Gymnasium environments, the command line (``velogym``) and the
-plots. Importing it registers ``velogym/Cadence-v0``, ``velogym/Shift-v0``
-and ``velogym/Ride-v0`` (single envs and native vector envs).
+plots. Importing it registers ``velogym/Cadence-v1``, ``velogym/Shift-v1``
+and ``velogym/Ride-v1`` (single envs and native vector envs); the version
+history of the tasks is in :mod:`velogym.envs`.
 """
 
 import gymnasium
 
-from velogym._core import PRESETS, TRACE_COLUMNS, EnvError, ScenarioError, __version__
+from velogym._core import (
+    DEFAULT_MAX_EPISODE_STEPS,
+    EPISODE_STAT_KEYS,
+    PRESETS,
+    TRACE_COLUMNS,
+    EnvError,
+    ScenarioError,
+    __version__,
+)
 from velogym.envs import CadenceEnv, RideEnv, ShiftEnv
 from velogym.simulation import power_curves, simulate
 from velogym.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, VectorEnv
 
-#: Control steps before truncation in the registered tasks (600 s at 0.1 s).
-MAX_EPISODE_STEPS = 6000
+#: Control steps before truncation in the registered tasks (600 s at 0.1 s),
+#: the core's default horizon.
+MAX_EPISODE_STEPS = DEFAULT_MAX_EPISODE_STEPS
 
 for _name in ("Cadence", "Shift", "Ride"):
-    _id = f"velogym/{_name}-v0"
+    _id = f"velogym/{_name}-v1"
     if _id not in gymnasium.registry:
         gymnasium.register(
             id=_id,
@@ -28,6 +38,7 @@ for _name in ("Cadence", "Shift", "Ride"):
         )
 
 __all__ = [
+    "EPISODE_STAT_KEYS",
     "MAX_EPISODE_STEPS",
     "PRESETS",
     "TRACE_COLUMNS",

@@ -6,9 +6,12 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "DEFAULT_MAX_EPISODE_STEPS",
+    "EPISODE_STAT_KEYS",
     "FORCE_CONTROLLER_FIS",
     "GEAR_SHIFTER_FIS",
     "PRESETS",
+    "RANDOMIZATION_PROFILES",
     "TRACE_COLUMNS",
     "Batch",
     "Env",
@@ -21,6 +24,7 @@ __all__ = [
     "ScenarioError",
     "__version__",
     "preset_power_curve",
+    "randomization_profile",
     "reproduce_json",
     "run_scenario",
 ]
@@ -28,6 +32,9 @@ __all__ = [
 __version__: str
 TRACE_COLUMNS: list[str]
 PRESETS: list[str]
+EPISODE_STAT_KEYS: list[str]
+RANDOMIZATION_PROFILES: list[str]
+DEFAULT_MAX_EPISODE_STEPS: int
 FORCE_CONTROLLER_FIS: str
 GEAR_SHIFTER_FIS: str
 
@@ -42,6 +49,7 @@ def run_scenario(
 ) -> dict[str, npt.NDArray[np.float64]]: ...
 def preset_power_curve(preset: str, speeds_mps: list[float]) -> npt.NDArray[np.float64]: ...
 def reproduce_json() -> str: ...
+def randomization_profile(name: str) -> str: ...
 
 @final
 class FuzzySystem:
@@ -90,6 +98,8 @@ class Env:
     def step(
         self, action: _FloatArray
     ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def episode_stats(self) -> tuple[list[float], str | None] | None: ...
+    def replay_options_json(self) -> str | None: ...
     def scenario_json(self) -> str | None: ...
     def road_around(
         self, behind_m: float, ahead_m: float, points: int
@@ -114,6 +124,11 @@ class Batch:
     def reset(
         self, seed: int | None = None, options_json: str | None = None
     ) -> npt.NDArray[np.float32]: ...
+    def reset_each(
+        self, seeds: list[int | None], options_json: list[str | None]
+    ) -> npt.NDArray[np.float32]: ...
+    def episode_stats(self) -> tuple[npt.NDArray[np.float64], list[str | None]]: ...
+    def replay_options_json(self, index: int) -> str: ...
     def step(self, actions: _FloatArray) -> _StepArrays: ...
     def step_with_infos(self, actions: _FloatArray) -> tuple[_StepArrays, dict[str, Any]]: ...
     def infos(self) -> dict[str, Any]: ...

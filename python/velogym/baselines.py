@@ -23,7 +23,7 @@ cleared automatically when the observed target cadence changes.
 
 >>> import gymnasium as gym, velogym
 >>> from velogym.baselines import FuzzyBothPolicy
->>> env = gym.make("velogym/Ride-v0")
+>>> env = gym.make("velogym/Ride-v1")
 >>> policy = FuzzyBothPolicy(env)
 >>> obs, info = env.reset(seed=0)
 >>> action, _ = policy.predict(obs)
@@ -101,7 +101,7 @@ class BaselinePolicy:
     dict or JSON text, e.g. ``{"task": "ride", "action_mode": "box"}``) and
     ``num_envs`` (None = a single env). Parameters are those of the
     subclasses; None keeps the core's default. An inapplicable task (e.g. the
-    shifter on Cadence-v0) or a bad parameter raises :class:`PolicyError`
+    shifter on Cadence-v1) or a bad parameter raises :class:`PolicyError`
     (a ValueError) naming it.
     """
 
@@ -227,7 +227,7 @@ class BaselinePolicy:
 class FuzzyForcePolicy(BaselinePolicy):
     """The thesis's fuzzy force controller (section 3.2, ``forcecontrol.fis``):
     cadence error (rpm) and filtered cadence rate (rpm/s) → change of the
-    force fraction (fraction of the rider's weight). Cadence-v0 and Ride-v0
+    force fraction (fraction of the rider's weight). Cadence-v1 and Ride-v1
     (no shifting). No parameters; keeps no state between steps."""
 
     kind = "fuzzy_force"
@@ -240,7 +240,7 @@ class FuzzyShiftPolicy(BaselinePolicy):
     """The thesis's fuzzy gear shifter (section 3.3, ``gearshift.fis``):
     cadence error (rpm) → shift of -2..+2 gears, at most once per
     ``min_shift_interval_s`` (s, default 1; 0 = the thesis's shifter at every
-    step). Shift-v0 and Ride-v0 (in Ride the force is held)."""
+    step). Shift-v1 and Ride-v1 (in Ride the force is held)."""
 
     kind = "fuzzy_shift"
 
@@ -251,7 +251,7 @@ class FuzzyShiftPolicy(BaselinePolicy):
 
 
 class FuzzyBothPolicy(BaselinePolicy):
-    """The fuzzy force controller and the fuzzy shifter together (Ride-v0),
+    """The fuzzy force controller and the fuzzy shifter together (Ride-v1),
     the thesis's future work (5.3). ``min_shift_interval_s`` as
     :class:`FuzzyShiftPolicy`."""
 
@@ -264,8 +264,8 @@ class FuzzyBothPolicy(BaselinePolicy):
 
 
 class PidPolicy(BaselinePolicy):
-    """A PID controller of the cadence on the force fraction (Cadence-v0,
-    Ride-v0): ``u = kp e + ki ∫e dt + kd de/dt`` with ``e = target - cadence``
+    """A PID controller of the cadence on the force fraction (Cadence-v1,
+    Ride-v1): ``u = kp e + ki ∫e dt + kd de/dt`` with ``e = target - cadence``
     (rpm) and ``de/dt = -cadence rate``, ``u`` the commanded force fraction.
     Gains: ``kp`` per rpm (default 0.03), ``ki`` per rpm·s (default 0.04),
     ``kd`` per rpm/s (default 0.003). Bumpless start (the first command is
@@ -288,8 +288,8 @@ class PidPolicy(BaselinePolicy):
 class ConstantPolicy(BaselinePolicy):
     """The same action every step: ``force_change`` (fraction of the rider's
     weight per step, in [-1, 1], default 0 = hold the force; must be 0 in
-    Shift-v0) and ``shift`` (gears, -2..2, default 0; must be 0 in
-    Cadence-v0). The floor every baseline should beat."""
+    Shift-v1) and ``shift`` (gears, -2..2, default 0; must be 0 in
+    Cadence-v1). The floor every baseline should beat."""
 
     kind = "constant"
 

@@ -6,9 +6,9 @@ layouts and convert arrays. ``import velogym`` registers:
 
 | id | class | agent controls |
 | --- | --- | --- |
-| ``velogym/Cadence-v0`` | :class:`CadenceEnv` | pedal-force change, fixed gear |
-| ``velogym/Shift-v0`` | :class:`ShiftEnv` | shift; a rider model supplies the force |
-| ``velogym/Ride-v0`` | :class:`RideEnv` | both |
+| ``velogym/Cadence-v1`` | :class:`CadenceEnv` | pedal-force change, fixed gear |
+| ``velogym/Shift-v1`` | :class:`ShiftEnv` | shift; a rider model supplies the force |
+| ``velogym/Ride-v1`` | :class:`RideEnv` | both |
 """
 
 from __future__ import annotations
@@ -31,32 +31,43 @@ _COMMON_DOC = """
     ## Observation space
 
     ``Box(float32)``, the same layout for all three tasks, every value clipped
-    into its bounds (never NaN). With ``normalize=True`` each entry is mapped
-    affinely from its bounds to [-1, 1] and the Box is [-1, 1].
+    into its bounds. With ``normalize=True`` each entry is mapped to
+    ``(x - center) / scale`` with typical values of a ride (not the outer
+    bounds), and the Box to the image of the bounds.
 
-    | index | name | unit | low | high |
-    | --- | --- | --- | --- | --- |
-    | 0 | cadence | rpm | 0 | 300 |
-    | 1 | cadence rate (filtered, thesis eq 3-1) | rpm/s | -300 | 300 |
-    | 2 | speed | m/s | 0 | 40 |
-    | 3 | grade at the rider | rise/run | -0.5 | 0.5 |
-    | 4 | target cadence | rpm | 0 | 200 |
-    | 5 | gear (1 = largest cog) | gear | 1 | 8 |
-    | 6 | force fraction (pedal force / rider weight) | 1 | 0 | 1 |
-    | 7 | target power | W | 0 | 2000 |
-    | 8+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 |
+    | index | name | unit | low | high | center | scale |
+    | --- | --- | --- | --- | --- | --- | --- |
+    | 0 | cadence | rpm | 0 | 300 | 90 | 30 |
+    | 1 | cadence rate (filtered, thesis eq 3-1) | rpm/s | -300 | 300 | 0 | 30 |
+    | 2 | speed | m/s | 0 | 40 | 8 | 4 |
+    | 3 | grade at the rider | rise/run | -0.5 | 0.5 | 0 | 0.05 |
+    | 4 | target cadence | rpm | 0 | 200 | 90 | 20 |
+    | 5 | gear (1 = largest cog) | gear | 1 | 8 | 4.5 | 3.5 |
+    | 6 | force fraction (pedal force / rider weight) | 1 | 0 | 1 | 0.5 | 0.5 |
+    | 7 | target power | W | 0 | 2000 | 200 | 100 |
+    | 8 | cadence error (target - cadence) | rpm | -300 | 300 | 0 | 10 |
+    | 9+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 | 0 | 0.05 |
 
     ## Rewards
 
-    The sum of these terms, each reported in ``info`` (``reward_cadence`` ...):
+    Each step earns its quality ``q`` in [0, 1], reduced by the control costs
+    ``c``: ``r = q (1 - c)``, reported term by term in ``info``
+    (``reward_cadence`` ...). ``q = (w_cadence q_c + w_power q_p) / (w_cadence
+    + w_power)`` with ``q_c = 1 - min(abs(target - cadence) / 20 rpm, 1)`` and
+    ``q_p = 1 - min(abs(P_rider - P_target) / P_target, 1)``.
 
     | term | formula | default |
     | --- | --- | --- |
-    | cadence | -w_cadence * min(abs(target - cadence) / cadence_scale_rpm, cadence_clip) | 1, 20 rpm, 1 |
-    | shift | -w_shift * abs(gears actually shifted) | 0.1 |
-    | force | -w_force * abs(force change actually applied) | 0.2 |
-    | power | -w_power * min(abs(P_rider - P_target) / P_target, power_clip) | Ride 0.5, else 0 |
-    | stall | -stall_penalty when the episode ends by stalling | 100 |
+    | cadence | w_cadence q_c / (w_cadence + w_power) | w_cadence 1 |
+    | power | w_power q_p / (w_cadence + w_power) | w_power: Ride 0.5, else 0 |
+    | shift | -q * shift_cost * abs(gears actually shifted) | 0.05 |
+    | force | -q * force_cost * abs(force change applied by the agent) (0 in Shift) | 0.2 |
+    | stall | -stall_penalty when the episode ends by stalling | 0 |
+    | finish | at the course's end: the steps left to ``max_episode_steps`` at the episode's mean reward | |
+
+    Stalling forfeits every step left, and a finished ride scores
+    ``max_episode_steps x`` its mean reward, so neither giving up nor riding
+    slower or faster pays: only riding well does.
 
     ## Starting state
 
@@ -80,7 +91,12 @@ _COMMON_DOC = """
     | --- | --- | --- |
     | ``course_end`` | the rider reaches the end of the course | terminated |
     | ``stalled`` | speed < 0.5 m/s on a climb for more than 5 s | terminated |
-    | ``time_limit`` | ``max_episode_steps`` control steps (registration: 6000 = 600 s) | truncated |
+    | ``time_limit`` | ``max_episode_steps`` control steps (default 6000 = 600 s) | truncated |
+
+    The step that ends an episode has ``info["episode_stats"]``: its return,
+    length, end reason, mean and RMS cadence error, share within 5 rpm,
+    shifts, chatter, time at full force, power, energy, completion time and
+    failure flags (``velogym.EPISODE_STAT_KEYS``).
 
     ## Arguments
 
@@ -89,14 +105,24 @@ _COMMON_DOC = """
     | ``action_mode`` | ``"native"`` | ``"native"``, ``"box"`` or ``"multi_discrete"`` (SB3 needs box or multi_discrete for Ride) |
     | ``normalize`` | False | observations in [-1, 1] |
     | ``lookahead_m`` | () | distances ahead (m) at which the grade is observed |
-    | ``max_force_change`` | 1.0 | the force change of action 1 (thesis fuzzy output range) |
+    | ``max_force_change`` | 0.1 | the force change of action 1 (the thesis's fuzzy controllers use 1.0) |
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
-    | ``reward``, ``episode``, ``randomization``, ``rider_model``, ``drivetrain``, ``sim`` | core defaults | dicts overriding the core's config sections (see README) |
-    | ``max_episode_steps`` | None | truncation inside the core (``gym.make`` uses a TimeLimit wrapper instead) |
+    | ``reward``, ``episode``, ``stats``, ``randomization``, ``rider_model``, ``drivetrain``, ``sim`` | core defaults | dicts overriding the core's config sections (see README) |
+    | ``max_episode_steps`` | 6000 | truncation inside the core, and the horizon of the course-end credit |
     | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
 
     Box actions outside their bounds are clipped; NaN or infinite actions, a
     wrong shape and discrete values outside the space raise ValueError.
+
+    ## Version History
+
+    * v1: reward of quality in [0, 1] per step with a course-end credit
+      (stalling never pays); cadence-error observation; normalization by
+      typical scales; ``max_force_change`` 0.1; Shift charges no force cost;
+      Cadence gear and course grades chosen so the target is reachable;
+      episode statistics in the final info; horizon 6000 steps in the core.
+    * v0: initial release (negative per-step costs, a 100-point stall
+      penalty: an agent could score better by stalling early).
 """
 
 
@@ -194,8 +220,6 @@ def build_config(task: str, **kwargs: Any) -> str:
         if key == "episode":
             value = {**value, **config.get("episode", {})}
         config[key] = value
-    if "max_episode_steps" not in config.get("episode", {}):
-        config.setdefault("episode", {})["max_episode_steps"] = None
     return json.dumps(config)
 
 
@@ -215,6 +239,7 @@ class VelogymEnv(gym.Env):
         force_levels: int | None = None,
         reward: Mapping[str, Any] | None = None,
         episode: Mapping[str, Any] | None = None,
+        stats: Mapping[str, Any] | None = None,
         randomization: Mapping[str, Any] | None = None,
         rider_model: Mapping[str, Any] | None = None,
         drivetrain: Mapping[str, Any] | None = None,
@@ -228,7 +253,7 @@ class VelogymEnv(gym.Env):
         config = build_config(
             self.task, action_mode=action_mode, normalize=normalize, lookahead_m=lookahead_m,
             max_force_change=max_force_change, force_levels=force_levels, reward=reward,
-            episode=episode, randomization=randomization, rider_model=rider_model,
+            episode=episode, stats=stats, randomization=randomization, rider_model=rider_model,
             drivetrain=drivetrain, sim=sim, max_episode_steps=max_episode_steps,
         )  # fmt: skip
         self._core = _core.Env(config)
@@ -247,6 +272,18 @@ class VelogymEnv(gym.Env):
     def scenario(self) -> dict[str, Any] | None:
         """The fixed values of the current episode (course seed, wind, rider...)."""
         text = self._core.scenario_json()
+        return None if text is None else json.loads(text)
+
+    def episode_stats(self) -> dict[str, Any] | None:
+        """The statistics of the current episode so far, or of the one that
+        just ended (keys ``velogym.EPISODE_STAT_KEYS`` and ``end_reason``)."""
+        stats = self._core.episode_stats()
+        return None if stats is None else stats_dict(*stats)
+
+    def replay_options(self) -> dict[str, Any] | None:
+        """Reset options fixing every part of the current episode: a reset
+        with them and the episode's seed replays it bit-identically."""
+        text = self._core.replay_options_json()
         return None if text is None else json.loads(text)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -270,6 +307,8 @@ class VelogymEnv(gym.Env):
             obs, reward, terminated, truncated, info = self._core.step(flat)
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
+        if terminated or truncated:
+            info["episode_stats"] = self.episode_stats()
         self._last_obs, self._last_info = obs, info
         return obs, reward, terminated, truncated, info
 
@@ -296,6 +335,13 @@ class VelogymEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+
+def stats_dict(values: Sequence[float], end_reason: str | None) -> dict[str, Any]:
+    """One episode's statistics from the core's values and end reason."""
+    stats: dict[str, Any] = dict(zip(_core.EPISODE_STAT_KEYS, map(float, values), strict=True))
+    stats["end_reason"] = end_reason or ""
+    return stats
 
 
 def status_line(info: Mapping[str, Any], scenario: Mapping[str, Any]) -> str:
@@ -358,7 +404,9 @@ class RideEnv(VelogymEnv):
     | multi_discrete | ``MultiDiscrete([21, 5])`` | force level, shift index |
 
     Stable-Baselines3 takes neither Dict nor Tuple actions: use
-    ``action_mode="box"`` or ``"multi_discrete"`` with it.
+    ``action_mode="multi_discrete"`` (a shift that cannot saturate) or
+    ``"box"`` (whose ``round(2 a)`` shift saturates at +-2 when a Gaussian
+    policy's mean leaves [-1, 1]) with it.
     """
 
     __doc__ = (__doc__ or "") + _COMMON_DOC

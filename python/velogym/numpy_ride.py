@@ -1,9 +1,9 @@
-"""An independent numpy-vectorized implementation of the Ride-v0 dynamics.
+"""An independent numpy-vectorized implementation of the Ride-v1 dynamics.
 
 Kept for ``velogym bench env``: the same model (thesis eqs 2-7..2-26, the
 cadence-rate filter of eq 3-1), the same fixed steps (RK4 at 0.01 s inside a
 0.1 s control period, the wind held for 0.1 s), random piecewise-constant
-hills and Ornstein-Uhlenbeck gusts, actions as ``[force change, shift]`` in Ride-v0's Box mode, stepping N
+hills and Ornstein-Uhlenbeck gusts, actions as ``[force change, shift]`` in Ride-v1's Box mode, stepping N
 rides at once with numpy. It is written from the equations, not from the Rust
 code, and is not used by the environments themselves.
 """

@@ -1,19 +1,25 @@
 """Stable-Baselines3 on the native batch: a ``VecEnv`` over velogym's Rust batch.
 
-SB3 takes neither Dict nor Tuple actions, so Ride-v0 needs
+SB3 takes neither Dict nor Tuple actions, so Ride-v1 needs
 ``action_mode="box"`` or ``"multi_discrete"``::
 
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor
     from velogym.sb3 import make_sb3_vec_env
 
-    venv = VecMonitor(make_sb3_vec_env("velogym/Ride-v0", num_envs=64, action_mode="box"))
+    venv = VecMonitor(make_sb3_vec_env("velogym/Ride-v1", num_envs=64, action_mode="box"))
     PPO("MlpPolicy", venv).learn(100_000)
 
 The batch autoresets in the same step (SB3's convention): the observation
 returned for a finished env is the new episode's, and the last one is in
 ``infos[i]["terminal_observation"]``; ``infos[i]["TimeLimit.truncated"]``
-says the episode was cut by the time limit.
+says the episode was cut by the time limit, and ``infos[i]["episode_stats"]``
+holds the episode's statistics (``velogym.EPISODE_STAT_KEYS``).
+
+``get_attr``, ``set_attr`` and ``env_method`` reach a per-sub-env view
+(:class:`SubEnv`) with ``spec``, ``render_mode``, ``config_json``, the
+spaces, ``task``, ``episode_stats()`` and ``replay_options()``; ``set_attr``
+stores any attribute on it.
 """
 
 from __future__ import annotations
@@ -27,24 +33,69 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from velogym import MAX_EPISODE_STEPS, _core
-from velogym.envs import build_config, core_spaces, flatten_action
+from velogym.envs import build_config, core_spaces, flatten_action, stats_dict
+
+
+class SubEnv:
+    """One sub-env of a :class:`VelogymSB3VecEnv` as ``get_attr``,
+    ``set_attr`` and ``env_method`` see it."""
+
+    def __init__(self, vec: VelogymSB3VecEnv, index: int, spec: gym.envs.registration.EnvSpec | None):
+        self._vec = vec
+        self.index = index
+        self.spec = spec
+        self.render_mode: str | None = None
+        self.task = vec.task
+        self.observation_space = vec.observation_space
+        self.action_space = vec.action_space
+
+    @property
+    def config_json(self) -> str:
+        """The full core EnvConfig (JSON)."""
+        return self._vec.config_json
+
+    @property
+    def unwrapped(self) -> SubEnv:
+        return self
+
+    def get_wrapper_attr(self, name: str) -> Any:
+        """``getattr`` (there are no wrappers)."""
+        return getattr(self, name)
+
+    def episode_stats(self) -> dict[str, Any]:
+        """The statistics of this sub-env's current episode so far."""
+        values, reasons = self._vec._batch.episode_stats()
+        return stats_dict(values[self.index], reasons[self.index])
+
+    def replay_options(self) -> dict[str, Any]:
+        """Reset options fixing every part of this sub-env's current episode."""
+        return json.loads(self._vec._batch.replay_options_json(self.index))
 
 
 class VelogymSB3VecEnv(VecEnv):
     """``num_envs`` rides of one task stepped by the Rust batch."""
 
-    def __init__(self, task: str, num_envs: int, threads: int = 0, **kwargs: Any):
+    def __init__(
+        self,
+        task: str,
+        num_envs: int,
+        threads: int = 0,
+        spec: gym.envs.registration.EnvSpec | None = None,
+        **kwargs: Any,
+    ):
+        self.task = task
         config = build_config(task, **kwargs)
         self._batch = _core.Batch(config, num_envs, threads, "same_step")
         _, observation_space, action_space = core_spaces(self._batch)
         if isinstance(action_space, gym.spaces.Dict):
             raise ValueError(
                 "Stable-Baselines3 does not support Dict actions: "
-                "pass action_mode='box' or 'multi_discrete' for Ride-v0"
+                "pass action_mode='box' or 'multi_discrete' for Ride-v1"
             )
         super().__init__(num_envs, observation_space, action_space)
         self._actions: np.ndarray | None = None
         self._seed: int | None = None
+        self._views = [SubEnv(self, i, spec) for i in range(num_envs)]
 
     @property
     def config_json(self) -> str:
@@ -71,9 +122,11 @@ class VelogymSB3VecEnv(VecEnv):
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if dones.any():
             _, final_obs, _ = self._batch.finals()
+            values, reasons = self._batch.episode_stats()
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = final_obs[i]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                infos[i]["episode_stats"] = stats_dict(values[i], reasons[i])
         return obs, rewards.astype(np.float32), dones, infos
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -85,17 +138,19 @@ class VelogymSB3VecEnv(VecEnv):
         pass
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        if attr_name == "render_mode":
-            return [None] * len(self._get_indices(indices))
-        raise AttributeError(f"the native velogym batch has no per-env attribute {attr_name!r}")
+        return [getattr(self._views[i], attr_name) for i in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError("the native velogym batch has no settable per-env attributes")
+        for i in self._get_indices(indices):
+            setattr(self._views[i], attr_name, value)
 
     def env_method(
         self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs
     ) -> list[Any]:
-        raise AttributeError(f"the native velogym batch has no per-env method {method_name!r}")
+        return [
+            getattr(self._views[i], method_name)(*args, **kwargs)
+            for i in self._get_indices(indices)
+        ]
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
         return [False] * len(self._get_indices(indices))
@@ -109,4 +164,4 @@ def make_sb3_vec_env(
     spec = gym.spec(env_id)
     task = spec.entry_point.split(":")[1].removesuffix("Env").lower()
     kwargs.setdefault("max_episode_steps", spec.max_episode_steps or MAX_EPISODE_STEPS)
-    return VelogymSB3VecEnv(task, num_envs, threads, **kwargs)
+    return VelogymSB3VecEnv(task, num_envs, threads, spec=spec, **kwargs)

@@ -1,6 +1,6 @@
 """The native batched vector env: N rides stepped in Rust with rayon.
 
-``gymnasium.make_vec("velogym/Ride-v0", num_envs=4096)`` builds one (each
+``gymnasium.make_vec("velogym/Ride-v1", num_envs=4096)`` builds one (each
 task registers its class as the ``vector_entry_point``). Sub-env ``i`` is
 seeded with ``seed + i`` and is bit-identical to a single env with that seed
 given the same actions, for any thread count.
@@ -37,10 +37,15 @@ class VectorEnv(gym.vector.VectorEnv):
     | ``num_envs`` | 1 | number of rides |
     | ``threads`` | 0 | rayon threads (0 = one per CPU); results do not depend on it |
     | ``autoreset_mode`` | ``NEXT_STEP`` | or ``SAME_STEP`` (final obs/info in ``info["final_obs"]``, ``info["final_info"]``) |
-    | ``max_episode_steps`` | None | truncation (``make_vec`` passes the registration's 6000) |
+    | ``max_episode_steps`` | 6000 | truncation and the horizon of the course-end credit |
 
     Observations are written by Rust straight into the numpy arrays
-    returned, with the GIL released.
+    returned, with the GIL released. Where an episode ended, the step's
+    infos hold ``infos["episode_stats"]`` (a dict of arrays over sub-envs,
+    keys ``velogym.EPISODE_STAT_KEYS`` and ``end_reason``) with the mask
+    ``infos["_episode_stats"]``. For evaluation, :meth:`reset_each` starts
+    each sub-env on its own scenario and :meth:`episode_stats` reads every
+    sub-env's statistics.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -108,12 +113,61 @@ class VectorEnv(gym.vector.VectorEnv):
         )
         return obs, self._batch.infos()
 
+    def reset_each(
+        self, seeds: Sequence[int | None], options: Sequence[Mapping[str, Any] | None]
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets sub-env ``i`` with ``seeds[i]`` (None continues its stream)
+        and the reset options ``options[i]`` (None for none), which also apply
+        to its autoresets until the next reset: one batch for the episodes of
+        several scenarios, e.g. an evaluation suite."""
+        if len(seeds) != self.num_envs or len(options) != self.num_envs:
+            raise ValueError(
+                f"seeds and options need {self.num_envs} entries each (one per sub-env), "
+                f"got {len(seeds)} and {len(options)}"
+            )
+        texts = []
+        for i, o in enumerate(options):
+            if o is not None and not isinstance(o, Mapping):
+                raise ValueError(f"options[{i}] must be a dict or None, got {type(o).__name__}")
+            texts.append(json.dumps(o) if o else None)
+        checked = []
+        for i, s in enumerate(seeds):
+            if s is not None and not 0 <= int(s) < 2**64:
+                raise ValueError(f"seeds[{i}] = {s} is outside the allowed range [0, 2**64)")
+            checked.append(None if s is None else int(s))
+        self._started = True
+        obs = self._batch.reset_each(checked, texts)
+        return obs, self._batch.infos()
+
+    def episode_stats(self) -> dict[str, np.ndarray]:
+        """Each sub-env's episode statistics: of the episode that ended in
+        the last step where one did (in ``NEXT_STEP`` mode until its autoreset
+        in the next step), else of the running episode so far. Float arrays
+        under ``velogym.EPISODE_STAT_KEYS``, and ``end_reason`` (object array
+        of str, ``""`` while running)."""
+        values, reasons = self._batch.episode_stats()
+        stats: dict[str, np.ndarray] = {
+            key: values[:, k] for k, key in enumerate(_core.EPISODE_STAT_KEYS)
+        }
+        stats["end_reason"] = np.array([r or "" for r in reasons], dtype=object)
+        return stats
+
+    def replay_options(self, index: int) -> dict[str, Any]:
+        """Reset options fixing every part of sub-env ``index``'s current
+        episode (``NEXT_STEP`` mode: the one that just ended, until its
+        autoreset): a reset with them and the episode's seed replays it."""
+        return json.loads(self._batch.replay_options_json(int(index)))
+
     def step(self, actions):
         flat = flatten_action(self.single_action_space, actions, batch=self.num_envs)
         try:
             (obs, rewards, terminated, truncated), infos = self._batch.step_with_infos(flat)
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
+        ended = terminated | truncated
+        if ended.any():
+            infos["episode_stats"] = self.episode_stats()
+            infos["_episode_stats"] = ended
         # Same-step autoresets happen exactly where an episode ended.
         if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated | truncated).any():
             mask, final_obs, final_info = self._batch.finals()
@@ -127,18 +181,18 @@ class VectorEnv(gym.vector.VectorEnv):
 
 
 class CadenceVectorEnv(VectorEnv):
-    """Native batch of ``velogym/Cadence-v0``."""
+    """Native batch of ``velogym/Cadence-v1``."""
 
     task = "cadence"
 
 
 class ShiftVectorEnv(VectorEnv):
-    """Native batch of ``velogym/Shift-v0``."""
+    """Native batch of ``velogym/Shift-v1``."""
 
     task = "shift"
 
 
 class RideVectorEnv(VectorEnv):
-    """Native batch of ``velogym/Ride-v0``."""
+    """Native batch of ``velogym/Ride-v1``."""
 
     task = "ride"

@@ -10,18 +10,21 @@
 //! # Autoreset (Gymnasium 1.x)
 //! | mode | step after an env ended | the ending step |
 //! | --- | --- | --- |
-//! | [`AutoresetMode::NextStep`] (default) | resets it (`reset(None)` with the batch's options), ignores its action, returns its first observation, reward 0, terminated = truncated = false | returns the final observation, the reward and the flags |
+//! | [`AutoresetMode::NextStep`] (default) | resets it (`reset(None)` with its options of the last reset), ignores its action, returns its first observation, reward 0, terminated = truncated = false | returns the final observation, the reward and the flags |
 //! | [`AutoresetMode::SameStep`] | steps normally | returns the reward and the flags, and the **new** episode's first observation; the final observation and info are kept ([`Batch::final_observation`], [`Batch::final_info`]) until the next step |
 //!
 //! Autoresets continue each env's stream (`reset(None)`), exactly as a
 //! single env reset without a seed would.
+
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use crate::env::Env;
 use crate::env::{
-    Action, EnvConfig, EnvError, PendingStep, ResetOptions, ResolvedOptions, StepInfo, StepResult,
+    Action, EnvConfig, EnvError, EpisodeStats, PendingStep, ResetOptions, ResolvedOptions, StepInfo,
+    StepResult,
 };
 use crate::sim::Ride;
 
@@ -46,6 +49,9 @@ struct Slot {
     pending_reset: bool,
     has_final: bool,
     final_info: StepInfo,
+    final_stats: EpisodeStats,
+    /// The options of this env's resets and autoresets.
+    options: Arc<ResolvedOptions>,
 }
 
 /// What the next step does with a slot's action, kept beside the slots so
@@ -82,7 +88,6 @@ pub struct Batch {
     infos: InfoTable,
     /// Whether a reset succeeded: then every env has an episode, for good.
     started: bool,
-    options: ResolvedOptions,
     pool: rayon::ThreadPool,
     autoreset: AutoresetMode,
     obs_dim: usize,
@@ -159,6 +164,8 @@ impl Batch {
                     pending_reset: false,
                     has_final: false,
                     final_info: StepInfo::default(),
+                    final_stats: EpisodeStats::default(),
+                    options: Arc::default(),
                 }
             })
             .collect();
@@ -174,7 +181,6 @@ impl Batch {
             phases: vec![Phase::NeedsReset; num_envs],
             infos: InfoTable::new(num_envs),
             started: false,
-            options: ResolvedOptions::default(),
             pool,
             autoreset,
             obs_dim,
@@ -278,14 +284,41 @@ impl Batch {
     /// continuing its stream for `None`; `options` apply to all, now and at
     /// every autoreset until the next `reset`. On error nothing is reset.
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(), EnvError> {
-        let resolved = self.slots[0].env.resolve_options(options)?;
-        self.reset_resolved(seed, resolved)
+        let resolved = Arc::new(self.slots[0].env.resolve_options(options)?);
+        let n = self.slots.len() as u64;
+        let seeds: Vec<Option<u64>> = (0..n).map(|i| seed.map(|s| s.wrapping_add(i))).collect();
+        self.reset_resolved(&seeds, &vec![resolved; n as usize])
     }
 
-    fn reset_resolved(&mut self, seed: Option<u64>, options: ResolvedOptions) -> Result<(), EnvError> {
+    /// Resets env `i` with `seeds[i]` (`None` continues its stream) and
+    /// `options[i]`, which then also apply to its autoresets until the next
+    /// reset: one batch for episodes of different scenarios (an evaluation
+    /// suite). Both slices have one entry per env. On error nothing is reset.
+    pub fn reset_each(&mut self, seeds: &[Option<u64>], options: &[ResetOptions]) -> Result<(), EnvError> {
+        let n = self.slots.len();
+        check_len("seeds", seeds.len(), n)?;
+        check_len("options", options.len(), n)?;
+        let mut resolved: Vec<Arc<ResolvedOptions>> = Vec::with_capacity(n);
+        for (i, o) in options.iter().enumerate() {
+            // Consecutive envs often share their options: resolve (and read a
+            // GPX file) once per run of equal options.
+            if i > 0 && options[i - 1] == *o {
+                let same = Arc::clone(&resolved[i - 1]);
+                resolved.push(same);
+            } else {
+                resolved.push(Arc::new(self.slots[i].env.resolve_options(o).map_err(in_env(i))?));
+            }
+        }
+        self.reset_resolved(seeds, &resolved)
+    }
+
+    fn reset_resolved(
+        &mut self,
+        seeds: &[Option<u64>],
+        options: &[Arc<ResolvedOptions>],
+    ) -> Result<(), EnvError> {
         // Reset copies so that an error leaves the batch as it was.
         let mut fresh: Vec<Env> = self.slots.iter().map(|s| s.env.clone()).collect();
-        let opts = &options;
         let chunk = self.chunk;
         self.pool.install(|| {
             fresh
@@ -294,8 +327,7 @@ impl Batch {
                 .try_for_each(|(c, envs)| -> Result<(), EnvError> {
                     for (j, env) in envs.iter_mut().enumerate() {
                         let i = c * chunk + j;
-                        env.reset_resolved(seed.map(|s| s.wrapping_add(i as u64)), opts)
-                            .map_err(in_env(i))?;
+                        env.reset_resolved(seeds[i], &options[i]).map_err(in_env(i))?;
                     }
                     Ok(())
                 })
@@ -306,12 +338,46 @@ impl Batch {
             slot.env = env;
             slot.pending_reset = false;
             slot.has_final = false;
+            slot.options = Arc::clone(&options[i]);
             *phase = Phase::of(slot);
             infos.set(i, slot.env.info());
         }
         self.started = true;
-        self.options = options;
         Ok(())
+    }
+
+    /// The episode statistics of every env, row-major `N ×
+    /// EpisodeStats::KEYS.len()`, and each env's end reason: of the episode
+    /// that ended in the last step where one did (also after a same-step
+    /// autoreset), else of the running episode so far.
+    pub fn episode_stats(&self) -> (Vec<f64>, Vec<Option<crate::env::EndReason>>) {
+        let k = EpisodeStats::KEYS.len();
+        let mut values = Vec::with_capacity(self.slots.len() * k);
+        let mut reasons = Vec::with_capacity(self.slots.len());
+        for slot in &self.slots {
+            let (stats, reason) = if slot.has_final {
+                (slot.final_stats, slot.final_info.end_reason)
+            } else {
+                let stats = slot.env.episode_stats().copied().unwrap_or_default();
+                (stats, slot.env.info().and_then(|i| i.end_reason))
+            };
+            values.extend_from_slice(&stats.values());
+            reasons.push(reason);
+        }
+        (values, reasons)
+    }
+
+    /// [`Env::replay_options`] of env `i`'s current episode (`NextStep`: the
+    /// one that just ended, until its autoreset in the next step).
+    pub fn replay_options(&self, i: usize) -> Result<ResetOptions, EnvError> {
+        let slot = self.slots.get(i).ok_or(EnvError::OutOfRange {
+            field: "env index".into(),
+            value: i as f64,
+            allowed: format!("0..{}", self.slots.len()),
+        })?;
+        slot.env
+            .replay_options()
+            .ok_or(EnvError::NeedsReset("has not started"))
     }
 
     /// Writes every env's observation, row-major `N × observation_dim`.
@@ -384,7 +450,6 @@ impl Batch {
             config,
             slots,
             phases,
-            options,
             pool,
             decoded,
             final_obs,
@@ -439,8 +504,7 @@ impl Batch {
                             truncated: trunc,
                             obs_dim: od,
                         };
-                        step_chunk(slots, acts, mode, options, outs)
-                            .map_err(|(j, e)| in_env(c * chunk + j)(e))
+                        step_chunk(slots, acts, mode, outs).map_err(|(j, e)| in_env(c * chunk + j)(e))
                     },
                 )?;
             Ok(after(infos))
@@ -485,7 +549,6 @@ fn step_chunk(
     slots: &mut [Slot],
     actions: &[Action],
     mode: AutoresetMode,
-    options: &ResolvedOptions,
     mut out: Outputs<'_>,
 ) -> Result<(), (usize, EnvError)> {
     let od = out.obs_dim;
@@ -504,7 +567,7 @@ fn step_chunk(
             slot.has_final = false;
             if slot.pending_reset {
                 let obs = &mut out.obs[j * od..(j + 1) * od];
-                if let Err(e) = reset_slot(slot, options, obs) {
+                if let Err(e) = reset_slot(slot, obs) {
                     record(j, e, &mut first_err);
                 }
                 out.rewards[j] = 0.0;
@@ -534,7 +597,7 @@ fn step_chunk(
             let j = base + k;
             let obs = &mut out.obs[j * od..(j + 1) * od];
             let fin = &mut out.final_obs[j * od..(j + 1) * od];
-            match finish_slot(slot, p, mode, options, obs, fin) {
+            match finish_slot(slot, p, mode, obs, fin) {
                 Ok(r) => {
                     out.rewards[j] = r.reward;
                     out.terminated[j] = r.terminated;
@@ -558,8 +621,8 @@ fn step_chunk(
 
 /// The autoreset of a slot that ended in the previous step (`NextStep`).
 #[inline]
-fn reset_slot(slot: &mut Slot, options: &ResolvedOptions, obs: &mut [f32]) -> Result<(), EnvError> {
-    slot.env.reset_resolved(None, options)?;
+fn reset_slot(slot: &mut Slot, obs: &mut [f32]) -> Result<(), EnvError> {
+    slot.env.reset_resolved(None, &slot.options)?;
     slot.pending_reset = false;
     slot.env.write_observation(obs)
 }
@@ -571,7 +634,6 @@ fn finish_slot(
     slot: &mut Slot,
     pending: PendingStep,
     mode: AutoresetMode,
-    options: &ResolvedOptions,
     obs: &mut [f32],
     final_obs: &mut [f32],
 ) -> Result<StepResult, EnvError> {
@@ -584,8 +646,11 @@ fn finish_slot(
                 if let Some(info) = slot.env.info() {
                     slot.final_info = *info;
                 }
+                if let Some(stats) = slot.env.episode_stats() {
+                    slot.final_stats = *stats;
+                }
                 slot.has_final = true;
-                slot.env.reset_resolved(None, options)?;
+                slot.env.reset_resolved(None, &slot.options)?;
             }
         }
     }

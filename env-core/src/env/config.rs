@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::episode_stats::StatsConfig;
 use super::error::{check_range, EnvError};
 use super::randomize::RandomizationConfig;
 use super::reward::RewardConfig;
@@ -13,17 +14,17 @@ use super::rider_model::RiderModel;
 use crate::drivetrain::DrivetrainSpec;
 use crate::sim::SimConfig;
 
-/// Which controls the agent has (DESIGN.md "Environments").
+/// Which controls the agent has.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Task {
-    /// `velogym/Cadence-v0`: fixed gear; the action changes the force
+    /// `velogym/Cadence-v1`: fixed gear; the action changes the force
     /// fraction (thesis 3.2).
     Cadence,
-    /// `velogym/Shift-v0`: the [`RiderModel`] supplies the force; the action
+    /// `velogym/Shift-v1`: the [`RiderModel`] supplies the force; the action
     /// shifts −2..=+2 gears (thesis 3.3).
     Shift,
-    /// `velogym/Ride-v0`: force change and shift together (thesis 5.3).
+    /// `velogym/Ride-v1`: force change and shift together (thesis 5.3).
     #[default]
     Ride,
 }
@@ -91,8 +92,9 @@ pub struct EpisodeConfig {
     pub stall_time_s: f64,
     /// Control steps after which the episode is truncated (reason
     /// `time_limit`), in 1..=10⁹; `None` = never. Python passes the
-    /// registration's `max_episode_steps`. Default 10 000 (1000 s at the
-    /// default 0.1 s control period).
+    /// registration's `max_episode_steps`. Default 6000 (600 s at the
+    /// default 0.1 s control period), the horizon of the registered tasks
+    /// and of the reward's course-end credit.
     pub max_episode_steps: Option<u64>,
 }
 
@@ -101,10 +103,20 @@ impl Default for EpisodeConfig {
         EpisodeConfig {
             stall_speed_mps: 0.5,
             stall_time_s: 5.0,
-            max_episode_steps: Some(10_000),
+            max_episode_steps: Some(DEFAULT_MAX_EPISODE_STEPS),
         }
     }
 }
+
+/// Default horizon of an episode, control steps (600 s at 0.1 s).
+pub const DEFAULT_MAX_EPISODE_STEPS: u64 = 6000;
+
+/// Default largest force-fraction change per control step of the v1 tasks:
+/// 1/s at the default 0.1 s period, so that a random initial policy rides
+/// instead of slamming the force between 0 and 1 (the thesis's fuzzy
+/// controller, whose output range is 1, is evaluated with
+/// `max_force_change = 1`).
+pub const DEFAULT_MAX_FORCE_CHANGE: f64 = 0.1;
 
 /// Largest number of look-ahead distances.
 pub const MAX_LOOKAHEAD: usize = 64;
@@ -123,8 +135,8 @@ pub struct EnvConfig {
     pub action_mode: ActionMode,
     /// Largest force-fraction change per control step, in (0, 1]; scales the
     /// Box component (action 1 → `+max_force_change`) and spans the
-    /// MultiDiscrete levels. Default 1 (the fuzzy controller's output range,
-    /// thesis Table 3-6).
+    /// MultiDiscrete levels. Default [`DEFAULT_MAX_FORCE_CHANGE`] (0.1); the
+    /// thesis's fuzzy controller's output range is 1 (Table 3-6).
     pub max_force_change: f64,
     /// Number of MultiDiscrete force levels, in 2..=1001. Default 21 (steps
     /// of 0.1 at the default `max_force_change`, 10 = no change).
@@ -139,6 +151,8 @@ pub struct EnvConfig {
     pub reward: RewardConfig,
     /// Episode end.
     pub episode: EpisodeConfig,
+    /// Thresholds of the episode statistics and failure kinds.
+    pub stats: StatsConfig,
     /// Who supplies the force in the Shift task (ignored by Cadence and
     /// Ride, except that its force cap sets the starting force).
     pub rider_model: RiderModel,
@@ -156,12 +170,13 @@ impl Default for EnvConfig {
         EnvConfig {
             task: Task::default(),
             action_mode: ActionMode::default(),
-            max_force_change: 1.0,
+            max_force_change: DEFAULT_MAX_FORCE_CHANGE,
             force_levels: 21,
             lookahead_m: Vec::new(),
             normalize: false,
             reward: RewardConfig::default(),
             episode: EpisodeConfig::default(),
+            stats: StatsConfig::default(),
             rider_model: RiderModel::default(),
             drivetrain: DrivetrainSpec::default(),
             sim: SimConfig::default(),
@@ -240,6 +255,7 @@ impl EnvConfig {
                 });
             }
         }
+        self.stats.validate()?;
         self.rider_model.validate()?;
         let (drivetrain, _) = self.drivetrain.build()?;
         if drivetrain.gear_count() > super::observation::MAX_GEARS {
@@ -265,7 +281,7 @@ impl EnvConfig {
         }
     }
 
-    /// Values in one observation: 8 + `lookahead_m.len()`.
+    /// Values in one observation: 9 + `lookahead_m.len()`.
     pub fn observation_dim(&self) -> usize {
         super::observation::BASE_DIM + self.lookahead_m.len()
     }

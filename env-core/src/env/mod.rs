@@ -86,9 +86,11 @@
 
 pub mod action;
 pub mod config;
+pub mod episode_stats;
 mod error;
 pub mod observation;
 pub mod randomize;
+pub mod reachable;
 mod render;
 pub mod reward;
 pub mod rider_model;
@@ -100,12 +102,15 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 pub use action::{Action, ActionComponent, ActionLayout};
-pub use config::{ActionMode, EnvConfig, EpisodeConfig, Task};
+pub use config::{
+    ActionMode, EnvConfig, EpisodeConfig, Task, DEFAULT_MAX_EPISODE_STEPS, DEFAULT_MAX_FORCE_CHANGE,
+};
+pub use episode_stats::{EpisodeStats, StatsConfig};
 pub use error::EnvError;
 pub use observation::ObservationLayout;
 pub use randomize::{
-    random_course, random_profile, CourseRandomization, RandomizationConfig, ResetOptions, ResolvedOptions,
-    SegmentWeights, StartGear, WindRandomization,
+    random_course, random_profile, random_profile_within, CourseRandomization, RandomizationConfig,
+    ResetOptions, ResolvedOptions, SegmentWeights, StartGear, WindRandomization, PROFILES,
 };
 pub use reward::{RewardConfig, RewardTerms};
 pub use rider_model::{target_power_fraction, RiderModel};
@@ -116,8 +121,9 @@ use crate::dynamics::Model;
 use crate::rider::Rider;
 use crate::sim::Ride;
 use crate::wind::WindSpec;
+use episode_stats::StepSample;
 use observation::encode;
-use reward::RewardInput;
+use reward::{finish_credit, RewardInput};
 use rider_model::{RiderInputs, RiderState};
 
 /// Why an episode ended.
@@ -189,12 +195,13 @@ impl StepInfo {
     /// Names of [`StepInfo::float_values`]: the info's float entries by key,
     /// the same for one env (a dict of numbers) and a batch (arrays over
     /// envs). The reward terms are `reward_*`; the total is the reward itself.
-    pub const FLOAT_KEYS: [&'static str; 16] = [
+    pub const FLOAT_KEYS: [&'static str; 17] = [
         "reward_cadence",
+        "reward_power",
         "reward_shift",
         "reward_force",
-        "reward_power",
         "reward_stall",
+        "reward_finish",
         "cadence_rpm",
         "cadence_rate_rpm_s",
         "cadence_error_rpm",
@@ -213,14 +220,15 @@ impl StepInfo {
 
     /// The float entries, in the order of [`StepInfo::FLOAT_KEYS`].
     #[inline]
-    pub fn float_values(&self) -> [f64; 16] {
+    pub fn float_values(&self) -> [f64; 17] {
         let r = &self.reward;
         [
             r.cadence,
+            r.power,
             r.shift,
             r.force,
-            r.power,
             r.stall,
+            r.finish,
             self.cadence_rpm,
             self.cadence_rate_rpm_s,
             self.cadence_error_rpm,
@@ -300,6 +308,7 @@ struct Episode {
     scenario: EpisodeScenario,
     stall_steps: u64,
     info: StepInfo,
+    stats: EpisodeStats,
 }
 
 /// One environment: a validated configuration, its random stream and the
@@ -454,10 +463,6 @@ impl Env {
         }
         let cfg = &self.config;
         let draw = cfg.randomization.draw(&mut self.rng);
-        let (course, random_course_used) = match &options.course {
-            Some(c) => (c.clone(), false),
-            None => (random_course(&cfg.randomization.course, draw.course_seed)?, true),
-        };
         let wind_spec = options.wind.clone().unwrap_or(draw.wind);
         let wind = wind_spec.build(draw.wind_seed)?;
         let preset = options.preset.unwrap_or(draw.preset);
@@ -474,14 +479,71 @@ impl Env {
         spec.gear = 1;
         let (drivetrain, _) = spec.build()?;
         let n = drivetrain.gear_count();
-        let gear = match options.gear {
-            Some(g) => drivetrain.check_gear("options.gear", g as i64)?,
-            None => match cfg.randomization.start_gear {
-                StartGear::NearestTarget => nearest_gear(&drivetrain, initial_speed_mps, target_cadence_rpm),
+        let model = Model::new(&bike, &rider, &drivetrain, cfg.sim.cadence_filter_tau_s);
+        let fixed_gear = match options.gear {
+            Some(g) => Some(drivetrain.check_gear("options.gear", g as i64)?),
+            None => None,
+        };
+        let start_gear = match cfg.randomization.start_gear {
+            StartGear::Auto if cfg.task == Task::Cadence => StartGear::Reachable,
+            StartGear::Auto => StartGear::NearestTarget,
+            other => other,
+        };
+        // The Cadence task's gear and the grades its target can be held on.
+        let force_cap = if cfg.task.controls_force() {
+            1.0
+        } else {
+            cfg.rider_model.force_cap()
+        };
+        let reach = |pieces: Option<&[(f64, f64)]>| match fixed_gear {
+            Some(g) => reachable::grade_window(
+                &model,
+                drivetrain.ratio(g),
+                target_cadence_rpm,
+                force_cap,
+                &wind_spec,
+            )
+            .map(|w| (g, w)),
+            None => reachable::reachable_gear(
+                &model,
+                &drivetrain,
+                target_cadence_rpm,
+                force_cap,
+                &wind_spec,
+                pieces,
+            ),
+        };
+        let mut reachable_choice = None;
+        let (course, random_course_used) = match &options.course {
+            Some(c) => {
+                if start_gear == StartGear::Reachable && fixed_gear.is_none() {
+                    reachable_choice = reach(Some(&reachable::course_pieces(c)));
+                }
+                (c.clone(), false)
+            }
+            None => {
+                let mut bounds = [f64::NEG_INFINITY, f64::INFINITY];
+                if start_gear == StartGear::Reachable {
+                    reachable_choice = reach(None);
+                    if let Some((_, w)) = reachable_choice {
+                        bounds = [w.low, w.high];
+                    }
+                }
+                (
+                    random_course(&cfg.randomization.course, draw.course_seed, bounds)?,
+                    true,
+                )
+            }
+        };
+        let nearest = || nearest_gear(&drivetrain, initial_speed_mps, target_cadence_rpm);
+        let gear = match fixed_gear {
+            Some(g) => g,
+            None => match start_gear {
+                StartGear::Auto | StartGear::NearestTarget => nearest(),
+                StartGear::Reachable => reachable_choice.map_or_else(nearest, |(g, _)| g),
                 StartGear::Random => (1 + (draw.gear_uniform * n as f64) as usize).min(n),
             },
         };
-        let model = Model::new(&bike, &rider, &drivetrain, cfg.sim.cadence_filter_tau_s);
         let force_fraction = match options.force_fraction {
             Some(f) => f,
             None => target_power_fraction(
@@ -517,6 +579,7 @@ impl Env {
             scenario,
             stall_steps: 0,
             info: StepInfo::default(),
+            stats: EpisodeStats::default(),
         };
         episode.info = read_info(&episode, RewardTerms::default(), 0, 0, 0.0, None);
         self.episode = Some(episode);
@@ -637,17 +700,48 @@ impl Env {
             None
         };
         info.end_reason = end_reason;
-        info.reward = cfg.reward.terms(
+        let ended_by_stall = end_reason == Some(EndReason::Stalled);
+        let mut reward = cfg.reward.terms(
             cfg.reward.power_weight(cfg.task),
             &RewardInput {
                 cadence_error_rpm: info.cadence_error_rpm,
                 shifted_gears: shifted,
-                force_change: df,
+                agent_force_change: if cfg.task.controls_force() { df } else { 0.0 },
                 rider_power_w: info.rider_power_w,
                 target_power_w: ep.scenario.target_power_w,
-                stalled: end_reason == Some(EndReason::Stalled),
+                stalled: ended_by_stall,
             },
         );
+        let force_ceiling = if cfg.task.controls_force() {
+            1.0
+        } else {
+            cfg.rider_model.force_cap()
+        };
+        let dt = cfg.sim.control_period_s;
+        ep.stats.record(
+            &cfg.stats,
+            dt,
+            &StepSample {
+                reward: reward.total,
+                cadence_error_rpm: info.cadence_error_rpm,
+                shifted: shifted != 0,
+                at_force_ceiling: info.force_fraction >= force_ceiling,
+                rider_power_w: info.rider_power_w,
+                time_s: info.time_s,
+                distance_m: info.distance_m,
+            },
+        );
+        if end_reason == Some(EndReason::CourseEnd) {
+            let left = ep_cfg.max_episode_steps.map_or(0, |m| m.saturating_sub(steps));
+            reward.finish = finish_credit(ep.stats.episode_return(), steps, left);
+            reward.total += reward.finish;
+            ep.stats.add_reward(reward.finish);
+        }
+        if end_reason.is_some() {
+            let completed = (end_reason == Some(EndReason::CourseEnd)).then_some(info.time_s);
+            ep.stats.end(ended_by_stall, completed);
+        }
+        info.reward = reward;
         ep.info = info;
         Ok(StepResult {
             reward: info.reward.total,
@@ -684,23 +778,29 @@ impl Env {
             info.gear as f64,
             info.force_fraction,
             ep.scenario.target_power_w,
+            info.cadence_error_rpm,
         ];
         for (i, (o, x)) in out.iter_mut().zip(values).enumerate() {
-            let hi = if i == observation::GEAR {
-                gears
+            let (hi, center, scale) = if i == observation::GEAR {
+                (gears, (gears + 1.0) / 2.0, (gears - 1.0) / 2.0)
             } else {
-                observation::BASE_HIGH[i]
+                (
+                    observation::BASE_HIGH[i],
+                    observation::BASE_CENTER[i],
+                    observation::BASE_SCALE[i],
+                )
             };
-            *o = encode(x, observation::BASE_LOW[i], hi, norm);
+            *o = encode(x, observation::BASE_LOW[i], hi, center, scale, norm);
         }
         let [lo, hi] = observation::GRADE_AHEAD_BOUNDS;
+        let scale = observation::GRADE_AHEAD_SCALE;
         let course = ep.ride.course();
         let t = ep.ride.time_s();
         for (o, ahead) in out[observation::BASE_DIM..]
             .iter_mut()
             .zip(&self.config.lookahead_m)
         {
-            *o = encode(course.grade(info.distance_m + ahead, t), lo, hi, norm);
+            *o = encode(course.grade(info.distance_m + ahead, t), lo, hi, 0.0, scale, norm);
         }
         Ok(())
     }
@@ -720,6 +820,35 @@ impl Env {
     /// The fixed values of the current episode.
     pub fn scenario(&self) -> Option<&EpisodeScenario> {
         self.episode.as_ref().map(|e| &e.scenario)
+    }
+
+    /// The statistics of the current episode so far (or of the episode that
+    /// just ended, until the next reset).
+    pub fn episode_stats(&self) -> Option<&EpisodeStats> {
+        self.episode.as_ref().map(|e| &e.stats)
+    }
+
+    /// Reset options that fix every part of the current episode: its course
+    /// (a random one as its profile points), wind, rider, targets, bike,
+    /// chainring, start speed, gear and force. Resetting an env of the same
+    /// configuration with these options and the seed of the episode's reset
+    /// replays it bit-identically (the env stream's draws do not depend on
+    /// the options, and the wind runs on the same wind seed).
+    pub fn replay_options(&self) -> Option<ResetOptions> {
+        let ep = self.episode.as_ref()?;
+        let sc = &ep.scenario;
+        Some(ResetOptions {
+            course: Some(ep.ride.course().to_spec()),
+            wind: Some(sc.wind.clone()),
+            rider_mass_kg: Some(sc.rider_mass_kg),
+            target_cadence_rpm: Some(sc.target_cadence_rpm),
+            target_power_w: Some(sc.target_power_w),
+            preset: Some(sc.preset),
+            initial_speed_mps: Some(sc.initial_speed_mps),
+            gear: Some(sc.initial_gear),
+            force_fraction: Some(sc.initial_force_fraction),
+            front_teeth: Some(sc.front_teeth),
+        })
     }
 
     /// The current ride (model, course, state), e.g. for rendering.

@@ -1,30 +1,36 @@
-//! The observation: one `f32` layout for all three tasks.
+//! The observation (tasks v1): one `f32` layout for all three tasks.
 //!
-//! | index | name | unit | low | high |
-//! | --- | --- | --- | --- | --- |
-//! | 0 | `cadence_rpm` | rpm | 0 | 300 |
-//! | 1 | `cadence_rate_rpm_s` | rpm/s | −300 | 300 |
-//! | 2 | `speed_mps` | m/s | 0 | 40 |
-//! | 3 | `grade` | rise/run | −0.5 | 0.5 |
-//! | 4 | `target_cadence_rpm` | rpm | 0 | 200 |
-//! | 5 | `gear` | gear number (1 = largest cog) | 1 | number of cogs |
-//! | 6 | `force_fraction` | fraction of rider weight | 0 | 1 |
-//! | 7 | `target_power_w` | W | 0 | 2000 |
-//! | 8 + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 |
+//! | index | name | unit | low | high | center | scale |
+//! | --- | --- | --- | --- | --- | --- | --- |
+//! | 0 | `cadence_rpm` | rpm | 0 | 300 | 90 | 30 |
+//! | 1 | `cadence_rate_rpm_s` | rpm/s | −300 | 300 | 0 | 30 |
+//! | 2 | `speed_mps` | m/s | 0 | 40 | 8 | 4 |
+//! | 3 | `grade` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
+//! | 4 | `target_cadence_rpm` | rpm | 0 | 200 | 90 | 20 |
+//! | 5 | `gear` | gear number (1 = largest cog) | 1 | n | (n + 1)/2 | (n − 1)/2 |
+//! | 6 | `force_fraction` | fraction of rider weight | 0 | 1 | 0.5 | 0.5 |
+//! | 7 | `target_power_w` | W | 0 | 2000 | 200 | 100 |
+//! | 8 | `cadence_error_rpm` | rpm (target − cadence) | −300 | 300 | 0 | 10 |
+//! | 9 + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
 //!
-//! `cadence_rate_rpm_s` is the cadence through the filter `s/(τ s + 1)`
-//! (thesis eq 3-1). `grade_ahead_{k+1}` is the course grade at the rider's
-//! distance plus `lookahead_m[k]` (for time-based ramp courses, the current
-//! grade). Every value is clipped into its bounds (a NaN, which the model
-//! never produces, would become the low bound), so observations are always
-//! finite and inside the declared Box. With `normalize`, each value `x` is
-//! then mapped to `2 (x − low) / (high − low) − 1` ∈ [−1, 1] (0 when
-//! `low = high`, i.e. the gear of a one-cog cassette).
+//! `n` is the number of cogs. `cadence_rate_rpm_s` is the cadence through
+//! the filter `s/(τ s + 1)` (thesis eq 3-1). `cadence_error_rpm` is the
+//! thesis's `RPMerr`, the quantity every controller works on.
+//! `grade_ahead_{k+1}` is the course grade at the rider's distance plus
+//! `lookahead_m[k]` (for time-based ramp courses, the current grade). Every
+//! value is clipped into its bounds, so observations are always inside the
+//! declared Box.
+//!
+//! With `normalize`, each value `x` is mapped to `(x − center) / scale`: the
+//! centers and scales are typical values of a ride, not the outer bounds, so
+//! that a 5 rpm cadence error is 0.5 and a 5 % grade is 1 (the outer bounds
+//! map to a Box such as [−3, 7] for the cadence). A one-cog cassette's gear
+//! is 0.
 
 use serde::{Deserialize, Serialize};
 
 /// Number of observation entries before the grade look-ahead.
-pub const BASE_DIM: usize = 8;
+pub const BASE_DIM: usize = 9;
 
 /// Largest observation: the base values and the most grade look-aheads.
 pub const MAX_DIM: usize = BASE_DIM + super::config::MAX_LOOKAHEAD;
@@ -47,8 +53,10 @@ pub const GEAR: usize = 5;
 pub const FORCE_FRACTION: usize = 6;
 /// Index of `target_power_w`.
 pub const TARGET_POWER: usize = 7;
+/// Index of `cadence_error_rpm`.
+pub const CADENCE_ERROR: usize = 8;
 /// Index of the first `grade_ahead_k`.
-pub const GRADE_AHEAD: usize = 8;
+pub const GRADE_AHEAD: usize = 9;
 
 /// Names of the base entries, in order.
 pub const BASE_NAMES: [&str; BASE_DIM] = [
@@ -60,20 +68,32 @@ pub const BASE_NAMES: [&str; BASE_DIM] = [
     "gear",
     "force_fraction",
     "target_power_w",
+    "cadence_error_rpm",
 ];
 
 /// Units of the base entries, in order (`1` = dimensionless).
-pub const BASE_UNITS: [&str; BASE_DIM] = ["rpm", "rpm/s", "m/s", "1", "rpm", "gear", "1", "W"];
+pub const BASE_UNITS: [&str; BASE_DIM] = ["rpm", "rpm/s", "m/s", "1", "rpm", "gear", "1", "W", "rpm"];
 
 /// Low bounds of the base entries (the gear's is 1).
-pub const BASE_LOW: [f32; BASE_DIM] = [0.0, -300.0, 0.0, -0.5, 0.0, 1.0, 0.0, 0.0];
+pub const BASE_LOW: [f32; BASE_DIM] = [0.0, -300.0, 0.0, -0.5, 0.0, 1.0, 0.0, 0.0, -300.0];
 
 /// High bounds of the base entries; the gear's (here 0, a placeholder) is
 /// the number of cogs, see [`ObservationLayout`].
-pub const BASE_HIGH: [f32; BASE_DIM] = [300.0, 300.0, 40.0, 0.5, 200.0, 0.0, 1.0, 2000.0];
+pub const BASE_HIGH: [f32; BASE_DIM] = [300.0, 300.0, 40.0, 0.5, 200.0, 0.0, 1.0, 2000.0, 300.0];
+
+/// Typical values of the base entries, the centers of the normalization
+/// (the gear's, here 0, is `(n + 1) / 2`).
+pub const BASE_CENTER: [f32; BASE_DIM] = [90.0, 0.0, 8.0, 0.0, 90.0, 0.0, 0.5, 200.0, 0.0];
+
+/// Typical spreads of the base entries, the scales of the normalization
+/// (the gear's, here 0, is `(n − 1) / 2`).
+pub const BASE_SCALE: [f32; BASE_DIM] = [30.0, 30.0, 4.0, 0.05, 20.0, 0.0, 0.5, 100.0, 10.0];
 
 /// Bounds of every `grade_ahead_k`.
 pub const GRADE_AHEAD_BOUNDS: [f32; 2] = [-0.5, 0.5];
+
+/// Normalization scale of every `grade_ahead_k` (its center is 0).
+pub const GRADE_AHEAD_SCALE: f32 = 0.05;
 
 /// The observation layout of one configuration: what Python builds its Box
 /// from (raw bounds; with `normalize` the Box is [−1, 1] instead).
@@ -87,7 +107,12 @@ pub struct ObservationLayout {
     pub low: Vec<f32>,
     /// Raw high bounds.
     pub high: Vec<f32>,
-    /// Whether observations are normalized to [−1, 1].
+    /// Normalization centers (typical values).
+    pub center: Vec<f32>,
+    /// Normalization scales (typical spreads); 0 for an entry that is
+    /// always 0 when normalized (the gear of a one-cog cassette).
+    pub scale: Vec<f32>,
+    /// Whether observations are normalized (`(x − center) / scale`).
     pub normalized: bool,
 }
 
@@ -98,18 +123,27 @@ impl ObservationLayout {
         let mut units: Vec<String> = BASE_UNITS.iter().map(|s| (*s).to_owned()).collect();
         let mut low = BASE_LOW.to_vec();
         let mut high = BASE_HIGH.to_vec();
-        high[GEAR] = gear_count.max(1) as f32;
+        let mut center = BASE_CENTER.to_vec();
+        let mut scale = BASE_SCALE.to_vec();
+        let n = gear_count.max(1) as f32;
+        high[GEAR] = n;
+        center[GEAR] = (n + 1.0) / 2.0;
+        scale[GEAR] = (n - 1.0) / 2.0;
         for k in 0..lookahead {
             names.push(format!("grade_ahead_{}", k + 1));
             units.push("1".to_owned());
             low.push(GRADE_AHEAD_BOUNDS[0]);
             high.push(GRADE_AHEAD_BOUNDS[1]);
+            center.push(0.0);
+            scale.push(GRADE_AHEAD_SCALE);
         }
         ObservationLayout {
             names,
             units,
             low,
             high,
+            center,
+            scale,
             normalized,
         }
     }
@@ -119,35 +153,57 @@ impl ObservationLayout {
         self.names.len()
     }
 
-    /// Whether there are no entries (never: there are at least 8).
+    /// Whether there are no entries (never: there are at least 9).
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
     }
 
     /// The bounds of the Box the Python side declares: the raw bounds, or
-    /// [−1, 1] everywhere when normalized.
+    /// their images `(bound − center) / scale` when normalized.
     pub fn space_bounds(&self) -> (Vec<f32>, Vec<f32>) {
         if self.normalized {
-            (vec![-1.0; self.len()], vec![1.0; self.len()])
+            let map = |bounds: &[f32]| -> Vec<f32> {
+                bounds
+                    .iter()
+                    .zip(self.center.iter().zip(&self.scale))
+                    .map(|(&b, (&c, &s))| normalized(f64::from(b), c, s))
+                    .collect()
+            };
+            (map(&self.low), map(&self.high))
         } else {
             (self.low.clone(), self.high.clone())
         }
     }
+
+    /// The raw value of entry `i` of an observation (inverse of the
+    /// normalization when the layout is normalized).
+    pub fn raw(&self, i: usize, x: f32) -> f64 {
+        if self.normalized {
+            f64::from(self.center[i]) + f64::from(x) * f64::from(self.scale[i])
+        } else {
+            f64::from(x)
+        }
+    }
+}
+
+/// `(x − center) / scale` as f32 (0 for a zero scale).
+#[inline]
+fn normalized(x: f64, center: f32, scale: f32) -> f32 {
+    if scale > 0.0 {
+        ((x - f64::from(center)) / f64::from(scale)) as f32
+    } else {
+        0.0
+    }
 }
 
 /// Clips `x` into `[lo, hi]` (NaN → `lo`) and, if `normalize`, maps it to
-/// [−1, 1].
+/// `(x − center) / scale`.
 #[inline]
-pub(crate) fn encode(x: f64, lo: f32, hi: f32, normalize: bool) -> f32 {
+pub(crate) fn encode(x: f64, lo: f32, hi: f32, center: f32, scale: f32, normalize: bool) -> f32 {
     let v = (x as f32).max(lo).min(hi);
-    if !normalize {
-        return v;
-    }
-    let span = f64::from(hi) - f64::from(lo);
-    if span > 0.0 {
-        let n = 2.0 * ((f64::from(v) - f64::from(lo)) / span) - 1.0;
-        (n as f32).clamp(-1.0, 1.0)
+    if normalize {
+        normalized(f64::from(v), center, scale)
     } else {
-        0.0
+        v
     }
 }

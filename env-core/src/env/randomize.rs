@@ -18,7 +18,14 @@
 //! | bike preset | one of roadster, sports, racing | `presets` |
 //! | chainring | one of 32, 42 teeth | `front_teeth` |
 //! | start speed | uniform 2–8 m/s | `initial_speed_mps` |
-//! | start gear | the gear whose cadence at the start speed is nearest the target cadence (ties: the easier gear) | `start_gear` |
+//! | start gear | Shift and Ride: the gear whose cadence at the start speed is nearest the target cadence (ties: the easier gear); Cadence: the gear in which the target cadence is reachable over the widest range of grades ([`super::reachable`]), the random course's grades kept inside that range | `start_gear` |
+//!
+//! # Profiles
+//! [`RandomizationConfig::profile`] names the distributions: `default` (the
+//! table above, for training) and `harsh` (for stress tests: climbs and
+//! descents to 20 %, rollers to 10 %, steady wind −6..6 m/s, gusts σ up to
+//! 5 m/s, drift σ up to 2 m/s, riders of 45–130 kg, targets of 50–130 rpm
+//! and 80–400 W, all five bike presets).
 //!
 //! Every random profile starts at distance 0 and elevation 0 and is built
 //! with [`crate::course::Course::from_profile`]: a piece of road length `Δd`
@@ -144,10 +151,18 @@ impl Default for WindRandomization {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StartGear {
+    /// `reachable` for the Cadence task (whose gear is fixed for the
+    /// episode), `nearest_target` for Shift and Ride.
+    #[default]
+    Auto,
     /// The gear whose cadence at the start speed is nearest the target
     /// cadence (ties: the easier, lower-numbered gear).
-    #[default]
     NearestTarget,
+    /// The gear in which the target cadence can be held over the widest
+    /// range of grades, for the episode's rider, bike and wind; a random
+    /// course's grades are then kept inside that range, so that the target
+    /// is reachable everywhere ([`super::reachable`]).
+    Reachable,
     /// Uniformly random over the cassette.
     Random,
 }
@@ -174,7 +189,7 @@ pub struct RandomizationConfig {
     pub front_teeth: Vec<u32>,
     /// Start speed range, m/s, within [0, 30]. Default [2, 8].
     pub initial_speed_mps: [f64; 2],
-    /// How the start gear is chosen. Default `nearest_target`.
+    /// How the start gear is chosen. Default `auto`.
     pub start_gear: StartGear,
 }
 
@@ -189,7 +204,46 @@ impl Default for RandomizationConfig {
             presets: vec![Preset::Roadster, Preset::Sports, Preset::Racing],
             front_teeth: vec![32, 42],
             initial_speed_mps: [2.0, 8.0],
-            start_gear: StartGear::NearestTarget,
+            start_gear: StartGear::Auto,
+        }
+    }
+}
+
+/// Names of [`RandomizationConfig::profile`].
+pub const PROFILES: [&str; 2] = ["default", "harsh"];
+
+impl RandomizationConfig {
+    /// The `harsh` distributions of stress tests (module docs' "Profiles").
+    pub fn harsh() -> Self {
+        RandomizationConfig {
+            course: CourseRandomization {
+                max_abs_grade: 0.20,
+                roller_max_grade: 0.10,
+                ..CourseRandomization::default()
+            },
+            wind: WindRandomization {
+                mean_mps: [-6.0, 6.0],
+                gust_sigma_mps: [0.0, 5.0],
+                drift_sigma_mps: [0.0, 2.0],
+                ..WindRandomization::default()
+            },
+            rider_mass_kg: [45.0, 130.0],
+            target_cadence_rpm: [50.0, 130.0],
+            target_power_w: [80.0, 400.0],
+            presets: Preset::ALL.to_vec(),
+            ..RandomizationConfig::default()
+        }
+    }
+
+    /// The named distributions: `default` or `harsh` ([`PROFILES`]).
+    pub fn profile(name: &str) -> Result<Self, EnvError> {
+        match name {
+            "default" => Ok(RandomizationConfig::default()),
+            "harsh" => Ok(RandomizationConfig::harsh()),
+            other => Err(EnvError::Invalid {
+                field: "randomization profile".into(),
+                message: format!("{other:?} is not one of {PROFILES:?}"),
+            }),
         }
     }
 }
@@ -573,6 +627,12 @@ const MIN_PIECE_M: f64 = 1.0;
 /// `seed` (a validated config): segments of flats, climbs, descents and
 /// rollers until the drawn length (module docs).
 pub fn random_profile(config: &CourseRandomization, seed: u64) -> Vec<(f64, f64)> {
+    random_profile_within(config, seed, [f64::NEG_INFINITY, f64::INFINITY])
+}
+
+/// [`random_profile`] with every drawn grade clamped into `bounds`
+/// (`[low, high]`, low ≤ high): the same draws, so the same segment lengths.
+pub fn random_profile_within(config: &CourseRandomization, seed: u64, bounds: [f64; 2]) -> Vec<(f64, f64)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let length = uniform(&mut rng, config.length_m);
     let w = &config.weights;
@@ -584,6 +644,7 @@ pub fn random_profile(config: &CourseRandomization, seed: u64) -> Vec<(f64, f64)
         if len < MIN_PIECE_M {
             return false;
         }
+        let grade = grade.clamp(bounds[0], bounds[1]);
         *d += len;
         *h += len * grade / (1.0 + grade * grade).sqrt();
         points.push((*d, *h));
@@ -618,7 +679,9 @@ pub fn random_profile(config: &CourseRandomization, seed: u64) -> Vec<(f64, f64)
     points
 }
 
-/// The random course of `seed` (a validated config).
-pub fn random_course(config: &CourseRandomization, seed: u64) -> Result<Course, EnvError> {
-    Ok(Course::from_profile(&random_profile(config, seed))?)
+/// The random course of `seed` (a validated config), its grades within `bounds`.
+pub fn random_course(config: &CourseRandomization, seed: u64, bounds: [f64; 2]) -> Result<Course, EnvError> {
+    Ok(Course::from_profile(&random_profile_within(
+        config, seed, bounds,
+    ))?)
 }
