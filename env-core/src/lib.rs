@@ -23,6 +23,7 @@
 //! - [`batch`]: many environments stepped in parallel (rayon), bit-identical to single ones.
 //! - [`policy`]: baseline policies from observations (fuzzy force, fuzzy shift, both, PID, constant).
 //! - [`scenario`]: TOML/JSON scenario files.
+//! - [`stats`]: aggregate metrics over a suite (IQM, stratified bootstrap CIs, probability of improvement; rliable).
 
 pub mod batch;
 pub mod bike;
@@ -39,6 +40,7 @@ pub mod reproduce;
 pub mod rider;
 pub mod scenario;
 pub mod sim;
+pub mod stats;
 pub mod trig;
 pub mod wind;
 
