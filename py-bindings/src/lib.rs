@@ -8,6 +8,7 @@ mod errors;
 mod fuzzy;
 mod policy;
 mod simulate;
+mod stats;
 
 /// The compiled core of velogym (`velogym._core`).
 #[pymodule]
@@ -17,6 +18,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fuzzy::register(m)?;
     env::register(m)?;
     policy::register(m)?;
+    stats::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
