@@ -1,5 +1,6 @@
 """Type stubs of the compiled extension ``velogym._core`` (checked by mypy's stubtest)."""
 
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
@@ -19,10 +20,15 @@ __all__ = [
     "PolicyError",
     "ResetNeeded",
     "ScenarioError",
+    "StatsError",
     "__version__",
+    "iqm",
+    "normalized_score",
     "preset_power_curve",
+    "probability_of_improvement",
     "reproduce_json",
     "run_scenario",
+    "stratified_bootstrap",
 ]
 
 __version__: str
@@ -36,12 +42,25 @@ class FuzzyError(ValueError): ...
 class EnvError(ValueError): ...
 class ResetNeeded(RuntimeError): ...  # noqa: N818 (named after gymnasium.error.ResetNeeded)
 class PolicyError(ValueError): ...
+class StatsError(ValueError): ...
 
 def run_scenario(
     source: str, format: str, base_dir: str | None = None, csv_path: str | None = None
 ) -> dict[str, npt.NDArray[np.float64]]: ...
 def preset_power_curve(preset: str, speeds_mps: list[float]) -> npt.NDArray[np.float64]: ...
 def reproduce_json() -> str: ...
+def iqm(x: npt.ArrayLike) -> float: ...
+def stratified_bootstrap(
+    strata: Sequence[npt.ArrayLike], statistic: str, reps: int, confidence: float, seed: int
+) -> tuple[float, float, float]: ...
+def probability_of_improvement(
+    x_strata: Sequence[npt.ArrayLike],
+    y_strata: Sequence[npt.ArrayLike],
+    reps: int,
+    confidence: float,
+    seed: int,
+) -> tuple[float, float, float]: ...
+def normalized_score(x: npt.ArrayLike, low: float, high: float) -> npt.NDArray[np.float64]: ...
 
 @final
 class FuzzySystem:
