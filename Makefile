@@ -25,8 +25,13 @@ $(VENV)/.created:
 develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test and sb3 extras
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,sb3
 
+# The main job needs only the package's own dependencies (no PyTorch).
+.PHONY: develop-core
+develop-core: $(VENV)/.created ## Build the Rust extension into .venv (release) with the core dependencies only
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release
+
 .PHONY: demo
-demo: develop ## The main job on built-in defaults: thesis reproduction, example ride, power curves
+demo: develop-core ## The main job on built-in defaults: thesis reproduction, example ride, power curves, baselines on the suite
 	mkdir -p $(OUT)
 	$(VENV)/bin/velogym reproduce --out $(OUT)/reproduce
 	$(VENV)/bin/velogym simulate examples/hilly_ride.toml --out $(OUT)/hilly_ride.csv --plot $(OUT)/hilly_ride.png

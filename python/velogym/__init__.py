@@ -10,6 +10,7 @@ history of the tasks is in :mod:`velogym.envs`.
 
 import gymnasium
 
+from velogym import metrics, suites
 from velogym._core import (
     DEFAULT_MAX_EPISODE_STEPS,
     EPISODE_STAT_KEYS,
@@ -17,6 +18,7 @@ from velogym._core import (
     TRACE_COLUMNS,
     EnvError,
     ScenarioError,
+    StatsError,
     __version__,
 )
 from velogym.envs import CadenceEnv, RideEnv, ShiftEnv
@@ -50,8 +52,11 @@ __all__ = [
     "ScenarioError",
     "ShiftEnv",
     "ShiftVectorEnv",
+    "StatsError",
     "VectorEnv",
     "__version__",
+    "metrics",
     "power_curves",
     "simulate",
+    "suites",
 ]

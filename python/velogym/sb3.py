@@ -40,7 +40,9 @@ class SubEnv:
     """One sub-env of a :class:`VelogymSB3VecEnv` as ``get_attr``,
     ``set_attr`` and ``env_method`` see it."""
 
-    def __init__(self, vec: VelogymSB3VecEnv, index: int, spec: gym.envs.registration.EnvSpec | None):
+    def __init__(
+        self, vec: VelogymSB3VecEnv, index: int, spec: gym.envs.registration.EnvSpec | None
+    ):
         self._vec = vec
         self.index = index
         self.spec = spec

@@ -2,33 +2,22 @@
 //! episode. All env logic (dynamics, rider model, reward, termination,
 //! random draws) is here; the Python classes only convert.
 //!
-//! Three tasks share one observation layout ([`Task`]):
+//! Three tasks share one observation layout ([`Task`]); this is version 1
+//! of the tasks (Python ids `-v1`):
 //!
 //! | task | Gymnasium id | agent controls | force from | gear |
 //! | --- | --- | --- | --- | --- |
-//! | `cadence` | `velogym/Cadence-v0` | force change | agent | fixed for the episode |
-//! | `shift` | `velogym/Shift-v0` | shift −2..=+2 | [`RiderModel`] | agent |
-//! | `ride` | `velogym/Ride-v0` | both | agent | agent |
+//! | `cadence` | `velogym/Cadence-v1` | force change | agent | fixed for the episode, chosen so the target is reachable |
+//! | `shift` | `velogym/Shift-v1` | shift −2..=+2 | [`RiderModel`] | agent |
+//! | `ride` | `velogym/Ride-v1` | both | agent | agent |
 //!
 //! # Observation
-//! `f32`, clipped into finite bounds, never NaN (see [`observation`]):
-//!
-//! | index | name | unit | low | high |
-//! | --- | --- | --- | --- | --- |
-//! | 0 | `cadence_rpm` | rpm | 0 | 300 |
-//! | 1 | `cadence_rate_rpm_s` | rpm/s | −300 | 300 |
-//! | 2 | `speed_mps` | m/s | 0 | 40 |
-//! | 3 | `grade` | rise/run | −0.5 | 0.5 |
-//! | 4 | `target_cadence_rpm` | rpm | 0 | 200 |
-//! | 5 | `gear` | 1 = largest cog | 1 | number of cogs (8) |
-//! | 6 | `force_fraction` | fraction of rider weight | 0 | 1 |
-//! | 7 | `target_power_w` | W | 0 | 2000 |
-//! | 8 + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 |
-//!
-//! The look-ahead entries exist only when [`EnvConfig::lookahead_m`] is not
-//! empty (grade at the rider's distance plus `lookahead_m[k]`). With
-//! [`EnvConfig::normalize`] every entry is mapped affinely from its bounds to
-//! [−1, 1].
+//! `f32`, clipped into finite bounds (see [`observation`] for the table with
+//! the normalization's centers and scales): cadence, filtered cadence rate,
+//! speed, grade, target cadence, gear, force fraction, target power, cadence
+//! error (target − cadence), then the grade `lookahead_m[k]` ahead for each
+//! [`EnvConfig::lookahead_m`]. With [`EnvConfig::normalize`] every entry is
+//! mapped to `(x − center) / scale` with typical values of a ride.
 //!
 //! # Actions
 //! A flat `f64` slice, decoded per [`ActionMode`] (see [`action`]):
@@ -39,25 +28,22 @@
 //! | Shift | `[index ∈ 0..=4]` | `[s ∈ [−1, 1]]` | `[index ∈ 0..=4]` |
 //! | Ride | `[Δf, index]` | `[Δf, s]` | `[level, index]` |
 //!
-//! Δf is scaled by `max_force_change` (default 1), added to the previous
-//! force fraction and saturated to [0, 1]; a level maps to
-//! `linspace(−max_force_change, max_force_change, force_levels)`; the shift
-//! is `index − 2`, or `round(2 s)` for a Box, added to the gear and
-//! saturated to 1..=cogs. Box values outside [−1, 1] are clipped; NaN/inf,
-//! a wrong length, non-integer or out-of-range discrete values are errors.
-//! [`Env::step_action`] takes a decoded [`Action`] directly.
+//! Δf is scaled by `max_force_change` (default 0.1; the thesis's fuzzy
+//! controller uses 1), added to the previous force fraction and saturated to
+//! [0, 1]; a level maps to `linspace(−max_force_change, max_force_change,
+//! force_levels)`; the shift is `index − 2`, or `round(2 s)` for a Box, added
+//! to the gear and saturated to 1..=cogs. Box values outside [−1, 1] are
+//! clipped; NaN/inf, a wrong length, non-integer or out-of-range discrete
+//! values are errors. [`Env::step_action`] takes a decoded [`Action`].
 //!
 //! # Reward
-//! The sum of the terms below, each reported in [`StepInfo::reward`] (see
-//! [`reward`]):
-//!
-//! | term | formula | default |
-//! | --- | --- | --- |
-//! | cadence | `−w_cadence · min(|target − cadence| / cadence_scale_rpm, cadence_clip)` | 1, 20 rpm, 1 |
-//! | shift | `−w_shift · |gears actually shifted|` | 0.1 |
-//! | force | `−w_force · |Δf actually applied|` | 0.2 |
-//! | power | `−w_power · min(|P_rider − P_target| / P_target, power_clip)` | Ride 0.5, others 0; clip 1 |
-//! | stall | `−stall_penalty` when the episode ends by stalling | 100 |
+//! Each step earns its quality in [0, 1] (cadence, and in Ride power,
+//! tracking) reduced by its control costs (shifts, and the agent's force
+//! changes); stalling forfeits the steps left and a ride that reaches the
+//! course's end is credited the steps left at its mean reward (see
+//! [`reward`] for the formulas and why). Every term is reported in
+//! [`StepInfo::reward`], and [`Env::episode_stats`] gathers the episode's
+//! statistics ([`episode_stats`]).
 //!
 //! # Starting state
 //! At each reset ([`randomize`] has the ranges and the draw order): a random
@@ -65,16 +51,19 @@
 //! 0.12), a random wind (steady −4..4 m/s, OU gusts σ 0–1.5 m/s, drifting
 //! mean σ 0–1 m/s), rider mass 55–100 kg, target cadence 70–110 rpm, target
 //! power 100–300 W, a roadster, sports or racing bike, chainring 32 or 42,
-//! start speed 2–8 m/s at distance 0, the gear whose cadence is nearest the
-//! target, and the force fraction of the target-power rider
-//! (`2 P_target / (W L_c ω_c)`, capped). [`ResetOptions`] fix any part.
+//! start speed 2–8 m/s at distance 0, the gear (nearest the target cadence;
+//! in Cadence the one holding the target over the widest grades, the course
+//! kept within them: [`reachable`]), and the force fraction of the
+//! target-power rider (`2 P_target / (W L_c ω_c)`, capped). [`ResetOptions`]
+//! fix any part, and [`Env::replay_options`] gives the options that replay
+//! the current episode.
 //!
 //! # Episode end
 //! | reason | when | flag |
 //! | --- | --- | --- |
 //! | `course_end` | distance ≥ course length (profile and GPX courses) | terminated |
 //! | `stalled` | speed < `stall_speed_mps` (0.5) on a grade > 0 for longer than `stall_time_s` (5 s) | terminated |
-//! | `time_limit` | `max_episode_steps` (10 000) control steps done | truncated |
+//! | `time_limit` | `max_episode_steps` (6000) control steps done | truncated |
 //!
 //! `course_end` takes precedence over `stalled`, and both over `time_limit`.
 //!
