@@ -33,24 +33,29 @@ fn env_error(e: EnvError) -> PyErr {
 fn read_actions(actions: &Bound<'_, PyAny>, ndim: usize) -> PyResult<Vec<f64>> {
     if let Ok(a) = actions.cast::<PyArrayDyn<f64>>() {
         check_ndim(a.ndim(), ndim)?;
-        // A contiguous array is copied without numpy's borrow bookkeeping.
-        return match a.to_vec() {
-            Ok(values) => Ok(values),
-            Err(_) => Ok(a.try_readonly()?.as_array().iter().copied().collect()),
-        };
+        // A C-contiguous array is copied without numpy's borrow bookkeeping;
+        // any other layout (Fortran order, transposed, strided) is read in
+        // logical row-major order through its strides, never in memory order.
+        if a.is_c_contiguous() {
+            if let Ok(values) = a.to_vec() {
+                return Ok(values);
+            }
+        }
+        return Ok(a.try_readonly()?.as_array().iter().copied().collect());
     }
     if let Ok(a) = actions.cast::<PyArrayDyn<f32>>() {
         check_ndim(a.ndim(), ndim)?;
-        let widen = |values: &[f32]| values.iter().map(|&x| f64::from(x)).collect();
-        return match a.to_vec() {
-            Ok(values) => Ok(widen(&values)),
-            Err(_) => Ok(a
-                .try_readonly()?
-                .as_array()
-                .iter()
-                .map(|&x| f64::from(x))
-                .collect()),
-        };
+        if a.is_c_contiguous() {
+            if let Ok(values) = a.to_vec() {
+                return Ok(values.iter().map(|&x| f64::from(x)).collect());
+            }
+        }
+        return Ok(a
+            .try_readonly()?
+            .as_array()
+            .iter()
+            .map(|&x| f64::from(x))
+            .collect());
     }
     Err(errors::EnvError::new_err(
         "actions must be a numpy array of float64 or float32",

@@ -59,10 +59,11 @@ impl Policy {
             self.inner.action_dim(),
         );
         let shape = obs.shape().to_vec();
-        // A copy, so that no Python thread can write the data while the GIL is released.
+        // A copy, so that no Python thread can write the data while the GIL
+        // is released; in logical row-major order whatever the memory layout.
         let data: Vec<f32> = match obs.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => obs.as_array().iter().copied().collect(),
+            Ok(s) if obs.is_c_contiguous() => s.to_vec(),
+            _ => obs.as_array().iter().copied().collect(),
         };
         match shape.as_slice() {
             [len] => {

@@ -48,8 +48,14 @@ class SubEnv:
         self.spec = spec
         self.render_mode: str | None = None
         self.task = vec.task
-        self.observation_space = vec.observation_space
-        self.action_space = vec.action_space
+
+    @property
+    def observation_space(self) -> gym.Space:
+        return self._vec.observation_space
+
+    @property
+    def action_space(self) -> gym.Space:
+        return self._vec.action_space
 
     @property
     def config_json(self) -> str:
@@ -94,10 +100,11 @@ class VelogymSB3VecEnv(VecEnv):
                 "Stable-Baselines3 does not support Dict actions: "
                 "pass action_mode='box' or 'multi_discrete' for Ride-v1"
             )
+        # The views first: VecEnv.__init__ asks them for the render mode.
+        self._views = [SubEnv(self, i, spec) for i in range(num_envs)]
         super().__init__(num_envs, observation_space, action_space)
         self._actions: np.ndarray | None = None
         self._seed: int | None = None
-        self._views = [SubEnv(self, i, spec) for i in range(num_envs)]
 
     @property
     def config_json(self) -> str:
