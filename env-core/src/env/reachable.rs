@@ -17,9 +17,9 @@
 //!
 //! `w_head` and `w_tail` are the steady wind plus and minus two standard
 //! deviations of the gusts and the drift, within `max_abs_mps`. `R` grows
-//! with `γ` on [−1, 1] (its derivative is `m g (1 − C_r γ) / (1 + γ²)^{3/2}
-//! > 0`), so each condition bounds `γ` on one side and the reachable grades
-//! form one interval, found by bisection.
+//! with `γ` on [−1, 1] (its derivative `m g (1 − C_r γ) / (1 + γ²)^{3/2}`
+//! is positive there), so each condition bounds `γ` on one side and the
+//! reachable grades form one interval, found by bisection.
 
 use std::f64::consts::FRAC_PI_4;
 
