@@ -96,7 +96,7 @@ def print_table(title: str, results: dict[str, float], baseline: str | None, uni
 
 
 def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> dict[str, float]:
-    """Env-steps per second of Ride-v0 in several harnesses, and CartPole-v1."""
+    """Env-steps per second of Ride-v1 in several harnesses, and CartPole-v1."""
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
@@ -111,7 +111,7 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> di
 
     results: dict[str, float] = {}
     for n in sizes:
-        vec = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode="box")
+        vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box")
         vec.reset(seed=0)
         zeros = np.zeros((n, 2), np.float32)
         results[f"velogym native VectorEnv N={n}"] = _rate(batched(vec, zeros), seconds)
@@ -119,7 +119,7 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> di
         results[f"numpy-vectorized Ride N={n}"] = _rate(batched(NumpyRideBatch(n), zeros), seconds)
     sync_n = 16
     sync = gym.vector.SyncVectorEnv(
-        [lambda: gym.make("velogym/Ride-v0", action_mode="box") for _ in range(sync_n)]
+        [lambda: gym.make("velogym/Ride-v1", action_mode="box") for _ in range(sync_n)]
     )
     sync.reset(seed=0)
     sync_actions = np.zeros((sync_n, 2), np.float32)
@@ -127,7 +127,7 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> di
         lambda: (sync.step(sync_actions), sync_n)[1], seconds
     )
     for name, env_id, action in [
-        ("velogym single gym.make env", "velogym/Ride-v0", np.zeros(2, np.float32)),
+        ("velogym single gym.make env", "velogym/Ride-v1", np.zeros(2, np.float32)),
         ("CartPole-v1 single gym.make env", "CartPole-v1", 0),
     ]:
         kwargs = {"action_mode": "box"} if env_id.startswith("velogym") else {}
@@ -142,3 +142,37 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> di
 
         results[name] = _rate(one_step, seconds)
     return results
+
+
+def bench_suite(runs: int = 3, suite: str = "standard-v1") -> float:
+    """Seconds to roll out ``fuzzy-both`` on every Ride-v1 episode of ``suite``
+    (one native vector env, as ``velogym evaluate`` does), the best of ``runs``."""
+    from velogym import evaluation
+    from velogym.policies import load_policy
+    from velogym.suites import load
+
+    scenarios = load(suite).for_task("ride")
+    seeds = [int(s) for scen in scenarios for s in scen.seeds]
+    options = [scen.options for scen in scenarios for _ in scen.seeds]
+    source = load_policy("fuzzy-both", "ride")
+    best = float("inf")
+    for _ in range(max(1, runs)):
+        start = time.perf_counter()
+        vec = evaluation.make_vec_env("ride", len(seeds), source.env_kwargs)
+        evaluation.run_first_episodes(vec, source.actor(vec), seeds, options)
+        vec.close()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def bench_stress(rides: int = 2048, batch: int = 512, runs: int = 3) -> float:
+    """Ride-minutes simulated per second by ``velogym stress`` (fuzzy-both,
+    Ride-v1, harsh profile), the best of ``runs``."""
+    from velogym import stress
+
+    best = 0.0
+    for _ in range(max(1, runs)):
+        result = stress.stress("ride", "fuzzy-both", rides, batch=batch, worst=5)
+        minutes = float(np.nansum(result.stats["duration_s"][: result.rides])) / 60.0
+        best = max(best, minutes / result.seconds)
+    return best

@@ -1,0 +1,658 @@
+"""``velogym evaluate``: policies on a benchmark suite, with per-episode
+metrics, bootstrap confidence intervals and a fuzzy-normalized score.
+
+Every episode of the suite for the task (scenario x seed) runs in ONE native
+vector env per policy (``gymnasium.make_vec("velogym/<Task>-v1",
+num_envs=episodes, **policy_env_kwargs)``), reset with ``reset_each(seeds,
+options)``; the env is stepped until every sub-env has finished its first
+episode, whose stats are read from ``episode_stats()`` at the step it ends.
+
+| output (in ``--out``) | holds |
+| --- | --- |
+| ``results.json`` | the configuration (task, suite name and version, scenarios and seeds, policies and their env kwargs, bootstrap settings, velogym version) and every number below |
+| ``episodes.csv`` | one row per policy x episode: ``policy, scenario, seed``, every key of ``velogym.EPISODE_STAT_KEYS``, ``end_reason`` |
+| ``cadence_error.png`` | the distribution of the per-step cadence error (target - cadence) of each policy |
+| ``example_ride.png`` | the first scenario's first seed ridden by each policy: cadence and target, gear, force, grade against distance |
+
+The numbers, per policy, per scenario and over the suite (strata = scenarios):
+
+| quantity | how |
+| --- | --- |
+| mean, IQM of every episode metric | over the suite with 95 % stratified-bootstrap percentile CIs (``velogym.metrics.aggregate``, ``--reps`` resamples, ``--seed``); per scenario with CIs for the return (``lo``, ``hi`` null for the others) |
+| normalized score | ``100 (R - R_constant) / (R_fuzzy - R_constant)`` of the per-scenario mean returns, averaged over the scenarios; the fuzzy reference is ``fuzzy-force`` (cadence), ``fuzzy-shift`` (shift), ``fuzzy-both`` (ride) |
+| probability of improvement | P(return of X > return of Y) for every ordered pair (``velogym.metrics.probability_of_improvement``) |
+
+The two reference policies of the normalized score are run too when they are
+not among the policies asked for (role ``"reference"`` in ``results.json``).
+The same suite, policies and ``--seed`` give bit-identical ``results.json``
+and ``episodes.csv`` (no wall-clock times in them).
+
+A scenario with ``expected`` stats (a worst ride written by ``velogym
+stress``) is also checked: the first policy's episode of its first seed is
+compared key by key with them (``"replay"`` in ``results.json``).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from velogym.policies import REFERENCES, PolicyError, PolicySource, PolicyStepError, load_policy
+
+__all__ = [
+    "DEFAULT_SUITE",
+    "TASKS",
+    "EpisodeRun",
+    "EvaluationError",
+    "EvaluationResult",
+    "env_id",
+    "evaluate",
+    "make_vec_env",
+    "run_first_episodes",
+]
+
+TASKS = ("cadence", "shift", "ride")
+DEFAULT_SUITE = "standard-v1"
+CONFIDENCE = 0.95
+
+#: Columns of the example-ride trace, from the step infos.
+TRACE_KEYS = ("time_s", "distance_m", "cadence_rpm", "cadence_error_rpm", "gear",
+              "force_fraction", "grade", "speed_mps", "rider_power_w")  # fmt: skip
+
+#: The terminal table's columns: (title, episode stat, scale).
+SUMMARY = (
+    ("|error| rpm", "mean_abs_cadence_error_rpm", 1.0),
+    ("±5 rpm %", "within_5rpm_fraction", 100.0),
+    ("shifts/min", "shifts_per_min", 1.0),
+    ("stall %", "stalled", 100.0),
+)
+
+
+class EvaluationError(ValueError):
+    """Bad input to an evaluation (task, suite, scenario, policies, options)."""
+
+
+def env_id(task: str) -> str:
+    """The Gymnasium id of a task: ``velogym/<Task>-v1``."""
+    if task not in TASKS:
+        raise EvaluationError(f"task = {task!r} is not one of {list(TASKS)}")
+    return f"velogym/{task.capitalize()}-v1"
+
+
+def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any]) -> Any:
+    """The native vector env of a task with a policy's env kwargs."""
+    import gymnasium as gym
+
+    import velogym  # noqa: F401  (registers the tasks)
+
+    try:
+        return gym.make_vec(env_id(task), num_envs=int(num_envs), **dict(env_kwargs))
+    except TypeError as err:  # an unknown env kwarg
+        raise EvaluationError(f"env kwargs {dict(env_kwargs)}: {err}") from None
+
+
+def stat_keys() -> tuple[str, ...]:
+    """``velogym.EPISODE_STAT_KEYS``: the float keys of ``episode_stats()``."""
+    import velogym
+
+    return tuple(velogym.EPISODE_STAT_KEYS)
+
+
+# ---------------------------------------------------------------------------
+# the rollout
+
+
+def run_first_episodes(
+    vec: Any,
+    actor: Callable[[np.ndarray, np.ndarray], Any],
+    seeds: Sequence[int],
+    options: Sequence[Mapping[str, Any] | None],
+    *,
+    on_reset: Callable[[Any, Any], None] | None = None,
+    on_step: Callable[[Any, np.ndarray], None] | None = None,
+    on_end: Callable[[np.ndarray, dict[str, np.ndarray]], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
+    """Reset ``vec`` with ``reset_each(seeds, options)`` and step it with
+    ``actor(obs, episode_start)`` until every sub-env has finished its first
+    episode (or ``should_stop()`` is true, polled every step).
+
+    ``on_step(infos, running)`` sees each step's infos and the mask of the
+    sub-envs whose first episode was running in that step;
+    ``on_end(indices, stats)`` is called at the step where episodes end,
+    before the next step (so ``vec.replay_options(i)`` still describes them),
+    with the ``episode_stats()`` arrays. Returns ``(stats, finished, steps)``:
+    the stats of each sub-env's first episode (float arrays, and
+    ``end_reason`` an object array of str; unfinished sub-envs NaN / ""), the
+    finished mask and the number of steps taken.
+    """
+    n = int(vec.num_envs)
+    obs, infos = vec.reset_each(list(seeds), list(options))
+    if on_reset is not None:
+        on_reset(obs, infos)
+    keys = stat_keys()
+    stats: dict[str, np.ndarray] = {k: np.full(n, np.nan) for k in keys}
+    stats["end_reason"] = np.full(n, "", dtype=object)
+    finished = np.zeros(n, dtype=bool)
+    starts = np.ones(n, dtype=bool)
+    steps = 0
+    while not finished.all():
+        if should_stop is not None and should_stop():
+            break
+        actions = actor(obs, starts)
+        try:
+            obs, _, terminated, truncated, infos = vec.step(actions)
+        except ValueError as err:  # an action the env refuses (e.g. a discrete value out of range)
+            name = getattr(actor, "name", None)
+            if name is None:
+                raise
+            raise PolicyStepError(
+                f"policy {name!r} at step {steps + 1}{getattr(actor, 'context', '')}: the env "
+                f"refused its actions: {err}"
+            ) from None
+        steps += 1
+        running = ~finished
+        if on_step is not None:
+            on_step(infos, running)
+        starts = np.logical_or(terminated, truncated)
+        ended = starts & running
+        if ended.any():
+            now = infos.get("episode_stats") if isinstance(infos, Mapping) else None
+            if now is None:
+                now = vec.episode_stats()
+            idx = np.flatnonzero(ended)
+            for k in keys:
+                stats[k][idx] = np.asarray(now[k], dtype=np.float64)[idx]
+            reasons = now.get("end_reason")
+            if reasons is not None:
+                for i in idx:
+                    stats["end_reason"][i] = str(reasons[i])
+            finished |= ended
+            if on_end is not None:
+                on_end(idx, now)
+    return stats, finished, steps
+
+
+@dataclass
+class EpisodeRun:
+    """One policy's episodes of the suite."""
+
+    policy: PolicySource
+    role: str
+    stats: dict[str, np.ndarray]
+    cadence_errors: np.ndarray
+    trace: dict[str, np.ndarray]
+    steps: int
+    seconds: float
+
+
+class _Recorder:
+    """Per-step cadence errors of running episodes and the trace of episode 0."""
+
+    def __init__(self) -> None:
+        self.errors: list[np.ndarray] = []
+        self.trace: dict[str, list[float]] = {k: [] for k in TRACE_KEYS}
+
+    def _add_trace(self, infos: Any) -> None:
+        for k in TRACE_KEYS:
+            if k in infos:
+                self.trace[k].append(float(np.asarray(infos[k])[0]))
+
+    def on_reset(self, obs: Any, infos: Any) -> None:
+        self._add_trace(infos)
+
+    def on_step(self, infos: Any, running: np.ndarray) -> None:
+        errors = infos.get("cadence_error_rpm")
+        if errors is not None:
+            self.errors.append(np.asarray(errors, dtype=np.float64)[running].astype(np.float32))
+        if running[0]:
+            self._add_trace(infos)
+
+    def result(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        errors = np.concatenate(self.errors) if self.errors else np.zeros(0, np.float32)
+        trace = {k: np.asarray(v) for k, v in self.trace.items() if v}
+        if "cadence_rpm" in trace and "cadence_error_rpm" in trace:
+            trace["target_cadence_rpm"] = trace["cadence_rpm"] + trace["cadence_error_rpm"]
+        return errors, trace
+
+
+# ---------------------------------------------------------------------------
+# aggregates
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    values = np.asarray(values, dtype=np.float64)
+    return values[np.isfinite(values)]
+
+
+def _num(x: Any) -> float | None:
+    """A float for JSON (None for NaN / infinite / missing)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _interval(result: Any) -> dict[str, float | None]:
+    point, lo, hi = result
+    return {"point": _num(point), "lo": _num(lo), "hi": _num(hi)}
+
+
+def _aggregate(
+    strata: list[np.ndarray], statistic: str, reps: int, seed: int, ci: bool = True
+) -> dict[str, Any]:
+    """Point and stratified-bootstrap CI over the finite values of each
+    stratum (without ``ci``, the point alone, ``lo`` and ``hi`` None)."""
+    from velogym import metrics
+
+    strata = [s for s in (_finite(s) for s in strata) if s.size]
+    n = int(sum(s.size for s in strata))
+    if n == 0:
+        return {"point": None, "lo": None, "hi": None, "n": 0}
+    if not ci:
+        pooled = np.concatenate(strata)
+        point = float(np.mean(pooled)) if statistic == "mean" else metrics.iqm(pooled)
+        return {"point": _num(point), "lo": None, "hi": None, "n": n}
+    out = _interval(metrics.aggregate(strata, statistic=statistic, reps=reps,
+                                      confidence=CONFIDENCE, seed=seed))  # fmt: skip
+    out["n"] = n
+    return out
+
+
+def _metric_block(
+    strata: list[np.ndarray], reps: int, seed: int, ci: bool = True
+) -> dict[str, Any]:
+    return {"mean": _aggregate(strata, "mean", reps, seed, ci),
+            "iqm": _aggregate(strata, "iqm", reps, seed, ci)}  # fmt: skip
+
+
+@dataclass
+class EvaluationResult:
+    """What ``evaluate`` computed: the configuration, the runs, the numbers."""
+
+    task: str
+    config: dict[str, Any]
+    scenarios: list[Any]
+    episodes: list[tuple[int, int]]  # (scenario index, seed) per sub-env
+    runs: list[EpisodeRun]
+    results: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def _strata(run: EpisodeRun, key: str, episodes: list[tuple[int, int]], n_scen: int):
+    index = np.array([s for s, _ in episodes])
+    values = np.asarray(run.stats[key], dtype=np.float64)
+    return [values[index == j] for j in range(n_scen)]
+
+
+def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any]:
+    """Every aggregate of ``results.json`` (without the configuration)."""
+    from velogym import metrics
+
+    keys = stat_keys()
+    n_scen = len(ev.scenarios)
+    names = [s.name for s in ev.scenarios]
+    by_name = {r.policy.name: r for r in ev.runs}
+    low_run = by_name["constant"]
+    high_run = by_name[REFERENCES[ev.task]]
+    low = [float(np.mean(s)) for s in _strata(low_run, "return", ev.episodes, n_scen)]
+    high = [float(np.mean(s)) for s in _strata(high_run, "return", ev.episodes, n_scen)]
+
+    policies: dict[str, Any] = {}
+    returns: dict[str, list[np.ndarray]] = {}
+    for run in ev.runs:
+        name = run.policy.name
+        strata = {k: _strata(run, k, ev.episodes, n_scen) for k in keys}
+        returns[name] = strata["return"]
+        reasons = np.asarray(run.stats["end_reason"], dtype=object)
+        per_scenario: dict[str, Any] = {}
+        scores: list[float] = []
+        for j, scen in enumerate(names):
+            mean_return = float(np.mean(strata["return"][j]))
+            score = None
+            if abs(high[j] - low[j]) > 1e-12 and math.isfinite(high[j] - low[j]):
+                score = _num(metrics.normalized_score(np.array([mean_return]), low[j], high[j])[0])
+            if score is not None:
+                scores.append(score)
+            per_scenario[scen] = {
+                "normalized_score": score,
+                "metrics": {
+                    k: _metric_block([strata[k][j]], reps, seed, ci=(k == "return")) for k in keys
+                },
+            }
+        end_counts: dict[str, int] = {}
+        for r in reasons:
+            end_counts[str(r)] = end_counts.get(str(r), 0) + 1
+        policies[name] = {
+            "role": run.role,
+            "episodes": len(reasons),
+            "suite": {
+                "normalized_score": _num(np.mean(scores)) if scores else None,
+                "end_reasons": dict(sorted(end_counts.items())),
+                "metrics": {k: _metric_block(strata[k], reps, seed) for k in keys},
+            },
+            "scenarios": per_scenario,
+        }
+    improvement = []
+    for x in ev.runs:
+        for y in ev.runs:
+            if x is y:
+                continue
+            xs, ys = returns[x.policy.name], returns[y.policy.name]
+            result = metrics.probability_of_improvement(xs, ys, reps=reps, confidence=CONFIDENCE,
+                                                        seed=seed)  # fmt: skip
+            improvement.append({"x": x.policy.name, "y": y.policy.name, **_interval(result)})
+    out: dict[str, Any] = {
+        "normalization": {
+            "low": {
+                "policy": "constant",
+                "mean_return": dict(zip(names, map(_num, low), strict=True)),
+            },
+            "high": {
+                "policy": REFERENCES[ev.task],
+                "mean_return": dict(zip(names, map(_num, high), strict=True)),
+            },
+        },
+        "policies": policies,
+        "probability_of_improvement": improvement,
+    }
+    replay = _replay_check(ev)
+    if replay is not None:
+        out["replay"] = replay
+    return out
+
+
+def _same(expected: Any, got: Any) -> bool:
+    if isinstance(expected, str) or isinstance(got, str):
+        return str(expected) == str(got)
+    e = math.nan if expected is None else float(expected)
+    g = math.nan if got is None else float(got)
+    return (math.isnan(e) and math.isnan(g)) or e == g
+
+
+def _replay_check(ev: EvaluationResult) -> dict[str, Any] | None:
+    """Compare the first policy's episode of a scenario with ``expected`` stats."""
+    first = ev.runs[0]
+    for j, scen in enumerate(ev.scenarios):
+        if not scen.expected:
+            continue
+        i = next(k for k, (s, _) in enumerate(ev.episodes) if s == j)
+        mismatches = {}
+        for key, want in scen.expected.items():
+            if key not in first.stats:
+                continue
+            got = first.stats[key][i]
+            got = str(got) if key == "end_reason" else float(got)
+            if not _same(want, got):
+                mismatches[key] = {"expected": want if isinstance(want, str) else _num(want),
+                                   "got": got if isinstance(got, str) else _num(got)}  # fmt: skip
+        return {
+            "policy": first.policy.name,
+            "scenario": scen.name,
+            "seed": ev.episodes[i][1],
+            "matches": not mismatches,
+            "mismatches": mismatches,
+        }
+    return None
+
+
+# ---------------------------------------------------------------------------
+# the whole evaluation
+
+
+def _load_scenarios(task: str, suite: str | None, scenario_file: str | None):
+    from velogym import suites
+
+    if scenario_file is not None:
+        scen = suites.load_scenario(scenario_file)
+        if task not in scen.tasks:
+            raise EvaluationError(
+                f"{scenario_file}: scenario {scen.name!r} is for tasks {list(scen.tasks)}, "
+                f"not for {task!r}"
+            )
+        info = {"suite": None, "scenario_file": str(scenario_file)}
+        return [scen], info
+    name = DEFAULT_SUITE if suite is None else suite
+    loaded = suites.load(name)
+    scenarios = loaded.for_task(task)
+    if not scenarios:
+        raise EvaluationError(f"suite {name!r} has no scenario for task {task!r}")
+    info = {"suite": {"name": loaded.name, "version": loaded.version}, "scenario_file": None}
+    return scenarios, info
+
+
+def prepare(
+    task: str,
+    policies: Sequence[str],
+    *,
+    suite: str | None = None,
+    scenario_file: str | None = None,
+    seed: int = 0,
+    reps: int = 2000,
+) -> tuple[EvaluationResult, list[tuple[PolicySource, str]]]:
+    """Check every input and load the policies (nothing is run or written)."""
+    env_id(task)
+    if not policies:
+        raise EvaluationError("give at least one policy")
+    if int(reps) < 1:
+        raise EvaluationError(f"--reps = {reps} must be at least 1")
+    if not 0 <= int(seed) < 2**64:
+        raise EvaluationError(f"--seed = {seed} must be in [0, 2**64)")
+    if suite is not None and scenario_file is not None:
+        raise EvaluationError("give a suite or a scenario file, not both")
+    scenarios, where = _load_scenarios(task, suite, scenario_file)
+    sources: list[tuple[PolicySource, str]] = []
+    seen: set[str] = set()
+    for i, spec in enumerate(policies):
+        source = load_policy(spec, task)
+        if source.name in seen:
+            raise EvaluationError(f"policy {source.name!r} is given twice")
+        seen.add(source.name)
+        sources.append((source, "evaluated" if i == 0 else "compared"))
+    notes = []
+    for ref in ("constant", REFERENCES[task]):
+        if ref not in seen:
+            sources.append((load_policy(ref, task), "reference"))
+            seen.add(ref)
+            notes.append(ref)
+    episodes = [(j, int(s)) for j, scen in enumerate(scenarios) for s in scen.seeds]
+    import velogym
+
+    config = {
+        "task": task,
+        "env_id": env_id(task),
+        **where,
+        "scenarios": [{"name": s.name, "seeds": [int(x) for x in s.seeds]} for s in scenarios],
+        "episodes": len(episodes),
+        "policies": [{**src.describe(), "role": role} for src, role in sources],
+        "bootstrap": {"reps": int(reps), "seed": int(seed), "confidence": CONFIDENCE,
+                      "strata": "scenarios", "method": "stratified bootstrap, percentile"},
+        "normalized_score": {"0": "constant", "100": REFERENCES[task],
+                             "from": "per-scenario mean returns, averaged over scenarios"},
+        "velogym_version": velogym.__version__,
+    }  # fmt: skip
+    ev = EvaluationResult(task, config, scenarios, episodes, runs=[])
+    if notes:
+        ev.notes.append(
+            f"also ran {' and '.join(notes)} as the reference{'s' if len(notes) > 1 else ''} "
+            f"of the normalized score (0 = constant, 100 = {REFERENCES[task]})"
+        )
+    return ev, sources
+
+
+class _Progress:
+    """A tqdm bar over all policies' steps, or nothing."""
+
+    def __init__(self, total: int, enabled: bool, unit: str, desc: str = "") -> None:
+        self.bar = None
+        if not enabled:
+            return
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return
+        self.bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, leave=False,
+                        dynamic_ncols=True)  # fmt: skip
+
+    def update(self, n: int = 1, **postfix: Any) -> None:
+        if self.bar is not None:
+            if postfix:
+                self.bar.set_postfix(postfix, refresh=False)
+            self.bar.update(n)
+
+    def describe(self, desc: str) -> None:
+        if self.bar is not None:
+            self.bar.set_description(desc, refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def progress_enabled(quiet: bool) -> bool:
+    return not quiet and sys.stderr.isatty()
+
+
+def _max_steps(vec: Any) -> int:
+    import json
+
+    try:
+        steps = json.loads(vec.config_json)["episode"]["max_episode_steps"]
+    except (KeyError, TypeError, ValueError, AttributeError):
+        steps = None
+    if steps is None:
+        import velogym
+
+        steps = velogym.MAX_EPISODE_STEPS
+    return int(steps)
+
+
+def evaluate(
+    task: str,
+    policies: Sequence[str],
+    *,
+    suite: str | None = None,
+    scenario_file: str | None = None,
+    seed: int = 0,
+    reps: int = 2000,
+    quiet: bool = True,
+) -> EvaluationResult:
+    """Run every policy on the suite's episodes of ``task`` and compute the
+    aggregates (see the module docs). ``policies[0]`` is the one evaluated,
+    the others are compared with it. Raises a ``ValueError`` subclass on bad
+    input, before anything is run."""
+    start = time.perf_counter()
+    ev, sources = prepare(task, policies, suite=suite, scenario_file=scenario_file, seed=seed,
+                          reps=reps)  # fmt: skip
+    n = len(ev.episodes)
+    seeds = [s for _, s in ev.episodes]
+    options = [ev.scenarios[j].options for j, _ in ev.episodes]
+    # Build every env and actor first: a policy that does not fit fails before any rollout.
+    prepared = []
+    for source, role in sources:
+        vec = make_vec_env(task, n, source.env_kwargs)
+        prepared.append((source, role, vec, source.actor(vec)))
+    total = sum(_max_steps(vec) for _, _, vec, _ in prepared)
+    bar = _Progress(total, progress_enabled(quiet), "step")
+    try:
+        for source, role, vec, actor in prepared:
+            bar.describe(source.name)
+            limit = _max_steps(vec)
+            recorder = _Recorder()
+            t0 = time.perf_counter()
+            done = [0]
+
+            def on_end(idx, _stats, done=done):
+                done[0] += len(idx)
+
+            def on_step(infos, running, recorder=recorder, done=done):
+                recorder.on_step(infos, running)
+                bar.update(1, episodes=f"{done[0]}/{n}")
+
+            stats, _, steps = run_first_episodes(vec, actor, seeds, options,
+                                                 on_reset=recorder.on_reset, on_step=on_step,
+                                                 on_end=on_end)  # fmt: skip
+            bar.update(max(0, limit - steps))
+            errors, trace = recorder.result()
+            ev.runs.append(EpisodeRun(source, role, stats, errors, trace, steps,
+                                      time.perf_counter() - t0))  # fmt: skip
+            vec.close()
+    finally:
+        bar.close()
+    ev.results = compute_results(ev, int(reps), int(seed))
+    ev.seconds = time.perf_counter() - start
+    return ev
+
+
+def results_document(ev: EvaluationResult) -> dict[str, Any]:
+    """The content of ``results.json``."""
+    return {"config": ev.config, **ev.results}
+
+
+def episode_rows(ev: EvaluationResult) -> tuple[list[str], list[list[Any]]]:
+    """Header and rows of ``episodes.csv``."""
+    keys = stat_keys()
+    header = ["policy", "scenario", "seed", *keys, "end_reason"]
+    rows = []
+    for run in ev.runs:
+        for i, (j, s) in enumerate(ev.episodes):
+            rows.append([run.policy.name, ev.scenarios[j].name, s,
+                         *(float(run.stats[k][i]) for k in keys), str(run.stats["end_reason"][i])])  # fmt: skip
+    return header, rows
+
+
+def summary_table(ev: EvaluationResult) -> str:
+    """One line per policy: IQM return [CI], normalized score, and the SUMMARY columns."""
+    head = (f"{'policy':<28} {'IQM return [95% CI]':>27} {'norm.':>7} "
+            + " ".join(f"{t:>11}" for t, _, _ in SUMMARY))  # fmt: skip
+    lines = [head, "-" * len(head)]
+    for run in ev.runs:
+        p = ev.results["policies"][run.policy.name]
+        iqm = p["suite"]["metrics"]["return"]["iqm"]
+
+        def f(x: float | None, fmt: str) -> str:
+            return "n/a" if x is None else format(x, fmt)
+
+        ci = f"{f(iqm['point'], '.1f')} [{f(iqm['lo'], '.1f')}, {f(iqm['hi'], '.1f')}]"
+        cols = []
+        for _, key, scale in SUMMARY:
+            values = _finite(run.stats[key])
+            cols.append(f"{np.mean(values) * scale:11.2f}" if values.size else f"{'n/a':>11}")
+        name = run.policy.name + (" (ref.)" if run.role == "reference" else "")
+        if len(name) > 28:
+            name = "…" + name[-27:]
+        lines.append(f"{name:<28} {ci:>27} {f(p['suite']['normalized_score'], '.1f'):>7} "
+                     + " ".join(cols))  # fmt: skip
+    return "\n".join(lines)
+
+
+def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
+    """``results.json``, ``episodes.csv`` and the two plots, into a temporary
+    folder next to ``out_dir`` renamed into place when complete."""
+    from velogym import report
+
+    with report.atomic_dir(out_dir) as tmp:
+        report.write_json(tmp / "results.json", results_document(ev))
+        header, rows = episode_rows(ev)
+        report.write_csv(tmp / "episodes.csv", header, rows)
+        report.cadence_error_figure({r.policy.name: r.cadence_errors for r in ev.runs},
+                                    tmp / "cadence_error.png",
+                                    title=f"{env_id(ev.task)}: cadence error per step, "
+                                          f"{len(ev.episodes)} episodes")  # fmt: skip
+        first = ev.scenarios[ev.episodes[0][0]]
+        report.example_ride_figure({r.policy.name: r.trace for r in ev.runs},
+                                   tmp / "example_ride.png",
+                                   title=f"{env_id(ev.task)}: scenario {first.name!r}, "
+                                         f"seed {ev.episodes[0][1]}")  # fmt: skip
+    return Path(out_dir)
+
+
+__all__ += ["PolicyError", "results_document", "summary_table", "write_outputs"]

@@ -1,0 +1,624 @@
+"""Policies for ``velogym evaluate`` and ``velogym stress``: baselines, saved
+Stable-Baselines3 models and users' own policies, from one command-line word.
+
+| ``--policy`` | what it loads | env kwargs it is evaluated with |
+| --- | --- | --- |
+| ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``constant`` | :mod:`velogym.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
+| ``path/model.zip`` | a Stable-Baselines3 model (PPO, A2C, SAC, TD3, DDPG, DQN); ``vecnormalize.pkl`` beside it normalizes the observations | ``velogym.json`` beside it, else ``action_mode`` from the model's action space |
+| ``module:attr``, ``path/to/file.py:attr`` | an object with SB3-style ``predict``, a zero-argument factory or class returning one, or a factory taking the vector env | the attribute's ``env_kwargs`` dict if it has one, else the task's defaults |
+
+``velogym.json`` beside a model (every key optional)::
+
+    {"task": "ride", "algorithm": "PPO",
+     "env_kwargs": {"action_mode": "box", "lookahead_m": [50, 100]}}
+
+A file without ``env_kwargs`` is read as the env kwargs themselves (its
+``task``, ``algorithm`` and ``env_id`` keys aside). Without the file, the
+action mode comes from the model's action space (Box → ``"box"``,
+MultiDiscrete → ``"multi_discrete"``, Discrete → ``"native"``); the
+model's observation and action spaces must equal the env's (shape and
+bounds: a model trained with ``normalize=True`` needs it in the file).
+
+A user's ``predict(obs, state=None, episode_start=None, deterministic=True)``
+may return ``(actions, state)`` (SB3's style) or the actions alone. It is
+first called with the whole batch of observations (shape ``(num_envs,
+dim)``); if that raises or gives the wrong shape, it is called once per
+sub-env with one observation (shape ``(dim,)``) from then on.
+
+Every problem is a :class:`PolicyError` (a ``ValueError``) naming the policy:
+
+| error | when |
+| --- | --- |
+| :class:`PolicyLoadError` | unknown name (the message lists the known ones), missing or corrupt model, a model for another task or other spaces (both observation shapes / both action spaces named), a module or attribute that does not import |
+| :class:`PolicyStepError` | a policy that raises, returns a wrong shape, a NaN or an action the env refuses (the message names the step) |
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+import json
+import os
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from velogym.envs import flatten_action
+
+__all__ = [
+    "BASELINES",
+    "REFERENCES",
+    "Actor",
+    "PolicyError",
+    "PolicyLoadError",
+    "PolicySource",
+    "PolicyStepError",
+    "load_policy",
+]
+
+#: Baselines by command-line name → ``velogym.baselines`` kind.
+BASELINES = {
+    "fuzzy-force": "fuzzy_force",
+    "fuzzy-shift": "fuzzy_shift",
+    "fuzzy-both": "fuzzy_both",
+    "pid": "pid",
+    "constant": "constant",
+}
+
+#: Env kwargs the thesis's baselines are evaluated with (their own force scale).
+BASELINE_ENV_KWARGS: dict[str, Any] = {"max_force_change": 1.0}
+
+#: The fuzzy baseline of each task: 100 on the normalized score (0 = ``constant``).
+REFERENCES = {"cadence": "fuzzy-force", "shift": "fuzzy-shift", "ride": "fuzzy-both"}
+
+#: Algorithms tried for a model whose ``velogym.json`` does not name one, by policy class.
+_ALGORITHMS_BY_POLICY = {
+    "ActorCriticPolicy": ("PPO", "A2C"),
+    "MultiInputActorCriticPolicy": ("PPO", "A2C"),
+    "ActorCriticCnnPolicy": ("PPO", "A2C"),
+    "SACPolicy": ("SAC",),
+    "TD3Policy": ("TD3", "DDPG"),
+    "DQNPolicy": ("DQN",),
+}
+_ALL_ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN")
+_META_KEYS = ("task", "algorithm", "env_id")
+
+
+class PolicyError(ValueError):
+    """A policy that cannot be loaded or misbehaves (a ``ValueError``)."""
+
+
+class PolicyLoadError(PolicyError):
+    """A policy that cannot be loaded, or does not fit the task's spaces."""
+
+
+class PolicyStepError(PolicyError):
+    """A policy that raised or returned an invalid action during a rollout."""
+
+
+def known_policies_text() -> str:
+    return (
+        f"one of {', '.join(BASELINES)}, a Stable-Baselines3 model path ending in .zip, "
+        "or module:attr / path/to/file.py:attr"
+    )
+
+
+# ---------------------------------------------------------------------------
+# the policy source: what to build for a vector env, and its env kwargs
+
+
+@dataclass
+class PolicySource:
+    """A loaded policy: its name, the env kwargs it is evaluated with, and a
+    builder of :class:`Actor` objects for vector envs.
+
+    ``kind`` is ``"baseline"``, ``"sb3"`` or ``"user"``; ``details`` (JSON)
+    describes it in ``results.json``.
+    """
+
+    name: str
+    kind: str
+    env_kwargs: dict[str, Any]
+    details: dict[str, Any]
+    _build: Callable[[Any], tuple[Any, Callable[[np.ndarray], np.ndarray] | None]]
+    _check: Callable[[Any], None] | None = field(default=None)
+    #: Actions that need no checks (the baselines, computed in Rust for the env's spaces).
+    trusted: bool = False
+
+    def actor(self, vec_env: Any) -> Actor:
+        """An :class:`Actor` for ``vec_env`` (a velogym vector env); a policy
+        that does not fit its spaces raises :class:`PolicyLoadError`."""
+        if self._check is not None:
+            self._check(vec_env)
+        predictor, transform = self._build(vec_env)
+        return Actor(self.name, predictor, vec_env, transform, trusted=self.trusted)
+
+    def describe(self) -> dict[str, Any]:
+        """Name, kind, env kwargs and details (JSON-ready)."""
+        return {"name": self.name, "kind": self.kind, "env_kwargs": self.env_kwargs,
+                **self.details}  # fmt: skip
+
+
+def load_policy(spec: str, task: str) -> PolicySource:
+    """The policy named ``spec`` on the command line (see the module docs) for
+    ``task`` (``"cadence"``, ``"shift"`` or ``"ride"``)."""
+    spec = spec.strip()
+    if not spec:
+        raise PolicyLoadError(f"empty policy name: expected {known_policies_text()}")
+    name = spec.lower().replace("_", "-")
+    if name in BASELINES:
+        return _baseline(name, task)
+    if spec.endswith(".zip"):
+        return _sb3_model(spec, task)
+    if ":" in spec:
+        return _user_policy(spec)
+    raise PolicyLoadError(f"unknown policy {spec!r}: expected {known_policies_text()}")
+
+
+def _baseline(name: str, task: str) -> PolicySource:
+    from velogym import baselines
+
+    kind = BASELINES[name]
+    # Refuse a baseline that does not apply to the task before any env is built.
+    baselines.make_policy(kind, env_config={"task": task, **BASELINE_ENV_KWARGS})
+
+    def build(vec_env: Any):
+        return baselines.make_policy(kind, vec_env), None
+
+    return PolicySource(name, "baseline", dict(BASELINE_ENV_KWARGS), {"baseline": kind}, build,
+                        trusted=True)  # fmt: skip
+
+
+# ---------------------------------------------------------------------------
+# Stable-Baselines3 models
+
+
+def _space_text(space: Any) -> str:
+    if isinstance(space, spaces.Box):
+        return f"Box(shape={space.shape})"
+    return str(space)
+
+
+def _same_space(a: Any, b: Any) -> bool:
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, spaces.Box):
+        return (a.shape == b.shape and np.array_equal(a.low, b.low)
+                and np.array_equal(a.high, b.high))  # fmt: skip
+    if isinstance(a, spaces.Discrete):
+        return int(a.n) == int(b.n) and int(a.start) == int(b.start)
+    if isinstance(a, spaces.MultiDiscrete):
+        return np.array_equal(a.nvec, b.nvec)
+    return a == b
+
+
+def _sb3_model(spec: str, task: str) -> PolicySource:
+    path = Path(spec)
+    if not path.is_file():
+        raise PolicyLoadError(f"model file {spec} does not exist")
+    meta: dict[str, Any] = {}
+    meta_path = path.parent / "velogym.json"
+    if meta_path.is_file():
+        try:
+            meta = json.loads(meta_path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise PolicyLoadError(f"{meta_path}: not valid JSON ({err})") from None
+        if not isinstance(meta, dict):
+            raise PolicyLoadError(f"{meta_path}: expected a JSON object")
+    if "task" in meta and meta["task"] != task:
+        raise PolicyLoadError(
+            f"model {spec} was trained on task {meta['task']!r} ({meta_path}), not on {task!r}"
+        )
+    try:
+        from stable_baselines3.common.save_util import load_from_zip_file
+    except ImportError as err:
+        raise PolicyLoadError(
+            f"model {spec} needs Stable-Baselines3 (pip install 'velogym[sb3]'): {err}"
+        ) from None
+    try:
+        data, _, _ = load_from_zip_file(path, device="cpu")
+    except Exception as err:
+        raise PolicyLoadError(
+            f"model file {spec} is not a readable Stable-Baselines3 model: "
+            f"{type(err).__name__}: {err}"
+        ) from None
+    if not data or "observation_space" not in data or "action_space" not in data:
+        raise PolicyLoadError(
+            f"model file {spec} is not a readable Stable-Baselines3 model "
+            "(no observation or action space in it)"
+        )
+    obs_space, act_space = data["observation_space"], data["action_space"]
+
+    if "env_kwargs" in meta:
+        env_kwargs = meta["env_kwargs"]
+        if not isinstance(env_kwargs, dict):
+            raise PolicyLoadError(f"{meta_path}: env_kwargs must be a JSON object")
+        env_kwargs = dict(env_kwargs)
+    else:
+        env_kwargs = {k: v for k, v in meta.items() if k not in _META_KEYS}
+    inferred: list[str] = []
+    if "action_mode" not in env_kwargs:
+        if isinstance(act_space, spaces.Box):
+            env_kwargs["action_mode"] = "box"
+        elif isinstance(act_space, spaces.MultiDiscrete):
+            env_kwargs["action_mode"] = "multi_discrete"
+        elif isinstance(act_space, spaces.Discrete):
+            env_kwargs["action_mode"] = "native"
+        else:
+            raise PolicyLoadError(
+                f"model {spec} has action space {act_space}, which no velogym task has"
+            )
+        inferred.append("action_mode")
+
+    vecnorm_path = path.parent / "vecnormalize.pkl"
+    vecnorm = None
+    if vecnorm_path.is_file():
+        import pickle
+
+        try:
+            with vecnorm_path.open("rb") as f:
+                vecnorm = pickle.load(f)
+        except Exception as err:
+            raise PolicyLoadError(
+                f"{vecnorm_path} is not a readable VecNormalize file: {type(err).__name__}: {err}"
+            ) from None
+        if not callable(getattr(vecnorm, "normalize_obs", None)):
+            raise PolicyLoadError(f"{vecnorm_path} does not hold a VecNormalize object")
+        vecnorm.training = False
+
+    policy_class = data.get("policy_class")
+    class_name = getattr(policy_class, "__name__", "")
+    if "algorithm" in meta:
+        algorithms: tuple[str, ...] = (str(meta["algorithm"]).upper(),)
+    else:
+        algorithms = _ALGORITHMS_BY_POLICY.get(class_name, _ALL_ALGORITHMS)
+    model, used, errors = None, None, []
+    import stable_baselines3 as sb3
+
+    for algo in algorithms:
+        cls = getattr(sb3, algo, None)
+        if cls is None:
+            errors.append(f"{algo}: not an algorithm of Stable-Baselines3")
+            continue
+        try:
+            model = cls.load(path, device="cpu")
+            used = algo
+            break
+        except Exception as err:
+            errors.append(f"{algo}: {type(err).__name__}: {err}")
+    if model is None:
+        raise PolicyLoadError(f"cannot load model {spec}: " + "; ".join(errors))
+
+    def check(vec_env: Any) -> None:
+        env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
+        where = f"velogym/{task.capitalize()}-v1 with env kwargs {env_kwargs}"
+        hint = (
+            f" (put the env kwargs it was trained with into {meta_path})"
+            if not meta_path.is_file()
+            else f" (check the env kwargs in {meta_path})"
+        )
+        if getattr(obs_space, "shape", None) != env_obs.shape:
+            raise PolicyLoadError(
+                f"model {spec} expects observations of shape {getattr(obs_space, 'shape', None)}, "
+                f"but {where} gives observations of shape {env_obs.shape}{hint}"
+            )
+        if not _same_space(obs_space, env_obs):
+            if "normalize" not in env_kwargs:
+                hint += "; was it trained with normalize=True?"
+            raise PolicyLoadError(
+                f"model {spec} was trained on observations in [{obs_space.low}, {obs_space.high}], "
+                f"but {where} gives observations in [{env_obs.low}, {env_obs.high}]{hint}"
+            )
+        if not _same_space(act_space, env_act):
+            raise PolicyLoadError(
+                f"model {spec} has action space {_space_text(act_space)}, but {where} has "
+                f"action space {_space_text(env_act)} (is it a model for another task?){hint}"
+            )
+        if vecnorm is not None:
+            rms = getattr(vecnorm, "obs_rms", None)
+            shape = getattr(getattr(rms, "mean", None), "shape", None)
+            if getattr(vecnorm, "norm_obs", True) and shape != env_obs.shape:
+                raise PolicyLoadError(
+                    f"{vecnorm_path} normalizes observations of shape {shape}, but {where} "
+                    f"gives observations of shape {env_obs.shape}"
+                )
+
+    def build(vec_env: Any):
+        transform = None if vecnorm is None else vecnorm.normalize_obs
+        return model, transform
+
+    details = {
+        "model": str(spec),
+        "algorithm": used,
+        "vecnormalize": vecnorm is not None,
+        "velogym_json": meta_path.is_file(),
+        "inferred_env_kwargs": inferred,
+    }
+    return PolicySource(spec, "sb3", env_kwargs, details, build, check)
+
+
+# ---------------------------------------------------------------------------
+# users' policies
+
+
+def _import_attr(spec: str) -> Any:
+    module_part, _, attr_path = spec.rpartition(":")
+    if not module_part or not attr_path:
+        raise PolicyLoadError(f"policy {spec!r}: expected module:attr or path/to/file.py:attr")
+    is_file = module_part.endswith(".py") or "/" in module_part or os.sep in module_part
+    try:
+        if is_file:
+            file = Path(module_part)
+            if not file.is_file():
+                raise PolicyLoadError(f"policy {spec!r}: file {module_part} does not exist")
+            mod_name = f"_velogym_user_policy_{abs(hash(str(file.resolve())))}"
+            loader_spec = importlib.util.spec_from_file_location(mod_name, file)
+            if loader_spec is None or loader_spec.loader is None:
+                raise PolicyLoadError(f"policy {spec!r}: cannot import {module_part}")
+            module = importlib.util.module_from_spec(loader_spec)
+            sys.modules[mod_name] = module
+            try:
+                loader_spec.loader.exec_module(module)
+            except BaseException:
+                sys.modules.pop(mod_name, None)
+                raise
+        else:
+            if os.getcwd() not in sys.path and "" not in sys.path:
+                sys.path.append(os.getcwd())
+            module = importlib.import_module(module_part)
+    except PolicyLoadError:
+        raise
+    except Exception as err:
+        raise PolicyLoadError(
+            f"policy {spec!r}: importing {module_part} failed: {type(err).__name__}: {err}"
+        ) from None
+    obj: Any = module
+    for part in attr_path.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise PolicyLoadError(
+                f"policy {spec!r}: {module_part} has no attribute {attr_path!r}"
+            ) from None
+    return obj
+
+
+def _required_positional(fn: Any) -> int | None:
+    """Number of required positional parameters of ``fn`` (None: unknown)."""
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return None
+    return sum(
+        1
+        for p in sig.parameters.values()
+        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty
+    )
+
+
+def _user_policy(spec: str) -> PolicySource:
+    obj = _import_attr(spec)
+    env_kwargs = getattr(obj, "env_kwargs", None)
+    if env_kwargs is None:
+        env_kwargs = {}
+    if not isinstance(env_kwargs, Mapping):
+        raise PolicyLoadError(f"policy {spec!r}: env_kwargs must be a dict, got {env_kwargs!r}")
+    is_instance = not inspect.isclass(obj) and callable(getattr(obj, "predict", None))
+    if not is_instance and not callable(obj):
+        raise PolicyLoadError(
+            f"policy {spec!r} is neither an object with predict(obs, ...) nor a factory of one"
+        )
+
+    def build(vec_env: Any):
+        if is_instance:
+            policy = obj
+        else:
+            required = _required_positional(obj)
+            try:
+                if required == 0:
+                    policy = obj()
+                elif required == 1:
+                    policy = obj(vec_env)
+                elif required is None:
+                    try:
+                        policy = obj()
+                    except TypeError:
+                        policy = obj(vec_env)
+                else:
+                    raise PolicyLoadError(
+                        f"policy {spec!r}: a factory must take no argument or the vector env, "
+                        f"this one takes {required}"
+                    )
+            except PolicyLoadError:
+                raise
+            except Exception as err:
+                raise PolicyLoadError(
+                    f"policy {spec!r}: building it failed: {type(err).__name__}: {err}"
+                ) from None
+        if not callable(getattr(policy, "predict", None)):
+            raise PolicyLoadError(
+                f"policy {spec!r}: the factory returned {type(policy).__name__}, "
+                "which has no predict(obs, ...) method"
+            )
+        return policy, None
+
+    details = {"object": type(obj).__name__ if is_instance else getattr(obj, "__name__", "")}
+    return PolicySource(spec, "user", dict(env_kwargs), details, build)
+
+
+# ---------------------------------------------------------------------------
+# the actor: a policy bound to a vector env, with its actions checked
+
+
+class Actor:
+    """``actor(obs, episode_start) -> actions`` for a vector env, batched or
+    one observation at a time, with each step's actions checked (shape,
+    NaN, the env's space). ``context`` is added to error messages."""
+
+    def __init__(
+        self,
+        name: str,
+        predictor: Any,
+        vec_env: Any,
+        transform: Callable[[np.ndarray], np.ndarray] | None = None,
+        *,
+        trusted: bool = False,
+    ):
+        self.name = name
+        self.trusted = trusted
+        self.predictor = predictor
+        self.space = vec_env.single_action_space
+        self.num_envs = int(vec_env.num_envs)
+        self.transform = transform
+        self.step = 0
+        self.context = ""
+        self.batched: bool | None = None
+        self._state: Any = None
+        self._states: list[Any] = [None] * self.num_envs
+
+    def _where(self) -> str:
+        return f"policy {self.name!r} at step {self.step}{self.context}"
+
+    def _call(self, obs: np.ndarray, state: Any, start: Any) -> tuple[Any, Any]:
+        out = self.predictor.predict(obs, state=state, episode_start=start, deterministic=True)
+        if isinstance(out, tuple) and len(out) == 2:
+            return out
+        return out, None
+
+    def _check_batch(self, actions: Any) -> np.ndarray:
+        try:
+            flat = flatten_action(self.space, actions, batch=self.num_envs)
+        except (ValueError, TypeError) as err:
+            raise _ShapeError(
+                f"{self._where()} returned {_describe(actions)}; expected actions for "
+                f"{self.num_envs} envs of {_space_text(self.space)} ({err})"
+            ) from None
+        return flat
+
+    def _check_one(self, action: Any, i: int) -> np.ndarray:
+        try:
+            return flatten_action(self.space, action)
+        except (ValueError, TypeError) as err:
+            raise _ShapeError(
+                f"{self._where()} (sub-env {i}) returned {_describe(action)}; expected an "
+                f"action of {_space_text(self.space)} ({err})"
+            ) from None
+
+    def _finite(self, flat: np.ndarray) -> None:
+        bad = ~np.isfinite(np.asarray(flat, dtype=np.float64))
+        if bad.any():
+            row = int(np.flatnonzero(bad.reshape(self.num_envs, -1).any(axis=1))[0])
+            raise PolicyStepError(
+                f"{self._where()} returned a NaN or infinite action (sub-env {row})"
+            )
+
+    def __call__(self, obs: np.ndarray, episode_start: np.ndarray) -> Any:
+        self.step += 1
+        if self.trusted:
+            return self.predictor.predict(obs, episode_start=episode_start)[0]
+        x = obs if self.transform is None else self.transform(obs)
+        if self.batched is None:
+            return self._first(x, episode_start)
+        if self.batched:
+            try:
+                actions, self._state = self._call(x, self._state, episode_start)
+            except Exception as err:
+                raise PolicyStepError(
+                    f"{self._where()} raised {type(err).__name__}: {err}"
+                ) from None
+            try:
+                flat = self._check_batch(actions)
+            except _ShapeError as err:
+                raise PolicyStepError(str(err)) from None
+            self._finite(flat)
+            return actions
+        return self._rows(x, episode_start)
+
+    def _rows(self, x: np.ndarray, episode_start: np.ndarray) -> Any:
+        flats = []
+        for i in range(self.num_envs):
+            try:
+                a, self._states[i] = self._call(x[i], self._states[i], bool(episode_start[i]))
+            except Exception as err:
+                raise PolicyStepError(
+                    f"{self._where()} (sub-env {i}) raised {type(err).__name__}: {err}"
+                ) from None
+            try:
+                flats.append(self._check_one(a, i))
+            except _ShapeError as err:
+                raise PolicyStepError(str(err)) from None
+        flat = np.stack(flats)
+        self._finite(flat)
+        return _unflatten(self.space, flat)
+
+    def _first(self, x: np.ndarray, episode_start: np.ndarray) -> Any:
+        """The first step: batched if that works, else one observation at a time."""
+        batch_error: str | None = None
+        try:
+            actions, state = self._call(x, None, episode_start)
+            flat = self._check_batch(actions)
+        except _ShapeError as err:
+            batch_error = str(err)
+        except Exception as err:
+            batch_error = f"{self._where()} raised {type(err).__name__}: {err}"
+        else:
+            self._finite(flat)
+            self.batched, self._state = True, state
+            return actions
+        try:
+            a, _ = self._call(x[0], None, bool(episode_start[0]))
+            self._check_one(a, 0)
+        except _ShapeError:
+            raise PolicyStepError(batch_error) from None
+        except Exception as err:
+            one = f"{type(err).__name__}: {err}"
+            if batch_error.endswith(one):
+                raise PolicyStepError(batch_error) from None
+            raise PolicyStepError(
+                f"{batch_error} (with a batch of {self.num_envs} observations); with one "
+                f"observation it raised {one}"
+            ) from None
+        self.batched = False
+        return self._rows(x, episode_start)
+
+
+class _ShapeError(Exception):
+    pass
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k!r}: {_describe(v)}" for k, v in value.items()) + "}"
+    try:
+        array = np.asarray(value)
+    except Exception:
+        return f"a {type(value).__name__}"
+    if array.dtype == object:
+        return f"a {type(value).__name__}"
+    return f"an array of shape {array.shape}" if array.ndim else f"the scalar {value!r}"
+
+
+def _unflatten(space: Any, flat: np.ndarray) -> Any:
+    """Per-row flat actions (N, k) back into the batched structure of ``space``."""
+    n = flat.shape[0]
+    if isinstance(space, spaces.Dict):
+        out, offset = {}, 0
+        for key, sub in space.spaces.items():
+            width = int(np.prod(sub.shape)) if sub.shape else 1
+            part = flat[:, offset : offset + width]
+            offset += width
+            if isinstance(sub, spaces.Box):
+                out[key] = part.reshape((n, *sub.shape)).astype(sub.dtype)
+            else:
+                out[key] = part.reshape((n, *sub.shape)).astype(np.int64)
+        return out
+    shape = (n, *(space.shape or ()))
+    if isinstance(space, spaces.Box):
+        return flat.reshape(shape).astype(space.dtype)
+    return flat.reshape(shape).astype(np.int64)
