@@ -16,8 +16,11 @@ from velogym.baselines import (
     make_policy,
 )
 
-TASKS = {"cadence": "velogym/Cadence-v0", "shift": "velogym/Shift-v0", "ride": "velogym/Ride-v0"}
+TASKS = {"cadence": "velogym/Cadence-v1", "shift": "velogym/Shift-v1", "ride": "velogym/Ride-v1"}
 MODES = ["native", "box", "multi_discrete"]
+# The normalization (x - center) / scale of the base observation (velogym.envs docs).
+CENTER = [90, 0, 8, 0, 90, 4.5, 0.5, 200, 0]
+SCALE = [30, 30, 4, 0.05, 20, 3.5, 0.5, 100, 10]
 APPLIES = {
     "fuzzy_force": {"cadence", "ride"},
     "fuzzy_shift": {"shift", "ride"},
@@ -42,6 +45,7 @@ HILLY = {
     "target_cadence_rpm": 90,
     "target_power_w": 200,
     "initial_speed_mps": 6,
+    "gear": 4,  # 42/21 (v1's Cadence task would start in the gear of its reachable window)
 }
 
 
@@ -72,7 +76,7 @@ def test_every_policy_gives_actions_in_the_action_space(task, mode, kind):
 @pytest.mark.parametrize("mode", MODES)
 def test_batched_vector_env_actions_equal_single_policies(mode):
     n = 6
-    venv = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode=mode)
+    venv = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode=mode)
     batch = FuzzyBothPolicy(venv)
     assert batch.num_envs == n
     singles = [FuzzyBothPolicy(env_config=venv.unwrapped.config_json) for _ in range(n)]
@@ -93,13 +97,16 @@ def test_batched_vector_env_actions_equal_single_policies(mode):
 
 
 def test_normalized_observations_are_mapped_back_to_raw_units():
-    raw = gym.make("velogym/Ride-v0", action_mode="box")
-    norm = gym.make("velogym/Ride-v0", action_mode="box", normalize=True)
+    raw = gym.make("velogym/Ride-v1", action_mode="box")
+    norm = gym.make("velogym/Ride-v1", action_mode="box", normalize=True)
     p_raw, p_norm = FuzzyBothPolicy(raw), FuzzyBothPolicy(norm)
     o_raw, _ = raw.reset(seed=4)
     o_norm, _ = norm.reset(seed=4)
+    center, scale = np.array(CENTER), np.array(SCALE)
+    assert not np.array_equal(norm.observation_space.low, raw.observation_space.low)
     for _ in range(300):
-        assert np.all(np.abs(o_norm) <= 1)
+        assert norm.observation_space.contains(o_norm)
+        np.testing.assert_allclose(o_norm, (o_raw - center) / scale, rtol=1e-5, atol=1e-6)
         a, _ = p_raw.predict(o_raw)
         b, _ = p_norm.predict(o_norm)
         assert a[1] == b[1]  # the same shift
@@ -111,14 +118,15 @@ def test_normalized_observations_are_mapped_back_to_raw_units():
 def test_policies_from_a_config_without_an_env_and_their_errors():
     p = PidPolicy(env_config={"task": "cadence"}, kp=0.05)
     assert p.config == {"kind": "pid", "kp": 0.05, "ki": 0.04, "kd": 0.003}
-    obs = np.array([60, 0, 5, 0, 90, 4, 0.4, 200], dtype=np.float32)
+    # cadence 60 rpm against a target of 90: error (index 8) 30 rpm
+    obs = np.array([60, 0, 5, 0, 90, 4, 0.4, 200, 30], dtype=np.float32)
     action = p(obs)
     assert action.dtype == np.float32 and action.shape == (1,) and action[0] > 0
     shift = FuzzyShiftPolicy(env_config='{"task": "shift"}')
     assert shift(obs) == 0  # index 0: two gears easier when 30 rpm too slow
     shift.reset()
     a_bit_slow = obs.copy()
-    a_bit_slow[0] = 80
+    a_bit_slow[[0, 8]] = 80, 10
     assert shift(a_bit_slow) == 1  # index 1: one gear easier when 10 rpm too slow
     assert ConstantPolicy(env_config={"task": "ride"}, shift=1)(obs) == {
         "force_change": np.zeros(1, np.float32),
@@ -134,13 +142,13 @@ def test_policies_from_a_config_without_an_env_and_their_errors():
         FuzzyShiftPolicy(env_config={"task": "shift"}, min_shift_interval_s=-1)
     with pytest.raises(ValueError, match=r"taks"):
         FuzzyForcePolicy(env_config={"taks": "ride"})
-    with pytest.raises(ValueError, match=r"expected 8"):
+    with pytest.raises(ValueError, match=r"expected 9"):
         p(obs[:5])
     bad = obs.copy()
     bad[0] = np.nan
     with pytest.raises(ValueError, match=r"cadence_rpm"):
         p(bad)
-    with pytest.raises(ValueError, match=r"expected \(1, 8\)"):
+    with pytest.raises(ValueError, match=r"expected \(1, 9\)"):
         p(np.stack([obs, obs]))
     with pytest.raises(ValueError, match=r"kind"):
         make_policy("bang_bang", env_config={"task": "ride"})
@@ -149,7 +157,7 @@ def test_policies_from_a_config_without_an_env_and_their_errors():
 
 def test_episode_start_and_reset_clear_the_shifter_state():
     policy = FuzzyShiftPolicy(env_config={"task": "shift"}, min_shift_interval_s=2.0)
-    slow = np.array([40, 0, 3, 0, 90, 8, 0.4, 200], dtype=np.float32)
+    slow = np.array([40, 0, 3, 0, 90, 8, 0.4, 200, 50], dtype=np.float32)
     assert policy(slow) == 0  # shift down two gears at once
     assert policy(slow) == 2  # held: 0.1 s since the last shift
     assert policy.predict(slow, episode_start=np.array([True]))[0] == 0
@@ -159,7 +167,8 @@ def test_episode_start_and_reset_clear_the_shifter_state():
 
 
 def _mean_abs_error(task, policy_cls, steps=3000, **params):
-    env = gym.make(TASKS[task])
+    # The thesis's controllers on their own scale (a force change of 1 per unit of action).
+    env = gym.make(TASKS[task], max_force_change=1.0)
     policy = policy_cls(env, **params)
     obs, info = env.reset(seed=3, options=HILLY)
     errors = []
@@ -173,9 +182,10 @@ def _mean_abs_error(task, policy_cls, steps=3000, **params):
 
 
 def test_baselines_hold_the_cadence_on_a_hilly_course_better_than_constant():
-    # Measured (identical to the Rust test): constant 33.1 rpm (stalls on the
-    # 6 % climb after 596 steps), fuzzy force 8.1, PID 7.5, fuzzy both 1.7 in
-    # Ride-v0; in Shift-v0 constant 32.3 and the fuzzy shifter 7.3.
+    # Measured with max_force_change=1.0 from gear 4: constant 33.1 rpm (stalls
+    # on the 6 % climb after 596 steps), fuzzy force 8.1 and fuzzy both 1.7 in
+    # Ride-v1, PID 7.5 in Cadence-v1; in Shift-v1 constant 32.3 and the fuzzy
+    # shifter 7.3. (Cadence-v1's default start gear, 1 here, gives PID 12.5.)
     constant, n_constant = _mean_abs_error("ride", ConstantPolicy)
     fuzzy_force, n1 = _mean_abs_error("ride", FuzzyForcePolicy)
     pid, n2 = _mean_abs_error("cadence", PidPolicy)
@@ -192,7 +202,7 @@ def test_baselines_hold_the_cadence_on_a_hilly_course_better_than_constant():
 
 
 def test_policies_work_on_gymnasium_sync_vector_envs_and_the_sb3_adapter():
-    sync = gym.vector.SyncVectorEnv([lambda: gym.make("velogym/Shift-v0") for _ in range(3)])
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("velogym/Shift-v1") for _ in range(3)])
     policy = FuzzyShiftPolicy(sync)
     assert policy.num_envs == 3
     obs, _ = sync.reset(seed=1)
@@ -200,7 +210,7 @@ def test_policies_work_on_gymnasium_sync_vector_envs_and_the_sb3_adapter():
     assert sync.action_space.contains(actions)
     sync.close()
     sb3 = pytest.importorskip("velogym.sb3")
-    venv = sb3.make_sb3_vec_env("velogym/Ride-v0", num_envs=4, action_mode="multi_discrete")
+    venv = sb3.make_sb3_vec_env("velogym/Ride-v1", num_envs=4, action_mode="multi_discrete")
     policy = FuzzyBothPolicy(venv)
     obs = venv.reset()
     starts = np.ones(4, dtype=bool)

@@ -10,8 +10,9 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
-TASKS = ["velogym/Cadence-v0", "velogym/Shift-v0", "velogym/Ride-v0"]
+TASKS = ["velogym/Cadence-v1", "velogym/Shift-v1", "velogym/Ride-v1"]
 MODES = ["native", "box", "multi_discrete"]
+REWARD_TERMS = ["cadence", "power", "shift", "force", "stall", "finish"]
 HILLS = {"kind": "profile", "points": [[0, 0], [300, 10], [600, 0], [900, 25], [1200, 0]]}
 
 
@@ -32,21 +33,44 @@ def test_stable_baselines3_check_env(env_id):
         sb3_checker.check_env(gym.make(env_id, action_mode=mode).unwrapped, warn=True)
 
 
+# The documented normalization: (x - center) / scale with typical values of a ride.
+CENTER = [90, 0, 8, 0, 90, 4.5, 0.5, 200, 0, 0, 0]
+SCALE = [30, 30, 4, 0.05, 20, 3.5, 0.5, 100, 10, 0.05, 0.05]
+
+
 def test_spaces_follow_the_documented_layout():
-    env = gym.make("velogym/Ride-v0", lookahead_m=[50, 100])
-    assert env.observation_space.shape == (10,)
-    assert env.unwrapped.observation_names[:8] == [
+    env = gym.make("velogym/Ride-v1", lookahead_m=[50, 100])
+    assert env.observation_space.shape == (11,)
+    assert env.unwrapped.observation_names[:9] == [
         "cadence_rpm", "cadence_rate_rpm_s", "speed_mps", "grade",
-        "target_cadence_rpm", "gear", "force_fraction", "target_power_w",
+        "target_cadence_rpm", "gear", "force_fraction", "target_power_w", "cadence_error_rpm",
     ]  # fmt: skip
+    raw = env.observation_space
+    np.testing.assert_array_equal(raw.low[8:], [-300, -0.5, -0.5])
+    np.testing.assert_array_equal(raw.high[8:], [300, 0.5, 0.5])
     assert isinstance(env.action_space, gym.spaces.Dict)
-    assert gym.make("velogym/Shift-v0").action_space == gym.spaces.Discrete(5)
-    assert gym.make("velogym/Ride-v0", action_mode="multi_discrete").action_space == \
+    assert gym.make("velogym/Shift-v1").action_space == gym.spaces.Discrete(5)
+    assert gym.make("velogym/Ride-v1", action_mode="multi_discrete").action_space == \
         gym.spaces.MultiDiscrete([21, 5])  # fmt: skip
-    normalized = gym.make("velogym/Cadence-v0", normalize=True)
-    assert (normalized.observation_space.low == -1).all()
-    obs, _ = normalized.reset(seed=0)
-    assert (np.abs(obs) <= 1).all()
+    # Normalized: the Box is the image of the raw bounds under (x - center) / scale.
+    normalized = gym.make("velogym/Ride-v1", lookahead_m=[50, 100], normalize=True)
+    center, scale = np.array(CENTER), np.array(SCALE)
+    box = normalized.observation_space
+    np.testing.assert_allclose(box.low, (raw.low - center) / scale, rtol=1e-6)
+    np.testing.assert_allclose(box.high, (raw.high - center) / scale, rtol=1e-6)
+    assert not (box.low == -1).all()
+    a, _ = env.reset(seed=0)
+    b, _ = normalized.reset(seed=0)
+    assert box.contains(b)
+    np.testing.assert_allclose(b, (a - center) / scale, rtol=1e-5, atol=1e-6)
+    # cadence_error_rpm is target - cadence, in raw units.
+    assert a[8] == pytest.approx(a[4] - a[0], abs=1e-3)
+    for _ in range(20):
+        action = {"force_change": np.array([0.5], np.float32), "shift": 2}
+        a, *_ = env.step(action)
+        b, *_ = normalized.step(action)
+        np.testing.assert_allclose(b, (a - center) / scale, rtol=1e-5, atol=1e-6)
+        assert a[8] == pytest.approx(a[4] - a[0], abs=1e-3)
 
 
 def rollout(env, seed, steps, action_seed=0, options=None):
@@ -71,7 +95,7 @@ def test_same_seed_same_ride_bit_for_bit(env_id):
 
 
 def test_reset_options_fix_the_scenario():
-    env = gym.make("velogym/Ride-v0")
+    env = gym.make("velogym/Ride-v1")
     options = {"course": HILLS, "wind": {"mean_mps": 3.0}, "rider_mass_kg": 70.0,
                "target_cadence_rpm": 90.0, "initial_speed_mps": 5.0, "preset": "racing",
                "target_power_w": 200.0, "front_teeth": 42}  # fmt: skip
@@ -87,7 +111,7 @@ def test_reset_options_fix_the_scenario():
 
 
 def test_episode_ends_at_the_course_end_and_by_stalling():
-    env = gym.make("velogym/Cadence-v0")
+    env = gym.make("velogym/Cadence-v1")
     env.reset(seed=0, options={"course": {"kind": "profile", "points": [[0, 0], [60, 0]]},
                                "initial_speed_mps": 8.0})  # fmt: skip
     for _ in range(200):
@@ -101,11 +125,51 @@ def test_episode_ends_at_the_course_end_and_by_stalling():
         *_, terminated, _truncated, info = env.step(np.array([-1.0], np.float32))
         if terminated:
             break
-    assert terminated and info["end_reason"] == "stalled" and info["reward_stall"] < 0
+    assert terminated and info["end_reason"] == "stalled"
+
+
+def ride_to_the_end(env, options, force_change):
+    env.reset(seed=0, options=options)
+    rewards = []
+    for _ in range(2000):
+        *_, reward, terminated, truncated, info = env.step(np.array([force_change], np.float32))
+        rewards.append(reward)
+        if terminated or truncated:
+            return rewards, info
+    raise AssertionError("the episode did not end")
+
+
+def test_a_finished_ride_is_credited_and_stalling_forfeits_the_rest():
+    """v1: a course end credits the steps left at the episode's mean reward;
+    a stall earns nothing more (and no penalty unless configured)."""
+    env = gym.make("velogym/Cadence-v1")
+    flat = {"course": {"kind": "profile", "points": [[0, 0], [200, 0]]},
+            "initial_speed_mps": 4.0, "target_cadence_rpm": 90.0}  # fmt: skip
+    rewards, info = ride_to_the_end(env, flat, 0.0)
+    assert info["end_reason"] == "course_end"
+    assert all(0 <= r <= 1 for r in rewards[:-1]) and rewards[-1] > 1
+    length, earned = len(rewards), sum(rewards) - info["reward_finish"]
+    assert earned > 5  # the ride scored, so the credit is worth checking
+    # return = max_episode_steps x mean per-step reward
+    assert sum(rewards) == pytest.approx(velogym.MAX_EPISODE_STEPS * earned / length, rel=1e-9)
+    assert info["reward_finish"] > 100 * earned / length
+    climb = {"course": {"kind": "constant", "grade": 0.2}, "initial_speed_mps": 4.0,
+             "target_cadence_rpm": 90.0, "force_fraction": 0.0}  # fmt: skip
+    rewards, info = ride_to_the_end(env, climb, -1.0)
+    assert info["end_reason"] == "stalled" and info["episode_stats"]["stalled"] == 1.0
+    assert info["reward_finish"] == 0.0 and info["reward_stall"] == 0.0
+    assert all(0 <= r <= 1 for r in rewards)
+    assert sum(rewards) > 0.5  # it earned something before stalling, and keeps only that
+    assert info["episode_stats"]["return"] == pytest.approx(sum(rewards), abs=1e-9)
+    # A configured stall penalty is still charged.
+    penalized = gym.make("velogym/Cadence-v1", reward={"stall_penalty": 5.0})
+    rewards_p, info = ride_to_the_end(penalized, climb, -1.0)
+    assert info["end_reason"] == "stalled" and info["reward_stall"] == -5.0
+    assert sum(rewards_p) == pytest.approx(sum(rewards) - 5.0, abs=1e-9)
 
 
 def test_time_limit_truncates_via_the_registration():
-    env = gym.make("velogym/Ride-v0", max_episode_steps=5)
+    env = gym.make("velogym/Ride-v1", max_episode_steps=5)
     env.reset(seed=0, options={"course": {"kind": "constant", "grade": 0.0}})
     for _ in range(5):
         *_, terminated, truncated, _ = env.step(env.action_space.sample())
@@ -113,7 +177,7 @@ def test_time_limit_truncates_via_the_registration():
 
 
 def test_bad_actions_raise_value_error():
-    ride = gym.make("velogym/Ride-v0", action_mode="box").unwrapped
+    ride = gym.make("velogym/Ride-v1", action_mode="box").unwrapped
     with pytest.raises(ResetNeeded):
         ride.step(np.zeros(2))
     ride.reset(seed=0)
@@ -126,12 +190,12 @@ def test_bad_actions_raise_value_error():
     ]:
         with pytest.raises(ValueError):
             ride.step(bad)
-    shift = gym.make("velogym/Shift-v0").unwrapped
+    shift = gym.make("velogym/Shift-v1").unwrapped
     shift.reset(seed=0)
     for bad in [7, -1, 2.5]:
         with pytest.raises(ValueError):
             shift.step(bad)
-    native = gym.make("velogym/Ride-v0").unwrapped
+    native = gym.make("velogym/Ride-v1").unwrapped
     native.reset(seed=0)
     with pytest.raises(ValueError, match="keys"):
         native.step({"force": [0.0]})
@@ -140,15 +204,15 @@ def test_bad_actions_raise_value_error():
 
 
 def test_box_actions_are_clipped():
-    a = gym.make("velogym/Cadence-v0").unwrapped
-    b = gym.make("velogym/Cadence-v0").unwrapped
+    a = gym.make("velogym/Cadence-v1").unwrapped
+    b = gym.make("velogym/Cadence-v1").unwrapped
     a.reset(seed=3)
     b.reset(seed=3)
     np.testing.assert_array_equal(a.step(np.array([5.0]))[0], b.step(np.array([1.0]))[0])
 
 
 def test_pickle_mid_episode_continues_bit_identically():
-    env = gym.make("velogym/Ride-v0", action_mode="box").unwrapped
+    env = gym.make("velogym/Ride-v1", action_mode="box").unwrapped
     env.reset(seed=11)
     rng = np.random.default_rng(0)
     for _ in range(40):
@@ -162,11 +226,11 @@ def test_pickle_mid_episode_continues_bit_identically():
 
 
 def test_render_modes():
-    env = gym.make("velogym/Ride-v0", render_mode="ansi")
+    env = gym.make("velogym/Ride-v1", render_mode="ansi")
     env.reset(seed=0)
     line = env.render()
     assert "cadence=" in line and "gear=" in line
-    env = gym.make("velogym/Ride-v0", render_mode="rgb_array")
+    env = gym.make("velogym/Ride-v1", render_mode="rgb_array")
     env.reset(seed=0)
     env.step(env.action_space.sample())
     frame = env.render()
@@ -209,12 +273,12 @@ def singles_like_vector(env_id, n, seed, actions, autoreset, max_steps):
 @pytest.mark.parametrize("autoreset", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_vector_env_matches_single_envs_bit_for_bit(threads, autoreset):
     n, seed, max_steps = 6, 100, 25
-    vec = gym.make_vec("velogym/Ride-v0", num_envs=n, action_mode="box", threads=threads,
+    vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box", threads=threads,
                        autoreset_mode=autoreset, max_episode_steps=max_steps)  # fmt: skip
     assert vec.metadata["autoreset_mode"] == autoreset
     rng = np.random.default_rng(1)
     actions = rng.uniform(-1, 1, (80, n, 2)).astype(np.float32)
-    expected = singles_like_vector("velogym/Ride-v0", n, seed, actions, autoreset, max_steps)
+    expected = singles_like_vector("velogym/Ride-v1", n, seed, actions, autoreset, max_steps)
     obs, _ = vec.reset(seed=seed)
     np.testing.assert_array_equal(obs, expected[0])
     saw_final = False
@@ -231,10 +295,10 @@ def test_vector_env_matches_single_envs_bit_for_bit(threads, autoreset):
 
 
 def test_make_vec_uses_the_native_batch_at_scale():
-    vec = gym.make_vec("velogym/Cadence-v0", num_envs=4096)
+    vec = gym.make_vec("velogym/Cadence-v1", num_envs=4096)
     assert isinstance(vec.unwrapped, velogym.VectorEnv)
     obs, info = vec.reset(seed=0)
-    assert obs.shape == (4096, 8) and obs.dtype == np.float32
+    assert obs.shape == (4096, 9) and obs.dtype == np.float32
     obs, reward, _terminated, _truncated, info = vec.step(vec.action_space.sample())
     assert np.isfinite(obs).all() and np.isfinite(reward).all()
     assert vec.observation_space.contains(obs)
@@ -247,8 +311,8 @@ def test_float32_and_float64_actions_step_alike():
     actions = rng.uniform(-1, 1, (30, 5, 2)).astype(np.float32)
     runs = []
     for dtype in (np.float32, np.float64):
-        vec = gym.make_vec("velogym/Ride-v0", num_envs=5, action_mode="box")
-        single = gym.make("velogym/Ride-v0", action_mode="box")
+        vec = gym.make_vec("velogym/Ride-v1", num_envs=5, action_mode="box")
+        single = gym.make("velogym/Ride-v1", action_mode="box")
         vec.reset(seed=9)
         single.reset(seed=9)
         steps = [
@@ -260,14 +324,14 @@ def test_float32_and_float64_actions_step_alike():
         np.testing.assert_array_equal(v32[1], v64[1])
         np.testing.assert_array_equal(s32[0], s64[0])
         assert s32[1] == s64[1]
-    batch = velogym._core.Batch(gym.make_vec("velogym/Ride-v0", num_envs=2)._batch.config_json, 2)
+    batch = velogym._core.Batch(gym.make_vec("velogym/Ride-v1", num_envs=2)._batch.config_json, 2)
     batch.reset(0)
     with pytest.raises(ValueError, match="2-D array, got 1-D"):
         batch.step(np.zeros(4))
 
 
 def test_vector_env_rejects_bad_actions():
-    vec = gym.make_vec("velogym/Shift-v0", num_envs=3)
+    vec = gym.make_vec("velogym/Shift-v1", num_envs=3)
     vec.reset(seed=0)
     with pytest.raises(ValueError):
         vec.step(np.array([0, 9, 1]))
@@ -277,7 +341,7 @@ def test_vector_env_rejects_bad_actions():
 
 def test_soak_a_million_random_steps_keep_the_invariants():
     """10^6 env-steps of random actions over random scenarios, all three tasks."""
-    steps_per_task = {"velogym/Cadence-v0": 110, "velogym/Shift-v0": 110, "velogym/Ride-v0": 110}
+    steps_per_task = {"velogym/Cadence-v1": 110, "velogym/Shift-v1": 110, "velogym/Ride-v1": 110}
     total = 0
     for env_id, steps in steps_per_task.items():
         vec = gym.make_vec(env_id, num_envs=3072, action_mode="box", max_episode_steps=60,
@@ -289,14 +353,18 @@ def test_soak_a_million_random_steps_keep_the_invariants():
             obs, reward, _terminated, _truncated, info = vec.step(actions)
             assert np.isfinite(obs).all() and np.isfinite(reward).all()
             assert vec.observation_space.contains(obs)
-            assert (info["speed_mps"] >= 0).all() and (reward <= 0).all()
+            assert (info["speed_mps"] >= 0).all() and (reward >= 0).all()
+            # Per step in [0, 1], plus the course-end credit; the terms add up.
+            assert (reward - info["reward_finish"] <= 1).all()
+            terms = sum(info[f"reward_{k}"] for k in REWARD_TERMS)
+            np.testing.assert_allclose(terms, reward, atol=1e-12)
             total += vec.num_envs
     assert total >= 1_000_000
 
 
 def test_async_vector_env_runs_velogym_in_subprocesses():
     env = gym.vector.AsyncVectorEnv(
-        [lambda: gym.make("velogym/Ride-v0", action_mode="box") for _ in range(2)]
+        [lambda: gym.make("velogym/Ride-v1", action_mode="box") for _ in range(2)]
     )
     try:
         obs, _ = env.reset(seed=3)
