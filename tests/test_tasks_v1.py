@@ -128,17 +128,20 @@ def test_episode_stats_through_gym_make_and_its_wrappers():
     assert info["episode_stats"]["fail_any"] in (0.0, 1.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="gym.make(id, max_episode_steps=N) truncates in gymnasium's TimeLimit wrapper; "
-    "the core's horizon stays 6000 (envs.py never sees N), so the last step has no "
-    "episode_stats and the course-end credit uses 6000",
-)
-def test_episode_stats_when_gym_make_sets_the_time_limit():
-    env = gym.make("velogym/Ride-v1", action_mode="box", max_episode_steps=20)
+def test_the_core_horizon_is_set_through_the_episode_section():
+    """``episode={"max_episode_steps": N}`` sets the core's horizon (its end
+    reason, statistics and credit); gym.make's own ``max_episode_steps`` only
+    adds Gymnasium's TimeLimit wrapper, as the docstring says."""
+    env = gym.make("velogym/Ride-v1", action_mode="box", episode={"max_episode_steps": 20})
     rewards, info = _episode(env, 0, None, lambda t: np.zeros(2))
     assert len(rewards) == 20
     _check_stats(info["episode_stats"], rewards, "time_limit")
+    assert json.loads(env.unwrapped.config_json)["episode"]["max_episode_steps"] == 20
+    wrapped = gym.make("velogym/Ride-v1", action_mode="box", max_episode_steps=20)
+    wrapped.reset(seed=0)
+    for _ in range(20):
+        *_, truncated, info = wrapped.step(np.zeros(2))
+    assert truncated and "episode_stats" not in info
 
 
 # --- the vector env: infos, reset_each, episode_stats, replay_options ----------------

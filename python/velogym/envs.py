@@ -103,12 +103,18 @@ _COMMON_DOC = """
     | argument | default | meaning |
     | --- | --- | --- |
     | ``action_mode`` | ``"native"`` | ``"native"``, ``"box"`` or ``"multi_discrete"`` (SB3 needs box or multi_discrete for Ride) |
-    | ``normalize`` | False | observations in [-1, 1] |
+    | ``normalize`` | False | observations as ``(x - center) / scale`` (table above) |
     | ``lookahead_m`` | () | distances ahead (m) at which the grade is observed |
     | ``max_force_change`` | 0.1 | the force change of action 1 (the thesis's fuzzy controllers use 1.0) |
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
     | ``reward``, ``episode``, ``stats``, ``randomization``, ``rider_model``, ``drivetrain``, ``sim`` | core defaults | dicts overriding the core's config sections (see README) |
     | ``max_episode_steps`` | 6000 | truncation inside the core, and the horizon of the course-end credit |
+
+    ``gym.make(id, max_episode_steps=N)`` only adds Gymnasium's TimeLimit
+    wrapper, which the env cannot see: to change the horizon of the
+    episode statistics and the course-end credit too, pass
+    ``episode={"max_episode_steps": N}`` (``gym.make_vec`` passes its
+    ``max_episode_steps`` to the core).
     | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
 
     Box actions outside their bounds are clipped; NaN or infinite actions, a
