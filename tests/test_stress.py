@@ -157,3 +157,37 @@ def test_the_stress_and_suite_benchmarks_report_a_rate():
 
     assert bench.bench_stress(rides=4, batch=4, runs=1) > 0
     assert bench.bench_suite(runs=1) > 0
+
+
+@pytest.mark.parametrize(
+    ("task", "kind", "mode"),
+    [("ride", "fuzzy_both", "box"), ("ride", "pid", "native"), ("shift", "fuzzy_shift", "native"),
+     ("cadence", "fuzzy_force", "box")],
+)  # fmt: skip
+def test_core_rollout_equals_the_baseline_stepping_the_vector_env(task, kind, mode):
+    """stress rides the baselines in the core (`_core.Rollout`): the same
+    episodes, bit for bit, as the policy stepping a Gymnasium vector env."""
+    import gymnasium as gym
+    from velogym import _core
+    from velogym.baselines import make_policy
+
+    harsh = json.loads(_core.randomization_profile("harsh"))
+    kwargs = {"max_force_change": 1.0, "randomization": harsh, "action_mode": mode,
+              "max_episode_steps": 1500}  # fmt: skip
+    seeds = [11, 12, 13, 14]
+    vec = gym.make_vec(f"velogym/{task.capitalize()}-v1", num_envs=len(seeds), **kwargs)
+    values, reasons = _core.Rollout(vec.config_json, json.dumps({"kind": kind})).ride(seeds)
+    policy = make_policy(kind, vec)
+    obs, _ = vec.reset_each(seeds, [None] * len(seeds))
+    start, done = np.ones(len(seeds), bool), np.zeros(len(seeds), bool)
+    want = np.zeros_like(values)
+    while not done.all():
+        actions, _ = policy.predict(obs, episode_start=start)
+        obs, _, terminated, truncated, infos = vec.step(actions)
+        start = terminated | truncated
+        for i in np.flatnonzero(start & ~done):
+            stats = infos["episode_stats"]
+            want[i] = [stats[k][i] for k in _core.EPISODE_STAT_KEYS]
+            assert reasons[i] == stats["end_reason"][i]
+        done |= start
+    np.testing.assert_array_equal(values, want)

@@ -21,6 +21,7 @@
 //! - [`trig`]: a branch-free cosine (the crank force), the same bits scalar or SIMD.
 //! - [`env`]: the RL environment (tasks, observations, actions, reward, episode end, random draws).
 //! - [`batch`]: many environments stepped in parallel (rayon), bit-identical to single ones.
+//! - [`rollout`]: whole episodes ridden by a baseline policy, in parallel (stress tests).
 //! - [`policy`]: baseline policies from observations (fuzzy force, fuzzy shift, both, PID, constant).
 //! - [`scenario`]: TOML/JSON scenario files.
 //! - [`stats`]: aggregate metrics over a suite (IQM, stratified bootstrap CIs, probability of improvement; rliable).
@@ -38,6 +39,7 @@ pub mod policy;
 pub mod power_curve;
 pub mod reproduce;
 pub mod rider;
+pub mod rollout;
 pub mod scenario;
 pub mod sim;
 pub mod stats;

@@ -7,6 +7,7 @@ mod env;
 mod errors;
 mod fuzzy;
 mod policy;
+mod rollout;
 mod simulate;
 mod stats;
 
@@ -18,6 +19,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fuzzy::register(m)?;
     env::register(m)?;
     policy::register(m)?;
+    rollout::register(m)?;
     stats::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

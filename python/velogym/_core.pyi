@@ -22,6 +22,7 @@ __all__ = [
     "Policy",
     "PolicyError",
     "ResetNeeded",
+    "Rollout",
     "ScenarioError",
     "StatsError",
     "__version__",
@@ -176,3 +177,12 @@ class Policy:
     def action_mode(self) -> str: ...
     @property
     def config_json(self) -> str: ...
+
+@final
+class Rollout:
+    def __new__(
+        cls, env_config_json: str, policy_config_json: str, threads: int = 0
+    ) -> Rollout: ...
+    def ride(
+        self, seeds: list[int], options_json: str | None = None
+    ) -> tuple[npt.NDArray[np.float64], list[str]]: ...

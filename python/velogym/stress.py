@@ -73,6 +73,9 @@ CONFIDENCE = 0.95
 _Z = 1.959963984540054  # the standard normal's 97.5 % quantile
 DEFAULT_BATCH = 512
 DEFAULT_WORST = 5
+#: Rides per call of the core's rollout for the baselines: a fraction of a
+#: second of work, so a signal is noticed between calls.
+ROLLOUT_CHUNK = 128
 
 
 def wilson_interval(k: int, n: int, z: float = _Z) -> tuple[float, float, float]:
@@ -194,6 +197,14 @@ def stress(
     size = min(batch, rides)
     envs: dict[int, Any] = {size: make_vec_env(task, size, kwargs)}
     source.actor(envs[size])  # a policy that does not fit fails here, before any ride
+    # The baselines ride whole episodes in the core (no Python per step), in
+    # chunks small enough to notice a signal within a fraction of a second;
+    # the rides are the same arithmetic as in the vector env.
+    rollout = None
+    if source.kind == "baseline":
+        policy_json = json.dumps({"kind": source.details["baseline"]})
+        rollout = _core.Rollout(envs[size].config_json, policy_json, 0)
+        probe = make_vec_env(task, 1, kwargs)
     if on_start is not None:
         on_start(
             f"{rides} rides of {env_id(task)} with {source.name} (profile {profile}, seeds "
@@ -219,14 +230,23 @@ def stress(
                 stopped = True
                 break
             m = min(batch, rides - first)
-            vec = envs.get(m)
-            if vec is None:
-                vec = envs[m] = make_vec_env(task, m, kwargs)
-            actor = source.actor(vec)
-            actor.context = f" (rides {first}..{first + m - 1})"
+            if rollout is not None:
+                m = min(m, ROLLOUT_CHUNK)
+                vec = probe
+            else:
+                vec = envs.get(m)
+                if vec is None:
+                    vec = envs[m] = make_vec_env(task, m, kwargs)
             chunk_returns = np.full(m, np.nan)
 
-            def on_end(idx, now, first=first, vec=vec, chunk_returns=chunk_returns, top=top):
+            def replay(i, first=first, vec=vec):
+                if rollout is None:
+                    return vec.replay_options(i)
+                # The options of a ride are fixed at its reset: reset a probe env with its seed.
+                vec.reset_each([int(seed) + first + i], [None])
+                return vec.replay_options(0)
+
+            def on_end(idx, now, first=first, chunk_returns=chunk_returns, top=top, replay=replay):
                 rets = np.asarray(now["return"], dtype=np.float64)
                 for i in idx:
                     i = int(i)
@@ -251,12 +271,22 @@ def stress(
                     if lower < worst:
                         one = {key: float(now[key][i]) for key in keys}
                         one["end_reason"] = stats["end_reason"][k]
-                        candidates.append(_Worst(k, ret, vec.replay_options(i), one))
+                        candidates.append(_Worst(k, ret, replay(i), one))
                 bar.update(len(idx), failures=failures[0])
 
-            _, _, _ = run_first_episodes(vec, actor, [int(seed) + first + i for i in range(m)],
-                                         [None] * m, on_end=on_end,
-                                         should_stop=should_stop)  # fmt: skip
+            ride_seeds = [int(seed) + first + i for i in range(m)]
+            if rollout is not None:
+                values, reasons = rollout.ride(ride_seeds, None)
+                now: dict[str, Any] = {
+                    k: values[:, j] for j, k in enumerate(_core.EPISODE_STAT_KEYS)
+                }
+                now["end_reason"] = np.array(reasons, dtype=object)
+                on_end(np.arange(m), now)
+            else:
+                actor = source.actor(vec)
+                actor.context = f" (rides {first}..{first + m - 1})"
+                run_first_episodes(vec, actor, ride_seeds, [None] * m, on_end=on_end,
+                                   should_stop=should_stop)  # fmt: skip
             if not finished[first : first + m].all():
                 stopped = True
                 break
@@ -267,6 +297,8 @@ def stress(
         bar.close()
         for vec in envs.values():
             vec.close()
+        if rollout is not None:
+            probe.close()
     seconds = time.perf_counter() - start_time
     unfinished = np.flatnonzero(~finished)
     included = int(unfinished[0]) if unfinished.size else rides
