@@ -208,7 +208,8 @@ def stress(
     if on_start is not None:
         on_start(
             f"{rides} rides of {env_id(task)} with {source.name} (profile {profile}, seeds "
-            f"{seed}..{int(seed) + rides - 1}) in batches of {size}"
+            f"{seed}..{int(seed) + rides - 1}) "
+            + (f"in the core, {ROLLOUT_CHUNK} at a time" if rollout else f"in batches of {size}")
         )
 
     import velogym
@@ -436,8 +437,9 @@ def summary(result: StressResult) -> str:
     seeds = f", seeds {result.config['seed']}..{result.config['seed'] + n - 1}" if n else ""
     lines = [
         f"{n} rides of {env_id(result.task)} with {result.source.name} "
-        f"(profile {result.config['profile']['name']}{seeds}) in {result.seconds:.1f} s, batches of "
-        f"{result.batch}: {minutes:,.0f} ride-minutes, {speed:,.0f} ride-minutes/s"
+        f"(profile {result.config['profile']['name']}{seeds}) in {result.seconds:.1f} s"
+        + ("" if result.source.kind == "baseline" else f", batches of {result.batch}")
+        + f": {minutes:,.0f} ride-minutes, {speed:,.0f} ride-minutes/s"
         + (" [PARTIAL]" if result.partial else ""),
         "",
         f"{'failure':<22} {'rides':>7} {'rate':>8}   95% interval",
