@@ -198,7 +198,10 @@ mod tests {
         ));
         let shift = EnvConfig::for_task(Task::Shift);
         let err = Rollout::new(shift, PolicyConfig::fuzzy_both(), 1).unwrap_err();
-        assert!(err.to_string().contains("does not apply to the shift task"), "{err}");
+        assert!(
+            err.to_string().contains("does not apply to the shift task"),
+            "{err}"
+        );
         assert!(matches!(
             Rollout::new(config(), PolicyConfig::fuzzy_both(), 5000),
             Err(RolloutError::Threads(5000))

@@ -234,8 +234,10 @@ fn autoresets_keep_the_batch_options() {
     )
     .unwrap();
     batch.reset(Some(0), &opts).unwrap();
+    // 3 envs × (9 base entries + 1 look-ahead).
+    assert_eq!(batch.observation_dim(), 10);
     let (mut obs, mut rew, mut term, mut trunc) =
-        (vec![0.0; 27], vec![0.0; 3], vec![false; 3], vec![false; 3]);
+        (vec![0.0; 30], vec![0.0; 3], vec![false; 3], vec![false; 3]);
     for _ in 0..300 {
         batch
             .step(
@@ -283,8 +285,10 @@ fn bad_input_is_an_error_that_changes_nothing() {
         .to_string()
         .contains("num_envs = 0"));
     let mut batch = Batch::new(cfg.clone(), 3, 2, AutoresetMode::NextStep).unwrap();
+    // 3 envs × (9 base entries + 1 look-ahead).
+    assert_eq!(batch.observation_dim(), 10);
     let (mut obs, mut rew, mut term, mut trunc) =
-        (vec![0.0; 27], vec![0.0; 3], vec![false; 3], vec![false; 3]);
+        (vec![0.0; 30], vec![0.0; 3], vec![false; 3], vec![false; 3]);
     let good = [0.0, 2.0, 0.0, 2.0, 0.0, 2.0];
     let err = batch
         .step(&good, &mut obs, &mut rew, &mut term, &mut trunc)
@@ -298,10 +302,10 @@ fn bad_input_is_an_error_that_changes_nothing() {
         .to_string();
     assert_eq!(err, "actions buffer has length 5; expected 6");
     let err = batch
-        .step(&good, &mut obs[..26], &mut rew, &mut term, &mut trunc)
+        .step(&good, &mut obs[..29], &mut rew, &mut term, &mut trunc)
         .unwrap_err()
         .to_string();
-    assert!(err.contains("observations buffer has length 26"), "{err}");
+    assert_eq!(err, "observations buffer has length 29; expected 30");
     assert!(batch
         .step(&good, &mut obs, &mut rew[..2], &mut term, &mut trunc)
         .is_err());

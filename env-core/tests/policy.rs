@@ -54,11 +54,17 @@ fn step_or_reset(env: &mut Env, a: &[f64], policies: &mut [&mut Policy], i: usiz
 
 #[test]
 fn every_policy_gives_valid_actions_for_every_applicable_task_and_mode() {
-    for p in all_policies() {
+    // At the v1 default max_force_change (0.1) and at the thesis's scale (1),
+    // with which the fuzzy and PID baselines are evaluated.
+    for (p, max_force_change) in all_policies()
+        .into_iter()
+        .flat_map(|p| [(p.clone(), DEFAULT_MAX_FORCE_CHANGE), (p, 1.0)])
+    {
         for task in ALL_TASKS {
             for mode in ALL_MODES {
                 for normalize in [false, true] {
                     let mut cfg = env_config(task, mode);
+                    cfg.max_force_change = max_force_change;
                     cfg.normalize = normalize;
                     cfg.lookahead_m = vec![20.0];
                     cfg.episode.max_episode_steps = Some(400);
@@ -83,17 +89,21 @@ fn every_policy_gives_valid_actions_for_every_applicable_task_and_mode() {
                         let got = env
                             .decode_action(&a)
                             .unwrap_or_else(|e| panic!("{} {task:?} {mode:?}: {a:?} invalid: {e}", p.kind()));
-                        // The decoded action is the wanted one (MultiDiscrete: the nearest level).
+                        // The decoded action is the wanted one, clipped to
+                        // ±max_force_change (MultiDiscrete: the nearest of
+                        // the 21 levels, at most half a level step off).
                         assert_eq!(got.shift, wanted.shift, "{} {task:?} {mode:?}", p.kind());
+                        let m = max_force_change;
                         let tol = match mode {
-                            ActionMode::MultiDiscrete => 0.05 + 1e-12,
+                            ActionMode::MultiDiscrete => m / f64::from(cfg.force_levels - 1) + 1e-12,
                             _ => 1e-12,
                         };
                         assert!(
-                            (got.force_change - wanted.force_change.clamp(-1.0, 1.0)).abs() <= tol,
-                            "{} {task:?} {mode:?}: {got:?} vs {wanted:?}",
+                            (got.force_change - wanted.force_change.clamp(-m, m)).abs() <= tol,
+                            "{} {task:?} {mode:?} m={m}: {got:?} vs {wanted:?}",
                             p.kind()
                         );
+                        assert!(got.force_change.abs() <= m);
                         if !task.controls_force() {
                             assert_eq!(got.force_change, 0.0);
                         }
@@ -203,8 +213,12 @@ fn bad_observations_and_buffers_are_errors_that_change_nothing() {
     env.reset(Some(1), &ResetOptions::default()).unwrap();
     let obs = env.observation().unwrap();
     let mut pol = Policy::new(PolicyConfig::fuzzy_both(), &cfg, 3).unwrap();
+    // v1: 9 base entries (index 8 is the cadence error).
+    assert_eq!(obs.len(), 9);
     let m = pol.predict(&obs[..5]).unwrap_err().to_string();
-    assert!(m.contains("observation has length 5; expected 8"), "{m}");
+    assert!(m.contains("observation has length 5; expected 9"), "{m}");
+    let m = pol.predict(&obs[..8]).unwrap_err().to_string();
+    assert!(m.contains("observation has length 8; expected 9"), "{m}");
     let mut bad = obs.clone();
     bad[1] = f32::NAN;
     let m = pol.predict(&bad).unwrap_err().to_string();
@@ -221,15 +235,15 @@ fn bad_observations_and_buffers_are_errors_that_change_nothing() {
     let mut out = [7.0; 6];
     let m = pol.predict_batch(&batch[..16], &mut out).unwrap_err().to_string();
     assert!(
-        m.contains("observations (3 envs × 8) has length 16; expected 24"),
+        m.contains("observations (3 envs × 9) has length 16; expected 27"),
         "{m}"
     );
     let m = pol.predict_batch(&batch, &mut out[..4]).unwrap_err().to_string();
     assert!(m.contains("actions (3 envs × 2) has length 4; expected 6"), "{m}");
     // A bad row: reported with the lowest bad index; nothing written, no state changed.
     let mut rows = batch.clone();
-    rows[2 * 8] = f32::INFINITY;
-    rows[8 + 2] = f32::NAN;
+    rows[2 * 9] = f32::INFINITY; // env 2, cadence
+    rows[9 + 2] = f32::NAN; // env 1, speed
     let before = pol.clone();
     let m = pol.predict_batch(&rows, &mut out).unwrap_err().to_string();
     assert!(m.starts_with("env 1: observation[2] (speed_mps)"), "{m}");
@@ -318,7 +332,12 @@ fn normalized_observations_give_the_same_decisions_as_raw_ones() {
         PolicyConfig::pid(),
         PolicyConfig::FuzzyForce {},
     ] {
-        let raw_cfg = env_config(Task::Ride, ActionMode::Native);
+        // max_force_change 1: the scale the fuzzy and PID baselines were
+        // tuned on (v0's default; v1's is 0.1).
+        let raw_cfg = EnvConfig {
+            max_force_change: 1.0,
+            ..env_config(Task::Ride, ActionMode::Native)
+        };
         let norm_cfg = EnvConfig {
             normalize: true,
             ..raw_cfg.clone()
@@ -330,10 +349,19 @@ fn normalized_observations_give_the_same_decisions_as_raw_ones() {
         raw_env.reset(Some(5), &ResetOptions::default()).unwrap();
         norm_env.reset(Some(5), &ResetOptions::default()).unwrap();
         let (mut shifts, mut max_df) = (0, 0.0f64);
+        // v1: the normalized Box is the image of the raw bounds under
+        // (x − center) / scale, not [−1, 1].
+        let (low, high) = norm_env.observation_layout().space_bounds();
+        assert_eq!(norm_pol.observation_layout(), &norm_env.observation_layout());
         for _ in 0..2000 {
             let ro = raw_env.observation().unwrap();
             let no = norm_env.observation().unwrap();
-            assert!(no.iter().all(|x| (-1.0..=1.0).contains(x)));
+            assert!(
+                no.iter()
+                    .zip(low.iter().zip(&high))
+                    .all(|(x, (l, h))| l <= x && x <= h),
+                "{no:?}"
+            );
             let layout = norm_pol.observation_layout().clone();
             let s = read_observation(&layout, &no).unwrap();
             assert_eq!(s.gear, ro[GEAR] as usize);
@@ -345,7 +373,8 @@ fn normalized_observations_give_the_same_decisions_as_raw_ones() {
             max_df = max_df.max((a.force_change - b.force_change).abs());
             shifts += a.shift.abs();
             // Both envs take the raw policy's action, so they stay in lockstep.
-            let act = [a.force_change, f64::from(a.shift as i32 + 2)];
+            let mut act = [0.0; 2];
+            encode_action_into(&raw_cfg, &a, &mut act).unwrap();
             let r = raw_env.step(&act).unwrap();
             norm_env.step(&act).unwrap();
             if r.terminated || r.truncated {
@@ -409,10 +438,17 @@ fn the_shifter_keeps_its_minimum_interval_and_reset_clears_the_state() {
 
 #[test]
 fn pid_starts_bumplessly_and_does_not_wind_up() {
-    let cfg = env_config(Task::Cadence, ActionMode::Native);
+    // max_force_change 1 (set explicitly): the scale the PID was tuned on
+    // (v0's default; v1's default 0.1 is checked below).
+    let cfg = EnvConfig {
+        max_force_change: 1.0,
+        ..env_config(Task::Cadence, ActionMode::Native)
+    };
     let mut pol = Policy::new(PolicyConfig::pid(), &cfg, 1).unwrap();
-    // obs: cadence 60, rate 0, target 90, gear 4, force 0.4.
-    let obs = |cadence: f32, force: f32| [cadence, 0.0, 5.0, 0.0, 90.0, 4.0, force, 200.0];
+    // obs: cadence, rate 0, speed 5, grade 0, target 90, gear 4, force,
+    // 200 W, cadence error 90 − cadence (v1's index 8).
+    let obs = |cadence: f32, force: f32| [cadence, 0.0, 5.0, 0.0, 90.0, 4.0, force, 200.0, 90.0 - cadence];
+    assert_eq!(obs(60.0, 0.4).len(), pol.observation_dim());
     let a = pol.predict(&obs(60.0, 0.4)).unwrap();
     // First step: only the integral's increment ki e dt.
     let expected = DEFAULT_PID_KI * 30.0 * 0.1;
@@ -431,14 +467,50 @@ fn pid_starts_bumplessly_and_does_not_wind_up() {
     }
     let a = pol.predict(&obs(95.0, 1.0)).unwrap();
     assert!(a[0] < -0.1, "{a:?}");
+
+    // At v1's default max_force_change 0.1 the command is also clipped to
+    // f ± 0.1 (what the env can apply), with the same back-calculation.
+    let cfg = env_config(Task::Cadence, ActionMode::Native);
+    assert_eq!(cfg.max_force_change, 0.1);
+    let mut pol = Policy::new(PolicyConfig::pid(), &cfg, 1).unwrap();
+    let a = pol.predict(&obs(60.0, 0.4)).unwrap();
+    // ki e dt = 0.04 · 30 · 0.1 = 0.12 > 0.1: clipped to +0.1 (Box value 1).
+    assert!(expected > 0.1);
+    assert!((a[0] - 1.0).abs() < 1e-9, "{a:?}");
+    let mut f = 0.5;
+    for k in 0..1000 {
+        let a = pol.predict(&obs(60.0, f as f32)).unwrap();
+        f = (f + 0.1 * a[0]).clamp(0.0, 1.0);
+        if k > 100 {
+            assert!(f > 1.0 - 1e-12, "{f}");
+        }
+    }
+    // Without windup: at 95 rpm, u = kp (−5) + I with I = 1 − kp · 30 (from
+    // the back-calculation at u = 1) − ki · 5 · 0.1 = 0.08, so u = −0.07 and
+    // the command is clipped to 1 − 0.1: the largest drop, Box value −1. A
+    // wound-up integral would keep u above 1 (action 0).
+    let a = pol.predict(&obs(95.0, 1.0)).unwrap();
+    assert!((a[0] + 1.0).abs() < 1e-9, "{a:?}");
 }
 
 /// The fixed hilly course of the closed-loop checks: 6 km with climbs of
 /// 5 % and 6 % and descents of 3 % and 5 % in the first 2.8 km, a 2 m/s
 /// steady headwind, a 75 kg rider on the sports bike, 42-tooth chainring,
-/// target 90 rpm and 200 W, starting at 6 m/s (gear 4, 42/21, in the
-/// Cadence task).
+/// target 90 rpm and 200 W, starting at 6 m/s in gear 4 (42/21). Gear 4 is
+/// the gear nearest the target at the start (what Shift and Ride choose
+/// anyway); v1's Cadence task would otherwise start in the gear of its
+/// reachable window, see [`hilly_auto_gear`]. The Python test
+/// (tests/test_baselines.py) uses the same options.
 fn hilly() -> ResetOptions {
+    ResetOptions {
+        gear: Some(4),
+        ..hilly_auto_gear()
+    }
+}
+
+/// [`hilly`] without the start gear: each task's own choice (v1's Cadence:
+/// the reachable gear).
+fn hilly_auto_gear() -> ResetOptions {
     ResetOptions::from_json(
         r#"{
         "course": {"kind": "profile", "points": [
@@ -461,16 +533,24 @@ struct Run {
     end: Option<EndReason>,
     /// Gears shifted in total.
     shifts: i64,
+    /// The episode's start gear.
+    start_gear: usize,
 }
 
-/// Runs `policy` on `task` (native mode) over the hilly course for up to
-/// `steps` control steps (0.1 s each).
-fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
-    let mut cfg = env_config(task, ActionMode::Native);
+/// Runs `policy` on `task` (native mode) over `course` for up to `steps`
+/// control steps (0.1 s each).
+fn closed_loop(task: Task, policy: PolicyConfig, steps: u64, course: &ResetOptions) -> Run {
+    // max_force_change 1 (set explicitly; v1's default is 0.1): the scale the
+    // thesis's fuzzy controllers and the PID were tuned on.
+    let mut cfg = EnvConfig {
+        max_force_change: 1.0,
+        ..env_config(task, ActionMode::Native)
+    };
     cfg.episode.max_episode_steps = Some(steps);
     let mut env = Env::new(cfg.clone()).unwrap();
     let mut pol = Policy::new(policy, &cfg, 1).unwrap();
-    env.reset(Some(3), &hilly()).unwrap();
+    env.reset(Some(3), course).unwrap();
+    let start_gear = env.scenario().unwrap().initial_gear;
     let (mut err, mut n, mut shifts) = (0.0, 0, 0);
     loop {
         let obs = env.observation().unwrap();
@@ -486,13 +566,15 @@ fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
                 steps: n,
                 end: info.end_reason,
                 shifts,
+                start_gear,
             };
         }
     }
 }
 
-/// Mean |cadence error| over 3000 steps (300 s) on the hilly course, as
-/// measured (release and debug builds give the same numbers):
+/// Mean |cadence error| over 3000 steps (300 s) on the hilly course (gear 4
+/// at the start, env `max_force_change = 1`), as measured (release and debug
+/// builds give the same numbers; unchanged from v0):
 ///
 /// | task | policy | mean \|error\| rpm | end |
 /// | --- | --- | --- | --- |
@@ -508,13 +590,27 @@ fn closed_loop(task: Task, policy: PolicyConfig, steps: u64) -> Run {
 ///
 /// In a fixed gear most of the remaining error is on the descents, where
 /// even zero force leaves the cadence above the target; shifting removes it.
+///
+/// With v1's own Cadence gear ([`hilly_auto_gear`]) the episode starts in
+/// gear 1 (42/32): gears 1–4 all hold the target on the flats and climbs
+/// (5300 of the 6000 m) and none on the 3 % and 5 % descents, and the tie
+/// goes to the widest grade window, gear 1's (−0.7 % to +12.2 %). In the
+/// easiest gear the descents' overspeed is a larger cadence error (22 rpm
+/// per m/s against 15 in gear 4), so the errors grow:
+///
+/// | task | policy | mean \|error\| rpm | end |
+/// | --- | --- | --- | --- |
+/// | Cadence (gear 1) | constant | 59.6 | stalls after 599 steps |
+/// | Cadence (gear 1) | fuzzy_force | 13.4 | time limit |
+/// | Cadence (gear 1) | pid | 12.5 | time limit |
 #[test]
 fn baselines_hold_the_cadence_on_a_hilly_course_better_than_constant() {
-    let run = |task, p: PolicyConfig| {
-        let r = closed_loop(task, p.clone(), 3000);
+    let run_on = |task, p: PolicyConfig, course: &ResetOptions| {
+        let r = closed_loop(task, p.clone(), 3000, course);
         eprintln!("{:8} {:12} {r:?}", task.name(), p.kind());
         r
     };
+    let run = |task, p| run_on(task, p, &hilly());
     let constant_cadence = run(Task::Cadence, PolicyConfig::hold());
     let constant_shift = run(Task::Shift, PolicyConfig::hold());
     let constant_ride = run(Task::Ride, PolicyConfig::hold());
@@ -524,6 +620,11 @@ fn baselines_hold_the_cadence_on_a_hilly_course_better_than_constant() {
     let fuzzy_both = run(Task::Ride, PolicyConfig::fuzzy_both());
     let ride_pid = run(Task::Ride, PolicyConfig::pid());
 
+    // Gear 4 is what Shift and Ride choose by themselves (nearest the target).
+    for task in [Task::Shift, Task::Ride] {
+        let auto = closed_loop(task, PolicyConfig::hold(), 1, &hilly_auto_gear());
+        assert_eq!(auto.start_gear, 4, "{task:?}");
+    }
     // The floor: holding the force stalls on the climb; holding the gear
     // (Shift) leaves the cadence ~32 rpm off.
     assert!(constant_cadence.mean_abs_error_rpm > 30.0, "{constant_cadence:?}");
@@ -547,4 +648,24 @@ fn baselines_hold_the_cadence_on_a_hilly_course_better_than_constant() {
     assert!(fuzzy_both.mean_abs_error_rpm < 2.5, "{fuzzy_both:?}");
     assert!(fuzzy_both.mean_abs_error_rpm < constant_ride.mean_abs_error_rpm / 10.0);
     assert!(fuzzy_both.mean_abs_error_rpm < fuzzy_force.mean_abs_error_rpm / 2.0);
+
+    // v1's Cadence gear (second table): the baselines still hold the cadence
+    // for the whole run, at most a third of Constant's error.
+    let auto = hilly_auto_gear();
+    let constant_auto = run_on(Task::Cadence, PolicyConfig::hold(), &auto);
+    let fuzzy_auto = run_on(Task::Cadence, PolicyConfig::FuzzyForce {}, &auto);
+    let pid_auto = run_on(Task::Cadence, PolicyConfig::pid(), &auto);
+    for r in [&constant_auto, &fuzzy_auto, &pid_auto] {
+        assert_eq!(r.start_gear, 1, "{r:?}");
+    }
+    assert_eq!(constant_auto.end, Some(EndReason::Stalled), "{constant_auto:?}");
+    assert!(constant_auto.mean_abs_error_rpm > 30.0, "{constant_auto:?}");
+    for r in [&fuzzy_auto, &pid_auto] {
+        assert_eq!((r.steps, r.end), (3000, Some(EndReason::TimeLimit)), "{r:?}");
+        assert!(r.mean_abs_error_rpm < 15.0, "{r:?}");
+        assert!(
+            r.mean_abs_error_rpm < constant_auto.mean_abs_error_rpm / 3.0,
+            "{r:?}"
+        );
+    }
 }

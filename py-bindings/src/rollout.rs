@@ -46,7 +46,9 @@ impl Rollout {
         let options =
             ResetOptions::from_json(options_json.unwrap_or("")).map_err(|e| rollout_error(e.into()))?;
         let inner = &self.inner;
-        let outcomes = py.detach(|| inner.ride(&seeds, &options)).map_err(rollout_error)?;
+        let outcomes = py
+            .detach(|| inner.ride(&seeds, &options))
+            .map_err(rollout_error)?;
         let k = EpisodeStats::KEYS.len();
         let values: Vec<f64> = outcomes.iter().flat_map(|o| o.stats.values()).collect();
         let array = Array2::from_shape_vec((outcomes.len(), k), values)

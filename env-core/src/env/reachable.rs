@@ -155,14 +155,15 @@ pub fn reachable_gear(
         let Some(w) = grade_window(model, drivetrain.ratio(g), target_cadence_rpm, force_cap, wind) else {
             continue;
         };
+        // The larger the better: the distance covered on a known course, or
+        // minus the window's distance from the flat.
         let covered = match pieces {
             Some(p) => p
                 .iter()
                 .filter(|(_, grade)| w.contains(*grade))
                 .map(|(l, _)| l)
                 .sum(),
-            None if w.contains(0.0) => 0.0,
-            None => continue,
+            None => -(w.low.max(0.0) + (-w.high).max(0.0)),
         };
         let width = w.high - w.low;
         let better =
