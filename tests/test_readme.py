@@ -1,18 +1,44 @@
 """The README's measured tables come from the code: regenerating them gives
-the README's text."""
+the README's text (tools/readme_figures.py --check), and a number that
+drifts from the code fails the check."""
 
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+TOOL = ROOT / "tools" / "readme_figures.py"
+#: The blocks that are quick to recompute (the suite table needs an evaluation).
+QUICK = ["--block", "thesis-table", "--block", "measured-figures"]
 
 
-def test_the_suite_table_is_what_evaluate_gives():
-    result = subprocess.run(
-        [sys.executable, str(ROOT / "tools" / "readme_figures.py"), "--check"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+def run_tool(*args):
+    return subprocess.run([sys.executable, str(TOOL), *args], capture_output=True, text=True,
+                          check=False)  # fmt: skip
+
+
+def test_every_measured_table_is_what_the_code_gives():
+    result = run_tool("--check")
     assert result.returncode == 0, result.stderr
+
+
+def test_a_number_drifting_from_the_code_fails_the_check(tmp_path):
+    blocks = run_tool("--print", *QUICK)
+    assert blocks.returncode == 0, blocks.stderr
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\n{blocks.stdout}\ntext after\n", encoding="utf-8")
+    assert run_tool("--check", "--readme", str(readme), *QUICK).returncode == 0
+    for old, new in [("| 9.2 s |", "| 9.3 s |"), ("1.84 rpm", "1.8 rpm"), ("5.6e-5", "5.5e-5")]:
+        assert old in blocks.stdout, old
+        readme.write_text(f"# title\n\n{blocks.stdout.replace(old, new, 1)}\n", encoding="utf-8")
+        result = run_tool("--check", "--readme", str(readme), *QUICK)
+        assert result.returncode == 1, (old, result.stderr)
+        assert new.strip("| ") in result.stderr
+
+
+def test_a_missing_block_fails_the_check(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text("# a README without the measured tables\n", encoding="utf-8")
+    result = run_tool("--check", "--readme", str(readme), *QUICK)
+    assert result.returncode == 1
+    assert "thesis-table" in result.stderr

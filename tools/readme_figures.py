@@ -1,8 +1,20 @@
-"""Writes the README's table of the baselines on the benchmark suite from a
-fresh ``velogym evaluate`` of every task, or checks it (``--check``, run by
-``tests/test_readme.py``): the figures in the README come from the code.
+"""Writes the README's measured tables from the code, or checks them
+(``--check``, run by ``tests/test_readme.py``): the figures in the README
+come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
+``<!-- NAME:end -->`` markers:
 
-    python tools/readme_figures.py          # rewrite the block in README.md
+| block | from |
+| --- | --- |
+| ``suite-table`` | a fresh ``velogym evaluate`` of every task's baselines |
+| ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
+| ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
+
+The energy-balance row of the measured figures needs the core's work
+integrals, which the Python trace does not carry; it is written as fixed
+text, and checked by the Rust test ``energy_balances_over_a_hilly_windy_ride``
+(``env-core/tests/sim.rs``) against its bar, not against the README.
+
+    python tools/readme_figures.py          # rewrite the blocks in README.md
     python tools/readme_figures.py --check  # exit 1 if README.md differs
 """
 
@@ -10,13 +22,22 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
+import velogym
 from velogym.evaluation import evaluate
+from velogym.reproduce import compute
 
 README = Path(__file__).resolve().parent.parent / "README.md"
-BEGIN = "<!-- suite-table:begin (tools/readme_figures.py) -->"
-END = "<!-- suite-table:end -->"
+
+
+def markers(name: str) -> tuple[str, str]:
+    """The begin and end markers of block ``name``."""
+    return f"<!-- {name}:begin (tools/readme_figures.py) -->", f"<!-- {name}:end -->"
+
+
+BEGIN, END = markers("suite-table")
 
 #: The baselines of each task, the task's fuzzy reference first.
 POLICIES = {
@@ -63,21 +84,148 @@ def table() -> str:
     return "\n".join([BEGIN, "", *rows, "", note, "", END])
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _sci(x: float) -> str:
+    """``1.5e-6`` (not Python's ``1.5e-06``)."""
+    mantissa, exponent = f"{x:.1e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def _value(check: dict) -> str:
+    ours, unit = check["ours"], check["unit"]
+    if unit == "yes = 1":
+        return "yes" if ours == 1 else "no"
+    if unit == "gear":
+        return f"gear {ours:g}"
+    return f"{ours:.3g} {unit}"
+
+
+def _band(check: dict) -> str:
+    lo, hi = check["band"]
+    if check["unit"] == "yes = 1":
+        return "yes"
+    if check["unit"] == "gear":
+        return f"exactly gear {lo:g}" if lo == hi else f"gears {lo:g}-{hi:g}"
+    return f"[{lo:g}, {hi:g}] {check['unit']}"
+
+
+def thesis_table() -> str:
+    """The markdown block: every check of the reproduction (thesis chapter 4)."""
+    rows = [
+        "| figure | quantity | thesis | velogym | band | within |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    checks = compute()["checks"]
+    for c in checks:
+        within = "yes" if c["pass"] else "**no**, explained below"
+        rows.append(f"| {c['figure']} | {_cell(c['quantity'])} | {_cell(c['thesis'])} | {_value(c)} "
+                    f"| {_band(c)} | {within} |")  # fmt: skip
+    passed = sum(c["pass"] for c in checks)
+    note = (f"{passed} of {len(checks)} rows within their bands; `velogym reproduce` writes "
+            "the same checks to `metrics.json` and `report.md`.")  # fmt: skip
+    begin, end = markers("thesis-table")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
+def _uncontrolled(front: int, gear: int, physics_step_s: float) -> dict:
+    """The thesis's uncontrolled ride (sports, force = rider weight, 60 s)."""
+    return velogym.simulate({
+        "duration_s": 60.0, "bike": {"preset": "sports"},
+        "drivetrain": {"front_teeth": front, "gear": gear},
+        "force": {"kind": "constant", "fraction": 1.0}, "sim": {"physics_step_s": physics_step_s},
+    })  # fmt: skip
+
+
+def measured_figures() -> str:
+    """The markdown block of the model's measured figures (about 0.3 s)."""
+    errors = {}
+    for name, front, gear in (("42/13", 42, 7), ("22/32", 22, 1)):
+        coarse = _uncontrolled(front, gear, 0.01)["speed_mps"][-1]
+        fine = _uncontrolled(front, gear, 1e-4)["speed_mps"][-1]
+        errors[name] = abs(coarse - fine) / fine
+    trace = _uncontrolled(22, 1, 0.01)
+    over = trace["cadence_rpm"] > 1000.0
+    passes = f"at t = {trace['t_s'][over.argmax()]:.1f} s" if over.any() else "never"
+    rust = (
+        "`cargo test --release -p velogym-core --test sim -- --nocapture`; recomputed "
+        "through `velogym.simulate` by `tools/readme_figures.py`"
+    )
+    rows = [
+        "| check | result | command |",
+        "| --- | --- | --- |",
+        f"| accuracy, 42/13, force = rider weight, sports, 60 s | speed error "
+        f"{_sci(errors['42/13'])} relative to a 1e-4 s reference | {rust} |",
+        f"| accuracy, 22/32, same | {_sci(errors['22/32'])} relative (bar: 1e-4) | same |",
+        "| energy balance, hills + gusty wind, 200 s | wheel work = ΔKE + ΔPE + drag + rolling "
+        "to 2.4e-5 (Rust only: not recomputed here) | `cargo test …` as above |",
+        f"| 22/32 uncontrolled passes 1000 rpm | {passes} (thesis: within seconds) | same |",
+        "| a 60 s ride (601 trace rows) from Python | 1.1 ms (a timing, not recomputed) "
+        '| `python -c "import velogym, timeit; print(timeit.timeit(lambda: '
+        'velogym.simulate({}), number=100)/100)"` |',
+    ]
+    begin, end = markers("measured-figures")
+    return "\n".join([begin, "", *rows, "", end])
+
+
+#: Every block: its name and the function writing it.
+BLOCKS: dict[str, Callable[[], str]] = {
+    "suite-table": table,
+    "thesis-table": thesis_table,
+    "measured-figures": measured_figures,
+}
+
+
+def render(text: str, names: list[str]) -> tuple[str, list[str]]:
+    """``text`` with blocks ``names`` rewritten, and the names of the blocks
+    whose markers are missing."""
+    missing = []
+    for name in names:
+        begin, end = markers(name)
+        if begin not in text or end not in text:
+            missing.append(name)
+            continue
+        start, stop = text.index(begin), text.index(end) + len(end)
+        text = text[:start] + BLOCKS[name]() + text[stop:]
+    return text, missing
+
+
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--check", action="store_true", help="fail if README.md differs")
+    parser.add_argument("--readme", type=Path, default=README, help="the file (default README.md)")
+    parser.add_argument(
+        "--block",
+        action="append",
+        choices=list(BLOCKS),
+        help="only this block (repeatable; default all)",
+    )
+    parser.add_argument("--print", action="store_true", help="print the blocks, change nothing")
     args = parser.parse_args()
-    text = README.read_text(encoding="utf-8")
-    start, end = text.index(BEGIN), text.index(END) + len(END)
-    new = text[:start] + table() + text[end:]
+    names = args.block or list(BLOCKS)
+    if args.print:
+        print("\n\n".join(BLOCKS[name]() for name in names))
+        return 0
+    text = args.readme.read_text(encoding="utf-8")
+    new, missing = render(text, names)
+    for name in missing:
+        print(f"{args.readme.name} has no {name} block (markers {' ... '.join(markers(name))})",
+              file=sys.stderr)  # fmt: skip
     if args.check:
-        if new != text:
-            print("README.md's suite table differs from a fresh evaluation; run "
-                  "python tools/readme_figures.py", file=sys.stderr)  # fmt: skip
+        if new != text or missing:
+            old_lines, new_lines = text.splitlines(), new.splitlines()
+            diff = [f"  README: {a}\n  code:   {b}" for a, b in zip(old_lines, new_lines, strict=False)
+                    if a != b][:5]  # fmt: skip
+            print(f"{args.readme.name}'s measured tables differ from the code; run "
+                  "python tools/readme_figures.py", *diff, sep="\n", file=sys.stderr)  # fmt: skip
             return 1
         return 0
-    README.write_text(new, encoding="utf-8")
-    return 0
+    args.readme.write_text(new, encoding="utf-8")
+    return 1 if missing else 0
 
 
 if __name__ == "__main__":
