@@ -18,8 +18,10 @@ def test_bench_fuzzy_reports_every_contender():
 def test_bench_env_reports_every_harness():
     results = bench.bench_env(seconds=0.01, sizes=(8,))
     assert set(results) == {
-        "velogym native VectorEnv N=8",
-        "numpy-vectorized Ride N=8",
+        "velogym native VectorEnv N=8, zero actions",
+        "numpy Ride batch (numpy_ride.py) N=8, zero actions",
+        "velogym native VectorEnv N=8, random actions",
+        "numpy Ride batch (numpy_ride.py) N=8, random actions",
         "SyncVectorEnv of 16 velogym envs",
         "velogym single gym.make env",
         "CartPole-v1 single gym.make env",

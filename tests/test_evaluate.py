@@ -94,10 +94,14 @@ def test_evaluate_writes_every_documented_output_and_is_bit_identical(tmp_path, 
     assert {r[0] for r in rows[1:]} == set(roles)
     for path in (a / "cadence_error.png", a / "example_ride.png"):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    # A second run into an existing folder replaces it.
-    (a / "stale.txt").write_text("old")
+    # A second run into a previous output folder replaces it ...
+    (a / "results.json").write_text("old")
     assert main([*args, "--out", str(a)]) == 0
-    assert "stale.txt" not in listing(a)
+    assert json.loads((a / "results.json").read_text()) == doc
+    # ... but a folder holding anything else is refused (it would be deleted).
+    (a / "notes.txt").write_text("mine")
+    assert main([*args, "--out", str(a)]) == 2
+    assert (a / "notes.txt").read_text() == "mine"
 
 
 def test_the_standard_suite_is_the_default(tmp_path, capsys):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -9,6 +11,33 @@ from typing import Any
 import numpy as np
 
 from velogym import fuzzy
+
+#: Allowed ranges of the options of ``velogym bench``.
+MAX_SECONDS = 3600.0
+MAX_RUNS = 100
+MAX_RIDES = 1_000_000
+MAX_BATCH = 65_536
+
+
+class BenchArgumentError(ValueError):
+    """An option of ``velogym bench`` outside its allowed range."""
+
+
+def check_args(
+    what: str, *, seconds: float = 0.5, runs: int = 3, rides: int = 2048, batch: int = 512
+) -> None:
+    """Raise :class:`BenchArgumentError` naming the option, its value and its
+    range; only the options ``what`` uses are checked."""
+    if what in ("fuzzy", "env") and not (math.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
+        raise BenchArgumentError(f"--seconds = {seconds:g} is outside the allowed range "
+                                 f"(0, {MAX_SECONDS:g}] s")  # fmt: skip
+    limits = {"suite": {"--runs": (runs, MAX_RUNS)},
+              "stress": {"--runs": (runs, MAX_RUNS), "--rides": (rides, MAX_RIDES),
+                         "--batch": (batch, MAX_BATCH)}}.get(what, {})  # fmt: skip
+    for option, (value, hi) in limits.items():
+        if not 1 <= value <= hi:
+            raise BenchArgumentError(f"{option} = {value} is outside the allowed range "
+                                     f"[1, {hi}]")  # fmt: skip
 
 
 def _rate(fn: Callable[[], int], min_seconds: float, runs: int = 5) -> float:
@@ -60,7 +89,7 @@ def bench_fuzzy(seconds: float = 0.5) -> dict[str, float]:
     fis = fuzzy.thesis_force_controller()
     rng = np.random.default_rng(0)
     inputs = np.column_stack([rng.uniform(-20, 20, 4096), rng.uniform(-5, 5, 4096)])
-    rows = iter(np.tile(inputs, (1000, 1)))
+    rows = itertools.cycle(inputs)  # never runs out, however long the measurement
     results = {
         "velogym single (Python call)": _rate(lambda: (fis.evaluate(next(rows)), 1)[1], seconds),
         "velogym batch of 4096": _rate(lambda: (fis.evaluate_batch(inputs), 4096)[1], seconds),
@@ -75,7 +104,7 @@ def bench_fuzzy(seconds: float = 0.5) -> dict[str, float]:
     gap = abs(sim.output["force"] - fis.evaluate(x0)[0][0])
     if gap > 0.05:  # same system? (the defuzzifiers differ slightly, see the README)
         raise RuntimeError(f"scikit-fuzzy's controller disagrees with velogym's by {gap}")
-    k = iter(range(10**9))
+    k = itertools.count()
 
     def skfuzzy_once() -> int:
         x = inputs[next(k) % len(inputs)]
@@ -87,7 +116,17 @@ def bench_fuzzy(seconds: float = 0.5) -> dict[str, float]:
     return results
 
 
+class EnvResults(dict):
+    """:func:`bench_env`'s rates by row name, printed side by side by
+    :func:`print_env_table` (also when handed to :func:`print_table`)."""
+
+    sizes: tuple[int, ...] = ()
+
+
 def print_table(title: str, results: dict[str, float], baseline: str | None, unit: str) -> None:
+    if isinstance(results, EnvResults):
+        print_env_table(results)
+        return
     print(title)
     base = results.get(baseline) if baseline else None
     for name, rate in results.items():
@@ -95,28 +134,101 @@ def print_table(title: str, results: dict[str, float], baseline: str | None, uni
         print(f"  {name:<40} {rate:14,.0f} {unit}  {ratio}")
 
 
-def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> dict[str, float]:
-    """Env-steps per second of Ride-v1 in several harnesses, and CartPole-v1."""
+ACTIONS = ("zero actions", "random actions")
+NATIVE, NUMPY = "velogym native VectorEnv", "numpy Ride batch (numpy_ride.py)"
+
+
+def env_key(harness: str, n: int, actions: str) -> str:
+    """The :func:`bench_env` row of ``harness`` at ``n`` envs with ``actions``."""
+    return f"{harness} N={n}, {actions}"
+
+
+def print_env_table(results: EnvResults) -> None:
+    """Native batch and numpy comparator with zero and random actions side by
+    side, their ratio, then the single-env harnesses."""
+    print("Ride-v1 env-steps per second (best of the runs; runs of the native and numpy "
+          "batches interleaved):")  # fmt: skip
+    print(f"  {'':<44} {ACTIONS[0]:>14} {ACTIONS[1]:>15}")
+    for n in results.sizes:
+        rows = [
+            (f"{h} N={n}", [results[env_key(h, n, a)] for a in ACTIONS]) for h in (NATIVE, NUMPY)
+        ]
+        for name, rates in rows:
+            print(f"  {name:<44} {rates[0]:14,.0f} {rates[1]:15,.0f}")
+        ratios = [f"{x / y:.1f}x" for x, y in zip(rows[0][1], rows[1][1], strict=True)]
+        print(f"  {'  native / numpy':<44} {ratios[0]:>14} {ratios[1]:>15}")
+    for name, rate in results.items():
+        if not name.startswith((NATIVE, NUMPY)):
+            print(f"  {name:<44} {rate:14,.0f}")
+
+
+def _rates(
+    fns: dict[str, Callable[[], int]],
+    min_seconds: float,
+    runs: int = 5,
+    before_run: Callable[[], None] | None = None,
+) -> dict[str, float]:
+    """:func:`_rate` of several ``fns``, their runs interleaved (one run of
+    each in turn) so that a change in the machine's load hits all alike;
+    ``before_run`` (outside the timing) runs before each run of each."""
+    best = dict.fromkeys(fns, 0.0)
+    for _ in range(runs):
+        for name, fn in fns.items():
+            if before_run is not None:
+                before_run()
+            best[name] = max(best[name], _rate(fn, min_seconds, runs=1))
+    return best
+
+
+#: Steps of random actions drawn before timing, cycled through by both batches.
+RANDOM_ACTION_STEPS = 64
+
+
+def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> EnvResults:
+    """Env-steps per second of Ride-v1 in several harnesses, and CartPole-v1.
+
+    The native vector env and the numpy comparator (:mod:`velogym.numpy_ride`)
+    step the same episodes (the numpy batch is built from the native env's
+    replay options after ``reset(seed=0)``; its gusts come from its own
+    stream) with all-zero actions and with uniform random Box actions: the
+    same ``RANDOM_ACTION_STEPS`` steps of actions for both, drawn before the
+    timing from ``numpy.random.default_rng(0)`` and cycled through. Both
+    batches are reset before each run."""
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
     from velogym.numpy_ride import NumpyRideBatch
 
-    def batched(stepper: Any, actions: np.ndarray) -> Callable[[], int]:
+    def cycling(stepper: Any, actions: np.ndarray) -> Callable[[], int]:
+        steps = itertools.count()
+
         def run() -> int:
-            stepper.step(actions)
-            return len(actions)
+            stepper.step(actions[next(steps) % len(actions)])
+            return actions.shape[1]
 
         return run
 
-    results: dict[str, float] = {}
+    results = EnvResults()
+    results.sizes = tuple(sizes)
     for n in sizes:
         vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box")
         vec.reset(seed=0)
-        zeros = np.zeros((n, 2), np.float32)
-        results[f"velogym native VectorEnv N={n}"] = _rate(batched(vec, zeros), seconds)
+        comparator = NumpyRideBatch([vec.replay_options(i) for i in range(n)], seed=0)
+        pools = {
+            ACTIONS[0]: np.zeros((1, n, 2), np.float32),
+            ACTIONS[1]: np.random.default_rng(0).uniform(-1.0, 1.0, (RANDOM_ACTION_STEPS, n, 2))
+            .astype(np.float32),
+        }  # fmt: skip
+
+        def reset_both(vec: Any = vec, comparator: NumpyRideBatch = comparator) -> None:
+            vec.reset(seed=0)
+            comparator.reset()
+
+        for kind, pool in pools.items():
+            fns = {env_key(NATIVE, n, kind): cycling(vec, pool),
+                   env_key(NUMPY, n, kind): cycling(comparator, pool)}  # fmt: skip
+            results.update(_rates(fns, seconds, before_run=reset_both))
         vec.close()
-        results[f"numpy-vectorized Ride N={n}"] = _rate(batched(NumpyRideBatch(n), zeros), seconds)
     sync_n = 16
     sync = gym.vector.SyncVectorEnv(
         [lambda: gym.make("velogym/Ride-v1", action_mode="box") for _ in range(sync_n)]

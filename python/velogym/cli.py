@@ -9,23 +9,141 @@
 | ``stress --task T --policy P --rides N [--profile harsh]`` | rides from a harsh distribution: failure rates, percentiles, worst rides |
 | ``bench fuzzy / env / suite / stress`` | throughput figures |
 
-Bad input (a ``ValueError`` or ``OSError``) prints one line ``velogym: error:
-...`` on stderr and exits with status 2, with nothing written. ``stress``
-stopped by SIGINT / SIGTERM writes a partial report and exits with 130 / 143.
+Bad input (a ``ValueError`` or ``OSError``: a scenario field, a numeric
+option outside its range, an output that is an input) prints one line
+``velogym: error: ...`` on stderr and exits with status 2, with nothing
+written. An unexpected internal error prints one line asking for a report
+and exits with status 70 (``VELOGYM_DEBUG=1`` prints the traceback too).
+
+Outputs (``velogym.output``): a command's files are written all or nothing
+(temporary files renamed into place when every output is complete; output
+folders built beside their target and renamed into place), created with
+the user's umask; an output that resolves to an input is refused; pipes,
+devices and ``-`` (stdout) are written directly, and the summary then goes
+to stderr.
+
+SIGINT / SIGTERM stop any command within half a second, remove its
+temporary files, print one line and exit with 130 / 143; previous outputs
+are left as they were. ``stress`` writes a partial report first.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from velogym import _core
+from velogym import _core, output
 from velogym.simulation import power_curves, simulate
 
 EXIT_BAD_INPUT = 2
+
+#: What `evaluate` and `stress` write into their folders (an existing folder
+#: holding anything else is not replaced).
+EVALUATE_FILES = {"results.json", "episodes.csv", "cadence_error.png", "example_ride.png"}
+STRESS_FILES = {"report.json", "rides.csv", "worst"}
+EXIT_INTERNAL = 70
+
+#: Allowed ranges of the numeric options (``bench``'s are in ``velogym.bench``):
+#: power-curve speeds in (low, high] m/s and at most MAX_CURVE_POINTS of them
+#: (a bigger table says nothing more and only costs memory); counts in [1, MAX].
+STEP_RANGE_MPS = (0.0, 100.0)
+MAX_SPEED_RANGE_MPS = (0.0, 200.0)
+MAX_CURVE_POINTS = 100_000
+MAX_RIDES = 1_000_000
+MAX_BATCH = 65_536
+MAX_WORST = 1_000
+MAX_REPS = 100_000
+SEED_LIMIT = 2**64
+
+
+class UsageError(ValueError):
+    """A command-line option outside its allowed range."""
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def check_real(option: str, value: float, lo: float, hi: float, unit: str = "") -> float:
+    """``value`` must be finite and in ``(lo, hi]``."""
+    if not (math.isfinite(value) and lo < value <= hi):
+        unit = f" {unit}" if unit else ""
+        raise UsageError(f"{option} = {_fmt(value)} is outside the allowed range "
+                         f"({_fmt(lo)}, {_fmt(hi)}]{unit}")  # fmt: skip
+    return value
+
+
+def check_int(option: str, value: int, lo: int, hi: int) -> int:
+    """``value`` must be in ``[lo, hi]``."""
+    if not lo <= value <= hi:
+        shown = f"{value}" if abs(value) < 10**15 else f"{value:.3e}"
+        raise UsageError(f"{option} = {shown} is outside the allowed range [{lo}, {hi}]")
+    return value
+
+
+def _say(to_stderr: bool):
+    stream = sys.stderr if to_stderr else sys.stdout
+
+    def say(*parts: Any) -> None:
+        print(*parts, file=stream)
+
+    return say
+
+
+def _user_paths(err: OSError, replacements: dict[str, str]) -> OSError:
+    """``err`` with temporary paths in its message replaced by the user's."""
+    text = str(err)
+    for tmp, user in replacements.items():
+        text = text.replace(tmp, user)
+    return type(err)(text) if text != str(err) else err
+
+
+def scenario_inputs(scenario: str) -> list[tuple[str, str]]:
+    """The scenario file and the GPX file its course names (read cheaply;
+    a file that does not parse is left to the core to report)."""
+    files = [("scenario", scenario)]
+    path = Path(scenario)
+    try:
+        if path.stat().st_size > 16 << 20:
+            return files
+        text = path.read_text(encoding="utf-8")
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            import tomllib  # Python >= 3.11; on 3.10 the GPX file is not checked
+
+            data = tomllib.loads(text)
+    except (OSError, ValueError, ImportError):
+        return files
+    course = data.get("course") if isinstance(data, dict) else None
+    if isinstance(course, dict) and course.get("kind") == "gpx":
+        gpx = course.get("path")
+        if isinstance(gpx, str) and gpx:
+            files.append(("course.path", str(path.parent / gpx)))
+    return files
+
+
+def policy_inputs(specs: list[str]) -> Iterator[tuple[str, str]]:
+    """Files a policy spec reads: a model and the files beside it, or a .py file."""
+    for spec in specs:
+        spec = spec.strip()
+        if spec.endswith(".zip"):
+            model = Path(spec)
+            yield ("--policy", spec)
+            yield ("--policy (vecnormalize.pkl)", str(model.parent / "vecnormalize.pkl"))
+            yield ("--policy (velogym.json)", str(model.parent / "velogym.json"))
+        elif ":" in spec:
+            module = spec.rpartition(":")[0]
+            if module.endswith(".py") or "/" in module or os.sep in module:
+                yield ("--policy", module)
 
 
 def summarize(trace: dict[str, np.ndarray]) -> str:
@@ -45,30 +163,74 @@ def summarize(trace: dict[str, np.ndarray]) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    trace = simulate(args.scenario, csv_path=args.out)
-    print(f"{args.scenario}:")
-    print(summarize(trace))
-    print(f"trace           {args.out}")
+    output.check_files([("--out", args.out), ("--plot", args.plot)],
+                       scenario_inputs(args.scenario))  # fmt: skip
     if args.plot:
-        from velogym.plots import save_atomically, trace_figure
+        from velogym.plots import check_plot_path
 
-        save_atomically(trace_figure(trace, title=Path(args.scenario).stem), args.plot)
-        print(f"plot            {args.plot}")
+        check_plot_path("--plot", args.plot)
+    with output.OutputSet() as outs:
+        csv_tmp = outs.add("--out", args.out)
+        plot_tmp = outs.add("--plot", args.plot) if args.plot else None
+        try:
+            trace = output.run_in_worker(simulate, args.scenario, csv_path=csv_tmp)
+        except OSError as err:
+            raise _user_paths(err, {str(csv_tmp): args.out}) from None
+        if plot_tmp is not None:
+            from velogym.plots import save_figure, trace_figure
+
+            try:
+                save_figure(trace_figure(trace, title=Path(args.scenario).stem), plot_tmp)
+            except OSError as err:
+                raise _user_paths(err, {str(plot_tmp): args.plot}) from None
+        outs.commit()
+    say = _say(outs.to_stdout)
+    say(f"{args.scenario}:")
+    say(summarize(trace))
+    say(f"trace           {args.out}")
+    if args.plot:
+        say(f"plot            {args.plot}")
     return 0
 
 
+def curve_speeds(max_speed: float, step: float) -> np.ndarray:
+    """0, step, 2 step, ... up to ``max_speed``, the options checked first."""
+    check_real("--step", step, *STEP_RANGE_MPS, "m/s")
+    check_real("--max-speed", max_speed, *MAX_SPEED_RANGE_MPS, "m/s")
+    points = math.floor(max_speed / step + 1e-9) + 1
+    if points > MAX_CURVE_POINTS:
+        raise UsageError(f"--max-speed {_fmt(max_speed)} with --step {_fmt(step)} asks for "
+                         f"{points} speeds, more than the allowed {MAX_CURVE_POINTS}; use a "
+                         "larger --step")  # fmt: skip
+    return np.arange(0.0, max_speed + 1e-9, step)
+
+
 def cmd_power_curve(args: argparse.Namespace) -> int:
-    speeds, curves = power_curves(np.arange(0.0, args.max_speed + 1e-9, args.step))
+    speeds = curve_speeds(args.max_speed, args.step)
+    output.check_files([("--plot", args.plot)])
+    if args.plot:
+        from velogym.plots import check_plot_path
+
+        check_plot_path("--plot", args.plot)
+    with output.OutputSet() as outs:
+        plot_tmp = outs.add("--plot", args.plot) if args.plot else None
+        speeds, curves = output.run_in_worker(power_curves, speeds)
+        if plot_tmp is not None:
+            from velogym.plots import power_curve_figure, save_figure
+
+            try:
+                save_figure(power_curve_figure(speeds, curves), plot_tmp)
+            except OSError as err:
+                raise _user_paths(err, {str(plot_tmp): args.plot}) from None
+        outs.commit()
+    say = _say(outs.to_stdout)
     names = list(curves)
-    print("speed_mps " + " ".join(f"{n:>14}" for n in names))
+    say("speed_mps " + " ".join(f"{n:>14}" for n in names))
     for i, s in enumerate(speeds):
         if abs(s - round(s)) < 1e-9:
-            print(f"{s:9.1f} " + " ".join(f"{curves[n][i]:14.1f}" for n in names))
+            say(f"{s:9.1f} " + " ".join(f"{curves[n][i]:14.1f}" for n in names))
     if args.plot:
-        from velogym.plots import power_curve_figure, save_atomically
-
-        save_atomically(power_curve_figure(speeds, curves), args.plot)
-        print(f"plot: {args.plot}")
+        say(f"plot: {args.plot}")
     return 0
 
 
@@ -91,10 +253,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from velogym import evaluation, report
 
+    check_int("--reps", args.reps, 1, MAX_REPS)
+    check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
+    policies = [args.policy, *args.compare]
+    inputs = [("--scenario", args.scenario), *policy_inputs(policies)]
+    # An existing folder is replaced whole, so it may hold only a previous
+    # run's files; one that holds an input is refused.
+    output.check_folder("--out", args.out, inputs, command="velogym evaluate",
+                        ours=lambda e: e.name in EVALUATE_FILES)  # fmt: skip
     out = report.check_out_dir(args.out)
-    ev = evaluation.evaluate(args.task, [args.policy, *args.compare], suite=args.suite,
-                             scenario_file=args.scenario, seed=args.seed, reps=args.reps,
-                             quiet=args.quiet)  # fmt: skip
+    ev = output.run_in_worker(evaluation.evaluate, args.task, policies, suite=args.suite,
+                              scenario_file=args.scenario, seed=args.seed, reps=args.reps,
+                              quiet=args.quiet)  # fmt: skip
     evaluation.write_outputs(ev, out)
     cfg = ev.config
     where = (f"suite {cfg['suite']['name']} (version {cfg['suite']['version']})" if cfg["suite"]
@@ -134,6 +304,13 @@ def _stress_started(text: str) -> None:
 def cmd_stress(args: argparse.Namespace) -> int:
     from velogym import report, stress
 
+    check_int("--rides", args.rides, 1, MAX_RIDES)
+    check_int("--batch", args.batch, 1, MAX_BATCH)
+    check_int("--worst", args.worst, 0, MAX_WORST)
+    check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
+    output.check_folder("--out", args.out, list(policy_inputs([args.policy])),
+                        command="velogym stress",
+                        ours=lambda e: e.name in STRESS_FILES)  # fmt: skip
     out = report.check_out_dir(args.out)
     flag = stress.StopFlag()
     with stress.stop_on_signals(flag):
@@ -157,6 +334,8 @@ def cmd_stress(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from velogym import bench
 
+    bench.check_args(args.what, seconds=args.seconds, runs=args.runs, rides=args.rides,
+                     batch=args.batch)  # fmt: skip
     if args.what == "suite":
         seconds = bench.bench_suite(runs=args.runs)
         print(f"velogym evaluate, fuzzy-both on Ride-v1, suite standard-v1: {seconds:.2f} s per "
@@ -274,8 +453,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.run(args)
-    except KeyboardInterrupt:  # Ctrl-C outside `stress` (which writes a partial report)
+        with output.handle_signals():
+            return args.run(args)
+    except output.Interrupted as stop:
+        output.exit_interrupted(stop.signum)  # does not return
+        raise
+    except KeyboardInterrupt:  # a SIGINT outside the handled block
+        output.remove_temporaries()
         print("velogym: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `velogym power-curve | head`
@@ -284,6 +468,17 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as err:
         print(f"velogym: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as err:  # the last-resort handler
+        if os.environ.get("VELOGYM_DEBUG", "") not in ("", "0"):
+            import traceback
+
+            traceback.print_exc()
+        text = " ".join(str(err).split()) or "(no message)"
+        if len(text) > 500:
+            text = text[:497] + "..."
+        print(f"velogym: internal error: {type(err).__name__}: {text}; please report it with "
+              "the command line (VELOGYM_DEBUG=1 prints the traceback)", file=sys.stderr)  # fmt: skip
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -15,20 +14,46 @@ import numpy as np
 from matplotlib.figure import Figure
 
 
-def save_atomically(fig: Figure, path: str | os.PathLike[str]) -> Path:
-    """Save ``fig`` to ``path`` through a temporary file renamed when complete."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
-    os.close(fd)
+def check_plot_path(label: str, path: str | os.PathLike[str]) -> None:
+    """Raise ``ValueError`` before any work when matplotlib cannot write the
+    format that ``path``'s extension names (no extension, or ``-``: PNG)."""
+    suffix = Path(os.fspath(path)).suffix.lower().lstrip(".")
+    if os.fspath(path) == "-" or not suffix:
+        return
+    formats = Figure().canvas.get_supported_filetypes()
+    if suffix not in formats:
+        raise ValueError(f"{label} {os.fspath(path)}: matplotlib cannot write .{suffix} files "
+                         f"(supported: {', '.join(sorted(formats))})")  # fmt: skip
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str]) -> Path:
+    """Save ``fig`` to ``path`` directly (a temporary path of an
+    :class:`velogym.output.OutputSet`, or a file in a folder being built)."""
+    # no extension: PNG, and the name kept (matplotlib would append ".png")
+    fmt = None if Path(os.fspath(path)).suffix else "png"
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        fig.savefig(path, dpi=110, format=fmt)
     finally:
         plt.close(fig)
-    return path
+    return Path(path)
+
+
+def save_atomically(fig: Figure, path: str | os.PathLike[str], label: str = "plot") -> Path:
+    """Save ``fig`` to ``path`` as one output (:class:`velogym.output.OutputSet`):
+    through a temporary file renamed when complete for a regular file, the
+    user's umask kept; a pipe, a device or ``-`` (stdout) written directly;
+    errors name ``label`` and ``path``, not the temporary file."""
+    from velogym.output import OutputSet
+
+    with OutputSet() as outs:
+        tmp = outs.add(label, path)
+        try:
+            save_figure(fig, tmp)
+        except OSError as err:
+            raise type(err)(f"{label} {os.fspath(path)}: cannot write: "
+                          f"{err.strerror or err}") from None  # fmt: skip
+        outs.commit()
+    return Path(path)
 
 
 def trace_figure(trace: Mapping[str, np.ndarray], title: str = "velogym ride") -> Figure:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -21,18 +20,11 @@ def compute() -> dict[str, Any]:
     return json.loads(_core.reproduce_json())
 
 
-def _write_text_atomically(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def draw(figure: dict[str, Any], path: Path) -> None:
     """One figure: panels stacked over a shared x axis, set points dashed."""
     import matplotlib.pyplot as plt
 
-    from velogym.plots import save_atomically
+    from velogym.plots import save_figure
 
     panels = figure["panels"]
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.2 + 2.3 * len(panels)), sharex=True,
@@ -55,7 +47,7 @@ def draw(figure: dict[str, Any], path: Path) -> None:
     axes[-1, 0].set_xlabel(figure["x_label"])
     fig.suptitle(figure["title"])
     fig.tight_layout()
-    save_atomically(fig, path)
+    save_figure(fig, path)
 
 
 def report_markdown(checks: list[dict[str, Any]], seconds: float) -> str:
@@ -84,16 +76,34 @@ def report_markdown(checks: list[dict[str, Any]], seconds: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _ours(entry: Path) -> bool:
+    """A file ``reproduce`` writes (a folder holding anything else is not replaced)."""
+    return entry.is_file() and (entry.suffix == ".png" or entry.name in ("metrics.json",
+                                                                         "report.md"))  # fmt: skip
+
+
 def reproduce(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
-    """Compute everything, write the figures, metrics.json and report.md."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    result = compute()
-    seconds = time.perf_counter() - start
-    for figure in result["figures"]:
-        draw(figure, out / f"{figure['id']}.png")
-    metrics = {"compute_seconds": seconds, "checks": result["checks"]}
-    _write_text_atomically(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    _write_text_atomically(out / "report.md", report_markdown(result["checks"], seconds))
+    """Compute everything and write the figures, metrics.json and report.md
+    into ``out_dir``, all or nothing: the folder is built in a temporary
+    folder next to it and renamed into place when complete (an existing
+    folder, which may hold only files of a previous run, is replaced only
+    then), so an error or a signal leaves the old folder or the new one.
+
+    Raises:
+        velogym.output.OutputError: (a ValueError) ``out_dir`` is not a
+            folder, or holds other files.
+    """
+    from velogym import output
+
+    output.check_folder("--out", out_dir, ours=_ours, command="velogym reproduce")
+    with output.atomic_folder("--out", out_dir) as tmp:
+        start = time.perf_counter()
+        result = output.run_in_worker(compute)
+        seconds = time.perf_counter() - start
+        for figure in result["figures"]:
+            draw(figure, tmp / f"{figure['id']}.png")
+        metrics = {"compute_seconds": seconds, "checks": result["checks"]}
+        (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+        (tmp / "report.md").write_text(report_markdown(result["checks"], seconds),
+                                       encoding="utf-8")  # fmt: skip
     return metrics

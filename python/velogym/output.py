@@ -1,0 +1,494 @@
+"""Output files and interruption for the ``velogym`` command line.
+
+Every command follows the same rules (issue 10):
+
+| rule | how |
+| --- | --- |
+| an output never overwrites an input | :func:`check_files` / :func:`check_folder` compare resolved paths (``os.path.realpath`` and ``samefile``) with the inputs and with each other before anything is computed; a folder output that would be replaced must hold no input and nothing but files of the command |
+| regular files are replaced atomically | :class:`OutputSet` writes each file into a private temporary folder next to its target (``.<name>.tmp-XXXX/<name>``) and renames it into place only when **every** output of the command is complete: a failed plot leaves no CSV |
+| pipes, devices and ``-`` are written directly | a FIFO, ``/dev/stdout``, ``/dev/null`` (anything that is not a regular file, or resolves into ``/proc``) is opened and written, never renamed over; ``-`` (or a path that is the process's stdout) is stdout, and the command's summary then goes to stderr |
+| the user's umask | created files get ``0o666 & ~umask``, folders ``0o777 & ~umask`` |
+| messages name the user's paths | errors say ``--out trace.csv: ...``, never a temporary name |
+| SIGINT / SIGTERM | :func:`handle_signals` turns both into :class:`Interrupted` in the main thread; long calls into the core run in a worker thread (:func:`run_in_worker`) so the main thread notices a signal within 50 ms; temporaries are removed and the process exits 130 / 143 with one line on stderr (:func:`exit_interrupted`) |
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import stat
+import sys
+import tempfile
+import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any, BinaryIO, TypeVar
+
+__all__ = [
+    "Interrupted",
+    "OutputError",
+    "OutputSet",
+    "atomic_folder",
+    "check_files",
+    "check_folder",
+    "critical",
+    "exit_interrupted",
+    "handle_signals",
+    "run_in_worker",
+    "umask",
+]
+
+T = TypeVar("T")
+
+#: Infix of the temporary folders next to an output (``.<name>.tmp-XXXX``).
+TMP_INFIX = ".tmp-"
+#: How often (s) the main thread wakes up while a worker runs.
+POLL_S = 0.05
+
+STDOUT = "-"
+
+
+def _why(err: OSError) -> str:
+    return err.strerror or str(err)
+
+
+class OutputError(ValueError):
+    """An output path that cannot be used (it is an input, a folder, ...)."""
+
+
+# ---------------------------------------------------------------------------
+# umask
+
+
+def _read_umask() -> int:
+    try:  # Linux >= 4.7: no window in which the umask is 0
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o077)
+    os.umask(mask)
+    return mask
+
+
+def umask() -> int:
+    """The process's umask (from /proc on Linux: never changed to read it)."""
+    return _read_umask()
+
+
+def file_mode() -> int:
+    return 0o666 & ~umask()
+
+
+def folder_mode() -> int:
+    return 0o777 & ~umask()
+
+
+# ---------------------------------------------------------------------------
+# temporaries and signals
+
+_temporaries: set[str] = set()
+_lock = threading.RLock()  # re-entrant: a signal may land while it is held
+
+
+def _register(path: str | os.PathLike[str]) -> None:
+    with _lock:
+        _temporaries.add(os.fspath(path))
+
+
+def _forget(path: str | os.PathLike[str]) -> None:
+    with _lock:
+        _temporaries.discard(os.fspath(path))
+
+
+def _remove_tree(path: str | os.PathLike[str]) -> None:
+    """Remove a temporary file or folder; retried, since a worker thread that
+    is being abandoned may still be creating a file in it."""
+    path = os.fspath(path)
+    for _ in range(5):
+        try:
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path)
+            else:
+                os.unlink(path)
+        except FileNotFoundError:
+            break
+        except OSError:
+            continue
+        if not os.path.lexists(path):
+            break
+    _forget(path)
+
+
+def remove_temporaries() -> None:
+    """Remove every registered temporary (on an interruption)."""
+    with _lock:
+        paths = sorted(_temporaries, key=len, reverse=True)
+    for p in paths:
+        _remove_tree(p)
+
+
+class Interrupted(BaseException):
+    """Raised in the main thread by SIGINT / SIGTERM inside :func:`handle_signals`."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _SignalState:
+    signum: int | None = None  # the first signal received
+    critical_depth: int = 0
+    deferred: int | None = None
+
+
+_state = _SignalState()
+
+
+def _on_signal(signum: int, _frame: Any) -> None:
+    if _state.signum is not None:  # already stopping: a second Ctrl-C changes nothing
+        return
+    if _state.critical_depth:
+        if _state.deferred is None:
+            _state.deferred = signum
+        return
+    _state.signum = signum
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def handle_signals(signums: Sequence[int] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """SIGINT / SIGTERM raise :class:`Interrupted` in the main thread inside
+    the block (a no-op outside the main thread)."""
+    previous = {}
+    try:
+        for s in signums:
+            previous[s] = signal.signal(s, _on_signal)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def critical() -> Iterator[None]:
+    """A signal inside the block (a few renames) is acted on when it ends."""
+    _state.critical_depth += 1
+    try:
+        yield
+    finally:
+        _state.critical_depth -= 1
+        if not _state.critical_depth and _state.deferred is not None:
+            signum, _state.deferred = _state.deferred, None
+            if _state.signum is None:
+                _state.signum = signum
+                raise Interrupted(signum)
+
+
+def run_in_worker(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """``fn(*args, **kwargs)`` in a daemon thread while the main thread waits
+    in short slices, so that a signal is acted on within :data:`POLL_S` even
+    when ``fn`` is a long call into the core (which releases the GIL). The
+    result is returned and an exception re-raised in the caller's thread."""
+    if threading.current_thread() is not threading.main_thread():
+        return fn(*args, **kwargs)
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn(*args, **kwargs)
+        except BaseException as err:  # re-raised in the caller
+            box["error"] = err
+
+    worker = threading.Thread(target=target, name="velogym-worker", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(POLL_S)
+    if "error" in box:
+        err = box.pop("error")
+        try:
+            raise err
+        finally:
+            del err
+    return box["value"]
+
+
+def exit_interrupted(signum: int) -> None:
+    """Remove the temporaries, print one line, exit 128 + signum now (a
+    worker thread still in the core ends with the process)."""
+    remove_temporaries()
+    name = signal.Signals(signum).name
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+    try:
+        lead = "\r\x1b[K" if sys.stderr.isatty() else ""
+        sys.stderr.write(f"{lead}velogym: interrupted by {name}\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    os._exit(128 + signum)
+
+
+# ---------------------------------------------------------------------------
+# checks
+
+
+def _same(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    try:
+        if os.path.samefile(a, b):
+            return True
+    except OSError:
+        pass
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _inside(path: str | os.PathLike[str], folder: str | os.PathLike[str]) -> bool:
+    p, f = os.path.realpath(path), os.path.realpath(folder)
+    return p == f or p.startswith(f.rstrip(os.sep) + os.sep)
+
+
+def is_stdout(path: str | os.PathLike[str]) -> bool:
+    """``-``, or a path that is the same file as this process's stdout."""
+    if os.fspath(path) == STDOUT:
+        return True
+    try:
+        st, out = os.stat(path), os.fstat(sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        return False
+    return (st.st_dev, st.st_ino) == (out.st_dev, out.st_ino)
+
+
+def _is_stream(path: str | os.PathLike[str]) -> bool:
+    """Written directly: not a regular file (a pipe, a device, a socket), or
+    resolving into /proc (``/dev/stdout`` and the like)."""
+    if os.path.realpath(path).startswith("/proc/"):
+        return True
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not stat.S_ISREG(mode) and not stat.S_ISDIR(mode)
+
+
+def check_files(
+    outputs: Sequence[tuple[str, str | os.PathLike[str] | None]],
+    inputs: Iterable[tuple[str, str | os.PathLike[str] | None]] = (),
+) -> None:
+    """Raise :class:`OutputError` when an output file resolves to an input,
+    to another output or to a folder. ``outputs`` and ``inputs`` are
+    ``(label, path)`` pairs (``None`` paths are skipped)."""
+    outs = [(label, p) for label, p in outputs if p is not None]
+    ins = [(label, p) for label, p in inputs if p is not None]
+    for label, p in outs:
+        if os.fspath(p) == "":
+            raise OutputError(f"{label}: give a file name")
+        if os.fspath(p) == STDOUT:
+            continue
+        for in_label, q in ins:
+            if os.path.lexists(q) and _same(p, q):
+                raise OutputError(f"{label} {p} is the input {in_label} {q}; refusing to "
+                                  "overwrite it (give another output path)")  # fmt: skip
+        if os.path.isdir(p):
+            raise OutputError(f"{label} {p} is a folder; give a file path")
+    for i, (label, p) in enumerate(outs):
+        for label2, q in outs[i + 1 :]:
+            both_stdout = is_stdout(p) and is_stdout(q)
+            if both_stdout or (not is_stdout(p) and not is_stdout(q) and _same(p, q)):
+                raise OutputError(f"{label} {p} and {label2} {q} are the same file; give two "
+                                  "different paths")  # fmt: skip
+
+
+def check_folder(
+    label: str,
+    out: str | os.PathLike[str],
+    inputs: Iterable[tuple[str, str | os.PathLike[str] | None]] = (),
+    *,
+    ours: Callable[[Path], bool] | None = None,
+    command: str = "velogym",
+) -> Path:
+    """Check an output folder that will be replaced as a whole: it must not
+    be (or hold, or lie above) an input, not be an existing non-folder, and,
+    if it exists, hold only entries for which ``ours(entry)`` is true (files
+    a previous run of the command wrote), so that ``--out ~`` or ``--out
+    src`` never deletes anything else."""
+    path = Path(out)
+    text = os.fspath(out)
+    if not text or path.name in ("", ".", "..") or os.path.realpath(path) == os.sep:
+        raise OutputError(f"{label} {text!s}: give a folder name (the folder is replaced as a "
+                          "whole)")  # fmt: skip
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{label} {path} exists and is not a folder")
+    if _inside(Path.cwd(), path):
+        raise OutputError(f"{label} {path} holds the current folder; give a folder of its own")
+    for in_label, q in inputs:
+        if q is None or not os.path.lexists(q):
+            continue
+        if _inside(q, path):
+            raise OutputError(f"{label} {path} holds the input {in_label} {q}, and the folder "
+                              "is replaced as a whole; give another output folder")  # fmt: skip
+    if path.is_dir() and ours is not None:
+        foreign = sorted(e.name for e in path.iterdir() if not ours(e))
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise OutputError(f"{label} {path} holds files that {command} does not write "
+                              f"({shown}) and would be replaced as a whole; give a new or "
+                              "empty folder, or a previous output folder")  # fmt: skip
+    return path
+
+
+# ---------------------------------------------------------------------------
+# files
+
+
+class _Target:
+    def __init__(self, label: str, path: str | os.PathLike[str]) -> None:
+        self.label = label
+        self.path = os.fspath(path)
+        self.stdout = is_stdout(self.path)
+        self.stream = not self.stdout and _is_stream(self.path)
+        name = "stdout" if self.path == STDOUT else (Path(self.path).name or "out")
+        if self.stdout or self.stream:
+            where = None  # the system's temporary folder
+        else:
+            # the folder of the resolved path: a symlinked output is written through
+            where = os.path.dirname(os.path.realpath(self.path)) or "."
+        try:
+            self.tmpdir = tempfile.mkdtemp(dir=where, prefix=f".{name[:64]}{TMP_INFIX}")
+        except OSError as err:
+            folder = os.path.dirname(self.path) or "."
+            raise type(err)(f"{label} {self.path}: cannot write in {folder}: "
+                          f"{_why(err)}") from None  # fmt: skip
+        _register(self.tmpdir)
+        self.tmp = os.path.join(self.tmpdir, name)
+
+    def final(self) -> str:
+        return os.path.realpath(self.path)
+
+    def stream_out(self) -> None:
+        """Copy the temporary file to stdout or the pipe / device."""
+        with open(self.tmp, "rb") as src:
+            if self.stdout:
+                sys.stdout.flush()
+                dst: BinaryIO = sys.stdout.buffer
+                shutil.copyfileobj(src, dst, 1 << 20)
+                dst.flush()
+            else:
+                with open(self.path, "wb") as dst:
+                    shutil.copyfileobj(src, dst, 1 << 20)
+
+    def discard(self) -> None:
+        _remove_tree(self.tmpdir)
+
+
+class OutputSet:
+    """The output files of one command, written all or nothing.
+
+    ``add(label, path)`` returns the temporary path to write the output to
+    (its file name is the target's, so matplotlib picks the format from it);
+    :meth:`commit` moves every output into place once all were written;
+    leaving the ``with`` block without a commit (an error, a signal) removes
+    every temporary and leaves the targets untouched::
+
+        with OutputSet() as outs:
+            csv = outs.add("--out", args.out)
+            png = outs.add("--plot", args.plot)
+            ...  # write csv and png
+            outs.commit()
+    """
+
+    def __init__(self) -> None:
+        self._targets: list[_Target] = []
+        self.committed = False
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for t in self._targets:
+            t.discard()
+
+    def add(self, label: str, path: str | os.PathLike[str]) -> Path:
+        target = _Target(label, path)
+        self._targets.append(target)
+        return Path(target.tmp)
+
+    @property
+    def to_stdout(self) -> bool:
+        """Whether an output goes to stdout (print summaries to stderr then)."""
+        return any(t.stdout for t in self._targets)
+
+    def commit(self) -> None:
+        """Streams first (a pipe that fails cancels everything), then renames."""
+        for t in self._targets:
+            if not os.path.isfile(t.tmp):
+                raise OSError(f"{t.label} {t.path}: nothing was written")
+        for t in self._targets:
+            if t.stdout or t.stream:
+                try:
+                    t.stream_out()
+                except BrokenPipeError:
+                    raise
+                except OSError as err:
+                    raise type(err)(f"{t.label} {t.path}: cannot write: "
+                                  f"{_why(err)}") from None  # fmt: skip
+        with critical():
+            for t in self._targets:
+                if t.stdout or t.stream:
+                    continue
+                try:
+                    os.chmod(t.tmp, file_mode())
+                    os.replace(t.tmp, t.final())
+                except OSError as err:
+                    raise type(err)(f"{t.label} {t.path}: cannot write: "
+                                  f"{_why(err)}") from None  # fmt: skip
+            self.committed = True
+
+
+# ---------------------------------------------------------------------------
+# folders
+
+
+@contextlib.contextmanager
+def atomic_folder(label: str, out: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary folder next to ``out`` (created with its parents);
+    when the block ends normally it replaces ``out`` (an existing ``out`` is
+    moved aside first and removed after). An exception or a signal removes
+    the temporary folder and leaves ``out`` as it was."""
+    out = Path(os.path.abspath(out))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}{TMP_INFIX}"))
+    except OSError as err:
+        raise type(err)(f"{label} {out}: cannot create it: {_why(err)}") from None
+    _register(tmp)
+    try:
+        os.chmod(tmp, folder_mode())
+        yield tmp
+        with critical():
+            old = None
+            if out.exists():
+                old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}.old-"))
+                _register(old)
+                os.rmdir(old)
+                os.rename(out, old)
+            try:
+                os.rename(tmp, out)
+            except OSError as err:
+                if old is not None:
+                    os.rename(old, out)
+                    _forget(old)
+                raise type(err)(f"{label} {out}: cannot replace it: "
+                              f"{_why(err)}") from None  # fmt: skip
+            _forget(tmp)
+        if old is not None:
+            _remove_tree(old)
+    finally:
+        if os.path.lexists(tmp) and os.fspath(tmp) in _temporaries:
+            _remove_tree(tmp)
