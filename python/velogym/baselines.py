@@ -39,6 +39,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from velogym import _core
+from velogym._jsonsafe import dumps
 
 __all__ = [
     "POLICIES",
@@ -101,8 +102,9 @@ class BaselinePolicy:
     dict or JSON text, e.g. ``{"task": "ride", "action_mode": "box"}``) and
     ``num_envs`` (None = a single env). Parameters are those of the
     subclasses; None keeps the core's default. An inapplicable task (e.g. the
-    shifter on Cadence-v1) or a bad parameter raises :class:`PolicyError`
-    (a ValueError) naming it.
+    shifter on Cadence-v1) or a bad parameter (out of range, NaN, infinite,
+    complex or not a number) raises :class:`PolicyError` (a ValueError)
+    naming it; numpy scalars count as the numbers they hold.
     """
 
     kind: ClassVar[str] = ""
@@ -124,10 +126,20 @@ class BaselinePolicy:
         elif isinstance(env_config, str):
             config_json = env_config
         else:
-            config_json = json.dumps(dict(env_config))
+            if not isinstance(env_config, Mapping):
+                raise PolicyError(
+                    f"env_config must be a dict or JSON text, got {type(env_config).__name__}"
+                )
+            config_json = dumps(env_config, "env_config", PolicyError)
+        if num_envs is not None and (
+            isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, (int, np.integer))
+        ):
+            raise PolicyError(f"num_envs = {num_envs!r} must be an integer")
         policy_config = {"kind": self.kind, **{k: v for k, v in params.items() if v is not None}}
         self._core = _core.Policy(
-            json.dumps(policy_config), config_json, 1 if num_envs is None else int(num_envs)
+            dumps(policy_config, "", PolicyError),
+            config_json,
+            1 if num_envs is None else int(num_envs),
         )
         self.task: str = self._core.task
         self.action_mode: str = self._core.action_mode

@@ -24,6 +24,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from velogym import _core
+from velogym._jsonsafe import dumps
 
 RENDER_MODES = ["ansi", "rgb_array"]
 
@@ -117,8 +118,16 @@ _COMMON_DOC = """
     ``max_episode_steps`` to the core).
     | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
 
-    Box actions outside their bounds are clipped; NaN or infinite actions, a
-    wrong shape and discrete values outside the space raise ValueError.
+    Box actions outside their bounds are clipped; NaN or infinite actions,
+    discrete values outside the space, values that are not real numbers
+    (bool, complex, object or string dtypes) and a wrong shape raise
+    ValueError (any memory layout is read correctly; a single number may
+    stand for a one-element action of a single env, but a ``(1, 1)`` array
+    is not a ``(1,)`` action). Seeds are ints (or numpy integers) in
+    ``[0, 2**64)``; NaN, infinities, complex numbers and other non-JSON
+    values in ``options`` or in the dict arguments raise
+    :class:`velogym.EnvError` (a ValueError) naming the field, and numpy
+    scalars count as the numbers they hold.
 
     ## Version History
 
@@ -166,11 +175,22 @@ def _space_from_layout(
 
 _CORE_FLOATS = (np.dtype(np.float64), np.dtype(np.float32))
 
+#: dtype kinds an action array may have: real floats, signed and unsigned integers.
+_REAL_KINDS = "fiu"
+
 
 def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -> np.ndarray:
-    """The flat float64 (or float32) action(s) the core reads, with shape checks.
+    """The flat float64 (or float32) action(s) the core reads, with checks.
 
     ``batch`` is the number of envs for batched actions (None for one env).
+    Actions must be real numbers (float or integer dtypes; bool, complex,
+    object and string arrays raise ValueError naming the dtype) of exactly
+    the space's shape (with the batch dimension first); the one exception is
+    a single number (a Python or numpy scalar, or a 0-d array) for a single
+    env's one-element space, e.g. ``2`` for ``Discrete(5)`` or ``0.3`` for
+    ``Box(-1, 1, (1,))``. Any memory layout is accepted: the result is
+    C-contiguous, with the values of the contiguous float64 array. Errors
+    are :class:`velogym.EnvError` (a ValueError).
     """
     lead = () if batch is None else (batch,)
     if type(action) is np.ndarray and action.dtype.kind == "f":
@@ -179,54 +199,117 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
             # Fast path: a float array of exactly the space's shape (the core
             # copies what it reads, as float64, from float64 or float32).
             flat = action if action.dtype in _CORE_FLOATS else action.astype(np.float64)
+            # C order and aligned (a transposed, strided or unaligned view is copied).
+            flat = np.require(flat, requirements=("C", "A"))
             if len(shape) == 1:
                 return flat
             return flat.reshape((*lead, -1) if lead else (-1,))
     if isinstance(space, spaces.Dict):
         if not isinstance(action, Mapping) or set(action) != set(space.spaces):
-            raise ValueError(
-                f"action must be a dict with keys {sorted(space.spaces)}, got {action!r}"
+            raise _core.EnvError(
+                f"action must be a dict with keys {sorted(space.spaces)}, got {_short(action)}"
             )
         parts = []
         for key, sub in space.spaces.items():
             width = int(np.prod(sub.shape)) if sub.shape else 1
-            parts.append(_as_array(action[key], lead + ((width,) if sub.shape else ()), key)
+            parts.append(_as_array(action[key], lead + ((width,) if sub.shape else ()), key,
+                                   scalar_ok=batch is None)
                          .reshape((*lead, width)))  # fmt: skip
         return np.concatenate(parts, axis=-1)
     shape = lead + (space.shape if space.shape else ())
-    flat = _as_array(action, shape, "action")
+    flat = _as_array(action, shape, "action", scalar_ok=batch is None)
     return flat.reshape((*lead, -1)) if lead else flat.reshape(-1)
 
 
-def _as_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
-    """``value`` as a float64 array of exactly ``shape`` (a single number may
-    stand for a one-element shape)."""
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _as_array(value: Any, shape: tuple[int, ...], name: str, *, scalar_ok: bool) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array of exactly ``shape``; with
+    ``scalar_ok`` a single number (0-d) may stand for a one-element shape."""
     try:
-        array = np.asarray(value, dtype=np.float64)
+        array = np.asarray(value)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from err
+        raise _core.EnvError(f"{name} must be numeric, got {_short(value)} ({err})") from None
+    if array.dtype.kind not in _REAL_KINDS:
+        what = {"b": "booleans", "c": "complex numbers", "O": "Python objects",
+                "U": "strings", "S": "bytes"}.get(array.dtype.kind, "not real numbers")  # fmt: skip
+        raise _core.EnvError(
+            f"{name} must be real numbers (a float or integer dtype), got dtype "
+            f"{array.dtype} ({what})"
+        )
     if array.shape != shape:
-        if array.size != 1 or math.prod(shape) != 1:
-            raise ValueError(f"{name} must have shape {shape}, got shape {array.shape}")
+        if not (scalar_ok and array.ndim == 0 and math.prod(shape) == 1):
+            raise _core.EnvError(f"{name} must have shape {shape}, got shape {array.shape}")
         array = array.reshape(shape)
-    return np.ascontiguousarray(array)
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def check_seed(seed: Any, name: str = "seed", count: int = 1) -> int:
+    """``seed`` as a Python int in [0, 2**64 - count] (``count`` envs get
+    ``seed``, ``seed + 1``, ...): an int or numpy integer; a float, a bool or
+    anything else raises :class:`velogym.EnvError` (a ValueError)."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise _core.EnvError(
+            f"{name} = {_short(seed)} must be an integer (an int or numpy integer), "
+            f"not {type(seed).__name__}"
+        )
+    value = int(seed)
+    top = 2**64 - count
+    if not 0 <= value <= top:
+        bound = "2**64 - 1" if count == 1 else f"2**64 - {count}"
+        why = "" if count == 1 else f" (sub-envs get {name} + 0 .. {name} + {count - 1})"
+        raise _core.EnvError(f"{name} = {value} is outside the allowed range [0, {bound}]{why}")
+    return value
+
+
+def check_count(value: Any, name: str) -> int:
+    """``value`` as a Python int (an int or numpy integer, not a bool or a
+    float), or :class:`velogym.EnvError`; the core checks the range."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise _core.EnvError(f"{name} = {_short(value)} must be an integer")
+    return int(value)
+
+
+def _check_steps(value: Any) -> int:
+    if isinstance(value, (float, np.floating)) and math.isfinite(value) and value == int(value):
+        value = int(value)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise _core.EnvError(f"max_episode_steps = {_short(value)} must be an integer")
+    return int(value)
 
 
 def build_config(task: str, **kwargs: Any) -> str:
-    """EnvConfig JSON for the core from constructor arguments (None = core default)."""
+    """EnvConfig JSON for the core from constructor arguments (None = core
+    default). A NaN, an infinity, a complex number or an object that is not
+    JSON data anywhere in them raises :class:`velogym.EnvError` naming the
+    argument and field (``reward.w_power = nan is not a finite number``);
+    numpy scalars count as the numbers they hold."""
     config: dict[str, Any] = {"task": task}
     for key, value in kwargs.items():
         if value is None:
             continue
-        if key == "lookahead_m":
-            value = [float(v) for v in value]
         if key == "max_episode_steps":
-            config.setdefault("episode", {})["max_episode_steps"] = int(value)
+            config.setdefault("episode", {})["max_episode_steps"] = _check_steps(value)
             continue
         if key == "episode":
+            if not isinstance(value, Mapping):
+                raise _core.EnvError(f"episode must be a dict, got {type(value).__name__}")
             value = {**value, **config.get("episode", {})}
         config[key] = value
-    return json.dumps(config)
+    return dumps(config, "", _core.EnvError)
+
+
+def options_json(options: Any, what: str = "options") -> str | None:
+    """Reset options as JSON for the core (None for none), or
+    :class:`velogym.EnvError` naming the bad field."""
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise _core.EnvError(f"{what} must be a dict, got {type(options).__name__}")
+    return dumps(options, what, _core.EnvError) if options else None
 
 
 class VelogymEnv(gym.Env):
@@ -293,17 +376,15 @@ class VelogymEnv(gym.Env):
         return None if text is None else json.loads(text)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None and not 0 <= int(seed) < 2**64:
-            raise ValueError(f"seed = {seed} is outside the allowed range [0, 2**64)")
+        if seed is not None:
+            seed = check_seed(seed)
+        options_text = options_json(options)
         super().reset(seed=seed)
         if seed is None and not self._stream_started:
             # Never seeded: start the Rust stream from Gymnasium's entropy-seeded generator.
             seed = int(self.np_random.integers(0, 2**63))
         self._stream_started = True
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(f"options must be a dict, got {type(options).__name__}")
-        options_json = None if not options else json.dumps(options)
-        obs, info = self._core.reset(None if seed is None else int(seed), options_json)
+        obs, info = self._core.reset(seed, options_text)
         self._last_obs, self._last_info = obs, info
         return obs, info
 

@@ -33,7 +33,15 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from velogym import MAX_EPISODE_STEPS, _core
-from velogym.envs import build_config, core_spaces, flatten_action, stats_dict
+from velogym.envs import (
+    build_config,
+    check_count,
+    check_seed,
+    core_spaces,
+    flatten_action,
+    options_json,
+    stats_dict,
+)
 
 
 class SubEnv:
@@ -93,7 +101,8 @@ class VelogymSB3VecEnv(VecEnv):
     ):
         self.task = task
         config = build_config(task, **kwargs)
-        self._batch = _core.Batch(config, num_envs, threads, "same_step")
+        num_envs = check_count(num_envs, "num_envs")
+        self._batch = _core.Batch(config, num_envs, check_count(threads, "threads"), "same_step")
         _, observation_space, action_space = core_spaces(self._batch)
         if isinstance(action_space, gym.spaces.Dict):
             raise ValueError(
@@ -114,7 +123,7 @@ class VelogymSB3VecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         seed = self._seeds[0] if any(s is not None for s in self._seeds) else self._seed
         options = self._options[0] if self._options and self._options[0] else None
-        obs = self._batch.reset(seed, json.dumps(options) if options else None)
+        obs = self._batch.reset(seed, options_json(options))
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -139,7 +148,10 @@ class VelogymSB3VecEnv(VecEnv):
         return obs, rewards.astype(np.float32), dones, infos
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Sub-env i gets seed + i at the next reset."""
+        """Sub-env i gets seed + i at the next reset; ``seed`` is an int in
+        ``[0, 2**64 - num_envs]`` (or None)."""
+        if seed is not None:
+            seed = check_seed(seed, "seed", self.num_envs)
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
         return self._seeds
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -10,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from velogym import _core
+from velogym._jsonsafe import dumps
 
 Trace = dict[str, np.ndarray]
 
@@ -36,11 +36,15 @@ def simulate(
 
     Raises:
         velogym.ScenarioError: (a ValueError) naming the file, the field, the
-            value and the allowed range.
+            value and the allowed range. In a mapping, numpy scalars count as
+            the numbers they hold; NaN, infinities, complex numbers, bytes,
+            sets, non-string keys and other objects that are not JSON data
+            raise it too, naming the field (``<scenario>: duration_s = nan
+            is not a finite number``).
     """
     csv = None if csv_path is None else os.fspath(csv_path)
     if isinstance(scenario, Mapping):
-        text = json.dumps(scenario, allow_nan=True)
+        text = dumps(scenario, "", _core.ScenarioError, label="<scenario>: ")
         base = None if base_dir is None else os.fspath(base_dir)
         return _core.run_scenario(text, "json", base, csv)
     if isinstance(scenario, (str, os.PathLike)):

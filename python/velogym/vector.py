@@ -20,7 +20,14 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from velogym import _core
-from velogym.envs import build_config, core_spaces, flatten_action
+from velogym.envs import (
+    build_config,
+    check_count,
+    check_seed,
+    core_spaces,
+    flatten_action,
+    options_json,
+)
 
 _MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 
@@ -74,7 +81,9 @@ class VectorEnv(gym.vector.VectorEnv):
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.autoreset_mode = mode
         config = build_config(self.task, max_episode_steps=max_episode_steps, **kwargs)
-        self._batch = _core.Batch(config, int(num_envs), int(threads), _MODES[mode])
+        self._batch = _core.Batch(
+            config, check_count(num_envs, "num_envs"), check_count(threads, "threads"), _MODES[mode]
+        )
         self.num_envs = self._batch.num_envs
         names, self.single_observation_space, self.single_action_space = core_spaces(self._batch)
         self.observation_names = names
@@ -95,22 +104,24 @@ class VectorEnv(gym.vector.VectorEnv):
     def reset(
         self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
     ):
-        if isinstance(seed, Sequence):
-            seeds = [int(s) for s in seed]
-            if len(seeds) != self.num_envs or any(b - a != 1 for a, b in itertools.pairwise(seeds)):
-                raise ValueError(
+        n = self.num_envs
+        if isinstance(seed, np.ndarray) and seed.ndim == 1:
+            seed = list(seed)
+        if isinstance(seed, Sequence) and not isinstance(seed, (str, bytes)):
+            seeds = [check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+            if len(seeds) != n or any(b - a != 1 for a, b in itertools.pairwise(seeds)):
+                raise _core.EnvError(
                     "seed must be an int (sub-env i gets seed + i) or [s, s+1, ..., s+N-1]"
                 )
             seed = seeds[0]
+        if seed is not None:
+            seed = check_seed(seed, "seed", n)
+        options_text = options_json(options)
         super().reset(seed=seed)
         if seed is None and not self._started:
             seed = int(self.np_random.integers(0, 2**63))
         self._started = True
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(f"options must be a dict, got {type(options).__name__}")
-        obs = self._batch.reset(
-            None if seed is None else int(seed), json.dumps(options) if options else None
-        )
+        obs = self._batch.reset(seed, options_text)
         return obs, self._batch.infos()
 
     def reset_each(
@@ -125,16 +136,8 @@ class VectorEnv(gym.vector.VectorEnv):
                 f"seeds and options need {self.num_envs} entries each (one per sub-env), "
                 f"got {len(seeds)} and {len(options)}"
             )
-        texts = []
-        for i, o in enumerate(options):
-            if o is not None and not isinstance(o, Mapping):
-                raise ValueError(f"options[{i}] must be a dict or None, got {type(o).__name__}")
-            texts.append(json.dumps(o) if o else None)
-        checked = []
-        for i, s in enumerate(seeds):
-            if s is not None and not 0 <= int(s) < 2**64:
-                raise ValueError(f"seeds[{i}] = {s} is outside the allowed range [0, 2**64)")
-            checked.append(None if s is None else int(s))
+        texts = [options_json(o, f"options[{i}]") for i, o in enumerate(options)]
+        checked = [None if s is None else check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
         self._started = True
         obs = self._batch.reset_each(checked, texts)
         return obs, self._batch.infos()
