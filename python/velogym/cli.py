@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from velogym import _core, output
-from velogym.simulation import power_curves, simulate
+from velogym.simulation import power_curves, run_writing_csv
 
 EXIT_BAD_INPUT = 2
 
@@ -173,7 +173,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         csv_tmp = outs.add("--out", args.out)
         plot_tmp = outs.add("--plot", args.plot) if args.plot else None
         try:
-            trace = output.run_in_worker(simulate, args.scenario, csv_path=csv_tmp)
+            trace = output.run_in_worker(run_writing_csv, args.scenario, csv_tmp)
         except OSError as err:
             raise _user_paths(err, {str(csv_tmp): args.out}) from None
         if plot_tmp is not None:

@@ -27,8 +27,10 @@ def simulate(
             mapping with the same schema (see the README).
         base_dir: folder against which relative paths (GPX files) in a
             mapping are resolved; files resolve against their own folder.
-        csv_path: if given, the trace is also written there as CSV,
-            atomically (a temporary file renamed when complete).
+        csv_path: if given, the trace is also written there as CSV: into a
+            temporary file renamed into place when complete (a pipe or a
+            device such as ``/dev/stdout`` is written directly), with the
+            user's umask; a path that is the scenario file itself is refused.
 
     Returns:
         A dict of float64 arrays, one per column of ``velogym.TRACE_COLUMNS``,
@@ -42,13 +44,35 @@ def simulate(
             raise it too, naming the field (``<scenario>: duration_s = nan
             is not a finite number``).
     """
-    csv = None if csv_path is None else os.fspath(csv_path)
+    if csv_path is None:
+        return run_writing_csv(scenario, None, base_dir=base_dir)
+    from velogym import output
+
+    inputs = [] if isinstance(scenario, Mapping) else [("scenario", scenario)]
+    output.check_files([("csv_path", csv_path)], inputs)
+    with output.OutputSet() as outs:
+        tmp = outs.add("csv_path", csv_path)
+        trace = run_writing_csv(scenario, tmp, base_dir=base_dir)
+        outs.commit()
+    return trace
+
+
+def run_writing_csv(
+    scenario: str | os.PathLike[str] | Mapping[str, object],
+    csv: str | os.PathLike[str] | None,
+    *,
+    base_dir: str | os.PathLike[str] | None = None,
+) -> Trace:
+    """:func:`simulate` with the core writing the CSV straight to ``csv``
+    (a path the caller owns, e.g. the temporary file of an
+    :class:`velogym.output.OutputSet`), or no CSV for ``None``."""
+    out = None if csv is None else os.fspath(csv)
     if isinstance(scenario, Mapping):
         text = dumps(scenario, "", _core.ScenarioError, label="<scenario>: ")
         base = None if base_dir is None else os.fspath(base_dir)
-        return _core.run_scenario(text, "json", base, csv)
+        return _core.run_scenario(text, "json", base, out)
     if isinstance(scenario, (str, os.PathLike)):
-        return _core.run_scenario(os.fspath(Path(scenario)), "path", None, csv)
+        return _core.run_scenario(os.fspath(Path(scenario)), "path", None, out)
     raise TypeError(f"scenario must be a path or a mapping, not {type(scenario).__name__}")
 
 
