@@ -9,6 +9,8 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::check::RangeError;
+
 /// Air density at which the presets' drag coefficients are derived from their
 /// tabulated `K_A`, kg/m³ (sea level, 15 °C, as in Wilson 2004).
 pub const PRESET_AIR_DENSITY_KG_M3: f64 = 1.226;
@@ -94,19 +96,21 @@ pub struct BikeSpec {
     /// The preset supplying every value not overridden.
     #[serde(default)]
     pub preset: Preset,
-    /// Mass of the bicycle, kg, > 0.
+    /// Mass of the bicycle, kg, in (0, 1000] ([`MAX_BIKE_MASS_KG`]: keeps
+    /// the weight and every force finite).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass_kg: Option<f64>,
-    /// Drag factor `K_A`, kg/m, ≥ 0; excludes the three fields below.
+    /// Drag factor `K_A`, kg/m, in [0, 2500] ([`MAX_DRAG_FACTOR_KG_PER_M`]:
+    /// keeps the drag finite); excludes the three fields below.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drag_factor_kg_per_m: Option<f64>,
-    /// Air density `ρ`, kg/m³, > 0.
+    /// Air density `ρ`, kg/m³, in (0, 100] ([`MAX_AIR_DENSITY_KG_M3`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub air_density_kg_m3: Option<f64>,
-    /// Drag coefficient `C_D`, ≥ 0.
+    /// Drag coefficient `C_D`, in [0, 5] ([`MAX_DRAG_COEFFICIENT`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drag_coefficient: Option<f64>,
-    /// Frontal area `A`, m², ≥ 0.
+    /// Frontal area `A`, m², in [0, 10] ([`MAX_FRONTAL_AREA_M2`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frontal_area_m2: Option<f64>,
     /// Rolling-resistance coefficient `C_r`, in [0, 1).
@@ -129,15 +133,8 @@ pub struct Bike {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum BikeError {
     /// A value outside its allowed range.
-    #[error("bike.{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// The field's name.
-        field: &'static str,
-        /// The value given.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: &'static str,
-    },
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// `drag_factor_kg_per_m` given together with `ρ`, `C_D` or `A`.
     #[error(
         "bike.drag_factor_kg_per_m is given together with bike.{other}: give K_A directly \
@@ -149,16 +146,24 @@ pub enum BikeError {
     },
 }
 
+/// Largest bicycle mass, kg: a loaded cargo tandem is ~100 kg; 1000 kg keeps
+/// the weight `m g` (and every force and work derived from it) far from
+/// overflow.
+pub const MAX_BIKE_MASS_KG: f64 = 1000.0;
+/// Largest drag factor `K_A`, kg/m: a roadster is 0.37; 2500 kg/m is what
+/// the largest components give (`½ · 100 · 5 · 10`), and keeps `K_A v²`
+/// finite at any reachable speed.
+pub const MAX_DRAG_FACTOR_KG_PER_M: f64 = 2500.0;
+/// Largest air density, kg/m³: sea level is 1.2; 100 covers any gas (Venus's
+/// surface is 65) and keeps `½ ρ C_D A` ≤ 100 · 5 · 10 / 2 finite.
+pub const MAX_AIR_DENSITY_KG_M3: f64 = 100.0;
+/// Largest drag coefficient `C_D`: a bluff body is about 1.2; 5 is generous.
+pub const MAX_DRAG_COEFFICIENT: f64 = 5.0;
+/// Largest frontal area, m²: a rider is about 0.4; 10 m² is a sail.
+pub const MAX_FRONTAL_AREA_M2: f64 = 10.0;
+
 fn check(field: &'static str, value: f64, ok: bool, allowed: &'static str) -> Result<f64, BikeError> {
-    if value.is_finite() && ok {
-        Ok(value)
-    } else {
-        Err(BikeError::OutOfRange {
-            field,
-            value,
-            allowed,
-        })
-    }
+    Ok(crate::check::check(field, value, ok, allowed)?)
 }
 
 impl BikeSpec {
@@ -174,11 +179,16 @@ impl BikeSpec {
     pub fn build(&self) -> Result<Bike, BikeError> {
         let data = self.preset.data();
         let mass_kg = match self.mass_kg {
-            Some(m) => check("mass_kg", m, m > 0.0, "(0, inf) kg")?,
+            Some(m) => check(
+                "bike.mass_kg",
+                m,
+                m > 0.0 && m <= MAX_BIKE_MASS_KG,
+                "(0, 1000] kg",
+            )?,
             None => data.bike_mass_kg,
         };
         let rolling_coefficient = match self.rolling_coefficient {
-            Some(c) => check("rolling_coefficient", c, (0.0..1.0).contains(&c), "[0, 1)")?,
+            Some(c) => check("bike.rolling_coefficient", c, (0.0..1.0).contains(&c), "[0, 1)")?,
             None => data.rolling_coefficient,
         };
         let components = [
@@ -191,21 +201,41 @@ impl BikeSpec {
                 if let Some((other, _)) = components.iter().find(|(_, v)| v.is_some()) {
                     return Err(BikeError::ConflictingDrag { other });
                 }
-                check("drag_factor_kg_per_m", k, k >= 0.0, "[0, inf) kg/m")?
+                check(
+                    "bike.drag_factor_kg_per_m",
+                    k,
+                    (0.0..=MAX_DRAG_FACTOR_KG_PER_M).contains(&k),
+                    "[0, 2500] kg/m",
+                )?
             }
             None => {
                 let rho = match self.air_density_kg_m3 {
-                    Some(r) => check("air_density_kg_m3", r, r > 0.0, "(0, inf) kg/m^3")?,
+                    Some(r) => check(
+                        "bike.air_density_kg_m3",
+                        r,
+                        r > 0.0 && r <= MAX_AIR_DENSITY_KG_M3,
+                        "(0, 100] kg/m^3",
+                    )?,
                     None => PRESET_AIR_DENSITY_KG_M3,
                 };
                 let area = match self.frontal_area_m2 {
-                    Some(a) => check("frontal_area_m2", a, a >= 0.0, "[0, inf) m^2")?,
+                    Some(a) => check(
+                        "bike.frontal_area_m2",
+                        a,
+                        (0.0..=MAX_FRONTAL_AREA_M2).contains(&a),
+                        "[0, 10] m^2",
+                    )?,
                     None => data.frontal_area_m2,
                 };
                 let preset_cd =
                     2.0 * data.drag_factor_kg_per_m / (PRESET_AIR_DENSITY_KG_M3 * data.frontal_area_m2);
                 let cd = match self.drag_coefficient {
-                    Some(c) => check("drag_coefficient", c, c >= 0.0, "[0, inf)")?,
+                    Some(c) => check(
+                        "bike.drag_coefficient",
+                        c,
+                        (0.0..=MAX_DRAG_COEFFICIENT).contains(&c),
+                        "[0, 5]",
+                    )?,
                     None => preset_cd,
                 };
                 if components.iter().all(|(_, v)| v.is_none()) {
@@ -256,6 +286,65 @@ mod tests {
         };
         let k = spec.build().unwrap().drag_factor_kg_per_m;
         assert!((k - 0.2451).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_bound_is_enforced_with_field_value_and_range() {
+        let cases: [(BikeSpec, &str); 6] = [
+            (
+                BikeSpec {
+                    mass_kg: Some(1e308),
+                    ..BikeSpec::default()
+                },
+                "bike.mass_kg = 1e308 is outside the allowed range (0, 1000] kg",
+            ),
+            (
+                BikeSpec {
+                    drag_factor_kg_per_m: Some(2501.0),
+                    ..BikeSpec::default()
+                },
+                "bike.drag_factor_kg_per_m = 2501 is outside the allowed range [0, 2500] kg/m",
+            ),
+            (
+                BikeSpec {
+                    air_density_kg_m3: Some(1e20),
+                    ..BikeSpec::default()
+                },
+                "bike.air_density_kg_m3 = 1e20 is outside the allowed range (0, 100] kg/m^3",
+            ),
+            (
+                BikeSpec {
+                    drag_coefficient: Some(6.0),
+                    ..BikeSpec::default()
+                },
+                "bike.drag_coefficient = 6 is outside the allowed range [0, 5]",
+            ),
+            (
+                BikeSpec {
+                    frontal_area_m2: Some(11.0),
+                    ..BikeSpec::default()
+                },
+                "bike.frontal_area_m2 = 11 is outside the allowed range [0, 10] m^2",
+            ),
+            (
+                BikeSpec {
+                    rolling_coefficient: Some(1.0),
+                    ..BikeSpec::default()
+                },
+                "bike.rolling_coefficient = 1 is outside the allowed range [0, 1)",
+            ),
+        ];
+        for (spec, msg) in cases {
+            assert_eq!(spec.build().unwrap_err().to_string(), msg);
+        }
+        let at_the_bounds = BikeSpec {
+            mass_kg: Some(MAX_BIKE_MASS_KG),
+            air_density_kg_m3: Some(MAX_AIR_DENSITY_KG_M3),
+            drag_coefficient: Some(MAX_DRAG_COEFFICIENT),
+            frontal_area_m2: Some(MAX_FRONTAL_AREA_M2),
+            ..BikeSpec::default()
+        };
+        assert!(at_the_bounds.build().is_ok());
     }
 
     #[test]

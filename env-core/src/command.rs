@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::check::RangeError;
+
 use crate::control::{
     ControlError, FuzzyForceController, FuzzyShifter, DEFAULT_MIN_SHIFT_INTERVAL_S,
     THESIS_PREFERRED_CADENCE_RPM,
@@ -103,16 +105,9 @@ pub enum ShiftCommand {
 /// An invalid command.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CommandError {
-    /// A value outside its range.
-    #[error("{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// Where the value is, e.g. `force.table[2][1]`.
-        field: String,
-        /// The value given.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: String,
-    },
+    /// A value outside its range (the field is e.g. `force.table[2][1]`).
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// An empty table.
     #[error("{field} is empty: give at least one [t_s, value] entry")]
     EmptyTable {
@@ -157,11 +152,7 @@ fn check_times<T>(field: &'static str, table: &[(f64, T)]) -> Result<(), Command
     }
     for (i, (t, _)) in table.iter().enumerate() {
         if !t.is_finite() || *t < 0.0 {
-            return Err(CommandError::OutOfRange {
-                field: format!("{field}[{i}][0]"),
-                value: *t,
-                allowed: "[0, inf) s".into(),
-            });
+            return Err(RangeError::new(format!("{field}[{i}][0]"), *t, "[0, inf) s").into());
         }
         if i > 0 && *t <= table[i - 1].0 {
             return Err(CommandError::Unordered {
@@ -176,15 +167,8 @@ fn check_times<T>(field: &'static str, table: &[(f64, T)]) -> Result<(), Command
 }
 
 fn check_fraction(field: String, f: f64) -> Result<(), CommandError> {
-    if f.is_finite() && (0.0..=1.0).contains(&f) {
-        Ok(())
-    } else {
-        Err(CommandError::OutOfRange {
-            field,
-            value: f,
-            allowed: "[0, 1]".into(),
-        })
-    }
+    crate::check::in_range(field, f, 0.0, 1.0, "[0, 1]")?;
+    Ok(())
 }
 
 /// Index of the last entry at or before `t`, if any.
@@ -306,11 +290,12 @@ impl ShiftCommand {
                 check_times("shift.table", table)?;
                 for (i, (_, g)) in table.iter().enumerate() {
                     if *g < 1 || *g as usize > gear_count {
-                        return Err(CommandError::OutOfRange {
-                            field: format!("shift.table[{i}][1]"),
-                            value: *g as f64,
-                            allowed: format!("1..={gear_count}"),
-                        });
+                        return Err(RangeError::new(
+                            format!("shift.table[{i}][1]"),
+                            *g as f64,
+                            format!("1..={gear_count}"),
+                        )
+                        .into());
                     }
                 }
                 Ok(())

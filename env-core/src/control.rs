@@ -25,6 +25,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::check::RangeError;
 use crate::drivetrain::Drivetrain;
 use crate::fuzzy::{
     thesis_force_controller, thesis_gear_shifter, FuzzyError, FuzzySystem, Scratch, FORCE_CONTROLLER_FIS,
@@ -43,15 +44,8 @@ pub const DEFAULT_MIN_SHIFT_INTERVAL_S: f64 = 1.0;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ControlError {
     /// A setting outside its range.
-    #[error("{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// The setting.
-        field: &'static str,
-        /// The value given.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: &'static str,
-    },
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// A `.fis` system with the wrong number of inputs or outputs.
     #[error("{controller} needs a fuzzy system with {inputs} input(s) and 1 output, got {got_inputs} and {got_outputs}")]
     Shape {
@@ -70,15 +64,12 @@ pub enum ControlError {
 }
 
 fn check_cadence(field: &'static str, rpm: f64) -> Result<f64, ControlError> {
-    if rpm.is_finite() && rpm > 0.0 && rpm <= 300.0 {
-        Ok(rpm)
-    } else {
-        Err(ControlError::OutOfRange {
-            field,
-            value: rpm,
-            allowed: "(0, 300] rpm",
-        })
-    }
+    Ok(crate::check::check(
+        field,
+        rpm,
+        rpm > 0.0 && rpm <= 300.0,
+        "(0, 300] rpm",
+    )?)
 }
 
 fn check_shape(controller: &'static str, system: &FuzzySystem, inputs: usize) -> Result<(), ControlError> {
@@ -226,13 +217,13 @@ impl FuzzyShifter {
     ) -> Result<Self, ControlError> {
         check_shape("the gear shifter", &system, 1)?;
         let preferred_cadence_rpm = check_cadence("preferred_cadence_rpm", preferred_cadence_rpm)?;
-        if !(min_shift_interval_s.is_finite() && (0.0..=600.0).contains(&min_shift_interval_s)) {
-            return Err(ControlError::OutOfRange {
-                field: "min_shift_interval_s",
-                value: min_shift_interval_s,
-                allowed: "[0, 600] s",
-            });
-        }
+        crate::check::in_range(
+            "min_shift_interval_s",
+            min_shift_interval_s,
+            0.0,
+            600.0,
+            "[0, 600] s",
+        )?;
         Ok(FuzzyShifter {
             scratch: system.scratch(),
             system,
@@ -296,11 +287,7 @@ impl TryFrom<ControllerState> for FuzzyShifter {
         };
         let mut shifter = FuzzyShifter::with_system(system, s.preferred_cadence_rpm, s.min_shift_interval_s)?;
         if s.since_shift_s.is_nan() || s.since_shift_s < 0.0 {
-            return Err(ControlError::OutOfRange {
-                field: "since_shift_s",
-                value: s.since_shift_s,
-                allowed: "[0, inf) s",
-            });
+            return Err(RangeError::new("since_shift_s", s.since_shift_s, "[0, inf) s").into());
         }
         shifter.since_shift_s = s.since_shift_s;
         Ok(shifter)

@@ -8,6 +8,8 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::check::RangeError;
+
 /// Crank speed `ω_c = v G / R_w`, rad/s, at speed `v` m/s and ratio `G`
 /// (eq 2-20).
 #[inline]
@@ -25,9 +27,11 @@ pub fn cadence_rpm(speed_mps: f64, ratio: f64, wheel_radius_m: f64) -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DrivetrainSpec {
-    /// Crank length `L_c`, m (Table 4-1: 0.175), in (0, 1].
+    /// Crank length `L_c`, m (Table 4-1: 0.175), in (0.01, 1]
+    /// ([`MIN_CRANK_LENGTH_M`]).
     pub crank_length_m: f64,
-    /// Rear-wheel radius `R_w`, m (Table 4-1: 0.325), in (0, 2].
+    /// Rear-wheel radius `R_w`, m (Table 4-1: 0.325), in (0.05, 2]
+    /// ([`MIN_WHEEL_RADIUS_M`]: the cadence and the propulsion gain divide by it).
     pub wheel_radius_m: f64,
     /// Transmission efficiency `η` (Table 4-1: 0.95), in (0, 1].
     pub efficiency: f64,
@@ -76,15 +80,8 @@ pub struct Drivetrain {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DrivetrainError {
     /// A length or efficiency outside its range.
-    #[error("drivetrain.{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// The field's name.
-        field: &'static str,
-        /// The value given.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: &'static str,
-    },
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// An empty chainring or cassette list.
     #[error("drivetrain.{field} is empty: give at least one tooth count")]
     Empty {
@@ -106,6 +103,12 @@ pub enum DrivetrainError {
     DuplicateCog {
         /// The repeated count.
         teeth: u32,
+    },
+    /// The cogs of a saved drivetrain are not largest first.
+    #[error("drivetrain.cassette = {cogs:?} of a saved ride is not ordered largest first")]
+    CogOrder {
+        /// The cogs given.
+        cogs: Vec<u32>,
     },
     /// The chosen chainring is not in the list.
     #[error("drivetrain.front_teeth = {front} is not one of drivetrain.chainrings {chainrings:?}")]
@@ -144,26 +147,39 @@ fn check_teeth(field: &'static str, teeth: &[u32]) -> Result<(), DrivetrainError
 fn check_range(
     field: &'static str,
     value: f64,
+    min: f64,
     max: f64,
     allowed: &'static str,
 ) -> Result<(), DrivetrainError> {
-    if value.is_finite() && value > 0.0 && value <= max {
-        Ok(())
-    } else {
-        Err(DrivetrainError::OutOfRange {
-            field,
-            value,
-            allowed,
-        })
-    }
+    crate::check::check(field, value, value > min && value <= max, allowed)?;
+    Ok(())
 }
+
+/// Shortest crank, m (exclusive): a child's crank is 0.1 m; the bound keeps
+/// the crank force's lever finite and non-degenerate.
+pub const MIN_CRANK_LENGTH_M: f64 = 0.01;
+/// Smallest wheel radius, m (exclusive): a folding bike's is 0.2 m; the
+/// cadence `v G / R_w` and the propulsion gain `η L_c / R_w` divide by it.
+pub const MIN_WHEEL_RADIUS_M: f64 = 0.05;
 
 impl DrivetrainSpec {
     /// Validates the spec; returns the drivetrain and the starting gear.
     pub fn build(&self) -> Result<(Drivetrain, usize), DrivetrainError> {
-        check_range("crank_length_m", self.crank_length_m, 1.0, "(0, 1] m")?;
-        check_range("wheel_radius_m", self.wheel_radius_m, 2.0, "(0, 2] m")?;
-        check_range("efficiency", self.efficiency, 1.0, "(0, 1]")?;
+        check_range(
+            "drivetrain.crank_length_m",
+            self.crank_length_m,
+            MIN_CRANK_LENGTH_M,
+            1.0,
+            "(0.01, 1] m",
+        )?;
+        check_range(
+            "drivetrain.wheel_radius_m",
+            self.wheel_radius_m,
+            MIN_WHEEL_RADIUS_M,
+            2.0,
+            "(0.05, 2] m",
+        )?;
+        check_range("drivetrain.efficiency", self.efficiency, 0.0, 1.0, "(0, 1]")?;
         check_teeth("chainrings", &self.chainrings)?;
         check_teeth("cassette", &self.cassette)?;
         let mut cogs = self.cassette.clone();
@@ -190,6 +206,27 @@ impl DrivetrainSpec {
 }
 
 impl Drivetrain {
+    /// Checks a drivetrain read from a saved state as [`DrivetrainSpec::build`]
+    /// checks a spec (lengths, efficiency, teeth, distinct cogs, largest first).
+    pub fn validate(&self) -> Result<(), DrivetrainError> {
+        let spec = DrivetrainSpec {
+            crank_length_m: self.crank_length_m,
+            wheel_radius_m: self.wheel_radius_m,
+            efficiency: self.efficiency,
+            chainrings: vec![self.front_teeth],
+            cassette: self.cogs.clone(),
+            front_teeth: self.front_teeth,
+            gear: 1,
+        };
+        let (built, _) = spec.build()?;
+        if built.cogs != self.cogs {
+            return Err(DrivetrainError::CogOrder {
+                cogs: self.cogs.clone(),
+            });
+        }
+        Ok(())
+    }
+
     /// Number of gears (cogs on the cassette).
     pub fn gear_count(&self) -> usize {
         self.cogs.len()
@@ -283,5 +320,26 @@ mod tests {
         assert!(bad(|s| s.front_teeth = 50).contains("front_teeth = 50"));
         assert!(bad(|s| s.gear = 0).contains("drivetrain.gear = 0"));
         assert!(bad(|s| s.chainrings = vec![0]).contains("chainrings[0]"));
+    }
+
+    #[test]
+    fn lengths_are_bounded_away_from_zero() {
+        let bad = |f: fn(&mut DrivetrainSpec)| {
+            let mut s = DrivetrainSpec::default();
+            f(&mut s);
+            s.build().unwrap_err().to_string()
+        };
+        assert_eq!(
+            bad(|s| s.wheel_radius_m = 1e-300),
+            "drivetrain.wheel_radius_m = 1e-300 is outside the allowed range (0.05, 2] m"
+        );
+        assert_eq!(
+            bad(|s| s.crank_length_m = 0.01),
+            "drivetrain.crank_length_m = 0.01 is outside the allowed range (0.01, 1] m"
+        );
+        assert_eq!(
+            bad(|s| s.efficiency = 1.2),
+            "drivetrain.efficiency = 1.2 is outside the allowed range (0, 1]"
+        );
     }
 }

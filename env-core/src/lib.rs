@@ -6,6 +6,7 @@
 //! the Python bindings live in the `velogym-py` crate.
 //!
 //! Modules, one idea each:
+//! - [`check`]: the one range check and the number format of messages.
 //! - [`bike`]: frame/aerodynamic parameters and the thesis presets (Table 2-2).
 //! - [`rider`]: the rider's mass and pedal force.
 //! - [`drivetrain`]: crank, wheel, efficiency, chainrings, cassette, gear.
@@ -28,6 +29,7 @@
 
 pub mod batch;
 pub mod bike;
+pub mod check;
 pub mod command;
 pub mod control;
 pub mod course;

@@ -69,6 +69,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::check::RangeError;
 pub use crate::control::DEFAULT_MIN_SHIFT_INTERVAL_S;
 use crate::control::{ControlError, FuzzyForceController, FuzzyShifter};
 use crate::drivetrain::Drivetrain;
@@ -232,16 +233,8 @@ impl PolicyConfig {
                     .join(", "),
             });
         }
-        let range = |field: &str, v: f64, lo: f64, hi: f64, allowed: &str| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(PolicyError::OutOfRange {
-                    field: format!("{}.{field}", self.kind()),
-                    value: v,
-                    allowed: allowed.to_owned(),
-                })
-            }
+        let range = |field: &str, v: f64, lo: f64, hi: f64, allowed: &'static str| {
+            crate::check::in_range(format!("{}.{field}", self.kind()), v, lo, hi, allowed).map(drop)
         };
         match *self {
             PolicyConfig::FuzzyForce {} => {}
@@ -261,11 +254,7 @@ impl PolicyConfig {
             PolicyConfig::Constant { force_change, shift } => {
                 range("force_change", force_change, -1.0, 1.0, "[-1, 1]")?;
                 if shift.abs() > MAX_SHIFT {
-                    return Err(PolicyError::OutOfRange {
-                        field: "constant.shift".into(),
-                        value: shift as f64,
-                        allowed: "-2..=2 gears".into(),
-                    });
+                    return Err(RangeError::new("constant.shift", shift as f64, "-2..=2 gears").into());
                 }
                 if !task.controls_force() && force_change != 0.0 {
                     return Err(PolicyError::Invalid {
@@ -306,16 +295,9 @@ pub enum PolicyError {
         /// The tasks it applies to, comma-separated.
         applies_to: String,
     },
-    /// A parameter outside its range.
-    #[error("{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// The parameter, e.g. `pid.kp`.
-        field: String,
-        /// The value given.
-        value: f64,
-        /// The allowed range.
-        allowed: String,
-    },
+    /// A parameter outside its range (the field is e.g. `pid.kp`).
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// A parameter that does not fit the task.
     #[error("{field}: {message}")]
     Invalid {

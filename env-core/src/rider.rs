@@ -12,7 +12,8 @@ use crate::GRAVITY_MPS2;
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RiderSpec {
-    /// Rider mass, kg, in (0, 500]; default: the bike preset's rider.
+    /// Rider mass, kg, in (0, 500] (beyond any rider; keeps the weight and the
+    /// pedal force finite); default: the bike preset's rider.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass_kg: Option<f64>,
 }
@@ -28,7 +29,7 @@ pub struct Rider {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RiderError {
     /// The mass is outside (0, 500] kg.
-    #[error("rider.mass_kg = {0} is outside the allowed range (0, 500] kg")]
+    #[error("rider.mass_kg = {} is outside the allowed range (0, 500] kg", crate::check::Num(*.0))]
     Mass(f64),
 }
 

@@ -23,6 +23,16 @@ use crate::wind::{WindError, WindSpec};
 /// Longest ride a scenario may ask for, s (one day).
 pub const MAX_DURATION_S: f64 = 86_400.0;
 
+/// Largest trace a scenario may ask for, bytes (4 GiB): about 14 million
+/// rows (the samples and their columns), 16 days at the default 0.1 s control
+/// period; checked before any allocation ([`Scenario::trace_bytes`]).
+pub const MAX_TRACE_BYTES: u64 = 4 * crate::check::GIB;
+
+/// Bytes of one trace row: the [`crate::sim::Sample`] and its copy as
+/// [`crate::sim::TRACE_COLUMNS`] columns ([`Trace::columns`]).
+pub const TRACE_ROW_BYTES: u64 =
+    (std::mem::size_of::<crate::sim::Sample>() + 8 * crate::sim::TRACE_COLUMNS.len()) as u64;
+
 /// A complete ride description.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -54,7 +64,9 @@ pub struct Scenario {
     /// Speed at t = 0, m/s, in [0, 100].
     #[serde(default)]
     pub initial_speed_mps: f64,
-    /// Length of the ride, s, in (0, 86400]; rounded to whole control periods.
+    /// Length of the ride, s, in [control_period_s, 86400] (a day); rounded
+    /// to whole control periods. Its trace (one row per control period)
+    /// must also fit in [`MAX_TRACE_BYTES`].
     #[serde(default = "default_duration_s")]
     pub duration_s: f64,
     /// Step sizes.
@@ -121,8 +133,28 @@ pub enum ScenarioProblem {
     /// An invalid step size, speed or gear.
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// A trace above [`MAX_TRACE_BYTES`], or that could not be allocated.
+    #[error(transparent)]
+    Size(#[from] crate::check::SizeError),
+    /// A ride quantity that became NaN or infinite (the integrator
+    /// diverged); no trace is returned.
+    #[error(
+        "{quantity} = {value} is not finite at t = {time_s} s: the simulation diverged \
+         (try a smaller sim.physics_step_s)"
+    )]
+    NonFinite {
+        /// The trace column, e.g. `speed_mps`.
+        quantity: &'static str,
+        /// Its value (NaN or ±inf).
+        value: f64,
+        /// The time of the row, s.
+        time_s: f64,
+    },
     /// An invalid duration.
-    #[error("duration_s = {0} is outside the allowed range [control_period_s, 86400] s")]
+    #[error(
+        "duration_s = {} is outside the allowed range [control_period_s, 86400] s",
+        crate::check::Num(*.0)
+    )]
     Duration(f64),
 }
 
@@ -211,14 +243,29 @@ impl Scenario {
         })
     }
 
-    /// Number of control steps in the ride.
+    /// Number of control steps in the ride; also checks that the trace
+    /// fits in [`MAX_TRACE_BYTES`].
     pub fn steps(&self) -> Result<usize, ScenarioProblem> {
         let period = self.sim.control_period_s;
         let d = self.duration_s;
         if !(d.is_finite() && d >= period && d <= MAX_DURATION_S) {
             return Err(ScenarioProblem::Duration(d));
         }
-        Ok((d / period).round() as usize)
+        let steps = (d / period).round() as usize;
+        crate::check::budget(
+            "duration_s",
+            d,
+            Self::trace_bytes(steps),
+            MAX_TRACE_BYTES,
+            "; the trace has one row per sim.control_period_s",
+        )?;
+        Ok(steps)
+    }
+
+    /// Estimated bytes of the trace of a ride of `steps` control steps
+    /// (`steps + 1` rows of [`TRACE_ROW_BYTES`]).
+    pub fn trace_bytes(steps: usize) -> u64 {
+        (steps as u64 + 1).saturating_mul(TRACE_ROW_BYTES)
     }
 
     /// Validates everything and builds the ride at t = 0 (no command applied yet).
@@ -259,7 +306,7 @@ impl Scenario {
         let mut shifter = self.shift.controller(base_dir)?;
         ride.set_force_fraction(self.force.fraction_at(0.0))?;
         let mut trace = Trace {
-            samples: Vec::with_capacity(steps + 1),
+            samples: crate::check::try_with_capacity("the trace", steps + 1)?,
         };
         for k in 0..=steps {
             let t = ride.time_s();
@@ -279,12 +326,35 @@ impl Scenario {
             if let Some(gear) = gear {
                 ride.set_gear(gear)?;
             }
-            trace.samples.push(ride.sample());
+            let row = ride.sample();
+            check_finite(&row)?;
+            trace.samples.push(row);
             if k < steps {
                 ride.advance();
             }
         }
         Ok(trace)
+    }
+}
+
+/// Errors if any value of a trace row is NaN or ±inf (one sum on the
+/// success path; the column is named only on failure).
+fn check_finite(row: &crate::sim::Sample) -> Result<(), ScenarioProblem> {
+    let values = row.values();
+    if values.iter().sum::<f64>().is_finite() {
+        return Ok(());
+    }
+    match crate::sim::TRACE_COLUMNS
+        .iter()
+        .zip(values)
+        .find(|(_, v)| !v.is_finite())
+    {
+        Some((quantity, value)) => Err(ScenarioProblem::NonFinite {
+            quantity,
+            value,
+            time_s: row.t_s,
+        }),
+        None => Ok(()),
     }
 }
 

@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::check::RangeError;
 use crate::course::Course;
 use crate::drivetrain::{Drivetrain, DrivetrainError};
 use multiversion::multiversion;
@@ -53,15 +54,8 @@ impl Default for SimConfig {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
     /// A setting or command outside its range.
-    #[error("{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// The field's name.
-        field: &'static str,
-        /// The value given.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: &'static str,
-    },
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// The control period or the wind step is not a whole number of physics steps.
     #[error("{field} = {value} is not a whole multiple of physics_step_s = {physics_step_s}")]
     StepMismatch {
@@ -84,15 +78,7 @@ fn in_range(
     hi: f64,
     allowed: &'static str,
 ) -> Result<f64, SimError> {
-    if value.is_finite() && value >= lo && value <= hi {
-        Ok(value)
-    } else {
-        Err(SimError::OutOfRange {
-            field,
-            value,
-            allowed,
-        })
-    }
+    Ok(crate::check::in_range(field, value, lo, hi, allowed)?)
 }
 
 impl SimConfig {
@@ -216,7 +202,11 @@ impl Sample {
 }
 
 /// One ride: model, drivetrain, course, wind and the integrated state.
+/// Deserializing validates every field like any other input
+/// ([`Ride::validate`]): a tampered saved ride is an error, never a hang or
+/// a NaN.
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(try_from = "RideState")]
 pub struct Ride {
     model: Model,
     drivetrain: Drivetrain,
@@ -241,6 +231,51 @@ pub struct Ride {
     /// (bit-identical to computing them at every update), not serialized.
     #[serde(skip)]
     wind_step: Option<Option<WindStep>>,
+}
+
+/// The unvalidated serialized form of [`Ride`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RideState {
+    model: Model,
+    drivetrain: Drivetrain,
+    course: Course,
+    wind: Wind,
+    physics_step_s: f64,
+    substeps: usize,
+    wind_substeps: usize,
+    steps_to_wind: usize,
+    state: State,
+    time_s: f64,
+    steps_done: u64,
+    gear: usize,
+    force_fraction: f64,
+}
+
+impl TryFrom<RideState> for Ride {
+    type Error = SimError;
+
+    fn try_from(s: RideState) -> Result<Self, SimError> {
+        let ride = Ride {
+            model: s.model,
+            drivetrain: s.drivetrain,
+            course: s.course,
+            wind: s.wind,
+            physics_step_s: s.physics_step_s,
+            substeps: s.substeps,
+            wind_substeps: s.wind_substeps,
+            steps_to_wind: s.steps_to_wind,
+            state: s.state,
+            time_s: s.time_s,
+            steps_done: s.steps_done,
+            gear: s.gear,
+            force_fraction: s.force_fraction,
+            segment_hint: 0,
+            wind_step: None,
+        };
+        ride.validate()?;
+        Ok(ride)
+    }
 }
 
 /// Rides advanced together by [`Ride::advance_many`]: eight `f64` lanes, one
@@ -293,6 +328,136 @@ impl Ride {
             segment_hint: 0,
             wind_step: None,
         })
+    }
+
+    /// Checks a ride read from a saved state: the drivetrain, the model
+    /// (every constant in the range its inputs allow and consistent with the
+    /// drivetrain), the step counts (a control period and a wind step of at
+    /// most 60 s of physics steps in [1e-5, 0.1] s), the gear within the
+    /// cassette, the force fraction in [0, 1], a finite state with a speed
+    /// ≥ 0 and a time that is the step count times the physics step. The
+    /// course and the wind validate themselves when deserialized. Errors name
+    /// the field as `ride.<field>`.
+    pub fn validate(&self) -> Result<(), SimError> {
+        use crate::check::{check, in_range};
+        self.drivetrain.validate()?;
+        let dt = in_range(
+            "ride.physics_step_s",
+            self.physics_step_s,
+            1e-5,
+            0.1,
+            "[1e-5, 0.1] s",
+        )?;
+        let max_steps = (60.0 / dt).round() + 1.0;
+        for (field, n) in [
+            ("ride.substeps", self.substeps),
+            ("ride.wind_substeps", self.wind_substeps),
+        ] {
+            let n = n as f64;
+            check(
+                field,
+                n,
+                n >= 1.0 && n <= max_steps,
+                "1..=60 s / ride.physics_step_s",
+            )?;
+        }
+        let left = self.steps_to_wind as f64;
+        check(
+            "ride.steps_to_wind",
+            left,
+            self.steps_to_wind <= self.wind_substeps,
+            "0..=ride.wind_substeps",
+        )?;
+        let m = &self.model;
+        let d = &self.drivetrain;
+        let g = crate::GRAVITY_MPS2;
+        check(
+            "ride.model.total_mass_kg",
+            m.total_mass_kg,
+            m.total_mass_kg > 0.0 && m.total_mass_kg <= 1500.0,
+            "(0, 1500] kg",
+        )?;
+        check(
+            "ride.model.rider_weight_n",
+            m.rider_weight_n,
+            m.rider_weight_n > 0.0
+                && m.rider_weight_n <= 500.0 * g
+                && m.rider_weight_n <= m.total_mass_kg * g,
+            "(0, 500 kg * g], at most the total weight",
+        )?;
+        in_range(
+            "ride.model.drag_factor_kg_per_m",
+            m.drag_factor_kg_per_m,
+            0.0,
+            crate::bike::MAX_DRAG_FACTOR_KG_PER_M,
+            "[0, 2500] kg/m",
+        )?;
+        check(
+            "ride.model.rolling_coefficient",
+            m.rolling_coefficient,
+            (0.0..1.0).contains(&m.rolling_coefficient),
+            "[0, 1)",
+        )?;
+        check(
+            "ride.model.cadence_filter_tau_s",
+            m.cadence_filter_tau_s,
+            m.cadence_filter_tau_s >= 1e-9 && m.cadence_filter_tau_s <= 100.0,
+            "(0, 100] s",
+        )?;
+        for (field, value, expected) in [
+            ("ride.model.crank_length_m", m.crank_length_m, d.crank_length_m),
+            ("ride.model.wheel_radius_m", m.wheel_radius_m, d.wheel_radius_m),
+            (
+                "ride.model.propulsion_gain",
+                m.propulsion_gain,
+                d.propulsion_gain(),
+            ),
+        ] {
+            check(field, value, value == expected, "the drivetrain's value")?;
+        }
+        d.check_gear("ride.gear", self.gear as i64)?;
+        in_range("ride.force_fraction", self.force_fraction, 0.0, 1.0, "[0, 1]")?;
+        let st = &self.state;
+        check(
+            "ride.state.speed_mps",
+            st.speed_mps,
+            st.speed_mps >= 0.0,
+            "[0, inf) m/s",
+        )?;
+        for (field, value) in [
+            ("ride.state.distance_m", st.distance_m),
+            ("ride.state.crank_angle_rad", st.crank_angle_rad),
+            ("ride.state.cadence_lag_rpm", st.cadence_lag_rpm),
+            ("ride.state.work.propulsion_j", st.work.propulsion_j),
+            ("ride.state.work.aero_j", st.work.aero_j),
+            ("ride.state.work.slope_j", st.work.slope_j),
+            ("ride.state.work.rolling_j", st.work.rolling_j),
+        ] {
+            check(field, value, true, "finite")?;
+        }
+        let t = self.steps_done as f64 * dt;
+        check(
+            "ride.time_s",
+            self.time_s,
+            self.time_s == t,
+            "ride.steps_done * ride.physics_step_s",
+        )?;
+        Ok(())
+    }
+
+    /// Physics steps per control period.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// Physics steps the wind is held.
+    pub fn wind_substeps(&self) -> usize {
+        self.wind_substeps
+    }
+
+    /// The RK4 step, s.
+    pub fn physics_step_s(&self) -> f64 {
+        self.physics_step_s
     }
 
     /// Sets the pedal force fraction for the coming control periods; must be

@@ -46,6 +46,19 @@ use rand_distr::StandardNormal;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
+/// Largest `|wind.mean_mps|` and `wind.max_abs_mps`, m/s: the strongest
+/// tornado winds; keeps the air speed and the drag `K_A (v + v_w)²` finite.
+pub const MAX_WIND_MPS: f64 = 100.0;
+/// Largest gust or drift sigma, m/s: storm gusts vary by ~10 m/s; 50 keeps
+/// the unclamped wind (mean + a few sigma) within a few hundred m/s.
+pub const MAX_WIND_SIGMA_MPS: f64 = 50.0;
+/// Smallest gust or drift time constant, s: below the shortest physics
+/// step (1e-5 s), so any shorter one would only give the same white noise.
+pub const MIN_WIND_TAU_S: f64 = 1e-6;
+/// Largest gust or drift time constant, s (about 4 months): keeps `dt/τ`
+/// far from the subnormal range in the OU coefficients.
+pub const MAX_WIND_TAU_S: f64 = 1e7;
+
 /// What a scenario file says about the wind; every field has a default, so an
 /// empty table is a calm day. Unknown keys are rejected. In TOML:
 ///
@@ -62,19 +75,21 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct WindSpec {
     /// Steady wind along the road, m/s, positive = headwind (thesis eq 2-11);
-    /// finite. Default 0.
+    /// in [−100, 100] ([`MAX_WIND_MPS`]). Default 0.
     pub mean_mps: f64,
-    /// Stationary standard deviation of the gusts, m/s; finite, ≥ 0
-    /// (0 = no gusts). Default 0.
+    /// Stationary standard deviation of the gusts, m/s; in [0, 50]
+    /// ([`MAX_WIND_SIGMA_MPS`]; 0 = no gusts). Default 0.
     pub gust_sigma_mps: f64,
-    /// Time constant of the gusts, s; finite, > 0. Default 3.
+    /// Time constant of the gusts, s; in [1e-6, 1e7] ([`MIN_WIND_TAU_S`],
+    /// [`MAX_WIND_TAU_S`]). Default 3.
     pub gust_tau_s: f64,
     /// Stationary standard deviation of the slow drift of the mean, m/s;
-    /// finite, ≥ 0 (0 = no drift). Default 0.
+    /// in [0, 50] ([`MAX_WIND_SIGMA_MPS`]; 0 = no drift). Default 0.
     pub drift_sigma_mps: f64,
-    /// Time constant of the drift, s; finite, > 0. Default 600.
+    /// Time constant of the drift, s; in [1e-6, 1e7]. Default 600.
     pub drift_tau_s: f64,
-    /// Optional bound on `|wind|`, m/s; finite, > 0 and ≥ `|mean_mps|`.
+    /// Optional bound on `|wind|`, m/s; in (0, 100] ([`MAX_WIND_MPS`]) and
+    /// ≥ `|mean_mps|`.
     /// Default: none (unbounded). Omitted from the serialized form when none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_abs_mps: Option<f64>,
@@ -105,36 +120,38 @@ impl WindSpec {
 
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<(), WindError> {
-        let out = |field, value, allowed| {
-            Err(WindError::OutOfRange {
-                field,
-                value,
-                allowed,
-            })
-        };
-        if !self.mean_mps.is_finite() {
-            return out("wind.mean_mps", self.mean_mps, "finite");
-        }
+        use crate::check::{check, in_range};
+        in_range(
+            "wind.mean_mps",
+            self.mean_mps,
+            -MAX_WIND_MPS,
+            MAX_WIND_MPS,
+            "[-100, 100] m/s",
+        )?;
         for (field, sigma) in [
             ("wind.gust_sigma_mps", self.gust_sigma_mps),
             ("wind.drift_sigma_mps", self.drift_sigma_mps),
         ] {
-            if !(sigma.is_finite() && sigma >= 0.0) {
-                return out(field, sigma, "finite, >= 0");
-            }
+            in_range(field, sigma, 0.0, MAX_WIND_SIGMA_MPS, "[0, 50] m/s")?;
         }
         for (field, tau) in [
             ("wind.gust_tau_s", self.gust_tau_s),
             ("wind.drift_tau_s", self.drift_tau_s),
         ] {
-            if !(tau.is_finite() && tau > 0.0) {
-                return out(field, tau, "finite, > 0");
-            }
+            check(
+                field,
+                tau,
+                (MIN_WIND_TAU_S..=MAX_WIND_TAU_S).contains(&tau),
+                "[1e-6, 1e7] s",
+            )?;
         }
         if let Some(max) = self.max_abs_mps {
-            if !(max.is_finite() && max > 0.0 && max >= self.mean_mps.abs()) {
-                return out("wind.max_abs_mps", max, "finite, > 0 and >= |wind.mean_mps|");
-            }
+            check(
+                "wind.max_abs_mps",
+                max,
+                max > 0.0 && max >= self.mean_mps.abs() && max <= MAX_WIND_MPS,
+                "(0, 100] m/s and >= |wind.mean_mps|",
+            )?;
         }
         Ok(())
     }
@@ -167,16 +184,10 @@ fn stationary_draw(rng: &mut Xoshiro256PlusPlus, sigma: f64) -> f64 {
 /// names the field, its value and the allowed range.
 #[derive(Debug, thiserror::Error)]
 pub enum WindError {
-    /// A number outside its allowed range (NaN and ±inf are always rejected).
-    #[error("{field}: {value} is out of range; allowed: {allowed}")]
-    OutOfRange {
-        /// The field, e.g. `wind.gust_tau_s`.
-        field: &'static str,
-        /// The rejected value.
-        value: f64,
-        /// The allowed range.
-        allowed: &'static str,
-    },
+    /// A number outside its allowed range (NaN and ±inf are always
+    /// rejected); the field is e.g. `wind.gust_tau_s`.
+    #[error(transparent)]
+    OutOfRange(#[from] crate::check::RangeError),
 }
 
 /// The running wind (thesis eq 2-11 input): a validated [`WindSpec`], the
@@ -211,13 +222,15 @@ impl TryFrom<WindState> for Wind {
             ("wind.gust_mps", state.gust_mps, state.spec.gust_sigma_mps),
             ("wind.drift_mps", state.drift_mps, state.spec.drift_sigma_mps),
         ] {
-            if !value.is_finite() || (sigma == 0.0 && value != 0.0) {
-                return Err(WindError::OutOfRange {
-                    field,
-                    value,
-                    allowed: "finite, and 0 when its sigma is 0",
-                });
-            }
+            // A stationary OU value beyond 40 sigma has probability below
+            // 1e-300: only a tampered state holds one.
+            let ok = value.abs() <= 40.0 * sigma;
+            crate::check::check(
+                field,
+                value,
+                ok,
+                "[-40 sigma, 40 sigma] m/s (0 when its sigma is 0)",
+            )?;
         }
         Ok(Wind {
             spec: state.spec,

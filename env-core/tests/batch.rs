@@ -335,3 +335,20 @@ fn bad_input_is_an_error_that_changes_nothing() {
     }
     assert_eq!(batch.env(2).unwrap().info(), e.info());
 }
+
+#[test]
+fn a_batch_above_the_memory_budget_is_refused_before_allocating() {
+    let cfg = EnvConfig::for_task(Task::Ride);
+    let n = velogym_core::batch::MAX_ENVS;
+    let bytes = Batch::estimated_bytes(&cfg, n);
+    assert!(bytes > velogym_core::batch::MAX_BATCH_BYTES, "{bytes}");
+    let err = Batch::new(cfg.clone(), n, 1, AutoresetMode::NextStep)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("num_envs = 16777216 needs an estimated ")
+            && err.contains("above the limit of 8589934592 bytes (8.0 GiB)"),
+        "{err}"
+    );
+    assert!(Batch::estimated_bytes(&cfg, 1024) < velogym_core::batch::MAX_BATCH_BYTES);
+}

@@ -131,11 +131,11 @@ fn validation_messages_name_field_value_and_range() {
     let cases: Vec<(CourseSpec, &str)> = vec![
         (
             CourseSpec::Constant { grade: f64::NAN },
-            "course.grade: NaN is out of range; allowed: finite, |grade| <= 100",
+            "course.grade = NaN is outside the allowed range [-100, 100]",
         ),
         (
             CourseSpec::Constant { grade: 101.0 },
-            "course.grade: 101 is out of range; allowed: finite, |grade| <= 100",
+            "course.grade = 101 is outside the allowed range [-100, 100]",
         ),
         (
             CourseSpec::Ramp {
@@ -143,7 +143,7 @@ fn validation_messages_name_field_value_and_range() {
                 start_s: f64::INFINITY,
                 rate_per_s: 1.0,
             },
-            "course.start_s: inf is out of range; allowed: finite",
+            "course.start_s = inf is outside the allowed range [-1e9, 1e9] s",
         ),
         (
             CourseSpec::Ramp {
@@ -151,7 +151,7 @@ fn validation_messages_name_field_value_and_range() {
                 start_s: 1.0,
                 rate_per_s: -1.0,
             },
-            "course.rate_per_s: -1 is out of range; allowed: finite, > 0",
+            "course.rate_per_s = -1 is outside the allowed range (0, 1e9] 1/s",
         ),
         (
             CourseSpec::Profile {
@@ -170,20 +170,20 @@ fn validation_messages_name_field_value_and_range() {
             CourseSpec::Profile {
                 points: vec![[0.0, 0.0], [5.0, f64::NAN]],
             },
-            "course.points[1].elevation: NaN is out of range; allowed: finite",
+            "course.points[1].elevation = NaN is outside the allowed range [-1e9, 1e9] m",
         ),
         (
             CourseSpec::Profile {
                 points: vec![[0.0, 0.0], [2e9, 0.0]],
             },
-            "course.points[1].distance: 2000000000 is out of range; allowed: finite, <= 1e9 m",
+            "course.points[1].distance = 2000000000 is outside the allowed range (0, 1e9] m",
         ),
         (
             CourseSpec::Profile {
                 points: vec![[-1.0, 0.0], [5.0, 0.0]],
             },
-            "course.points[0].distance: -1 is out of range; \
-             allowed: 0 (a profile starts at distance 0)",
+            "course.points[0].distance = -1 is outside the allowed range \
+             0 m (a profile starts at distance 0)",
         ),
         (
             CourseSpec::Profile { points: vec![] },
@@ -194,7 +194,7 @@ fn validation_messages_name_field_value_and_range() {
                 path: "a.gpx".into(),
                 smoothing_m: f64::NAN,
             },
-            "course.smoothing_m: NaN is out of range; allowed: finite, >= 0",
+            "course.smoothing_m = NaN is outside the allowed range [0, 1e9] m",
         ),
     ];
     for (spec, message) in cases {
@@ -397,7 +397,10 @@ fn gpx_file_errors() {
     );
 
     let err = gpx_spec(&empty, -1.0).build(None).unwrap_err();
-    assert!(err.to_string().starts_with("course.smoothing_m: -1"), "{err}");
+    assert!(
+        err.to_string().starts_with("course.smoothing_m = -1 is outside"),
+        "{err}"
+    );
 }
 
 // ---------------------------------------------------------- proptest ----

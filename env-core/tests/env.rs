@@ -916,3 +916,77 @@ fn soak_a_million_random_steps() {
     eprintln!("soak: {total} steps in {:.2?}, ends {ends:?}", started.elapsed());
     assert_eq!(ends.len(), 3, "every end reason occurs: {ends:?}");
 }
+
+#[test]
+fn tampered_rides_in_a_saved_env_are_rejected_with_the_field() {
+    let mut e = Env::new(EnvConfig::for_task(Task::Ride)).unwrap();
+    e.reset(Some(3), &ResetOptions::default()).unwrap();
+    let good: serde_json::Value = serde_json::from_str(&e.to_json().unwrap()).unwrap();
+    let tamper = |path: &[&str], v: serde_json::Value| {
+        let mut s = good.clone();
+        let mut at = &mut s;
+        for k in path {
+            at = &mut at[*k];
+        }
+        *at = v;
+        Env::from_json(&s.to_string()).unwrap_err().to_string()
+    };
+    let ride = ["episode", "ride"];
+    let err = tamper(
+        &[&ride[..], &["substeps"]].concat(),
+        serde_json::json!(10u64.pow(19)),
+    );
+    assert!(err.contains("ride.substeps = 1e19 is outside"), "{err}");
+    let err = tamper(&[&ride[..], &["substeps"]].concat(), serde_json::json!(20));
+    assert!(err.contains("env state ride.substeps = 20"), "{err}");
+    let err = tamper(&[&ride[..], &["gear"]].concat(), serde_json::json!(99));
+    assert!(err.contains("ride.gear = 99"), "{err}");
+    let err = tamper(
+        &[&ride[..], &["model", "total_mass_kg"]].concat(),
+        serde_json::json!(1e308),
+    );
+    assert!(err.contains("ride.model.total_mass_kg = 1e308"), "{err}");
+    let err = tamper(
+        &[&ride[..], &["state", "speed_mps"]].concat(),
+        serde_json::json!(-1.0),
+    );
+    assert!(err.contains("ride.state.speed_mps = -1"), "{err}");
+    let err = tamper(&[&ride[..], &["time_s"]].concat(), serde_json::json!(5.0));
+    assert!(err.contains("ride.time_s = 5"), "{err}");
+    let err = tamper(
+        &[&ride[..], &["wind", "gust_mps"]].concat(),
+        serde_json::json!(1e300),
+    );
+    assert!(err.contains("wind.gust_mps"), "{err}");
+    // Untampered, it still loads and continues.
+    assert!(Env::from_json(&good.to_string()).is_ok());
+}
+
+#[test]
+fn a_diverged_ride_is_a_typed_error_never_an_observation() {
+    // A light rider with a parachute's drag at a 0.1 s step: explicit RK4
+    // is unstable; whatever happens, no step may return a non-finite value.
+    let mut cfg = EnvConfig::for_task(Task::Cadence);
+    cfg.sim.physics_step_s = 0.1;
+    cfg.sim.control_period_s = 0.1;
+    cfg.sim.wind_step_s = 0.1;
+    let mut e = Env::new(cfg).unwrap();
+    e.reset(Some(0), &ResetOptions::default()).unwrap();
+    for _ in 0..200 {
+        match e.step(&[1.0]) {
+            Ok(r) => {
+                assert!(r.reward.is_finite());
+                assert!(e.observation().unwrap().iter().all(|x| x.is_finite()));
+                if r.terminated || r.truncated {
+                    break;
+                }
+            }
+            Err(EnvError::NonFinite { .. }) => {
+                assert!(e.needs_reset());
+                assert!(matches!(e.step(&[0.0]), Err(EnvError::NeedsReset(_))));
+                break;
+            }
+            Err(other) => panic!("{other}"),
+        }
+    }
+}

@@ -106,7 +106,7 @@ fn every_invalid_value_names_field_value_and_range() {
     );
     assert_names(
         "[drivetrain]\nwheel_radius_m = 0",
-        &["drivetrain.wheel_radius_m", "= 0", "(0, 2] m"],
+        &["drivetrain.wheel_radius_m", "= 0", "(0.05, 2] m"],
     );
     assert_names(
         "[drivetrain]\nefficiency = 1.2",
@@ -176,4 +176,38 @@ fn gpx_paths_resolve_against_the_scenario_folder() {
     .unwrap();
     let trace = Scenario::load(&path).unwrap().run().unwrap();
     assert!(trace.samples.iter().any(|s| s.grade > 0.0));
+}
+
+#[test]
+fn values_that_would_overflow_the_ride_are_refused_with_short_numbers() {
+    assert_names(
+        "[bike]\nmass_kg = 1e308",
+        &["bike.mass_kg = 1e308 is outside the allowed range (0, 1000] kg"],
+    );
+    assert_names(
+        "[wind]\ngust_sigma_mps = 1e308",
+        &["wind.gust_sigma_mps = 1e308 is outside the allowed range [0, 50] m/s"],
+    );
+    assert_names(
+        "[drivetrain]\nwheel_radius_m = 1e-300",
+        &["drivetrain.wheel_radius_m = 1e-300"],
+    );
+    assert_names("duration_s = 1e300", &["duration_s = 1e300 is outside"]);
+}
+
+#[test]
+fn a_trace_above_the_budget_is_refused_before_allocating() {
+    let message = toml_error(
+        "duration_s = 86400\n[sim]\ncontrol_period_s = 1e-5\nphysics_step_s = 1e-5\nwind_step_s = 1e-5",
+    );
+    assert!(
+        message.contains("duration_s = 86400 needs an estimated")
+            && message.contains("above the limit of 4294967296 bytes (4.0 GiB)"),
+        "{message}"
+    );
+    let steps = (86400.0f64 / 1e-5).round() as usize;
+    assert!(Scenario::trace_bytes(steps) > velogym_core::scenario::MAX_TRACE_BYTES);
+    // Just below the budget is accepted (not run here): the budget is the only limit.
+    let ok = Scenario::parse("duration_s = 86400", Format::Toml).unwrap();
+    assert!(ok.steps().is_ok());
 }

@@ -89,35 +89,35 @@ fn validation_messages_name_field_value_and_range() {
                 mean_mps: f64::NAN,
                 ..d()
             },
-            "wind.mean_mps: NaN is out of range; allowed: finite",
+            "wind.mean_mps = NaN is outside the allowed range [-100, 100] m/s",
         ),
         (
             WindSpec {
                 gust_sigma_mps: -1.0,
                 ..d()
             },
-            "wind.gust_sigma_mps: -1 is out of range; allowed: finite, >= 0",
+            "wind.gust_sigma_mps = -1 is outside the allowed range [0, 50] m/s",
         ),
         (
             WindSpec {
                 drift_sigma_mps: f64::INFINITY,
                 ..d()
             },
-            "wind.drift_sigma_mps: inf is out of range; allowed: finite, >= 0",
+            "wind.drift_sigma_mps = inf is outside the allowed range [0, 50] m/s",
         ),
         (
             WindSpec {
                 gust_tau_s: 0.0,
                 ..d()
             },
-            "wind.gust_tau_s: 0 is out of range; allowed: finite, > 0",
+            "wind.gust_tau_s = 0 is outside the allowed range [1e-6, 1e7] s",
         ),
         (
             WindSpec {
                 drift_tau_s: f64::NAN,
                 ..d()
             },
-            "wind.drift_tau_s: NaN is out of range; allowed: finite, > 0",
+            "wind.drift_tau_s = NaN is outside the allowed range [1e-6, 1e7] s",
         ),
         (
             WindSpec {
@@ -125,10 +125,40 @@ fn validation_messages_name_field_value_and_range() {
                 max_abs_mps: Some(4.0),
                 ..d()
             },
-            "wind.max_abs_mps: 4 is out of range; allowed: finite, > 0 and >= |wind.mean_mps|",
+            "wind.max_abs_mps = 4 is outside the allowed range (0, 100] m/s and >= |wind.mean_mps|",
         ),
     ];
-    for (spec, message) in cases {
+    let huge = [
+        (
+            WindSpec {
+                gust_sigma_mps: 1e308,
+                ..d()
+            },
+            "wind.gust_sigma_mps = 1e308 is outside the allowed range [0, 50] m/s",
+        ),
+        (
+            WindSpec {
+                mean_mps: 101.0,
+                ..d()
+            },
+            "wind.mean_mps = 101 is outside the allowed range [-100, 100] m/s",
+        ),
+        (
+            WindSpec {
+                gust_tau_s: 1e20,
+                ..d()
+            },
+            "wind.gust_tau_s = 1e20 is outside the allowed range [1e-6, 1e7] s",
+        ),
+        (
+            WindSpec {
+                max_abs_mps: Some(1000.0),
+                ..d()
+            },
+            "wind.max_abs_mps = 1000 is outside the allowed range (0, 100] m/s and >= |wind.mean_mps|",
+        ),
+    ];
+    for (spec, message) in cases.into_iter().chain(huge) {
         assert_eq!(spec.validate().unwrap_err().to_string(), message);
         let err: WindError = spec.build(0).unwrap_err();
         assert_eq!(err.to_string(), message);
@@ -232,9 +262,15 @@ fn tampered_state_is_rejected() {
     let mut value = serde_json::to_value(&wind).unwrap();
     value["gust_mps"] = serde_json::json!(0.5);
     let err = serde_json::from_value::<Wind>(value).unwrap_err();
-    assert!(err.to_string().contains("wind.gust_mps: 0.5"), "{err}");
+    assert!(
+        err.to_string().contains("wind.gust_mps = 0.5 is outside"),
+        "{err}"
+    );
     let mut value = serde_json::to_value(&wind).unwrap();
     value["spec"]["gust_tau_s"] = serde_json::json!(-1.0);
     let err = serde_json::from_value::<Wind>(value).unwrap_err();
-    assert!(err.to_string().contains("wind.gust_tau_s: -1"), "{err}");
+    assert!(
+        err.to_string().contains("wind.gust_tau_s = -1 is outside"),
+        "{err}"
+    );
 }

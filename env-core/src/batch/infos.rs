@@ -38,14 +38,20 @@ pub(crate) struct InfoTable {
 impl InfoTable {
     /// The table of `n` envs without infos (zeros).
     pub(crate) fn new(n: usize) -> Self {
+        Self::try_new(n).expect("an info table the allocator refused")
+    }
+
+    /// [`InfoTable::new`], with an allocation failure as an error.
+    pub(crate) fn try_new(n: usize) -> Result<Self, crate::check::SizeError> {
+        use crate::check::try_vec;
         let stride = n.next_multiple_of(64) + 8;
-        InfoTable {
+        Ok(InfoTable {
             n,
             stride,
-            floats: vec![0.0; FLOATS * stride],
-            ints: vec![0; INTS * stride],
-            end_reasons: vec![None; n],
-        }
+            floats: try_vec("the batch's info table", FLOATS * stride, 0.0)?,
+            ints: try_vec("the batch's info table", INTS * stride, 0)?,
+            end_reasons: try_vec("the batch's info table", n, None)?,
+        })
     }
 
     /// Every row, to write into.

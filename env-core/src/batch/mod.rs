@@ -16,6 +16,7 @@
 //! Autoresets continue each env's stream (`reset(None)`), exactly as a
 //! single env reset without a seed would.
 
+use crate::check::RangeError;
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -125,6 +126,33 @@ fn in_env(index: usize) -> impl Fn(EnvError) -> EnvError {
 /// Largest batch.
 pub const MAX_ENVS: usize = 1 << 24;
 
+/// Largest memory a batch may need, bytes (8 GiB), estimated by
+/// [`Batch::estimated_bytes`] before anything is allocated: at the default
+/// configuration about 2 million envs.
+pub const MAX_BATCH_BYTES: u64 = 8 * crate::check::GIB;
+
+impl Batch {
+    /// Estimated bytes of `num_envs` envs of `config` once reset: the slots
+    /// (each env with its episode), the step phases and decoded actions, the
+    /// final observations, the info table, one observation per env for the
+    /// caller, and the largest random course the configuration can draw
+    /// (three `f64` per profile point).
+    pub fn estimated_bytes(config: &EnvConfig, num_envs: usize) -> u64 {
+        let obs = (4 * config.observation_dim()) as u64;
+        let c = &config.randomization.course;
+        let shortest = c.segment_length_m[0].min(c.roller_piece_m[0]).max(1.0);
+        let points = (c.length_m[1] / shortest).min(1e12) as u64 + 2;
+        let per_env = (std::mem::size_of::<Slot>()
+            + std::mem::size_of::<Phase>()
+            + std::mem::size_of::<Action>()
+            + std::mem::size_of::<Option<crate::env::EndReason>>()
+            + 8 * (StepInfo::FLOAT_KEYS.len() + StepInfo::INT_KEYS.len())) as u64
+            + 2 * obs
+            + 24 * points;
+        per_env.saturating_mul(num_envs as u64)
+    }
+}
+
 impl Batch {
     /// `num_envs` (1..=2²⁴) envs of `config`, env `i`'s stream seeded from
     /// `i` until the first seeded reset, on a pool of `threads` threads
@@ -137,38 +165,44 @@ impl Batch {
         autoreset: AutoresetMode,
     ) -> Result<Self, EnvError> {
         if num_envs == 0 || num_envs > MAX_ENVS {
-            return Err(EnvError::OutOfRange {
-                field: "num_envs".into(),
-                value: num_envs as f64,
-                allowed: format!("1..={MAX_ENVS}"),
-            });
+            return Err(EnvError::from(RangeError::new(
+                "num_envs",
+                num_envs as f64,
+                format!("1..={MAX_ENVS}"),
+            )));
         }
         if threads > 1024 {
-            return Err(EnvError::OutOfRange {
-                field: "threads".into(),
-                value: threads as f64,
-                allowed: "0..=1024 (0 = one per CPU)".into(),
-            });
+            return Err(EnvError::from(RangeError::new(
+                "threads",
+                threads as f64,
+                "0..=1024 (0 = one per CPU)",
+            )));
         }
+        crate::check::budget(
+            "num_envs",
+            num_envs as f64,
+            Batch::estimated_bytes(&config, num_envs),
+            MAX_BATCH_BYTES,
+            "; see velogym_core::batch::MAX_BATCH_BYTES",
+        )?;
         let proto = Env::new(config)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| EnvError::ThreadPool(e.to_string()))?;
-        let slots = (0..num_envs)
-            .map(|i| {
-                let mut env = proto.clone();
-                env.reseed(i as u64);
-                Slot {
-                    env,
-                    pending_reset: false,
-                    has_final: false,
-                    final_info: StepInfo::default(),
-                    final_stats: EpisodeStats::default(),
-                    options: Arc::default(),
-                }
-            })
-            .collect();
+        let mut slots = crate::check::try_with_capacity("the batch's envs", num_envs)?;
+        slots.extend((0..num_envs).map(|i| {
+            let mut env = proto.clone();
+            env.reseed(i as u64);
+            Slot {
+                env,
+                pending_reset: false,
+                has_final: false,
+                final_info: StepInfo::default(),
+                final_stats: EpisodeStats::default(),
+                options: Arc::default(),
+            }
+        }));
         let obs_dim = proto.observation_dim();
         let act_dim = proto.action_dim();
         // Two chunks per thread balance the load (measured on 2 threads: 4
@@ -178,15 +212,15 @@ impl Batch {
         Ok(Batch {
             config: proto.config().clone(),
             slots,
-            phases: vec![Phase::NeedsReset; num_envs],
-            infos: InfoTable::new(num_envs),
+            phases: crate::check::try_vec("the batch's step phases", num_envs, Phase::NeedsReset)?,
+            infos: InfoTable::try_new(num_envs)?,
             started: false,
             pool,
             autoreset,
             obs_dim,
             act_dim,
-            decoded: vec![Action::default(); num_envs],
-            final_obs: vec![0.0; num_envs * obs_dim],
+            decoded: crate::check::try_vec("the batch's actions", num_envs, Action::default())?,
+            final_obs: crate::check::try_vec("the batch's final observations", num_envs * obs_dim, 0.0)?,
             chunk: per,
         })
     }
@@ -370,10 +404,12 @@ impl Batch {
     /// [`Env::replay_options`] of env `i`'s current episode (`NextStep`: the
     /// one that just ended, until its autoreset in the next step).
     pub fn replay_options(&self, i: usize) -> Result<ResetOptions, EnvError> {
-        let slot = self.slots.get(i).ok_or(EnvError::OutOfRange {
-            field: "env index".into(),
-            value: i as f64,
-            allowed: format!("0..{}", self.slots.len()),
+        let slot = self.slots.get(i).ok_or_else(|| {
+            EnvError::from(RangeError::new(
+                "env index",
+                i as f64,
+                format!("0..{}", self.slots.len()),
+            ))
         })?;
         slot.env
             .replay_options()

@@ -46,12 +46,13 @@ pub(super) fn load(path: &Path, smoothing_m: f64) -> Result<Profile, CourseError
             lat,
             lon,
         })?;
-        if !elevation.is_finite() {
-            return Err(CourseError::OutOfRange {
-                field: point_field(path, index, "elevation"),
-                value: elevation,
-                allowed: "finite",
-            });
+        if !(elevation.is_finite() && elevation.abs() <= super::MAX_ABS_ELEVATION_M) {
+            return Err(crate::check::RangeError::new(
+                point_field(path, index, "elevation"),
+                elevation,
+                "[-1e9, 1e9] m",
+            )
+            .into());
         }
         let distance = match (previous, kept.last()) {
             (Some((lat0, lon0)), Some(&(_, s0, _))) => {

@@ -50,6 +50,8 @@ use serde::{Deserialize, Serialize};
 
 use profile::Profile;
 
+use crate::check::RangeError;
+
 /// Largest `|grade|` accepted for [`CourseSpec::Constant`] and
 /// [`CourseSpec::Ramp`]: 100, i.e. θ ≈ 89.4°. Anything steeper is a wall, and
 /// the bound keeps `1 + grade²` far from overflow in the force equations.
@@ -58,6 +60,20 @@ pub const MAX_ABS_GRADE: f64 = 100.0;
 /// Largest profile distance accepted, m (10⁹ m, 25 times around the Earth);
 /// keeps `Δd²` and `Δd + Δh` far from overflow.
 pub const MAX_DISTANCE_M: f64 = 1e9;
+
+/// Largest `|start_s|` of a ramp, s (about 30 years): far beyond any ride,
+/// and keeps `rate · (t − start)` finite.
+pub const MAX_RAMP_START_S: f64 = 1e9;
+
+/// Largest ramp rate, 1/s (the ramp done in a nanosecond: a step), so
+/// that `rate · (t − start)` stays finite.
+pub const MAX_RAMP_RATE_PER_S: f64 = 1e9;
+
+/// Largest `|elevation|` of a profile or GPX point, m: the distances are
+/// bounded by [`MAX_DISTANCE_M`] and no segment climbs its own length, so
+/// a road cannot rise further than this anyway; it keeps elevation
+/// differences finite.
+pub const MAX_ABS_ELEVATION_M: f64 = 1e9;
 
 /// A grade and the road distances `[from_m, to_m)` over which it holds at
 /// any time ([`Course::grade_span`]), so that a ride can reuse it until it
@@ -115,7 +131,8 @@ fn default_gpx_smoothing_m() -> f64 {
 pub enum CourseSpec {
     /// The thesis's constant hill: the same grade everywhere, at all times.
     Constant {
-        /// Grade, rise over run (0.05 = 5 %); finite, `|grade| ≤ 100`.
+        /// Grade, rise over run (0.05 = 5 %), in [−100, 100]
+        /// ([`MAX_ABS_GRADE`]).
         grade: f64,
     },
     /// The thesis's ramped hill (section 3.1.3, Figure 3-5): flat until
@@ -123,16 +140,19 @@ pub enum CourseSpec {
     /// `grade(t) = grade · clamp(rate_per_s · (t − start_s), 0, 1)`.
     /// The thesis's shift test (4.3.2) uses a 5 % grade ramped in from 10 s.
     Ramp {
-        /// Final grade, rise over run; finite, `|grade| ≤ 100`.
+        /// Final grade, rise over run, in [−100, 100] ([`MAX_ABS_GRADE`]).
         grade: f64,
-        /// Time the ramp starts, s of simulation time; finite.
+        /// Time the ramp starts, s of simulation time, in [−1e9, 1e9]
+        /// ([`MAX_RAMP_START_S`]).
         start_s: f64,
-        /// Rate at which the multiplier rises from 0 to 1, 1/s; finite, > 0.
+        /// Rate at which the multiplier rises from 0 to 1, 1/s, in (0, 1e9]
+        /// ([`MAX_RAMP_RATE_PER_S`]).
         rate_per_s: f64,
     },
     /// An elevation profile (thesis 5.4): points `[distance along the road m,
     /// elevation m]`, the first at distance 0, distances strictly increasing
-    /// up to 10⁹ m, `|Δelevation| < Δdistance` on each segment, all finite.
+    /// up to 10⁹ m, elevations in [−1e9, 1e9] m ([`MAX_ABS_ELEVATION_M`]),
+    /// `|Δelevation| < Δdistance` on each segment.
     /// See the module docs for the exact grade.
     Profile {
         /// `[distance m, elevation m]` pairs; at least 2.
@@ -154,8 +174,8 @@ pub enum CourseSpec {
         /// Path to the `.gpx` file; a relative path is resolved against the
         /// `base_dir` given to [`CourseSpec::build`] (the scenario file's folder).
         path: PathBuf,
-        /// Width of the elevation moving-average window, m; finite, ≥ 0
-        /// (0 = no smoothing). Default 50.
+        /// Width of the elevation moving-average window, m, in [0, 1e9]
+        /// ([`MAX_DISTANCE_M`]; 0 = no smoothing). Default 50.
         #[serde(default = "default_gpx_smoothing_m")]
         smoothing_m: f64,
     },
@@ -222,47 +242,37 @@ fn spec_point_field(index: usize) -> String {
     format!("course.points[{index}]")
 }
 
-fn check_grade(field: &str, grade: f64) -> Result<(), CourseError> {
-    if grade.is_finite() && grade.abs() <= MAX_ABS_GRADE {
-        Ok(())
-    } else {
-        Err(CourseError::OutOfRange {
-            field: field.to_owned(),
-            value: grade,
-            allowed: "finite, |grade| <= 100",
-        })
-    }
+fn check_grade(field: &'static str, grade: f64) -> Result<(), CourseError> {
+    crate::check::check(field, grade, grade.abs() <= MAX_ABS_GRADE, "[-100, 100]")?;
+    Ok(())
 }
 
 fn check_ramp(grade: f64, start_s: f64, rate_per_s: f64) -> Result<(), CourseError> {
     check_grade("course.grade", grade)?;
-    if !start_s.is_finite() {
-        return Err(CourseError::OutOfRange {
-            field: "course.start_s".to_owned(),
-            value: start_s,
-            allowed: "finite",
-        });
-    }
-    if !(rate_per_s.is_finite() && rate_per_s > 0.0) {
-        return Err(CourseError::OutOfRange {
-            field: "course.rate_per_s".to_owned(),
-            value: rate_per_s,
-            allowed: "finite, > 0",
-        });
-    }
+    crate::check::check(
+        "course.start_s",
+        start_s,
+        start_s.abs() <= MAX_RAMP_START_S,
+        "[-1e9, 1e9] s",
+    )?;
+    crate::check::check(
+        "course.rate_per_s",
+        rate_per_s,
+        rate_per_s > 0.0 && rate_per_s <= MAX_RAMP_RATE_PER_S,
+        "(0, 1e9] 1/s",
+    )?;
     Ok(())
 }
 
 fn check_smoothing(smoothing_m: f64) -> Result<(), CourseError> {
-    if smoothing_m.is_finite() && smoothing_m >= 0.0 {
-        Ok(())
-    } else {
-        Err(CourseError::OutOfRange {
-            field: "course.smoothing_m".to_owned(),
-            value: smoothing_m,
-            allowed: "finite, >= 0",
-        })
-    }
+    crate::check::in_range(
+        "course.smoothing_m",
+        smoothing_m,
+        0.0,
+        MAX_DISTANCE_M,
+        "[0, 1e9] m",
+    )?;
+    Ok(())
 }
 
 /// A validated course, queried by the dynamics at every RK4 stage.
@@ -435,16 +445,11 @@ impl TryFrom<CourseSpec> for Course {
 /// the file and point), the offending value and what is allowed.
 #[derive(Debug, thiserror::Error)]
 pub enum CourseError {
-    /// A number outside its allowed range (NaN and ±inf are always rejected).
-    #[error("{field}: {value} is out of range; allowed: {allowed}")]
-    OutOfRange {
-        /// The field, e.g. `course.rate_per_s` or `course.points[2].elevation`.
-        field: String,
-        /// The rejected value.
-        value: f64,
-        /// The allowed range.
-        allowed: &'static str,
-    },
+    /// A number outside its allowed range (NaN and ±inf are always
+    /// rejected); the field is e.g. `course.rate_per_s` or
+    /// `course.points[2].elevation`.
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// A profile distance not greater than the previous one.
     #[error("{field}: distance {distance} must be greater than the previous {previous}")]
     NotIncreasing {
@@ -551,9 +556,31 @@ mod tests {
     #[test]
     fn bad_scalars_are_rejected_with_field_value_and_range() {
         let err = Course::ramp(0.05, 0.0, 0.0).unwrap_err().to_string();
-        assert_eq!(err, "course.rate_per_s: 0 is out of range; allowed: finite, > 0");
+        assert_eq!(
+            err,
+            "course.rate_per_s = 0 is outside the allowed range (0, 1e9] 1/s"
+        );
         let err = Course::constant(f64::NAN).unwrap_err().to_string();
-        assert!(err.starts_with("course.grade: NaN"), "{err}");
+        assert!(err.starts_with("course.grade = NaN"), "{err}");
+        let err = Course::ramp(0.05, 1e300, 1.0).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "course.start_s = 1e300 is outside the allowed range [-1e9, 1e9] s"
+        );
+        let err = Course::ramp(0.05, 0.0, 2.5e15).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "course.rate_per_s = 2.5e15 is outside the allowed range (0, 1e9] 1/s"
+        );
+        let err = Course::constant(101.0).unwrap_err().to_string();
+        assert_eq!(err, "course.grade = 101 is outside the allowed range [-100, 100]");
+        let err = Course::from_profile(&[(0.0, 1e300), (10.0, 1e300)])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            err,
+            "course.points[0].elevation = 1e300 is outside the allowed range [-1e9, 1e9] m"
+        );
         let spec = CourseSpec::Gpx {
             path: "x.gpx".into(),
             smoothing_m: -1.0,
@@ -562,7 +589,7 @@ mod tests {
             .validate()
             .unwrap_err()
             .to_string()
-            .contains("course.smoothing_m: -1"));
+            .contains("course.smoothing_m = -1 is outside"));
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! A validated elevation profile over road distance (see the parent module's
 //! "Profile semantics").
 
-use super::{CourseError, GradeSpan, MAX_DISTANCE_M};
+use super::{CourseError, GradeSpan, MAX_ABS_ELEVATION_M, MAX_DISTANCE_M};
+use crate::check::RangeError;
 
 /// Points `(d_i, h_i)` with `d_0 = 0`, strictly increasing `d`, and the grade
 /// `tan θ_i = Δh / sqrt(Δd² − Δh²)` of each segment `i` (from point `i` to
@@ -33,25 +34,20 @@ impl Profile {
         for (index, (d, h)) in points.enumerate() {
             if index == 0 {
                 if d != 0.0 {
-                    return Err(CourseError::OutOfRange {
-                        field: format!("{}.distance", field(0)),
-                        value: d,
-                        allowed: "0 (a profile starts at distance 0)",
-                    });
+                    return Err(RangeError::new(
+                        format!("{}.distance", field(0)),
+                        d,
+                        "0 m (a profile starts at distance 0)",
+                    )
+                    .into());
                 }
             } else if !(d.is_finite() && d <= MAX_DISTANCE_M) {
-                return Err(CourseError::OutOfRange {
-                    field: format!("{}.distance", field(index)),
-                    value: d,
-                    allowed: "finite, <= 1e9 m",
-                });
+                return Err(RangeError::new(format!("{}.distance", field(index)), d, "(0, 1e9] m").into());
             }
-            if !h.is_finite() {
-                return Err(CourseError::OutOfRange {
-                    field: format!("{}.elevation", field(index)),
-                    value: h,
-                    allowed: "finite",
-                });
+            if !(h.is_finite() && h.abs() <= MAX_ABS_ELEVATION_M) {
+                return Err(
+                    RangeError::new(format!("{}.elevation", field(index)), h, "[-1e9, 1e9] m").into(),
+                );
             }
             if let (Some(&d0), Some(&h0)) = (distance_m.last(), elevation_m.last()) {
                 if d <= d0 {
@@ -254,12 +250,12 @@ mod tests {
         assert!(matches!(err, CourseError::TooSteep { .. }), "{err}");
         let err = profile(&[(1.0, 0.0), (10.0, 0.0)]).unwrap_err();
         assert!(
-            err.to_string().starts_with("course.points[0].distance: 1"),
+            err.to_string().starts_with("course.points[0].distance = 1 "),
             "{err}"
         );
         let err = profile(&[(0.0, 0.0), (10.0, f64::INFINITY)]).unwrap_err();
         assert!(
-            err.to_string().starts_with("course.points[1].elevation: inf"),
+            err.to_string().starts_with("course.points[1].elevation = inf "),
             "{err}"
         );
         let err = profile(&[(0.0, 0.0)]).unwrap_err();

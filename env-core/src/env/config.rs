@@ -4,6 +4,7 @@
 //! Every struct is serde with `deny_unknown_fields` and defaults for every
 //! field, so the Python side can pass a partial JSON object.
 
+use crate::check::RangeError;
 use serde::{Deserialize, Serialize};
 
 use super::episode_stats::StatsConfig;
@@ -212,11 +213,11 @@ impl EnvConfig {
             "(0, 1]",
         )?;
         if !(2..=1001).contains(&self.force_levels) {
-            return Err(EnvError::OutOfRange {
-                field: "force_levels".into(),
-                value: f64::from(self.force_levels),
-                allowed: "2..=1001".into(),
-            });
+            return Err(EnvError::from(RangeError::new(
+                "force_levels",
+                f64::from(self.force_levels),
+                "2..=1001",
+            )));
         }
         if self.lookahead_m.len() > MAX_LOOKAHEAD {
             return Err(EnvError::Invalid {
@@ -248,11 +249,11 @@ impl EnvConfig {
         check_range("episode.stall_time_s", e.stall_time_s, 0.0, 3600.0, "[0, 3600] s")?;
         if let Some(n) = e.max_episode_steps {
             if !(1..=1_000_000_000).contains(&n) {
-                return Err(EnvError::OutOfRange {
-                    field: "episode.max_episode_steps".into(),
-                    value: n as f64,
-                    allowed: "1..=1e9, or null for no limit".into(),
-                });
+                return Err(EnvError::from(RangeError::new(
+                    "episode.max_episode_steps",
+                    n as f64,
+                    "1..=1e9, or null for no limit",
+                )));
             }
         }
         self.stats.validate()?;

@@ -25,6 +25,7 @@
 //! The cadence error is sampled at the end of each control step, as the
 //! reward's. A shift at step k happens at time `k · control_period_s`.
 
+use crate::check::RangeError;
 use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, EnvError};
@@ -96,11 +97,11 @@ impl StatsConfig {
             "[0, 1e5] s",
         )?;
         if !(2..=MAX_CHATTER_SHIFTS as u32).contains(&self.fail_chatter_shifts) {
-            return Err(EnvError::OutOfRange {
-                field: "stats.fail_chatter_shifts".into(),
-                value: f64::from(self.fail_chatter_shifts),
-                allowed: format!("2..={MAX_CHATTER_SHIFTS}"),
-            });
+            return Err(EnvError::from(RangeError::new(
+                "stats.fail_chatter_shifts",
+                f64::from(self.fail_chatter_shifts),
+                format!("2..={MAX_CHATTER_SHIFTS}"),
+            )));
         }
         check_range(
             "stats.fail_chatter_window_s",

@@ -3,6 +3,7 @@
 use thiserror::Error;
 
 use crate::bike::BikeError;
+use crate::check::RangeError;
 use crate::control::ControlError;
 use crate::course::CourseError;
 use crate::drivetrain::DrivetrainError;
@@ -16,16 +17,10 @@ use crate::wind::WindError;
 /// Gymnasium's `ResetNeeded`).
 #[derive(Debug, Error)]
 pub enum EnvError {
-    /// A configuration, option or randomization value outside its range.
-    #[error("{field} = {value} is outside the allowed range {allowed}")]
-    OutOfRange {
-        /// Dotted path of the field, e.g. `randomization.rider_mass_kg[1]`.
-        field: String,
-        /// The value given.
-        value: f64,
-        /// The allowed range, in words.
-        allowed: String,
-    },
+    /// A configuration, option or randomization value outside its range
+    /// (the field is a dotted path, e.g. `randomization.rider_mass_kg[1]`).
+    #[error(transparent)]
+    OutOfRange(#[from] RangeError),
     /// A configuration or option value that is not a number out of range
     /// (an empty list, a chainring that does not exist, …).
     #[error("{field}: {message}")]
@@ -142,6 +137,27 @@ pub enum EnvError {
         /// What went wrong.
         source: Box<EnvError>,
     },
+    /// A batch above [`crate::batch::MAX_BATCH_BYTES`], or one the
+    /// allocator refused.
+    #[error(transparent)]
+    Size(#[from] crate::check::SizeError),
+    /// A ride quantity that became NaN or infinite in a step (the
+    /// integrator diverged: e.g. a light rider with a huge drag at a long
+    /// physics step). The episode has ended; call reset().
+    #[error(
+        "{quantity} = {value} is not finite after step {step} (t = {time_s} s): the simulation \
+         diverged (try a smaller sim.physics_step_s); call reset()"
+    )]
+    NonFinite {
+        /// The quantity, e.g. `speed_mps` or `reward`.
+        quantity: &'static str,
+        /// Its value (NaN or ±inf).
+        value: f64,
+        /// The step of the episode.
+        step: u64,
+        /// The ride's time, s.
+        time_s: f64,
+    },
     /// A thread pool that could not be built.
     #[error("cannot build the thread pool: {0}")]
     ThreadPool(String),
@@ -153,11 +169,7 @@ pub(crate) fn check_range(field: &str, value: f64, lo: f64, hi: f64, allowed: &s
     if value.is_finite() && value >= lo && value <= hi {
         Ok(value)
     } else {
-        Err(EnvError::OutOfRange {
-            field: field.to_owned(),
-            value,
-            allowed: allowed.to_owned(),
-        })
+        Err(RangeError::new(field.to_owned(), value, allowed.to_owned()).into())
     }
 }
 
@@ -175,7 +187,11 @@ pub(crate) fn check_interval(
     if pair[0] > pair[1] {
         return Err(EnvError::Invalid {
             field: field.to_owned(),
-            message: format!("[{}, {}] has min > max; give [min, max]", pair[0], pair[1]),
+            message: format!(
+                "[{}, {}] has min > max; give [min, max]",
+                crate::check::Num(pair[0]),
+                crate::check::Num(pair[1])
+            ),
         });
     }
     Ok(())

@@ -84,6 +84,7 @@ mod render;
 pub mod reward;
 pub mod rider_model;
 
+use crate::check::{Num, RangeError};
 use std::sync::Arc;
 
 use rand::SeedableRng;
@@ -298,6 +299,10 @@ struct Episode {
     stall_steps: u64,
     info: StepInfo,
     stats: EpisodeStats,
+    /// A step met a non-finite ride state ([`EnvError::NonFinite`]): the
+    /// episode is over and needs a reset.
+    #[serde(default)]
+    diverged: bool,
 }
 
 /// One environment: a validated configuration, its random stream and the
@@ -327,32 +332,67 @@ impl TryFrom<EnvState> for Env {
     fn try_from(s: EnvState) -> Result<Self, EnvError> {
         s.config.validate()?;
         if let Some(ep) = &s.episode {
+            // The ride validated itself when deserialized; here it must also
+            // be a ride of this configuration.
             let ride = &ep.ride;
-            let gears = ride.drivetrain().gear_count();
-            ride.drivetrain()
-                .check_gear("env state gear", ride.gear() as i64)?;
-            let st = ride.state();
-            let finite = [
-                st.distance_m,
-                st.speed_mps,
-                st.crank_angle_rad,
-                st.cadence_lag_rpm,
-                ride.time_s(),
-            ]
-            .iter()
-            .all(|v| v.is_finite());
-            let f = ride.force_fraction();
-            if !finite
-                || st.speed_mps < 0.0
-                || !(0.0..=1.0).contains(&f)
-                || gears != s.config.drivetrain.cassette.len()
+            let (substeps, wind_substeps) = s.config.sim.steps()?;
+            let sim = &s.config.sim;
+            let mismatch = |field: &'static str, value: f64, expected: f64| -> Result<(), EnvError> {
+                if value == expected {
+                    Ok(())
+                } else {
+                    Err(
+                        RangeError::new(field, value, format!("{} (from the env config)", Num(expected)))
+                            .into(),
+                    )
+                }
+            };
+            mismatch("env state ride.substeps", ride.substeps() as f64, substeps as f64)?;
+            mismatch(
+                "env state ride.wind_substeps",
+                ride.wind_substeps() as f64,
+                wind_substeps as f64,
+            )?;
+            mismatch(
+                "env state ride.physics_step_s",
+                ride.physics_step_s(),
+                sim.physics_step_s,
+            )?;
+            mismatch(
+                "env state ride.model.cadence_filter_tau_s",
+                ride.model().cadence_filter_tau_s,
+                sim.cadence_filter_tau_s,
+            )?;
+            let mut cassette = s.config.drivetrain.cassette.clone();
+            cassette.sort_unstable_by(|a, b| b.cmp(a));
+            let cogs: Vec<u32> = (1..=ride.drivetrain().gear_count())
+                .map(|g| ride.drivetrain().rear_teeth(g))
+                .collect();
+            if cogs != cassette
+                || !s
+                    .config
+                    .drivetrain
+                    .chainrings
+                    .contains(&ride.drivetrain().front_teeth)
             {
                 return Err(EnvError::Invalid {
-                    field: "env state".into(),
-                    message: "the saved ride is inconsistent (non-finite state, negative speed, \
-                              force fraction outside [0, 1] or another cassette)"
-                        .into(),
+                    field: "env state ride.drivetrain".into(),
+                    message: format!(
+                        "cassette {cogs:?} with chainring {} is not one of the env config's drivetrain",
+                        ride.drivetrain().front_teeth
+                    ),
                 });
+            }
+            for (field, value) in [
+                ("env state ride.force_fraction", ride.force_fraction()),
+                ("env state info.speed_mps", ep.info.speed_mps),
+                ("env state info.distance_m", ep.info.distance_m),
+                ("env state info.cadence_rpm", ep.info.cadence_rpm),
+                ("env state info.cadence_rate_rpm_s", ep.info.cadence_rate_rpm_s),
+                ("env state info.rider_power_w", ep.info.rider_power_w),
+                ("env state info.reward.total", ep.info.reward.total),
+            ] {
+                crate::check::check(field, value, true, "finite")?;
             }
         }
         Ok(Env {
@@ -569,6 +609,7 @@ impl Env {
             stall_steps: 0,
             info: StepInfo::default(),
             stats: EpisodeStats::default(),
+            diverged: false,
         };
         episode.info = read_info(&episode, RewardTerms::default(), 0, 0, 0.0, None);
         self.episode = Some(episode);
@@ -607,6 +648,7 @@ impl Env {
         let ep = match &mut self.episode {
             None => return Err(EnvError::NeedsReset("has not started")),
             Some(ep) if ep.info.end_reason.is_some() => return Err(EnvError::NeedsReset("has ended")),
+            Some(ep) if ep.diverged => return Err(EnvError::NeedsReset("stopped on a non-finite state")),
             Some(ep) => ep,
         };
         action::check(cfg.task, &action)?;
@@ -701,6 +743,30 @@ impl Env {
                 stalled: ended_by_stall,
             },
         );
+        // A diverged integration must never become an observation, a reward
+        // or a statistic: one sum tells whether any of them is NaN or ±inf
+        // (the names are looked up only then).
+        let watched = [
+            ("speed_mps", info.speed_mps),
+            ("distance_m", info.distance_m),
+            ("cadence_rpm", info.cadence_rpm),
+            ("cadence_rate_rpm_s", info.cadence_rate_rpm_s),
+            ("rider_power_w", info.rider_power_w),
+            ("wind_mps", info.wind_mps),
+            ("grade", info.grade),
+            ("reward", reward.total),
+        ];
+        if !watched.iter().map(|w| w.1).sum::<f64>().is_finite() {
+            if let Some((quantity, value)) = watched.iter().copied().find(|w| !w.1.is_finite()) {
+                ep.diverged = true;
+                return Err(EnvError::NonFinite {
+                    quantity,
+                    value,
+                    step: steps,
+                    time_s: info.time_s,
+                });
+            }
+        }
         let force_ceiling = if cfg.task.controls_force() {
             1.0
         } else {
@@ -847,7 +913,9 @@ impl Env {
 
     /// Whether `step` needs a `reset` first (never reset, or the episode ended).
     pub fn needs_reset(&self) -> bool {
-        self.episode.as_ref().is_none_or(|e| e.info.end_reason.is_some())
+        self.episode
+            .as_ref()
+            .is_none_or(|e| e.info.end_reason.is_some() || e.diverged)
     }
 
     /// The whole env (configuration, stream, episode) as JSON, for pickling.

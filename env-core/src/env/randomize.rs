@@ -41,6 +41,7 @@
 //! on its own stream seeded by the wind seed. Fixing one part by a reset
 //! option therefore never changes the others.
 
+use crate::check::RangeError;
 use std::path::Path;
 
 use rand::{Rng, RngCore, SeedableRng};
@@ -503,11 +504,11 @@ impl ResolvedOptions {
         }
         if let Some(g) = options.gear {
             if g < 1 || g > gear_count {
-                return Err(EnvError::OutOfRange {
-                    field: "options.gear".into(),
-                    value: g as f64,
-                    allowed: format!("1..={gear_count}"),
-                });
+                return Err(EnvError::from(RangeError::new(
+                    "options.gear",
+                    g as f64,
+                    format!("1..={gear_count}"),
+                )));
             }
         }
         if let Some(t) = options.front_teeth {
