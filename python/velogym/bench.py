@@ -288,3 +288,12 @@ def bench_stress(rides: int = 2048, batch: int = 512, runs: int = 3) -> float:
         minutes = float(np.nansum(result.stats["duration_s"][: result.rides])) / 60.0
         best = max(best, minutes / result.seconds)
     return best
+
+
+def bench_train(steps: int = 20_000, envs: tuple[int, ...] = (16, 64)) -> list[dict[str, float]]:
+    """SB3 PPO training on Ride-v1 (``velogym.training``'s defaults): env-steps
+    per second and the env's share of the wall time (``step_wait``), per
+    number of envs. Needs the ``train`` extra."""
+    from velogym.training import bench_training
+
+    return bench_training(envs=envs, steps=steps)

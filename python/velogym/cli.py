@@ -7,7 +7,8 @@
 | ``reproduce [--out DIR]`` | the thesis's chapter 4: figures, metrics.json, report.md |
 | ``evaluate --task T --policy P [--compare P2 ...] [--suite S / --scenario FILE]`` | policies on a benchmark suite: results.json, episodes.csv, plots |
 | ``stress --task T --policy P --rides N [--profile harsh]`` | rides from a harsh distribution: failure rates, percentiles, worst rides |
-| ``bench fuzzy / env / suite / stress`` | throughput figures |
+| ``train --task T --algo ppo/sac [--steps N] [--out DIR] [--resume]`` | Stable-Baselines3 training with validation, checkpoints, a log, a learning curve and a final comparison (the ``train`` extra) |
+| ``bench fuzzy / env / suite / stress / train`` | throughput figures |
 
 Bad input (a ``ValueError`` or ``OSError``: a scenario field, a numeric
 option outside its range, an output that is an input) prints one line
@@ -140,6 +141,8 @@ def policy_inputs(specs: list[str]) -> Iterator[tuple[str, str]]:
             yield ("--policy", spec)
             yield ("--policy (vecnormalize.pkl)", str(model.parent / "vecnormalize.pkl"))
             yield ("--policy (velogym.json)", str(model.parent / "velogym.json"))
+        elif spec.endswith(".npz"):
+            yield ("--policy", spec)
         elif ":" in spec:
             module = spec.rpartition(":")[0]
             if module.endswith(".py") or "/" in module or os.sep in module:
@@ -331,6 +334,54 @@ def cmd_stress(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from velogym import training
+
+    check_int("--steps", args.steps, 1, training.MAX_STEPS)
+    check_int("--torch-threads", args.torch_threads, 1, 256)
+    if args.envs is not None:
+        check_int("--envs", args.envs, 1, training.MAX_ENVS)
+    if args.seed is not None:
+        check_int("--seed", args.seed, 0, training.MAX_SEED)
+    if args.eval_every is not None:
+        check_int("--eval-every", args.eval_every, 1, training.MAX_STEPS)
+    env_kwargs = None
+    if args.env_kwargs is not None:
+        try:
+            env_kwargs = json.loads(args.env_kwargs)
+        except ValueError as err:
+            raise UsageError(f"--env-kwargs {args.env_kwargs!r}: not valid JSON ({err})") from None
+        if not isinstance(env_kwargs, dict):
+            raise UsageError(f"--env-kwargs {args.env_kwargs!r}: expected a JSON object")
+    out = args.out or f"out/train/{args.task}-{args.algo}"
+    # The folder is added to, never replaced: only its name and place are checked here.
+    output.check_folder("--out", out, command="velogym train")
+    cfg = training.TrainConfig(task=args.task, algo=args.algo, out=Path(out), steps=args.steps,
+                               envs=args.envs, seed=args.seed, eval_every=args.eval_every,
+                               resume=args.resume, quiet=args.quiet,
+                               overrides=training.parse_set(args.set), env_kwargs=env_kwargs,
+                               torch_threads=args.torch_threads)  # fmt: skip
+    result = training.train(cfg)
+    if result.stopped_by is not None:
+        import signal
+
+        name = signal.Signals(result.stopped_by).name
+        print(f"velogym: stopped by {name} at step {result.steps:,}; checkpoint written in "
+              f"{Path(out) / 'checkpoints'}; continue with the same command and --resume",
+              file=sys.stderr)  # fmt: skip
+        return 128 + int(result.stopped_by)
+    print(result.table)
+    rate = result.steps / result.wall_s if result.wall_s > 0 else float("nan")
+    last = result.rows[-1] if result.rows else None
+    if last is not None:
+        print(f"\nvalidation at step {int(last['steps']):,}: score {last['val_score']:.1f}, mean "
+              f"return {last['val_mean_return']:.1f}")  # fmt: skip
+    print(f"{result.steps:,} env-steps in {result.wall_s:.0f} s of training ({rate:,.0f} "
+          f"steps/s overall); model.zip, vecnormalize.pkl, velogym.json, policy.npz, log.csv, "
+          f"learning_curve.png, checkpoints/ and evaluate/ in {out}")  # fmt: skip
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from velogym import bench
 
@@ -346,6 +397,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"velogym stress, fuzzy-both on Ride-v1, harsh profile, {args.rides} rides in "
               f"batches of {args.batch}: {rate:,.0f} ride-minutes simulated per second "
               f"(best of {args.runs})")  # fmt: skip
+        return 0
+    if args.what == "train":
+        print("SB3 PPO training on Ride-v1 (velogym train's defaults, 1 PyTorch thread):")
+        for r in bench.bench_train():
+            print(f"  {r['envs']:>3} envs: {r['steps_per_s']:8,.0f} env-steps/s over {r['steps']:,} "
+                  f"steps; the env's share of the time {100 * r['env_share']:.1f} %")  # fmt: skip
         return 0
     if args.what == "fuzzy":
         results = bench.bench_fuzzy(args.seconds)
@@ -437,10 +494,44 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--quiet", action="store_true", help="no progress bar")
     st.set_defaults(run=cmd_stress)
 
+    tr = sub.add_parser(
+        "train",
+        help="train a Stable-Baselines3 agent (PPO or SAC) on a task (the train extra)",
+        description="Train PPO or SAC on the native batch with observation normalization, a "
+        "progress bar, validation on a held-out split of the suite (seeds 2**63 + 1000..1003) "
+        "every --eval-every steps, checkpoints that --resume continues from, log.csv and "
+        "learning_curve.png, and at the end model.zip, vecnormalize.pkl, velogym.json, "
+        "policy.npz (numpy-only) and evaluate/: the final model against the task's fuzzy "
+        "baseline on the suite's test seeds. Ctrl-C writes a checkpoint and stops (exit 130). "
+        "Needs pip install 'velogym[train]'.",
+    )
+    tr.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")
+    tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm")
+    tr.add_argument("--steps", type=int, default=1_000_000,
+                    help="total env-steps, counting those of a resumed run (default 1000000)")  # fmt: skip
+    tr.add_argument("--envs", type=int, default=None, help="rides in the batch (default 16)")
+    tr.add_argument("--seed", type=int, default=None,
+                    help="sub-env i is seeded with seed + i (default 0)")  # fmt: skip
+    tr.add_argument("--out", default=None,
+                    help="output folder (default out/train/<task>-<algo>)")  # fmt: skip
+    tr.add_argument("--resume", action="store_true",
+                    help="continue from the latest checkpoint in --out")  # fmt: skip
+    tr.add_argument("--eval-every", type=int, default=None,
+                    help="env-steps between validations and checkpoints (default 100000)")  # fmt: skip
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="change a hyperparameter (VALUE as JSON), e.g. --set n_steps=512 "
+                    "--set net_arch=[128,128]; see velogym.training")  # fmt: skip
+    tr.add_argument("--env-kwargs", default=None, metavar="JSON",
+                    help='env kwargs to train with, e.g. \'{"lookahead_m": [50, 100, 200]}\'')  # fmt: skip
+    tr.add_argument("--torch-threads", type=int, default=1,
+                    help="PyTorch threads (default 1: small networks gain little from more)")  # fmt: skip
+    tr.add_argument("--quiet", action="store_true", help="no progress bar or validation lines")
+    tr.set_defaults(run=cmd_train)
+
     bench = sub.add_parser("bench", help="throughput benchmarks")
-    bench.add_argument("what", choices=["fuzzy", "env", "suite", "stress"],
+    bench.add_argument("what", choices=["fuzzy", "env", "suite", "stress", "train"],
                        help="what to measure: the fuzzy engine, env steps, the evaluation of "
-                       "a suite, stress rides")  # fmt: skip
+                       "a suite, stress rides, SB3 PPO training (the train extra)")  # fmt: skip
     bench.add_argument("--seconds", type=float, default=0.5,
                        help="time per measurement (fuzzy, env)")  # fmt: skip
     bench.add_argument("--runs", type=int, default=3, help="runs, best reported (suite, stress)")

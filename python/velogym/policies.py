@@ -5,6 +5,7 @@ Stable-Baselines3 models and users' own policies, from one command-line word.
 | --- | --- | --- |
 | ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``constant`` | :mod:`velogym.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
 | ``path/model.zip`` | a Stable-Baselines3 model (PPO, A2C, SAC, TD3, DDPG, DQN); ``vecnormalize.pkl`` beside it normalizes the observations | ``velogym.json`` beside it, else ``action_mode`` from the model's action space |
+| ``path/policy.npz`` | an exported MLP (:mod:`velogym.mlp_policy`, numpy only: no PyTorch), e.g. ``policy.npz`` of ``velogym train`` | the env kwargs in its header |
 | ``module:attr``, ``path/to/file.py:attr`` | an object with SB3-style ``predict``, a zero-argument factory or class returning one, or a factory taking the vector env | the attribute's ``env_kwargs`` dict if it has one, else the task's defaults |
 
 ``velogym.json`` beside a model (every key optional)::
@@ -105,7 +106,7 @@ class PolicyStepError(PolicyError):
 def known_policies_text() -> str:
     return (
         f"one of {', '.join(BASELINES)}, a Stable-Baselines3 model path ending in .zip, "
-        "or module:attr / path/to/file.py:attr"
+        "an exported policy ending in .npz, or module:attr / path/to/file.py:attr"
     )
 
 
@@ -118,7 +119,7 @@ class PolicySource:
     """A loaded policy: its name, the env kwargs it is evaluated with, and a
     builder of :class:`Actor` objects for vector envs.
 
-    ``kind`` is ``"baseline"``, ``"sb3"`` or ``"user"``; ``details`` (JSON)
+    ``kind`` is ``"baseline"``, ``"sb3"``, ``"npz"`` or ``"user"``; ``details`` (JSON)
     describes it in ``results.json``.
     """
 
@@ -156,6 +157,8 @@ def load_policy(spec: str, task: str) -> PolicySource:
         return _baseline(name, task)
     if spec.endswith(".zip"):
         return _sb3_model(spec, task)
+    if spec.endswith(".npz"):
+        return _npz_policy(spec, task)
     if ":" in spec:
         return _user_policy(spec)
     raise PolicyLoadError(f"unknown policy {spec!r}: expected {known_policies_text()}")
@@ -341,6 +344,55 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
         "inferred_env_kwargs": inferred,
     }
     return PolicySource(spec, "sb3", env_kwargs, details, build, check)
+
+
+# ---------------------------------------------------------------------------
+# exported MLP policies (.npz, numpy only: velogym.mlp_policy)
+
+
+def _npz_policy(spec: str, task: str) -> PolicySource:
+    from gymnasium import spaces as gym_spaces
+
+    from velogym.mlp_policy import MlpPolicy, MlpPolicyError
+
+    try:
+        policy = MlpPolicy.load(spec)
+    except MlpPolicyError as err:
+        raise PolicyLoadError(f"policy {spec}: {err}") from None
+    if policy.task is not None and policy.task != task:
+        raise PolicyLoadError(f"policy {spec} was trained on task {policy.task!r}, not on {task!r}")
+    env_kwargs = dict(policy.env_kwargs)
+    header = policy.header
+
+    def check(vec_env: Any) -> None:
+        env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
+        where = f"velogym/{task.capitalize()}-v1 with env kwargs {env_kwargs}"
+        if policy.observation_shape != env_obs.shape:
+            raise PolicyLoadError(f"policy {spec} expects observations of shape "
+                                  f"{policy.observation_shape}, but {where} gives observations "
+                                  f"of shape {env_obs.shape}")  # fmt: skip
+        obs = header.get("observation_space") or {}
+        if "low" in obs and not (np.array_equal(np.asarray(obs["low"], np.float32), env_obs.low)
+                                 and np.array_equal(np.asarray(obs["high"], np.float32),
+                                                    env_obs.high)):  # fmt: skip
+            raise PolicyLoadError(f"policy {spec} was trained on observations in [{obs['low']}, "
+                                  f"{obs['high']}], but {where} gives observations in "
+                                  f"[{env_obs.low}, {env_obs.high}]")  # fmt: skip
+        act = header["action_space"]
+        if act["kind"] == "box":
+            mine: Any = gym_spaces.Box(np.asarray(act["low"], np.float32).reshape(act["shape"]),
+                                       np.asarray(act["high"], np.float32).reshape(act["shape"]))  # fmt: skip
+        elif act["kind"] == "discrete":
+            mine = gym_spaces.Discrete(int(act["n"]), start=int(act.get("start", 0)))
+        else:
+            mine = gym_spaces.MultiDiscrete(np.asarray(act["nvec"], np.int64))
+        if not _same_space(mine, env_act):
+            raise PolicyLoadError(f"policy {spec} has action space {_space_text(mine)}, but "
+                                  f"{where} has action space {_space_text(env_act)}")  # fmt: skip
+
+    details = {"policy_file": str(spec), "algorithm": policy.algorithm, "format": "npz",
+               "activation": header.get("activation"), "layers": header.get("layers")}  # fmt: skip
+    return PolicySource(spec, "npz", env_kwargs, details, lambda vec_env: (policy, None), check)
 
 
 # ---------------------------------------------------------------------------

@@ -1,0 +1,526 @@
+"""Trained Stable-Baselines3 policies as small numpy files: no PyTorch needed to act.
+
+:func:`export` writes the actor of a trained SB3 PPO or SAC ``MlpPolicy``
+and the observation statistics of its ``VecNormalize`` into one ``.npz``;
+:meth:`MlpPolicy.load` runs it in numpy with SB3's ``predict`` signature, so
+``velogym evaluate --policy policy.npz`` (and any code that calls
+``predict``) uses it like the model::
+
+    from velogym import mlp_policy
+
+    mlp_policy.export("run/model.zip", "run/vecnormalize.pkl", "run/policy.npz")  # needs SB3
+    policy = mlp_policy.MlpPolicy.load("run/policy.npz")                        # numpy only
+    actions, _ = policy.predict(obs)            # one observation (dim,) or a batch (n, dim)
+
+The deterministic action, as SB3's ``predict(obs, deterministic=True)``
+computes it:
+
+| algorithm, action space | action |
+| --- | --- |
+| PPO, ``Box`` | the Gaussian's mean, clipped to the Box |
+| PPO, ``Discrete`` | the argmax of the logits |
+| PPO, ``MultiDiscrete`` | the argmax of each head's logits |
+| SAC, ``Box`` | ``tanh`` of the mean, rescaled from [-1, 1] to the Box |
+
+Observations first go through the ``VecNormalize`` statistics exactly as
+SB3 applies them (float64, ``clip((obs - mean) / sqrt(var + epsilon),
+-clip_obs, clip_obs)``), then the MLP runs in float32 as PyTorch does; the
+actions agree with the SB3 model's to about 1e-7 (continuous) and exactly
+(discrete), checked in ``tests/test_mlp_policy.py``.
+
+The file holds ``header`` (UTF-8 JSON as uint8: ``format``, ``version``,
+``task``, ``algorithm``, ``env_kwargs``, ``activation``, ``layers`` — the
+``[in, out]`` shape of each linear layer, the last one the action head —,
+``action_space``, ``observation_space``, ``output``, ``obs_normalization``),
+the float32 arrays ``W0, b0, W1, b1, ...`` (``W`` of shape ``[out, in]`` as
+in ``torch.nn.Linear``) and, when observations are normalized, the float64
+``obs_mean`` and ``obs_var``. It is read with ``allow_pickle=False``: a
+policy file cannot run code.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ACTIVATIONS", "FORMAT", "MlpPolicy", "MlpPolicyError", "export", "from_model"]
+
+FORMAT = "velogym-mlp-policy"
+VERSION = 1
+
+
+class MlpPolicyError(ValueError):
+    """A policy file that cannot be read, or a model that cannot be exported."""
+
+
+def _leaky_relu(x: np.ndarray) -> np.ndarray:
+    return np.where(x >= 0, x, np.float32(0.01) * x).astype(x.dtype, copy=False)
+
+
+def _elu(x: np.ndarray) -> np.ndarray:
+    return np.where(x > 0, x, np.expm1(np.minimum(x, 0))).astype(x.dtype, copy=False)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return (1 / (1 + np.exp(-x))).astype(x.dtype, copy=False)
+
+
+#: Hidden-layer activations by name (PyTorch's ``nn`` class, lower case).
+ACTIVATIONS = {
+    "tanh": np.tanh,
+    "relu": lambda x: np.maximum(x, 0),
+    "leakyrelu": _leaky_relu,
+    "elu": _elu,
+    "sigmoid": _sigmoid,
+    "identity": lambda x: x,
+}
+
+_OUTPUTS = ("gaussian_mean_clip", "tanh_squash", "argmax", "multi_argmax")
+
+
+# ---------------------------------------------------------------------------
+# running it (numpy only)
+
+
+class MlpPolicy:
+    """An exported actor MLP with SB3's ``predict`` signature (numpy only)."""
+
+    def __init__(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> None:
+        self.header = dict(header)
+        self.task: str | None = header.get("task")
+        self.algorithm: str | None = header.get("algorithm")
+        #: The env kwargs it was trained with (``velogym evaluate`` uses them).
+        self.env_kwargs: dict[str, Any] = dict(header.get("env_kwargs") or {})
+        activation = header.get("activation")
+        if activation not in ACTIVATIONS:
+            raise MlpPolicyError(f"unknown activation {activation!r}: expected one of "
+                                 f"{sorted(ACTIVATIONS)}")  # fmt: skip
+        self._act = ACTIVATIONS[activation]
+        layers = header.get("layers")
+        if not isinstance(layers, list) or not layers:
+            raise MlpPolicyError("the header has no layers")
+        self.weights: list[np.ndarray] = []
+        self.biases: list[np.ndarray] = []
+        previous = None
+        for k, shape in enumerate(layers):
+            w, b = arrays.get(f"W{k}"), arrays.get(f"b{k}")
+            if w is None or b is None:
+                raise MlpPolicyError(f"layer {k}: W{k} or b{k} missing")
+            n_in, n_out = (int(s) for s in shape)
+            if w.shape != (n_out, n_in) or b.shape != (n_out,):
+                raise MlpPolicyError(f"layer {k}: W{k} {w.shape} / b{k} {b.shape} do not match "
+                                     f"the header's [{n_in}, {n_out}]")  # fmt: skip
+            if previous is not None and n_in != previous:
+                raise MlpPolicyError(
+                    f"layer {k} takes {n_in} inputs, layer {k - 1} gives {previous}"
+                )
+            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+                raise MlpPolicyError(f"layer {k} has NaN or infinite weights")
+            previous = n_out
+            self.weights.append(np.ascontiguousarray(w.T, dtype=np.float32))  # [in, out]
+            self.biases.append(np.asarray(b, dtype=np.float32))
+        self.obs_dim = int(layers[0][0])
+        obs = header.get("observation_space") or {}
+        self.observation_shape = tuple(obs.get("shape", (self.obs_dim,)))
+        if self.observation_shape != (self.obs_dim,):
+            raise MlpPolicyError(f"observation shape {self.observation_shape} does not match the "
+                                 f"first layer's {self.obs_dim} inputs")  # fmt: skip
+        norm = header.get("obs_normalization")
+        self.obs_mean = self.obs_var = None
+        if norm is not None:
+            mean, var = arrays.get("obs_mean"), arrays.get("obs_var")
+            if (
+                mean is None
+                or var is None
+                or mean.shape != (self.obs_dim,)
+                or var.shape != (self.obs_dim,)
+            ):
+                raise MlpPolicyError("obs_mean / obs_var missing or of the wrong shape")
+            self.obs_mean = np.asarray(mean, dtype=np.float64)
+            self.obs_var = np.asarray(var, dtype=np.float64)
+            self.clip_obs = float(norm["clip"])
+            self.epsilon = float(norm["epsilon"])
+        space = header.get("action_space") or {}
+        self.action_kind = space.get("kind")
+        self.output = header.get("output")
+        if self.output not in _OUTPUTS:
+            raise MlpPolicyError(f"unknown output {self.output!r}")
+        n_out = int(layers[-1][1])
+        if self.action_kind == "box":
+            self.action_shape = tuple(int(s) for s in space["shape"])
+            self.low = np.asarray(space["low"], dtype=np.float32).reshape(self.action_shape)
+            self.high = np.asarray(space["high"], dtype=np.float32).reshape(self.action_shape)
+            expected = int(np.prod(self.action_shape))
+            if self.output not in ("gaussian_mean_clip", "tanh_squash"):
+                raise MlpPolicyError(f"output {self.output!r} does not fit a Box action space")
+        elif self.action_kind == "discrete":
+            self.n = int(space["n"])
+            self.start = int(space.get("start", 0))
+            self.action_shape = ()
+            expected = self.n
+        elif self.action_kind == "multi_discrete":
+            self.nvec = [int(v) for v in space["nvec"]]
+            self.action_shape = (len(self.nvec),)
+            self.splits = np.cumsum(self.nvec)[:-1]
+            expected = int(sum(self.nvec))
+        else:
+            raise MlpPolicyError(f"unknown action space kind {self.action_kind!r}")
+        if n_out != expected:
+            raise MlpPolicyError(f"the last layer gives {n_out} outputs, the action space needs "
+                                 f"{expected}")  # fmt: skip
+
+    # -- loading -----------------------------------------------------------
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> MlpPolicy:
+        """Read a policy file written by :func:`export` (no pickle, no torch)."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except FileNotFoundError:
+            raise MlpPolicyError(f"policy file {os.fspath(path)} does not exist") from None
+        except Exception as err:
+            raise MlpPolicyError(f"{os.fspath(path)} is not a readable policy file (.npz): "
+                                 f"{type(err).__name__}: {err}") from None  # fmt: skip
+        raw = arrays.pop("header", None)
+        if raw is None:
+            raise MlpPolicyError(f"{os.fspath(path)} has no header: not a velogym policy file")
+        try:
+            header = json.loads(np.asarray(raw, dtype=np.uint8).tobytes().decode("utf-8"))
+        except (ValueError, UnicodeDecodeError) as err:
+            raise MlpPolicyError(
+                f"{os.fspath(path)}: the header is not valid JSON ({err})"
+            ) from None
+        if not isinstance(header, dict) or header.get("format") != FORMAT:
+            raise MlpPolicyError(f"{os.fspath(path)} is not a velogym policy file (format "
+                                 f"{header.get('format') if isinstance(header, dict) else None!r})")  # fmt: skip
+        if int(header.get("version", 0)) > VERSION:
+            raise MlpPolicyError(f"{os.fspath(path)} has format version {header['version']}; this "
+                                 f"velogym reads up to {VERSION}")  # fmt: skip
+        try:
+            return cls(header, arrays)
+        except MlpPolicyError as err:
+            raise MlpPolicyError(f"{os.fspath(path)}: {err}") from None
+        except (KeyError, TypeError, ValueError) as err:
+            raise MlpPolicyError(f"{os.fspath(path)}: malformed header ({type(err).__name__}: "
+                                 f"{err})") from None  # fmt: skip
+
+    # -- acting ------------------------------------------------------------
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """The observations as the network sees them (VecNormalize's formula)."""
+        if self.obs_mean is None:
+            return obs
+        return np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
+                       -self.clip_obs, self.clip_obs)  # fmt: skip
+
+    def forward(self, obs: np.ndarray) -> np.ndarray:
+        """The raw outputs of the last layer for a batch ``(n, dim)`` (float32)."""
+        x = np.asarray(self.normalize(obs)).astype(np.float32)
+        last = len(self.weights) - 1
+        for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = x @ w + b
+            if k < last:
+                x = self._act(x)
+        return x
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """SB3's ``predict``: ``(actions, None)`` for one observation ``(dim,)``
+        or a batch ``(n, dim)``; only the deterministic action exists here."""
+        if not deterministic:
+            raise ValueError("an exported MLP policy acts deterministically only "
+                             "(deterministic=False is not supported)")  # fmt: skip
+        obs = np.asarray(observation)
+        single = obs.shape == self.observation_shape
+        if single:
+            obs = obs[None]
+        if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
+            raise ValueError(f"expected an observation of shape ({self.obs_dim},) or a batch "
+                             f"(n, {self.obs_dim}), got shape {np.shape(observation)}")  # fmt: skip
+        out = self.forward(obs)
+        if self.output == "gaussian_mean_clip":
+            actions = np.clip(out.reshape((-1, *self.action_shape)), self.low, self.high)
+        elif self.output == "tanh_squash":
+            a = np.tanh(out).reshape((-1, *self.action_shape))
+            actions = self.low + np.float32(0.5) * (a + np.float32(1.0)) * (self.high - self.low)
+            actions = actions.astype(np.float32)
+        elif self.output == "argmax":
+            actions = np.argmax(out, axis=1).astype(np.int64) + self.start
+        else:
+            heads = np.split(out, self.splits, axis=1)
+            actions = np.stack([np.argmax(h, axis=1) for h in heads], axis=1).astype(np.int64)
+        if single:
+            actions = actions[0]
+        return actions, None
+
+    def __repr__(self) -> str:
+        sizes = [int(w.shape[0]) for w in self.weights] + [int(self.weights[-1].shape[1])]
+        return (f"MlpPolicy({self.algorithm} for {self.task}, {'-'.join(map(str, sizes))}, "
+                f"{self.header.get('activation')}, {self.action_kind})")  # fmt: skip
+
+
+# ---------------------------------------------------------------------------
+# exporting (needs Stable-Baselines3 and PyTorch)
+
+
+def _space_header(space: Any) -> dict[str, Any]:
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Box):
+        return {"kind": "box", "shape": list(space.shape), "low": space.low.ravel().tolist(),
+                "high": space.high.ravel().tolist()}  # fmt: skip
+    if isinstance(space, spaces.Discrete):
+        return {"kind": "discrete", "n": int(space.n), "start": int(space.start)}
+    if isinstance(space, spaces.MultiDiscrete):
+        if space.nvec.ndim != 1:
+            raise MlpPolicyError(
+                f"a MultiDiscrete action space of shape {space.nvec.shape} is not supported"
+            )
+        return {"kind": "multi_discrete", "nvec": [int(v) for v in space.nvec]}
+    raise MlpPolicyError(f"action space {space} is not supported (Box, Discrete, MultiDiscrete)")
+
+
+def _sequential(module: Any, where: str) -> tuple[list[tuple[np.ndarray, np.ndarray]], str | None]:
+    """Linear layers of an ``nn.Sequential`` of Linear / activation modules,
+    and the one activation used between them."""
+    from torch import nn
+
+    layers: list[tuple[np.ndarray, np.ndarray]] = []
+    activation: str | None = None
+    for child in module:
+        if isinstance(child, nn.Linear):
+            if child.bias is None:
+                raise MlpPolicyError(f"{where}: a linear layer without bias is not supported")
+            layers.append((child.weight.detach().cpu().numpy().astype(np.float32),
+                           child.bias.detach().cpu().numpy().astype(np.float32)))  # fmt: skip
+            continue
+        name = type(child).__name__.lower()
+        if name not in ACTIVATIONS:
+            raise MlpPolicyError(f"{where}: module {type(child).__name__} is not supported "
+                                 f"(activations: {sorted(ACTIVATIONS)})")  # fmt: skip
+        if name == "leakyrelu" and abs(getattr(child, "negative_slope", 0.01) - 0.01) > 0:
+            raise MlpPolicyError(
+                f"{where}: LeakyReLU with a slope other than 0.01 is not supported"
+            )
+        if name == "elu" and getattr(child, "alpha", 1.0) != 1.0:
+            raise MlpPolicyError(f"{where}: ELU with alpha other than 1 is not supported")
+        if activation is not None and activation != name:
+            raise MlpPolicyError(f"{where}: mixed activations ({activation}, {name})")
+        activation = name
+    return layers, activation
+
+
+def _check_flatten(extractor: Any, where: str) -> None:
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    if not isinstance(extractor, FlattenExtractor):
+        raise MlpPolicyError(f"{where}: features extractor {type(extractor).__name__} is not "
+                             "supported (only an MlpPolicy's FlattenExtractor)")  # fmt: skip
+
+
+def actor_layers(model: Any) -> tuple[str, list[tuple[np.ndarray, np.ndarray]], str, str]:
+    """``(algorithm, layers, activation, output)`` of a loaded SB3 PPO or SAC model."""
+    from gymnasium import spaces
+    from stable_baselines3 import PPO, SAC
+
+    policy = model.policy
+    space = model.action_space
+    if isinstance(model, PPO):
+        if getattr(policy, "use_sde", False):
+            raise MlpPolicyError("PPO with use_sde=True is not supported")
+        extractor = (policy.features_extractor if policy.share_features_extractor
+                     else policy.pi_features_extractor)  # fmt: skip
+        _check_flatten(extractor, "PPO policy")
+        hidden, activation = _sequential(policy.mlp_extractor.policy_net, "PPO policy_net")
+        head = policy.action_net
+        layers = [*hidden, (head.weight.detach().cpu().numpy().astype(np.float32),
+                            head.bias.detach().cpu().numpy().astype(np.float32))]  # fmt: skip
+        if isinstance(space, spaces.Box):
+            if policy.squash_output:
+                raise MlpPolicyError("PPO with squash_output=True is not supported")
+            output = "gaussian_mean_clip"
+        elif isinstance(space, spaces.Discrete):
+            output = "argmax"
+        elif isinstance(space, spaces.MultiDiscrete):
+            output = "multi_argmax"
+        else:
+            raise MlpPolicyError(f"PPO action space {space} is not supported")
+        return "PPO", layers, activation or "identity", output
+    if isinstance(model, SAC):
+        actor = policy.actor
+        if getattr(actor, "use_sde", False):
+            raise MlpPolicyError("SAC with use_sde=True is not supported")
+        _check_flatten(actor.features_extractor, "SAC actor")
+        hidden, activation = _sequential(actor.latent_pi, "SAC actor latent_pi")
+        mu = actor.mu
+        layers = [*hidden, (mu.weight.detach().cpu().numpy().astype(np.float32),
+                            mu.bias.detach().cpu().numpy().astype(np.float32))]  # fmt: skip
+        if not isinstance(space, spaces.Box):
+            raise MlpPolicyError(f"SAC action space {space} is not supported")
+        return "SAC", layers, activation or "identity", "tanh_squash"
+    raise MlpPolicyError(f"{type(model).__name__} models are not supported (PPO, SAC)")
+
+
+def _load_model(model_zip: Path, algorithm: str | None) -> Any:
+    import stable_baselines3 as sb3
+
+    names = [algorithm.upper()] if algorithm else ["PPO", "SAC"]
+    errors = []
+    for name in names:
+        cls = getattr(sb3, name, None)
+        if cls is None:
+            errors.append(f"{name}: not an algorithm of Stable-Baselines3")
+            continue
+        try:
+            return cls.load(model_zip, device="cpu")
+        except Exception as err:
+            errors.append(f"{name}: {type(err).__name__}: {err}")
+    raise MlpPolicyError(f"cannot load {model_zip} as " + " or ".join(names) + ": "
+                         + "; ".join(errors))  # fmt: skip
+
+
+def _atomic_save_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.tmp-", suffix=".npz")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _contents(
+    model: Any, vecnorm: Any, task: str | None, env_kwargs: Mapping[str, Any] | None
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The header and the arrays of a policy file for a loaded model."""
+    algo, layers, activation, output = actor_layers(model)
+    obs_space = model.observation_space
+    if len(obs_space.shape) != 1:
+        raise MlpPolicyError(
+            f"observations of shape {obs_space.shape} are not supported (1-D only)"
+        )
+    arrays: dict[str, np.ndarray] = {}
+    norm = None
+    if vecnorm is not None and getattr(vecnorm, "norm_obs", True):
+        rms = getattr(vecnorm, "obs_rms", None)
+        mean = np.asarray(getattr(rms, "mean", None), dtype=np.float64)
+        var = np.asarray(getattr(rms, "var", None), dtype=np.float64)
+        if mean.shape != obs_space.shape or var.shape != obs_space.shape:
+            raise MlpPolicyError(f"the VecNormalize statistics have shape {mean.shape}, the model "
+                                 f"observes {obs_space.shape}")  # fmt: skip
+        arrays["obs_mean"], arrays["obs_var"] = mean, var
+        norm = {"clip": float(vecnorm.clip_obs), "epsilon": float(vecnorm.epsilon)}
+    for k, (w, b) in enumerate(layers):
+        arrays[f"W{k}"], arrays[f"b{k}"] = w, b
+    header = {
+        "format": FORMAT,
+        "version": VERSION,
+        "task": task,
+        "algorithm": algo,
+        "env_kwargs": dict(env_kwargs or {}),
+        "activation": activation,
+        "layers": [[int(w.shape[1]), int(w.shape[0])] for w, _ in layers],
+        "output": output,
+        "action_space": _space_header(model.action_space),
+        "observation_space": {
+            "shape": list(obs_space.shape),
+            "low": np.asarray(obs_space.low).tolist(),
+            "high": np.asarray(obs_space.high).tolist(),
+        },
+        "obs_normalization": norm,
+        "num_timesteps": int(getattr(model, "num_timesteps", 0)),
+    }
+    return header, arrays
+
+
+def from_model(
+    model: Any,
+    vecnormalize: Any = None,
+    *,
+    task: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> MlpPolicy:
+    """The :class:`MlpPolicy` of a loaded SB3 model and its ``VecNormalize``
+    (what :func:`export` would write, without a file)."""
+    header, arrays = _contents(model, vecnormalize, task, env_kwargs)
+    return MlpPolicy(json.loads(json.dumps(header)), arrays)
+
+
+def export(
+    model_zip: str | os.PathLike[str] | Any,
+    vecnormalize_pkl: str | os.PathLike[str] | Any | None,
+    out_npz: str | os.PathLike[str],
+    *,
+    task: str | None = None,
+    algorithm: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write the actor of an SB3 PPO / SAC ``MlpPolicy`` and the observation
+    statistics of its ``VecNormalize`` to ``out_npz`` (see the module docs).
+
+    ``model_zip`` is a saved model (or a loaded one), ``vecnormalize_pkl`` a
+    saved ``VecNormalize`` (or the object, or None for a model trained
+    without one). ``task``, ``algorithm`` and ``env_kwargs`` default to the
+    ``velogym.json`` beside ``model_zip`` when there is one."""
+    meta: dict[str, Any] = {}
+    model: Any
+    if isinstance(model_zip, (str, os.PathLike)):
+        zip_path = Path(model_zip)
+        meta_path = zip_path.parent / "velogym.json"
+        if meta_path.is_file():
+            try:
+                meta = json.loads(meta_path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as err:
+                raise MlpPolicyError(f"{meta_path}: not valid JSON ({err})") from None
+            if not isinstance(meta, dict):
+                raise MlpPolicyError(f"{meta_path}: expected a JSON object")
+        if not zip_path.is_file():
+            raise MlpPolicyError(f"model file {zip_path} does not exist")
+        model = _load_model(zip_path, algorithm or meta.get("algorithm"))
+    else:
+        model = model_zip
+    task = task if task is not None else meta.get("task")
+    if env_kwargs is None:
+        env_kwargs = meta.get("env_kwargs", {})
+    if algorithm is not None and algorithm.upper() != actor_layers(model)[0]:
+        raise MlpPolicyError(
+            f"the model is a {actor_layers(model)[0]} model, not {algorithm.upper()}"
+        )
+
+    vecnorm = vecnormalize_pkl
+    if isinstance(vecnormalize_pkl, (str, os.PathLike)):
+        import pickle
+
+        try:
+            with open(vecnormalize_pkl, "rb") as f:
+                vecnorm = pickle.load(f)
+        except Exception as err:
+            raise MlpPolicyError(f"{os.fspath(vecnormalize_pkl)} is not a readable VecNormalize "
+                                 f"file: {type(err).__name__}: {err}") from None  # fmt: skip
+    header, arrays = _contents(model, vecnorm, task, env_kwargs)
+    text = json.dumps(header, allow_nan=False, sort_keys=True)
+    arrays["header"] = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+    out = Path(out_npz)
+    _atomic_save_npz(out, arrays)
+    # Check the written file reads back (a bad header is caught here, not at evaluation).
+    MlpPolicy.load(out)
+    return out

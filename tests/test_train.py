@@ -1,0 +1,242 @@
+"""velogym train: the documented files, --resume (the step count and the log
+go on), the refusals (exit 2, nothing changed), Ctrl-C, the exported policy
+under velogym evaluate, and velogym without Stable-Baselines3."""
+
+import csv
+import hashlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from velogym.cli import main
+
+SCENARIO = """
+name = "short-hill"
+tasks = ["cadence", "shift", "ride"]
+seeds = [11, 12]
+
+[options]
+rider_mass_kg = 75.0
+target_cadence_rpm = 90.0
+target_power_w = 150.0
+preset = "sports"
+front_teeth = 42
+initial_speed_mps = 6.0
+
+[options.course]
+kind = "profile"
+points = [[0, 10.0], [150, 10.0], [250, 14.0], [400, 14.0]]
+"""
+
+# Small and quick: 4 envs, 32-step rollouts, one epoch, 150-step episodes.
+FAST = ["--envs", "4", "--set", "n_steps=32", "--set", "n_epochs=1",
+        "--env-kwargs", '{"max_episode_steps": 150}', "--quiet"]  # fmt: skip
+
+
+def train(out, *extra, task="cadence", algo="ppo", steps=1024, fast=True):
+    args = ["train", "--task", task, "--algo", algo, "--steps", str(steps), "--eval-every", "512",
+            "--out", str(out), *extra]  # fmt: skip
+    return main(args + (FAST if fast else ["--quiet"]))
+
+
+def snapshot(folder):
+    """Every file under ``folder``: its bytes' hash and its mtime."""
+    out = {}
+    for p in sorted(Path(folder).rglob("*")):
+        if p.is_file():
+            out[str(p.relative_to(folder))] = (hashlib.sha256(p.read_bytes()).hexdigest(),
+                                               p.stat().st_mtime_ns)  # fmt: skip
+    return out
+
+
+def log_rows(out):
+    with (out / "log.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_train_writes_its_files_and_resume_continues(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    assert train(out) == 0
+    printed = capsys.readouterr().out
+    assert "fuzzy-force" in printed and "constant" in printed and "model.zip" in printed
+    for name in ("model.zip", "vecnormalize.pkl", "velogym.json", "policy.npz", "log.csv",
+                 "learning_curve.png", "checkpoints", "evaluate"):  # fmt: skip
+        assert (out / name).exists(), name
+    meta = json.loads((out / "velogym.json").read_text())
+    assert {k: meta[k] for k in ("task", "algorithm", "steps", "seed")} == {
+        "task": "cadence", "algorithm": "PPO", "steps": 1024, "seed": 0}  # fmt: skip
+    assert meta["env_kwargs"] == {"action_mode": "box", "max_episode_steps": 150}
+    assert sorted(p.name for p in (out / "evaluate").iterdir()) == [
+        "cadence_error.png",
+        "episodes.csv",
+        "example_ride.png",
+        "results.json",
+    ]
+    results = json.loads((out / "evaluate" / "results.json").read_text())
+    names = [p["name"] for p in results["config"]["policies"]]
+    assert names == [str(out / "model.zip"), "fuzzy-force", "constant"]
+    # The final comparison ran on the suite's test seeds; validation on its own seeds.
+    seeds = {s for scen in results["config"]["scenarios"] for s in scen["seeds"]}
+    assert seeds == {2**63 + k for k in range(4)}
+    ckpt = json.loads((out / "checkpoints" / "step-000000001024" / "checkpoint.json").read_text())
+    assert ckpt["validation"]["seeds"] == [str(2**63 + 1000 + k) for k in range(4)]
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == [
+        "step-000000000000",
+        "step-000000000512",
+        "step-000000001024",
+    ]
+    rows = log_rows(out)
+    assert [int(r["steps"]) for r in rows] == [0, 512, 1024]
+    assert set(rows[0]) == {"steps", "wall_s", "val_score", "val_mean_return",
+                            "val_mean_abs_cadence_error_rpm", "val_shifts_per_min",
+                            "val_stall_rate", "val_mean_length", "train_episode_return",
+                            "train_episodes"}  # fmt: skip
+    assert all(np.isfinite(float(r["val_mean_return"])) for r in rows)
+    assert int(rows[-1]["train_episodes"]) > 0  # 150-step episodes ended in training
+    log_before = (out / "log.csv").read_bytes()
+
+    # Refusals: nothing in the folder changes.
+    before = snapshot(out)
+    assert train(out) == 2
+    assert "pass --resume" in capsys.readouterr().err
+    assert train(out, "--resume", task="shift") == 2
+    err = capsys.readouterr().err
+    assert "task 'cadence'" in err and "task 'shift'" in err
+    assert train(out, "--resume", algo="sac") == 2
+    err = capsys.readouterr().err
+    assert "PPO" in err and "SAC" in err
+    assert main(["train", "--task", "cadence", "--algo", "ppo", "--resume", "--envs", "8",
+                 "--out", str(out), "--quiet"]) == 2  # fmt: skip
+    assert "--envs 8 (the checkpoint: 4)" in capsys.readouterr().err
+    assert snapshot(out) == before
+
+    # Resume: the step count goes on to --steps, the log is appended to.
+    assert main(["train", "--task", "cadence", "--algo", "ppo", "--steps", "2048", "--resume",
+                 "--out", str(out), "--eval-every", "512", "--quiet"]) == 0  # fmt: skip
+    capsys.readouterr()
+    data = (out / "log.csv").read_bytes()
+    assert data.startswith(log_before) and len(data) > len(log_before)
+    assert [int(r["steps"]) for r in log_rows(out)] == [0, 512, 1024, 1536, 2048]
+    meta = json.loads((out / "velogym.json").read_text())
+    assert meta["steps"] == 2048 and meta["env_kwargs"]["max_episode_steps"] == 150
+    ckpt = json.loads((out / "checkpoints" / "step-000000002048" / "checkpoint.json").read_text())
+    assert ckpt["resumes"] == 1 and ckpt["log_rows"] == 5 and ckpt["steps"] == 2048
+
+    # A corrupt latest checkpoint is refused, naming it; nothing changes.
+    for damage in ("model.zip", "checkpoint.json"):
+        copy = tmp_path / f"corrupt-{damage}"
+        shutil.copytree(out, copy)
+        (copy / "checkpoints" / "step-000000002048" / damage).write_bytes(b"garbage")
+        before = snapshot(copy)
+        assert main(["train", "--task", "cadence", "--algo", "ppo", "--steps", "4096",
+                     "--resume", "--out", str(copy), "--quiet"]) == 2  # fmt: skip
+        err = capsys.readouterr().err
+        assert "step-000000002048 is corrupt" in err and damage in err, err
+        assert snapshot(copy) == before
+
+    # The exported policy and the SB3 model give the same episodes under velogym evaluate.
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(SCENARIO)
+    episodes = {}
+    for name in ("policy.npz", "model.zip"):
+        ev = tmp_path / f"ev-{name}"
+        assert main(["evaluate", "--task", "cadence", "--policy", str(out / name), "--scenario",
+                     str(scenario), "--out", str(ev), "--reps", "20", "--quiet"]) == 0  # fmt: skip
+        with (ev / "episodes.csv").open() as f:
+            episodes[name] = [r for r in csv.DictReader(f) if r["policy"] == str(out / name)]
+    capsys.readouterr()
+    assert len(episodes["policy.npz"]) == len(episodes["model.zip"]) == 2
+    for a, b in zip(episodes["policy.npz"], episodes["model.zip"], strict=True):
+        for key in a:
+            if key in ("policy", "scenario", "end_reason"):
+                assert key == "policy" or a[key] == b[key]
+            else:
+                # Box actions agree to ~1e-7 (float32 rounding in numpy vs torch), which
+                # moves an episode's float metrics by ~1e-8 of their size.
+                assert float(a[key]) == pytest.approx(float(b[key]), rel=1e-6, abs=1e-6,
+                                                      nan_ok=True), key  # fmt: skip
+
+
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    assert train(out, "--resume") == 2
+    assert "does not exist" in capsys.readouterr().err
+    out.mkdir()
+    assert train(out, "--resume") == 2
+    assert "holds no checkpoint" in capsys.readouterr().err
+    assert train(out, "--set", "n_stepz=3") == 2
+    assert "n_stepz" in capsys.readouterr().err
+    assert train(out, "--steps", "0") == 2
+    assert main(["train", "--task", "ride", "--algo", "ppo", "--out", str(out),
+                 "--env-kwargs", "[1]"]) == 2  # fmt: skip
+    assert "expected a JSON object" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--task", "unicycle", "--algo", "ppo", "--out", str(out)])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--task", "ride", "--algo", "dqn", "--out", str(out)])
+    assert exc.value.code == 2
+    assert list(out.iterdir()) == []
+
+
+def test_ctrl_c_writes_a_checkpoint_that_resume_continues(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "velogym.cli", "train", "--task", "shift", "--algo", "ppo",
+           "--steps", "1000000", "--eval-every", "256", "--out", str(out), *FAST]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "checkpoints" / "step-000000000256").is_dir():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no checkpoint within 60 s"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "stopped by SIGINT" in err and "--resume" in err
+    steps = max(int(p.name[5:]) for p in (out / "checkpoints").iterdir())
+    assert steps >= 256
+    assert not (out / "model.zip").exists()  # no final files for an unfinished run
+    assert not any(p.name.startswith(".") for p in (out / "checkpoints").iterdir())
+    assert main(["train", "--task", "shift", "--algo", "ppo", "--steps", str(steps + 256),
+                 "--resume", "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    meta = json.loads((out / "velogym.json").read_text())
+    assert meta["steps"] >= steps + 256 and meta["env_kwargs"]["action_mode"] == "native"
+
+
+def test_without_stable_baselines3_train_says_how_to_install_and_evaluate_works(tmp_path):
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(SCENARIO)
+    script = textwrap.dedent(f"""
+        import sys
+        sys.modules["stable_baselines3"] = None   # as if it were not installed
+        from velogym.cli import main
+        code = main(["train", "--task", "ride", "--algo", "ppo", "--out", {str(tmp_path / "run")!r}])
+        print("train", code)
+        code = main(["evaluate", "--task", "ride", "--policy", "fuzzy-both", "--scenario",
+                     {str(scenario)!r}, "--out", {str(tmp_path / "ev")!r}, "--reps", "20",
+                     "--quiet"])
+        print("evaluate", code)
+    """)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, env=env)  # fmt: skip
+    assert "train 2" in done.stdout, done.stderr
+    assert "install the training extra: pip install 'velogym[train]'" in done.stderr
+    assert "evaluate 0" in done.stdout, done.stderr
+    assert not (tmp_path / "run").exists()
+    assert (tmp_path / "ev" / "results.json").is_file()
