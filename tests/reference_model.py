@@ -1,4 +1,4 @@
-"""An independent numpy implementation of DESIGN.md's bicycle model.
+"""An independent numpy implementation of the README's bicycle model ("The model").
 
 Written from the equations (not from the Rust code) to cross-check
 ``velogym.simulate``: the forces of thesis eqs 2-7..2-15, the cadence of

@@ -5,7 +5,7 @@ import pytest
 import reference_model as ref
 import velogym
 
-PRESET_TABLE = {  # Table 2-2: bike kg, rider kg, K_A kg/m, C_r (DESIGN.md)
+PRESET_TABLE = {  # Table 2-2: bike kg, rider kg, K_A kg/m, C_r (README "The model")
     "roadster": (15.0, 77.0, 0.3677, 0.0060),
     "sports": (11.0, 75.0, 0.2451, 0.0045),
     "racing": (9.0, 75.0, 0.1819, 0.0030),

@@ -38,7 +38,7 @@ pub struct SimConfig {
 }
 
 impl Default for SimConfig {
-    /// 0.1 s control period, 0.01 s RK4 step (meets DESIGN.md's accuracy
+    /// 0.1 s control period, 0.01 s RK4 step (meets the README's accuracy
     /// bar: 1e-4 relative speed error after 60 s), τ = 1 s, wind held 0.1 s.
     fn default() -> Self {
         SimConfig {
