@@ -213,8 +213,12 @@ impl Scenario {
     /// Parses scenario text.
     pub fn parse(text: &str, format: Format) -> Result<Scenario, ScenarioProblem> {
         match format {
-            Format::Toml => toml::from_str(text).map_err(|e| ScenarioProblem::Parse(e.to_string())),
-            Format::Json => serde_json::from_str(text).map_err(|e| ScenarioProblem::Parse(e.to_string())),
+            Format::Toml => toml::from_str(text).map_err(|e| {
+                ScenarioProblem::Parse(tagged_section_error(text, format).unwrap_or_else(|| e.to_string()))
+            }),
+            Format::Json => serde_json::from_str(text).map_err(|e| {
+                ScenarioProblem::Parse(tagged_section_error(text, format).unwrap_or_else(|| e.to_string()))
+            }),
         }
     }
 
@@ -364,5 +368,86 @@ impl LoadedScenario {
         self.scenario
             .run(self.base_dir.as_deref())
             .map_err(|problem| ScenarioError::new(self.origin.clone(), problem))
+    }
+}
+
+/// The internally tagged sections (`kind = …`), whose type errors serde
+/// reports at the section, not at the field.
+const TAGGED_SECTIONS: [&str; 3] = ["course", "force", "shift"];
+
+/// Whether a serde message is a bad type or value of one field (rather than
+/// an unknown or missing field or variant, whose message names it already).
+fn is_type_error(message: &str) -> bool {
+    ["invalid type", "invalid value", "invalid length"]
+        .iter()
+        .any(|p| message.starts_with(p))
+}
+
+/// Deserializes `section` of one of [`TAGGED_SECTIONS`] from `value`,
+/// returning the error message.
+fn section_error<'de, D: serde::Deserializer<'de>>(section: &str, value: D) -> Option<String>
+where
+    D::Error: fmt::Display,
+{
+    let result = match section {
+        "course" => CourseSpec::deserialize(value).map(drop),
+        "force" => ForceCommand::deserialize(value).map(drop),
+        _ => ShiftCommand::deserialize(value).map(drop),
+    };
+    result.err().map(|e| e.to_string().trim().to_owned())
+}
+
+/// The field of `entries` (one tagged section's keys and values, in file
+/// order) that has a bad type or value: each key is tried alone with the
+/// `kind` tag (a type error is reported as the field is visited, before any
+/// missing-field check). `check` deserializes a section built from entries.
+fn locate_field<V: Clone>(
+    section: &str,
+    entries: &[(String, V)],
+    check: impl Fn(&[(String, V)]) -> Option<String>,
+) -> Option<String> {
+    let message = check(entries).filter(|m| is_type_error(m))?;
+    let kind: Vec<(String, V)> = entries.iter().filter(|(k, _)| k == "kind").cloned().collect();
+    if let Some(m) = check(&kind).filter(|m| is_type_error(m)) {
+        return Some(format!("{section}.kind: {m}"));
+    }
+    for entry in entries.iter().filter(|(k, _)| k != "kind") {
+        let mut alone = kind.clone();
+        alone.push(entry.clone());
+        if let Some(m) = check(&alone).filter(|m| is_type_error(m)) {
+            return Some(format!("{section}.{}: {m}", entry.0));
+        }
+    }
+    Some(format!("{section}: {message}"))
+}
+
+/// A message naming `section.field` for a bad type or value inside one of
+/// the [`TAGGED_SECTIONS`], or `None` (the parser's own message is kept).
+fn tagged_section_error(text: &str, format: Format) -> Option<String> {
+    match format {
+        Format::Toml => {
+            let doc: toml::Table = toml::from_str(text).ok()?;
+            TAGGED_SECTIONS.iter().find_map(|&section| {
+                let table = doc.get(section)?.as_table()?;
+                let entries: Vec<(String, toml::Value)> =
+                    table.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+                locate_field(section, &entries, |e| {
+                    let table: toml::Table = e.iter().cloned().collect();
+                    section_error(section, toml::Value::Table(table))
+                })
+            })
+        }
+        Format::Json => {
+            let doc: serde_json::Value = serde_json::from_str(text).ok()?;
+            TAGGED_SECTIONS.iter().find_map(|&section| {
+                let map = doc.get(section)?.as_object()?;
+                let entries: Vec<(String, serde_json::Value)> =
+                    map.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+                locate_field(section, &entries, |e| {
+                    let map: serde_json::Map<String, serde_json::Value> = e.iter().cloned().collect();
+                    section_error(section, serde_json::Value::Object(map))
+                })
+            })
+        }
     }
 }

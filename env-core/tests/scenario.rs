@@ -211,3 +211,105 @@ fn a_trace_above_the_budget_is_refused_before_allocating() {
     let ok = Scenario::parse("duration_s = 86400", Format::Toml).unwrap();
     assert!(ok.steps().is_ok());
 }
+
+/// A bad type inside each variant of the internally tagged sections is
+/// reported at the field (`course.grade: invalid type …`), in TOML and JSON.
+#[test]
+fn type_errors_in_tagged_sections_name_the_field() {
+    let cases: [(&str, &str, &str, &str); 12] = [
+        (
+            "course",
+            "constant",
+            "grade = \"steep\"",
+            "course.grade: invalid type: string \"steep\", expected f64",
+        ),
+        (
+            "course",
+            "ramp",
+            "grade = 0.05\nstart_s = \"soon\"\nrate_per_s = 1",
+            "course.start_s: invalid type: string",
+        ),
+        (
+            "course",
+            "ramp",
+            "grade = 0.05\nstart_s = 1\nrate_per_s = true",
+            "course.rate_per_s: invalid type: boolean",
+        ),
+        (
+            "course",
+            "profile",
+            "points = [[0, 0], [10, \"x\"]]",
+            "course.points: invalid type: string \"x\"",
+        ),
+        (
+            "course",
+            "gpx",
+            "path = \"a.gpx\"\nsmoothing_m = \"wide\"",
+            "course.smoothing_m: invalid type: string",
+        ),
+        (
+            "force",
+            "constant",
+            "fraction = \"half\"",
+            "force.fraction: invalid type: string \"half\", expected f64",
+        ),
+        (
+            "force",
+            "schedule",
+            "table = [[0, 0.5]]\ninterpolation = 3",
+            "force.interpolation: invalid type: integer",
+        ),
+        (
+            "force",
+            "fuzzy",
+            "initial_fraction = [1]",
+            "force.initial_fraction: invalid type: sequence",
+        ),
+        (
+            "shift",
+            "schedule",
+            "table = [[0, 1.5]]",
+            "shift.table: invalid type: floating point",
+        ),
+        (
+            "shift",
+            "fuzzy",
+            "min_shift_interval_s = \"1s\"",
+            "shift.min_shift_interval_s: invalid type: string",
+        ),
+        (
+            "shift",
+            "fuzzy",
+            "preferred_cadence_rpm = 90\nfis = 5",
+            "shift.fis: invalid type: integer",
+        ),
+        (
+            "force",
+            "fuzzy",
+            "preferred_cadence_rpm = {}",
+            "force.preferred_cadence_rpm: invalid type: map",
+        ),
+    ];
+    for (section, kind, body, expected) in cases {
+        let text = format!("[{section}]\nkind = \"{kind}\"\n{body}\n");
+        let message = toml_error(&text);
+        assert!(message.contains(expected), "{expected:?} not in {message:?}");
+        // The same section as JSON.
+        let table: toml::Table = toml::from_str(&text).unwrap();
+        let json = serde_json::to_string(&table).unwrap();
+        let message = Scenario::parse(&json, Format::Json).unwrap_err().to_string();
+        assert!(
+            message.contains(expected),
+            "JSON: {expected:?} not in {message:?}"
+        );
+    }
+    // A bad type of the tag itself names the tag.
+    let message = toml_error("[course]\nkind = 5\ngrade = 0.1");
+    assert!(message.contains("course.kind: invalid type"), "{message:?}");
+    // Unknown and missing fields and variants keep serde's message.
+    assert_names(
+        "[course]\nkind = \"ramp\"\ngrade = 0.1",
+        &["missing field", "start_s"],
+    );
+    assert_names("[shift]\nkind = \"sometimes\"", &["unknown variant", "sometimes"]);
+}
