@@ -42,7 +42,7 @@ BEGIN, END = markers("suite-table")
 #: The baselines of each task, the task's fuzzy reference first.
 POLICIES = {
     "cadence": ["fuzzy-force", "pid", "constant"],
-    "shift": ["fuzzy-shift", "constant"],
+    "shift": ["fuzzy-shift", "agent-shift", "constant"],
     "ride": ["fuzzy-both", "fuzzy-force", "pid", "fuzzy-shift", "constant"],
 }
 

@@ -103,9 +103,16 @@ class PolicyStepError(PolicyError):
     """A policy that raised or returned an invalid action during a rollout."""
 
 
+def _agent_names() -> list[str]:
+    from velogym import agents
+
+    return list(agents.AGENTS)
+
+
 def known_policies_text() -> str:
     return (
-        f"one of {', '.join(BASELINES)}, a Stable-Baselines3 model path ending in .zip, "
+        f"one of {', '.join(BASELINES)}, a shipped agent ({', '.join(_agent_names())}), "
+        "a Stable-Baselines3 model path ending in .zip, "
         "an exported policy ending in .npz, or module:attr / path/to/file.py:attr"
     )
 
@@ -155,6 +162,10 @@ def load_policy(spec: str, task: str) -> PolicySource:
     name = spec.lower().replace("_", "-")
     if name in BASELINES:
         return _baseline(name, task)
+    from velogym import agents
+
+    if name in agents.AGENTS:
+        return _npz_policy(str(agents.path(name)), task, name=name)
     if spec.endswith(".zip"):
         return _sb3_model(spec, task)
     if spec.endswith(".npz"):
@@ -350,7 +361,10 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
 # exported MLP policies (.npz, numpy only: velogym.mlp_policy)
 
 
-def _npz_policy(spec: str, task: str) -> PolicySource:
+def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
+    """An exported ``.npz`` policy; ``name`` for a shipped agent (its file
+    then named relative to the package, so results do not depend on where
+    velogym is installed)."""
     from gymnasium import spaces as gym_spaces
 
     from velogym.mlp_policy import MlpPolicy, MlpPolicyError
@@ -390,9 +404,11 @@ def _npz_policy(spec: str, task: str) -> PolicySource:
             raise PolicyLoadError(f"policy {spec} has action space {_space_text(mine)}, but "
                                   f"{where} has action space {_space_text(env_act)}")  # fmt: skip
 
-    details = {"policy_file": str(spec), "algorithm": policy.algorithm, "format": "npz",
+    shown = str(spec) if name is None else f"velogym/agents/{Path(spec).name}"
+    details = {"policy_file": shown, "algorithm": policy.algorithm, "format": "npz",
                "activation": header.get("activation"), "layers": header.get("layers")}  # fmt: skip
-    return PolicySource(spec, "npz", env_kwargs, details, lambda vec_env: (policy, None), check)
+    return PolicySource(name or spec, "npz", env_kwargs, details,
+                        lambda vec_env: (policy, None), check)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
