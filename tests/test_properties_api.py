@@ -640,11 +640,6 @@ def _with_field(path: tuple[str, ...], value: float) -> dict:
 EXTREME_SCENARIOS = st.builds(_with_field, st.sampled_from(EXTREME_FIELDS), HUGE)
 
 
-@pytest.mark.xfail(
-    reason="needs the core's bounds on numeric fields (issue 10, item 1: e.g. "
-    "wind.gust_sigma_mps = 1e308 or bike.mass_kg = 1e308 give NaN in the trace)",
-    strict=False,
-)
 @settings(max_examples=EXAMPLES["extreme"], **SETTINGS)
 @given(EXTREME_SCENARIOS)
 def test_extreme_finite_values_give_a_finite_trace_or_a_value_error(scenario):

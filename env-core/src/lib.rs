@@ -37,6 +37,7 @@ pub mod drivetrain;
 pub mod dynamics;
 pub mod env;
 pub mod fuzzy;
+mod json;
 pub mod policy;
 pub mod power_curve;
 pub mod reproduce;

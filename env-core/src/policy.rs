@@ -213,9 +213,9 @@ impl PolicyConfig {
 
     /// Parses a JSON configuration; unknown kinds and keys are errors.
     pub fn from_json(text: &str) -> Result<Self, PolicyError> {
-        serde_json::from_str(text).map_err(|e| PolicyError::Parse {
+        crate::json::from_str(text).map_err(|e| PolicyError::Parse {
             what: "policy config",
-            message: e.to_string(),
+            message: e,
         })
     }
 

@@ -197,9 +197,9 @@ impl EnvConfig {
 
     /// Parses a (partial) JSON configuration; unknown keys are errors.
     pub fn from_json(text: &str) -> Result<Self, EnvError> {
-        serde_json::from_str(text).map_err(|e| EnvError::Parse {
+        crate::json::from_str(text).map_err(|e| EnvError::Parse {
             what: "env config",
-            message: e.to_string(),
+            message: e,
         })
     }
 

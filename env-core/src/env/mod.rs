@@ -928,9 +928,9 @@ impl Env {
 
     /// An env from [`Env::to_json`]'s output; continues bit-identically.
     pub fn from_json(text: &str) -> Result<Self, EnvError> {
-        serde_json::from_str(text).map_err(|e| EnvError::Parse {
+        crate::json::from_str(text).map_err(|e| EnvError::Parse {
             what: "env state",
-            message: e.to_string(),
+            message: e,
         })
     }
 }

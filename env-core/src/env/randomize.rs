@@ -461,9 +461,9 @@ impl ResetOptions {
         if trimmed.is_empty() || trimmed == "null" {
             return Ok(ResetOptions::default());
         }
-        serde_json::from_str(trimmed).map_err(|e| EnvError::Parse {
+        crate::json::from_str(trimmed).map_err(|e| EnvError::Parse {
             what: "reset options",
-            message: e.to_string(),
+            message: e,
         })
     }
 }
