@@ -3,15 +3,17 @@
 //! stepping.
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
 use velogym_core::batch::{AutoresetMode, Batch as CoreBatch, InfoColumns};
 use velogym_core::env::{
-    observation, ActionComponent, Env as CoreEnv, EnvConfig, EnvError, EpisodeStats, RandomizationConfig,
-    ResetOptions, StepInfo, DEFAULT_MAX_EPISODE_STEPS,
+    observation, ActionComponent, EndReason, Env as CoreEnv, EnvConfig, EnvError, EpisodeStats,
+    RandomizationConfig, ResetOptions, StepInfo, DEFAULT_MAX_EPISODE_STEPS,
 };
 
 use crate::errors;
@@ -437,21 +439,35 @@ impl Batch {
     }
 
     /// Every env's episode statistics: an (N, len(EPISODE_STAT_KEYS)) array
-    /// and the end reasons (None while running); see the core's
-    /// `Batch::episode_stats`.
+    /// and the end reasons as codes into `END_REASONS` (0 = running); see
+    /// the core's `Batch::episode_stats`. With a boolean `mask`, only the
+    /// masked envs' rows are filled (the others NaN, code 0).
     #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (mask=None))]
     fn episode_stats<'py>(
         &self,
         py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Vec<Option<&'static str>>)> {
-        let (values, reasons) = self.inner.episode_stats();
+        mask: Option<PyReadonlyArray1<'py, bool>>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<u8>>)> {
+        let (values, reasons) = match &mask {
+            None => self.inner.episode_stats(),
+            Some(m) => {
+                let m = m.as_array();
+                if m.len() != self.inner.num_envs() {
+                    return Err(errors::EnvError::new_err(format!(
+                        "mask has {} entries; expected {} (one per env)",
+                        m.len(),
+                        self.inner.num_envs()
+                    )));
+                }
+                self.inner.episode_stats_where(|i| m[i])
+            }
+        };
         let k = EpisodeStats::KEYS.len();
         let array = Array2::from_shape_vec((self.inner.num_envs(), k), values)
             .map_err(|e| errors::EnvError::new_err(e.to_string()))?;
-        Ok((
-            array.into_pyarray(py),
-            reasons.into_iter().map(|r| r.map(|r| r.name())).collect(),
-        ))
+        let codes: Vec<u8> = reasons.into_iter().map(EndReason::code).collect();
+        Ok((array.into_pyarray(py), PyArray1::from_vec(py, codes)))
     }
 
     /// Reset options fixing every part of env `index`'s current episode, as
@@ -580,6 +596,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(randomization_profile, m)?)?;
     m.add("EPISODE_STAT_KEYS", EpisodeStats::KEYS.to_vec())?;
     m.add("RANDOMIZATION_PROFILES", velogym_core::env::PROFILES.to_vec())?;
+    let reasons: Vec<&str> = std::iter::once("")
+        .chain(EndReason::ALL.iter().map(|r| r.name()))
+        .collect();
+    m.add("END_REASONS", reasons)?;
     m.add("DEFAULT_MAX_EPISODE_STEPS", DEFAULT_MAX_EPISODE_STEPS)?;
     Ok(())
 }

@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __all__ = [
     "DEFAULT_MAX_EPISODE_STEPS",
+    "END_REASONS",
     "EPISODE_STAT_KEYS",
     "FORCE_CONTROLLER_FIS",
     "GEAR_SHIFTER_FIS",
@@ -40,6 +41,7 @@ __version__: str
 TRACE_COLUMNS: list[str]
 PRESETS: list[str]
 EPISODE_STAT_KEYS: list[str]
+END_REASONS: list[str]
 RANDOMIZATION_PROFILES: list[str]
 DEFAULT_MAX_EPISODE_STEPS: int
 FORCE_CONTROLLER_FIS: str
@@ -147,7 +149,9 @@ class Batch:
     def reset_each(
         self, seeds: list[int | None], options_json: list[str | None]
     ) -> npt.NDArray[np.float32]: ...
-    def episode_stats(self) -> tuple[npt.NDArray[np.float64], list[str | None]]: ...
+    def episode_stats(
+        self, mask: npt.NDArray[np.bool_] | None = None
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8]]: ...
     def replay_options_json(self, index: int) -> str: ...
     def step(self, actions: _FloatArray) -> _StepArrays: ...
     def step_with_infos(self, actions: _FloatArray) -> tuple[_StepArrays, dict[str, Any]]: ...

@@ -80,8 +80,8 @@ class SubEnv:
 
     def episode_stats(self) -> dict[str, Any]:
         """The statistics of this sub-env's current episode so far."""
-        values, reasons = self._vec._batch.episode_stats()
-        return stats_dict(values[self.index], reasons[self.index])
+        values, codes = self._vec._batch.episode_stats()
+        return stats_dict(values[self.index], _core.END_REASONS[codes[self.index]])
 
     def replay_options(self) -> dict[str, Any]:
         """Reset options fixing every part of this sub-env's current episode."""
@@ -140,11 +140,11 @@ class VelogymSB3VecEnv(VecEnv):
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if dones.any():
             _, final_obs, _ = self._batch.finals()
-            values, reasons = self._batch.episode_stats()
+            values, codes = self._batch.episode_stats(dones)
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = final_obs[i]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                infos[i]["episode_stats"] = stats_dict(values[i], reasons[i])
+                infos[i]["episode_stats"] = stats_dict(values[i], _core.END_REASONS[codes[i]])
         return obs, rewards.astype(np.float32), dones, infos
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:

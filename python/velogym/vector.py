@@ -29,6 +29,9 @@ from velogym.envs import (
     options_json,
 )
 
+#: End reasons by the core's code (0 = running: ""), for one lookup per step.
+_END_REASONS = np.array(_core.END_REASONS, dtype=object)
+
 _MODES = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}
 
 
@@ -148,11 +151,15 @@ class VectorEnv(gym.vector.VectorEnv):
         in the next step), else of the running episode so far. Float arrays
         under ``velogym.EPISODE_STAT_KEYS``, and ``end_reason`` (object array
         of str, ``""`` while running)."""
-        values, reasons = self._batch.episode_stats()
+        return self._stats(self._batch.episode_stats())
+
+    @staticmethod
+    def _stats(arrays: tuple[np.ndarray, np.ndarray]) -> dict[str, np.ndarray]:
+        values, codes = arrays
         stats: dict[str, np.ndarray] = {
             key: values[:, k] for k, key in enumerate(_core.EPISODE_STAT_KEYS)
         }
-        stats["end_reason"] = np.array([r or "" for r in reasons], dtype=object)
+        stats["end_reason"] = _END_REASONS[codes]
         return stats
 
     def replay_options(self, index: int) -> dict[str, Any]:
@@ -169,7 +176,7 @@ class VectorEnv(gym.vector.VectorEnv):
             raise ResetNeeded(str(err)) from err
         ended = terminated | truncated
         if ended.any():
-            infos["episode_stats"] = self.episode_stats()
+            infos["episode_stats"] = self._stats(self._batch.episode_stats(ended))
             infos["_episode_stats"] = ended
         # Same-step autoresets happen exactly where an episode ended.
         if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated | truncated).any():

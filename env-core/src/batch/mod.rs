@@ -385,18 +385,31 @@ impl Batch {
     /// that ended in the last step where one did (also after a same-step
     /// autoreset), else of the running episode so far.
     pub fn episode_stats(&self) -> (Vec<f64>, Vec<Option<crate::env::EndReason>>) {
+        self.episode_stats_where(|_| true)
+    }
+
+    /// [`Batch::episode_stats`] for the envs where `wanted(i)` holds; the
+    /// other rows are NaN with no end reason (cheap when few envs are wanted,
+    /// e.g. those whose episode just ended).
+    pub fn episode_stats_where(
+        &self,
+        wanted: impl Fn(usize) -> bool,
+    ) -> (Vec<f64>, Vec<Option<crate::env::EndReason>>) {
         let k = EpisodeStats::KEYS.len();
-        let mut values = Vec::with_capacity(self.slots.len() * k);
-        let mut reasons = Vec::with_capacity(self.slots.len());
-        for slot in &self.slots {
+        let mut values = vec![f64::NAN; self.slots.len() * k];
+        let mut reasons = vec![None; self.slots.len()];
+        for (i, (slot, row)) in self.slots.iter().zip(values.chunks_exact_mut(k)).enumerate() {
+            if !wanted(i) {
+                continue;
+            }
             let (stats, reason) = if slot.has_final {
                 (slot.final_stats, slot.final_info.end_reason)
             } else {
                 let stats = slot.env.episode_stats().copied().unwrap_or_default();
                 (stats, slot.env.info().and_then(|i| i.end_reason))
             };
-            values.extend_from_slice(&stats.values());
-            reasons.push(reason);
+            row.copy_from_slice(&stats.values());
+            reasons[i] = reason;
         }
         (values, reasons)
     }

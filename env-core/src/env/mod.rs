@@ -129,6 +129,20 @@ pub enum EndReason {
 }
 
 impl EndReason {
+    /// Every reason, in the order of [`EndReason::code`] from 1 (0 = running).
+    pub const ALL: [EndReason; 3] = [EndReason::CourseEnd, EndReason::Stalled, EndReason::TimeLimit];
+
+    /// A small code for arrays over envs: 0 for a running episode, else 1 +
+    /// the reason's index in [`EndReason::ALL`].
+    pub fn code(reason: Option<EndReason>) -> u8 {
+        match reason {
+            None => 0,
+            Some(EndReason::CourseEnd) => 1,
+            Some(EndReason::Stalled) => 2,
+            Some(EndReason::TimeLimit) => 3,
+        }
+    }
+
     /// The snake-case name (`course_end`, `stalled`, `time_limit`).
     pub fn name(self) -> &'static str {
         match self {
