@@ -89,10 +89,13 @@ proptest! {
                     for row in &trace.samples {
                         prop_assert!(row.values().iter().all(|v| v.is_finite()));
                     }
+                    // A scenario that ran is valid, so finite: it survives
+                    // JSON (which has no NaN; a parsed but invalid one, such
+                    // as `grade = nan`, need not).
+                    let json = serde_json::to_string(&s).unwrap();
+                    prop_assert!(Scenario::parse(&json, Format::Json).is_ok());
                 }
             }
-            let json = serde_json::to_string(&s).unwrap();
-            prop_assert!(Scenario::parse(&json, Format::Json).is_ok());
         }
         let _ = Scenario::parse(&text.replace(" = ", ": "), Format::Json);
     }
