@@ -5,6 +5,14 @@
 
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
+# A second environment with the newest gymnasium (the main one has Ray's pin,
+# gymnasium 1.2.2, the lowest velogym supports) and neither PyTorch nor Ray.
+LATEST ?= .venv-latest
+WHEELS := target/wheels
+# The tests of what velogym does with gymnasium's API: env and vector env
+# classes, spaces and checkers, wrappers, registration, array layouts.
+LATEST_TESTS := tests/test_envs.py tests/test_tasks_v1.py tests/test_array_layouts.py \
+                tests/test_api_hostile.py tests/test_baselines.py
 OUT    ?= out
 CARGO  ?= cargo
 
@@ -22,8 +30,8 @@ $(VENV)/.created:
 # VIRTUAL_ENV names maturin's target: it would otherwise install into
 # whatever environment the caller has activated.
 .PHONY: develop
-develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test and sb3 extras
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,sb3
+develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, sb3 and ray extras
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,sb3,ray
 
 # The main job needs only the package's own dependencies (no PyTorch).
 .PHONY: develop-core
@@ -54,11 +62,26 @@ test-rust: ## Rust unit, integration and property tests
 	$(CARGO) test --workspace --release --quiet
 
 .PHONY: test-python
-test-python: develop ## Python tests (pytest)
+test-python: develop ## Python tests (pytest), Ray's on a local runtime, on the lowest supported gymnasium
+	$(PY) -c "import gymnasium, ray; print('gymnasium', gymnasium.__version__, '/ ray', ray.__version__)"
 	$(PY) -m pytest -q
 
+$(LATEST)/.created:
+	python3 -m venv $(LATEST)
+	$(LATEST)/bin/pip install --quiet --upgrade pip
+	touch $@
+
+.PHONY: test-latest
+test-latest: develop $(LATEST)/.created ## The gymnasium-facing tests on the newest gymnasium, without PyTorch or Ray
+	rm -rf $(WHEELS)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin build --quiet --release -i $(PY) -o $(WHEELS)
+	$(LATEST)/bin/pip install --quiet --upgrade "$$(ls $(WHEELS)/velogym-*.whl)[test]" gymnasium
+	$(LATEST)/bin/pip install --quiet --force-reinstall --no-deps $(WHEELS)/velogym-*.whl
+	$(LATEST)/bin/python -c "import gymnasium; print('gymnasium', gymnasium.__version__)"
+	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider $(LATEST_TESTS)
+
 .PHONY: test
-test: lint test-rust test-python ## Every test: lint, Rust, Python
+test: lint test-rust test-python test-latest ## Every test: lint, Rust, Python (lowest and newest gymnasium)
 
 .PHONY: bench
 bench: develop ## Criterion benchmarks of the core
@@ -72,4 +95,4 @@ fmt: $(VENV)/.created ## Format Rust and Python sources
 
 .PHONY: clean
 clean: ## Remove build outputs and the virtual environment
-	rm -rf target $(VENV) $(OUT)
+	rm -rf target $(VENV) $(LATEST) $(OUT)

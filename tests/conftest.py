@@ -3,3 +3,17 @@ from pathlib import Path
 
 # Make the tests' helper modules (reference implementations) importable.
 sys.path.insert(0, str(Path(__file__).parent))
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def ray_runtime():
+    """One real local Ray runtime for the session's Ray tests: loopback only,
+    two CPUs, a small object store; skipped without the ``ray`` extra."""
+    ray = pytest.importorskip("ray")
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+                 object_store_memory=256 * 1024**2, _node_ip_address="127.0.0.1")  # fmt: skip
+    yield ray
+    ray.shutdown()

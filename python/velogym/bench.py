@@ -33,7 +33,9 @@ def check_args(
                                  f"(0, {MAX_SECONDS:g}] s")  # fmt: skip
     limits = {"suite": {"--runs": (runs, MAX_RUNS)},
               "stress": {"--runs": (runs, MAX_RUNS), "--rides": (rides, MAX_RIDES),
-                         "--batch": (batch, MAX_BATCH)}}.get(what, {})  # fmt: skip
+                         "--batch": (batch, MAX_BATCH)}}  # fmt: skip
+    limits["ray"] = limits["stress"]
+    limits = limits.get(what, {})
     for option, (value, hi) in limits.items():
         if not 1 <= value <= hi:
             raise BenchArgumentError(f"{option} = {value} is outside the allowed range "
@@ -287,6 +289,23 @@ def bench_stress(rides: int = 2048, batch: int = 512, runs: int = 3) -> float:
         result = stress.stress("ride", "fuzzy-both", rides, batch=batch, worst=5)
         minutes = float(np.nansum(result.stats["duration_s"][: result.rides])) / 60.0
         best = max(best, minutes / result.seconds)
+    return best
+
+
+def bench_stress_ray(rides: int = 4096, batch: int = 512, runs: int = 3) -> dict[str, float]:
+    """Rides per second of ``velogym stress`` (fuzzy-both, Ride-v1, harsh
+    profile) run locally and through Ray (a local runtime on the same cores,
+    one task per ``batch`` rides), alternated in one run, the best of
+    ``runs`` each. Needs the ``ray`` extra."""
+    from velogym import cluster, stress
+
+    cluster.connect(None)
+    best = {"local": 0.0, "ray": 0.0}
+    for _ in range(max(1, runs)):
+        for mode in best:
+            result = stress.stress("ride", "fuzzy-both", rides, batch=batch, worst=5,
+                                   ray=mode == "ray")  # fmt: skip
+            best[mode] = max(best[mode], result.rides / result.seconds)
     return best
 
 

@@ -1,11 +1,14 @@
 """``velogym evaluate``: policies on a benchmark suite, with per-episode
 metrics, bootstrap confidence intervals and a fuzzy-normalized score.
 
-Every episode of the suite for the task (scenario x seed) runs in ONE native
-vector env per policy (``gymnasium.make_vec("velogym/<Task>-v1",
-num_envs=episodes, **policy_env_kwargs)``), reset with ``reset_each(seeds,
-options)``; the env is stepped until every sub-env has finished its first
-episode, whose stats are read from ``episode_stats()`` at the step it ends.
+The episodes of the suite for the task (scenario x seed) run ``--batch`` at a
+time (default 64: the whole standard suite at once) in a native vector env per
+policy (``gymnasium.make_vec("velogym/<Task>-v1", num_envs=batch,
+**policy_env_kwargs)``), reset with ``reset_each(seeds, options)``; the env is
+stepped until every sub-env has finished its first episode, whose stats are
+read from ``episode_stats()`` at the step it ends. With ``--ray`` each batch
+is a Ray task (:mod:`velogym.cluster`); an episode's numbers depend only on
+its seed and options, so neither the batch size nor Ray changes a number.
 
 | output (in ``--out``) | holds |
 | --- | --- |
@@ -60,6 +63,8 @@ __all__ = [
 
 TASKS = ("cadence", "shift", "ride")
 DEFAULT_SUITE = "standard-v1"
+#: Episodes per native batch (and per Ray task with ``--ray``).
+DEFAULT_BATCH = 64
 CONFIDENCE = 0.95
 
 #: Columns of the example-ride trace, from the step infos.
@@ -535,6 +540,61 @@ def _max_steps(vec: Any) -> int:
     return int(steps)
 
 
+@dataclass
+class _Part:
+    """One batch of a policy's episodes: their stats, the per-step cadence
+    errors of the running episodes, the trace of the batch's first episode."""
+
+    stats: dict[str, np.ndarray]
+    errors: np.ndarray
+    trace: dict[str, np.ndarray]
+    steps: int
+    seconds: float
+
+
+def _ride_part(source: PolicySource, vec: Any, seeds: Sequence[int],
+               options: Sequence[Any], on_step: Callable[[int], None] | None = None) -> _Part:  # fmt: skip
+    """Run the first episode of every sub-env of ``vec``; ``on_step(done)``
+    after each step with the number of episodes finished so far."""
+    recorder = _Recorder()
+    t0 = time.perf_counter()
+    done = [0]
+
+    def on_end(idx, _stats):
+        done[0] += len(idx)
+
+    def step(infos, running):
+        recorder.on_step(infos, running)
+        if on_step is not None:
+            on_step(done[0])
+
+    stats, _, steps = run_first_episodes(vec, source.actor(vec), seeds, options,
+                                         on_reset=recorder.on_reset, on_step=step,
+                                         on_end=on_end)  # fmt: skip
+    errors, trace = recorder.result()
+    return _Part(stats, errors, trace, steps, time.perf_counter() - t0)
+
+
+def episode_chunk(task: str, policy: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+                  options: Sequence[Any]) -> _Part:  # fmt: skip
+    """One batch of episodes from names and numbers only: the Ray task of
+    ``velogym evaluate --ray`` (the policy is loaded on the node that runs it)."""
+    source = load_policy(policy, task)
+    vec = make_vec_env(task, len(seeds), env_kwargs)
+    try:
+        return _ride_part(source, vec, seeds, options)
+    finally:
+        vec.close()
+
+
+def _merge(source: PolicySource, role: str, parts: Sequence[_Part]) -> EpisodeRun:
+    """The batches of one policy, in order, as one run."""
+    stats = {k: np.concatenate([p.stats[k] for p in parts]) for k in parts[0].stats}
+    errors = np.concatenate([p.errors for p in parts])
+    return EpisodeRun(source, role, stats, errors, parts[0].trace, max(p.steps for p in parts),
+                      sum(p.seconds for p in parts))  # fmt: skip
+
+
 def evaluate(
     task: str,
     policies: Sequence[str],
@@ -544,52 +604,89 @@ def evaluate(
     seed: int = 0,
     reps: int = 2000,
     quiet: bool = True,
+    batch: int = DEFAULT_BATCH,
+    ray: bool = False,
 ) -> EvaluationResult:
     """Run every policy on the suite's episodes of ``task`` and compute the
     aggregates (see the module docs). ``policies[0]`` is the one evaluated,
-    the others are compared with it. Raises a ``ValueError`` subclass on bad
-    input, before anything is run."""
+    the others are compared with it. Episodes run ``batch`` at a time in a
+    native vector env; with ``ray`` (a runtime connected by
+    :func:`velogym.cluster.connect`) every batch is one Ray task. Neither
+    changes a number. Raises a ``ValueError`` subclass on bad input, before
+    anything is run."""
     start = time.perf_counter()
+    if int(batch) < 1:
+        raise EvaluationError(f"--batch = {batch} must be at least 1")
     ev, sources = prepare(task, policies, suite=suite, scenario_file=scenario_file, seed=seed,
                           reps=reps)  # fmt: skip
     n = len(ev.episodes)
     seeds = [s for _, s in ev.episodes]
     options = [ev.scenarios[j].options for j, _ in ev.episodes]
-    # Build every env and actor first: a policy that does not fit fails before any rollout.
-    prepared = []
-    for source, role in sources:
-        vec = make_vec_env(task, n, source.env_kwargs)
-        prepared.append((source, role, vec, source.actor(vec)))
-    total = sum(_max_steps(vec) for _, _, vec, _ in prepared)
-    bar = _Progress(total, progress_enabled(quiet), "step")
+    slices = [slice(a, min(a + int(batch), n)) for a in range(0, n, int(batch))]
+    # Build an env and actor of every policy first: one that does not fit fails before any rollout.
+    envs = {}
+    for source, _ in sources:
+        envs[source.name] = make_vec_env(task, slices[0].stop - slices[0].start, source.env_kwargs)
+        source.actor(envs[source.name])
     try:
-        for source, role, vec, actor in prepared:
-            bar.describe(source.name)
-            limit = _max_steps(vec)
-            recorder = _Recorder()
-            t0 = time.perf_counter()
-            done = [0]
-
-            def on_end(idx, _stats, done=done):
-                done[0] += len(idx)
-
-            def on_step(infos, running, recorder=recorder, done=done):
-                recorder.on_step(infos, running)
-                bar.update(1, episodes=f"{done[0]}/{n}")
-
-            stats, _, steps = run_first_episodes(vec, actor, seeds, options,
-                                                 on_reset=recorder.on_reset, on_step=on_step,
-                                                 on_end=on_end)  # fmt: skip
-            bar.update(max(0, limit - steps))
-            errors, trace = recorder.result()
-            ev.runs.append(EpisodeRun(source, role, stats, errors, trace, steps,
-                                      time.perf_counter() - t0))  # fmt: skip
-            vec.close()
+        if ray:
+            _run_on_ray(ev, task, sources, seeds, options, slices, quiet)
+        else:
+            _run_locally(ev, task, sources, envs, seeds, options, slices, quiet)
     finally:
-        bar.close()
+        for vec in envs.values():
+            vec.close()
     ev.results = compute_results(ev, int(reps), int(seed))
     ev.seconds = time.perf_counter() - start
     return ev
+
+
+def _run_locally(ev: EvaluationResult, task: str, sources: Sequence[tuple[PolicySource, str]],
+                 envs: dict[str, Any], seeds: Sequence[int], options: Sequence[Any],
+                 slices: Sequence[slice], quiet: bool) -> None:  # fmt: skip
+    n = len(seeds)
+    limits = {name: _max_steps(vec) for name, vec in envs.items()}
+    bar = _Progress(sum(limits.values()) * len(slices), progress_enabled(quiet), "step")
+    try:
+        for source, role in sources:
+            bar.describe(source.name)
+            limit = limits[source.name]
+            parts = []
+            for sl in slices:
+                size = sl.stop - sl.start
+                vec = envs[source.name]
+                if int(vec.num_envs) != size:
+                    vec.close()
+                    vec = envs[source.name] = make_vec_env(task, size, source.env_kwargs)
+                before = sum(p.stats["return"].size for p in parts)
+
+                def on_step(done, before=before):
+                    bar.update(1, episodes=f"{before + done}/{n}")
+
+                part = _ride_part(source, vec, seeds[sl], options[sl], on_step)
+                bar.update(max(0, limit - part.steps))
+                parts.append(part)
+            ev.runs.append(_merge(source, role, parts))
+    finally:
+        bar.close()
+
+
+def _run_on_ray(ev: EvaluationResult, task: str, sources: Sequence[tuple[PolicySource, str]],
+                seeds: Sequence[int], options: Sequence[Any], slices: Sequence[slice],
+                quiet: bool) -> None:  # fmt: skip
+    from velogym import cluster
+
+    chunks = [(task, cluster.portable_spec(source.name), source.env_kwargs, seeds[sl], options[sl])
+              for source, _ in sources for sl in slices]  # fmt: skip
+    bar = _Progress(len(seeds) * len(sources), progress_enabled(quiet), "episode",
+                    desc="evaluate on Ray")  # fmt: skip
+    try:
+        parts = cluster.map_chunks(episode_chunk, chunks,
+                                   on_done=lambda _i, part: bar.update(part.stats["return"].size))  # fmt: skip
+    finally:
+        bar.close()
+    for k, (source, role) in enumerate(sources):
+        ev.runs.append(_merge(source, role, [parts[k * len(slices) + j] for j in range(len(slices))]))
 
 
 def results_document(ev: EvaluationResult) -> dict[str, Any]:

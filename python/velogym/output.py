@@ -124,6 +124,22 @@ def _remove_tree(path: str | os.PathLike[str]) -> None:
     _forget(path)
 
 
+_cleanups: list[Callable[[], None]] = []
+
+
+@contextlib.contextmanager
+def on_interrupt(fn: Callable[[], None]) -> Iterator[None]:
+    """Inside the block, :func:`exit_interrupted` calls ``fn()`` before it
+    exits (to cancel work running elsewhere, such as Ray tasks)."""
+    with _lock:
+        _cleanups.append(fn)
+    try:
+        yield
+    finally:
+        with _lock:
+            _cleanups.remove(fn)
+
+
 def remove_temporaries() -> None:
     """Remove every registered temporary (on an interruption)."""
     with _lock:
@@ -223,6 +239,11 @@ def run_in_worker(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
 def exit_interrupted(signum: int) -> None:
     """Remove the temporaries, print one line, exit 128 + signum now (a
     worker thread still in the core ends with the process)."""
+    with _lock:
+        cleanups = list(_cleanups)
+    for fn in cleanups:
+        with contextlib.suppress(Exception):
+            fn()
     remove_temporaries()
     name = signal.Signals(signum).name
     with contextlib.suppress(OSError, ValueError):

@@ -152,6 +152,122 @@ class StressResult:
     report: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass
+class _Chunk:
+    """Rides ``first .. first + m - 1``: their stats, which finished, and the
+    replayable candidates for the worst rides (for a finished chunk its
+    ``worst`` lowest returns; for an interrupted one every finished ride that
+    may be among them)."""
+
+    first: int
+    stats: dict[str, np.ndarray]
+    finished: np.ndarray
+    candidates: list[_Worst]
+
+
+class _Rider:
+    """Rides chunks of rides of one policy: the baselines whole episodes in
+    the core (no Python per step), the others by stepping a vector env; the
+    rides are the same arithmetic either way."""
+
+    def __init__(self, task: str, source: PolicySource, kwargs: dict[str, Any], seed: int,
+                 threads: int = 0) -> None:  # fmt: skip
+        from velogym import _core
+
+        self.task, self.source, self.kwargs, self.seed = task, source, kwargs, int(seed)
+        self.envs: dict[int, Any] = {}
+        self.rollout = None
+        if source.kind == "baseline":
+            self.probe = make_vec_env(task, 1, kwargs)
+            policy_json = json.dumps({"kind": source.details["baseline"]})
+            self.rollout = _core.Rollout(self.probe.config_json, policy_json, int(threads))
+        else:
+            source.actor(self.vec(1))  # a policy that does not fit fails here, before any ride
+
+    def vec(self, m: int) -> Any:
+        if m not in self.envs:
+            self.envs[m] = make_vec_env(self.task, m, self.kwargs)
+        return self.envs[m]
+
+    def close(self) -> None:
+        for vec in self.envs.values():
+            vec.close()
+        if self.rollout is not None:
+            self.probe.close()
+
+    def ride(self, first: int, m: int, worst: int, *,
+             should_stop: Callable[[], bool] | None = None,
+             on_rides: Callable[[int, int], None] | None = None) -> _Chunk:  # fmt: skip
+        """Rides ``first .. first + m - 1`` (seeds ``seed + k``); ``should_stop``
+        is polled every step (vector env); ``on_rides(ended, failed)`` after
+        each step where rides end."""
+        from velogym import _core
+
+        keys = stat_keys()
+        stats: dict[str, np.ndarray] = {k: np.full(m, np.nan) for k in keys}
+        stats["end_reason"] = np.full(m, "", dtype=object)
+        finished = np.zeros(m, dtype=bool)
+        returns = np.full(m, np.nan)
+        candidates: list[_Worst] = []
+        vec = self.probe if self.rollout is not None else self.vec(m)
+
+        def replay(i: int) -> dict[str, Any]:
+            if self.rollout is None:
+                return vec.replay_options(i)
+            # The options of a ride are fixed at its reset: reset the probe env with its seed.
+            vec.reset_each([self.seed + first + i], [None])
+            return vec.replay_options(0)
+
+        def on_end(idx: np.ndarray, now: dict[str, Any]) -> None:
+            rets = np.asarray(now["return"], dtype=np.float64)
+            failed = 0
+            for i in idx:
+                i = int(i)
+                for key in keys:
+                    stats[key][i] = float(now[key][i])
+                reason = now.get("end_reason")
+                stats["end_reason"][i] = "" if reason is None else str(reason[i])
+                finished[i] = True
+                failed += int(any(stats[f][i] > 0 for f in FAILURES))
+                ret = float(rets[i])
+                returns[i] = ret
+                # Rides of this chunk known to be worse (lower return, ties: lower index)
+                # that any report containing ride i also contains: if `worst` of them
+                # exist, ride i is not among the worst.
+                if worst and int(np.count_nonzero(returns[:i] <= ret)) < worst:
+                    one = {key: float(now[key][i]) for key in keys}
+                    one["end_reason"] = stats["end_reason"][i]
+                    candidates.append(_Worst(first + i, ret, replay(i), one))
+            if on_rides is not None:
+                on_rides(len(idx), failed)
+
+        ride_seeds = [self.seed + first + i for i in range(m)]
+        if self.rollout is not None:
+            values, reasons = self.rollout.ride(ride_seeds, None)
+            now: dict[str, Any] = {k: values[:, j] for j, k in enumerate(_core.EPISODE_STAT_KEYS)}
+            now["end_reason"] = np.array(reasons, dtype=object)
+            on_end(np.arange(m), now)
+        else:
+            actor = self.source.actor(vec)
+            actor.context = f" (rides {first}..{first + m - 1})"
+            run_first_episodes(vec, actor, ride_seeds, [None] * m, on_end=on_end,
+                               should_stop=should_stop)  # fmt: skip
+        if finished.all():
+            candidates = sorted(candidates, key=lambda w: w.key)[:worst]
+        return _Chunk(first, stats, finished, candidates)
+
+
+def ride_chunk(task: str, policy: str, kwargs: dict[str, Any], seed: int, first: int, m: int,
+               worst: int) -> _Chunk:  # fmt: skip
+    """One chunk of a stress run, from names and numbers only: the Ray task of
+    ``velogym stress --ray`` (the policy is loaded on the node that runs it)."""
+    rider = _Rider(task, load_policy(policy, task), kwargs, seed, threads=1)
+    try:
+        return rider.ride(first, m, worst)
+    finally:
+        rider.close()
+
+
 def stress(
     task: str,
     policy: str,
@@ -166,6 +282,7 @@ def stress(
     signum: Callable[[], int | None] | None = None,
     env_kwargs: dict[str, Any] | None = None,
     on_start: Callable[[str], None] | None = None,
+    ray: bool = False,
 ) -> StressResult:
     """Ride ``rides`` rides of ``task`` with ``policy`` (see the module docs).
 
@@ -173,7 +290,9 @@ def stress(
     with the finished rides (``partial``). ``env_kwargs`` (tests) are added
     to the policy's. Bad input raises a ``ValueError`` subclass before
     anything runs. ``on_start(text)`` is called once the inputs are checked,
-    just before the first ride."""
+    just before the first ride. With ``ray`` (a runtime connected by
+    :func:`velogym.cluster.connect`) every ``batch`` of rides is one Ray
+    task; the result is the same, bit for bit."""
     from velogym import _core
 
     env_id(task)
@@ -194,23 +313,16 @@ def stress(
     if isinstance(randomization, str):  # the core gives the profile as JSON text
         randomization = json.loads(randomization)
     kwargs = {**source.env_kwargs, **(env_kwargs or {}), "randomization": randomization}
-    size = min(batch, rides)
-    envs: dict[int, Any] = {size: make_vec_env(task, size, kwargs)}
-    source.actor(envs[size])  # a policy that does not fit fails here, before any ride
-    # The baselines ride whole episodes in the core (no Python per step), in
-    # chunks small enough to notice a signal within a fraction of a second;
-    # the rides are the same arithmetic as in the vector env.
-    rollout = None
-    if source.kind == "baseline":
-        policy_json = json.dumps({"kind": source.details["baseline"]})
-        rollout = _core.Rollout(envs[size].config_json, policy_json, 0)
-        probe = make_vec_env(task, 1, kwargs)
+    rider = _Rider(task, source, kwargs, seed)
+    # The core's rollout is not polled for signals while it rides: chunks of a
+    # fraction of a second of work keep a local run responsive.
+    step = min(batch, ROLLOUT_CHUNK) if rider.rollout is not None and not ray else batch
+    chunks = [(first, min(step, rides - first)) for first in range(0, rides, step)]
     if on_start is not None:
-        on_start(
-            f"{rides} rides of {env_id(task)} with {source.name} (profile {profile}, seeds "
-            f"{seed}..{int(seed) + rides - 1}) "
-            + (f"in the core, {ROLLOUT_CHUNK} at a time" if rollout else f"in batches of {size}")
-        )
+        how = ("as Ray tasks, " if ray else "") + (
+            f"in the core, {step} at a time" if rider.rollout else f"in batches of {step}")
+        on_start(f"{rides} rides of {env_id(task)} with {source.name} (profile {profile}, seeds "
+                 f"{seed}..{int(seed) + rides - 1}) {how}")  # fmt: skip
 
     import velogym
 
@@ -218,93 +330,54 @@ def stress(
     stats: dict[str, np.ndarray] = {k: np.full(rides, np.nan) for k in keys}
     stats["end_reason"] = np.full(rides, "", dtype=object)
     finished = np.zeros(rides, dtype=bool)
-    top: list[_Worst] = []  # the worst rides of the completed batches (at most `worst`)
-    candidates: list[_Worst] = []  # rides of the current batch that may join them
+    candidates: list[_Worst] = []
     failures = [0]
     bar = _Progress(rides, progress_enabled(quiet), "ride", desc=f"stress {source.name}")
+
+    def on_rides(ended: int, failed: int) -> None:
+        failures[0] += failed
+        bar.update(ended, failures=failures[0])
+
+    def merge(chunk: _Chunk) -> None:
+        sl = slice(chunk.first, chunk.first + chunk.finished.size)
+        for key, values in chunk.stats.items():
+            stats[key][sl] = values
+        finished[sl] = chunk.finished
+        candidates.extend(chunk.candidates)
+
     start_time = time.perf_counter()
-    stopped = False
     try:
-        first = 0
-        while first < rides:
-            if should_stop is not None and should_stop():
-                stopped = True
-                break
-            m = min(batch, rides - first)
-            if rollout is not None:
-                m = min(m, ROLLOUT_CHUNK)
-                vec = probe
-            else:
-                vec = envs.get(m)
-                if vec is None:
-                    vec = envs[m] = make_vec_env(task, m, kwargs)
-            chunk_returns = np.full(m, np.nan)
+        if ray:
+            from velogym import cluster
 
-            def replay(i, first=first, vec=vec):
-                if rollout is None:
-                    return vec.replay_options(i)
-                # The options of a ride are fixed at its reset: reset a probe env with its seed.
-                vec.reset_each([int(seed) + first + i], [None])
-                return vec.replay_options(0)
+            spec = cluster.portable_spec(policy)
 
-            def on_end(idx, now, first=first, chunk_returns=chunk_returns, top=top, replay=replay):
-                rets = np.asarray(now["return"], dtype=np.float64)
-                for i in idx:
-                    i = int(i)
-                    k = first + i
-                    for key in keys:
-                        stats[key][k] = float(now[key][i])
-                    reason = now.get("end_reason")
-                    stats["end_reason"][k] = "" if reason is None else str(reason[i])
-                    finished[k] = True
-                    if any(stats[f][k] > 0 for f in FAILURES):
-                        failures[0] += 1
-                    ret = float(rets[i])
-                    chunk_returns[i] = ret
-                    if worst == 0:
-                        continue
-                    # Rides known to be worse (lower return, ties: lower index) that any
-                    # report containing ride k also contains: if `worst` of them exist,
-                    # ride k is not among the worst.
-                    lower = sum(1 for w in top if w.key < (ret, k))
-                    earlier = chunk_returns[:i]
-                    lower += int(np.count_nonzero(earlier <= ret))
-                    if lower < worst:
-                        one = {key: float(now[key][i]) for key in keys}
-                        one["end_reason"] = stats["end_reason"][k]
-                        candidates.append(_Worst(k, ret, replay(i), one))
-                bar.update(len(idx), failures=failures[0])
+            def done(_i: int, chunk: _Chunk) -> None:
+                failed = np.zeros(chunk.finished.size, dtype=bool)
+                for f in FAILURES:
+                    failed |= chunk.stats[f] > 0
+                on_rides(chunk.finished.size, int(failed.sum()))
 
-            ride_seeds = [int(seed) + first + i for i in range(m)]
-            if rollout is not None:
-                values, reasons = rollout.ride(ride_seeds, None)
-                now: dict[str, Any] = {
-                    k: values[:, j] for j, k in enumerate(_core.EPISODE_STAT_KEYS)
-                }
-                now["end_reason"] = np.array(reasons, dtype=object)
-                on_end(np.arange(m), now)
-            else:
-                actor = source.actor(vec)
-                actor.context = f" (rides {first}..{first + m - 1})"
-                run_first_episodes(vec, actor, ride_seeds, [None] * m, on_end=on_end,
-                                   should_stop=should_stop)  # fmt: skip
-            if not finished[first : first + m].all():
-                stopped = True
-                break
-            top = sorted(top + candidates, key=lambda w: w.key)[:worst]
-            candidates.clear()
-            first += m
+            results = cluster.map_chunks(
+                ride_chunk, [(task, spec, kwargs, int(seed), first, m, worst) for first, m in chunks],
+                on_done=done, should_stop=should_stop)  # fmt: skip
+            for i in sorted(results):
+                merge(results[i])
+        else:
+            for first, m in chunks:
+                if should_stop is not None and should_stop():
+                    break
+                chunk = rider.ride(first, m, worst, should_stop=should_stop, on_rides=on_rides)
+                merge(chunk)
+                if not chunk.finished.all():
+                    break
     finally:
         bar.close()
-        for vec in envs.values():
-            vec.close()
-        if rollout is not None:
-            probe.close()
+        rider.close()
     seconds = time.perf_counter() - start_time
     unfinished = np.flatnonzero(~finished)
     included = int(unfinished[0]) if unfinished.size else rides
-    chosen = sorted([w for w in top + candidates if w.ride < included], key=lambda w: w.key)
-    chosen = chosen[:worst]
+    chosen = sorted([w for w in candidates if w.ride < included], key=lambda w: w.key)[:worst]
     config = {
         "task": task,
         "env_id": env_id(task),
@@ -316,8 +389,8 @@ def stress(
         "velogym_version": velogym.__version__,
     }
     left_out = int(np.count_nonzero(finished[included:]))
-    result = StressResult(task, config, source, stats, included, stopped, left_out, None, chosen,
-                          seconds, batch)  # fmt: skip
+    result = StressResult(task, config, source, stats, included, included < rides, left_out,
+                          None, chosen, seconds, step)  # fmt: skip
     if signum is not None:
         result.signum = signum()
     result.report = build_report(result)

@@ -1,0 +1,136 @@
+"""``--ray`` for evaluate and stress, against a real local Ray runtime (the
+session fixture ``ray_runtime``: loopback, two CPUs): the reports equal the
+local ones bit for bit, a chunk whose worker dies is retried, Ctrl-C cancels
+the outstanding tasks and keeps a valid partial report."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+from velogym.cli import main
+
+
+def same_files(a: Path, b: Path, names) -> None:
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def stress_args(out, *extra, policy="fuzzy-both", task="ride", rides=60, batch=16):
+    return ["stress", "--task", task, "--policy", policy, "--rides", str(rides), "--batch",
+            str(batch), "--out", str(out), "--quiet", *extra]  # fmt: skip
+
+
+@pytest.mark.parametrize(("task", "policy"), [("ride", "fuzzy-both"), ("shift", "agent-shift")])
+def test_stress_on_ray_equals_the_local_run(ray_runtime, tmp_path, capsys, task, policy):
+    # fuzzy-both rides in the core's rollout, agent-shift (numpy) steps a vector env.
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    rides = 60 if policy == "fuzzy-both" else 24
+    assert main(stress_args(local, task=task, policy=policy, rides=rides, batch=7)) == 0
+    assert main(stress_args(remote, "--ray", task=task, policy=policy, rides=rides)) == 0
+    capsys.readouterr()
+    same_files(local, remote, ["report.json", "rides.csv"])
+    worst = sorted(p.name for p in (local / "worst").iterdir())
+    assert worst and worst == sorted(p.name for p in (remote / "worst").iterdir())
+    same_files(local / "worst", remote / "worst", worst)
+    assert json.loads((remote / "report.json").read_text())["rides"] == rides
+
+
+def test_evaluate_on_ray_equals_the_local_run(ray_runtime, tmp_path, capsys):
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    args = ["evaluate", "--task", "shift", "--policy", "agent-shift", "--compare", "fuzzy-shift",
+            "--reps", "200", "--quiet"]  # fmt: skip
+    assert main([*args, "--out", str(local)]) == 0
+    assert main([*args, "--out", str(remote), "--ray", "--batch", "5"]) == 0
+    capsys.readouterr()
+    same_files(local, remote, ["results.json", "episodes.csv", "cadence_error.png",
+                               "example_ride.png"])  # fmt: skip
+
+
+KILLER = """
+import os
+from pathlib import Path
+
+from velogym import baselines
+
+MARKER = Path({marker!r})
+DRIVER = {driver}
+
+
+def make(vec):
+    # The first chunk to load the policy in a Ray worker kills that worker, once.
+    if os.getpid() != DRIVER and not MARKER.exists():
+        MARKER.write_text(str(os.getpid()))
+        os._exit(1)
+    return baselines.make_policy("fuzzy_shift", vec)
+"""
+
+
+def test_a_chunk_whose_worker_dies_is_retried(ray_runtime, tmp_path, capsys):
+    marker = tmp_path / "killed"
+    policy = tmp_path / "killer.py"
+    policy.write_text(KILLER.format(marker=str(marker), driver=os.getpid()))
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    spec = f"{policy}:make"
+    assert main(stress_args(local, task="shift", policy=spec, rides=20, batch=5)) == 0
+    assert not marker.exists()  # the driver never kills itself
+    assert main(stress_args(remote, "--ray", task="shift", policy=spec, rides=20, batch=5)) == 0
+    capsys.readouterr()
+    assert marker.exists() and int(marker.read_text()) != os.getpid()  # a worker died
+    same_files(local, remote, ["report.json", "rides.csv"])
+
+
+def test_ctrl_c_cancels_the_tasks_and_keeps_a_valid_partial_report(ray_runtime, tmp_path):
+    address = ray_runtime.get_runtime_context().gcs_address
+    out = tmp_path / "ray"
+    # agent-shift steps a vector env in Python: chunks of 8 rides take a second or two each.
+    code = "import sys; from velogym.cli import main; sys.exit(main(sys.argv[1:]))"
+    cmd = [sys.executable, "-c", code, *stress_args(out, "--ray", address, task="shift",
+                                                    policy="agent-shift", rides=400, batch=8)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stderr.readline()
+    assert "Ctrl-C stops" in line, line
+    time.sleep(6.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (stdout, stderr)
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["partial"] and rep["interrupted_by"] == "SIGINT"
+    n = rep["rides"]
+    assert 0 < n < 400 and n % 8 == 0, n  # whole chunks from ride 0
+    # The outstanding tasks were cancelled: the cluster's CPUs come free.
+    deadline = time.monotonic() + 30
+    while ray_runtime.available_resources().get("CPU", 0) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert ray_runtime.available_resources().get("CPU", 0) == 2
+    # The partial report's rides are those of a local run of as many rides.
+    local = tmp_path / "local"
+    assert main(stress_args(local, task="shift", policy="agent-shift", rides=n, batch=8)) == 0
+    rows = (out / "rides.csv").read_text().splitlines()
+    assert rows == (local / "rides.csv").read_text().splitlines()
+
+
+def test_ray_missing_says_how_to_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)
+    assert main(stress_args(tmp_path / "out", "--ray")) == 2
+    assert "pip install 'velogym[ray]'" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_unreachable_cluster_is_reported(tmp_path):
+    pytest.importorskip("ray")
+    script = textwrap.dedent(f"""
+        import sys
+        from velogym.cli import main
+        sys.exit(main({stress_args(tmp_path / "out", "--ray", "127.0.0.1:9")!r}))
+    """)
+    env = {**os.environ, "RAY_ADDRESS": ""}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, env=env)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert "127.0.0.1:9" in proc.stderr and "Traceback" not in proc.stderr
