@@ -53,8 +53,8 @@ demo: develop-core ## The main job on built-in defaults: thesis reproduction, ex
 lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff, stubtest of the .pyi stubs
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --release --all-targets --quiet -- -D warnings
-	$(VENV)/bin/ruff check python tests
-	$(VENV)/bin/ruff format --check python tests
+	$(VENV)/bin/ruff check python tests examples tools
+	$(VENV)/bin/ruff format --check python tests examples tools
 	$(PY) -m mypy.stubtest velogym._core
 
 .PHONY: test-rust
@@ -90,8 +90,8 @@ bench: develop ## Criterion benchmarks of the core
 .PHONY: fmt
 fmt: $(VENV)/.created ## Format Rust and Python sources
 	$(CARGO) fmt --all
-	$(VENV)/bin/ruff format python tests
-	$(VENV)/bin/ruff check --fix python tests
+	$(VENV)/bin/ruff format python tests examples tools
+	$(VENV)/bin/ruff check --fix python tests examples tools
 
 .PHONY: clean
 clean: ## Remove build outputs and the virtual environment

@@ -41,12 +41,33 @@ def test_stress_on_ray_equals_the_local_run(ray_runtime, tmp_path, capsys, task,
     assert json.loads((remote / "report.json").read_text())["rides"] == rides
 
 
+SCENARIOS = """
+name = "short-hills"
+tasks = ["shift"]
+seeds = [11, 12, 13, 14, 15]
+
+[options]
+rider_mass_kg = 75.0
+target_cadence_rpm = 90.0
+target_power_w = 150.0
+initial_speed_mps = 6.0
+
+[options.course]
+kind = "profile"
+points = [[0, 10.0], [150, 10.0], [250, 14.0], [400, 14.0]]
+"""
+
+
 def test_evaluate_on_ray_equals_the_local_run(ray_runtime, tmp_path, capsys):
+    # Short courses (about a minute of riding), five seeds, batches of two: three Ray tasks
+    # per policy, the last one smaller.
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(SCENARIOS)
     local, remote = tmp_path / "local", tmp_path / "ray"
     args = ["evaluate", "--task", "shift", "--policy", "agent-shift", "--compare", "fuzzy-shift",
-            "--reps", "200", "--quiet"]  # fmt: skip
+            "--scenario", str(scenario), "--reps", "200", "--quiet"]  # fmt: skip
     assert main([*args, "--out", str(local)]) == 0
-    assert main([*args, "--out", str(remote), "--ray", "--batch", "5"]) == 0
+    assert main([*args, "--out", str(remote), "--ray", "--batch", "2"]) == 0
     capsys.readouterr()
     same_files(local, remote, ["results.json", "episodes.csv", "cadence_error.png",
                                "example_ride.png"])  # fmt: skip
@@ -85,24 +106,53 @@ def test_a_chunk_whose_worker_dies_is_retried(ray_runtime, tmp_path, capsys):
     same_files(local, remote, ["report.json", "rides.csv"])
 
 
+PROGRESS = """
+import os
+import uuid
+from pathlib import Path
+
+from velogym import baselines
+
+FOLDER = Path({folder!r})
+
+
+def make(vec):
+    # One file per call: a chunk calls this twice (a check, then the rides), so a
+    # third file from one process means its first chunk has finished.
+    (FOLDER / f"{{os.getpid()}}-{{uuid.uuid4().hex}}").touch()
+    return baselines.make_policy("fuzzy_shift", vec)
+"""
+
+
 def test_ctrl_c_cancels_the_tasks_and_keeps_a_valid_partial_report(ray_runtime, tmp_path):
     address = ray_runtime.get_runtime_context().gcs_address
+    folder = tmp_path / "calls"
+    folder.mkdir()
+    policy = tmp_path / "progress.py"
+    policy.write_text(PROGRESS.format(folder=str(folder)))
+    spec = f"{policy}:make"
     out = tmp_path / "ray"
-    # agent-shift steps a vector env in Python: chunks of 8 rides take a second or two each.
     code = "import sys; from velogym.cli import main; sys.exit(main(sys.argv[1:]))"
-    cmd = [sys.executable, "-c", code, *stress_args(out, "--ray", address, task="shift",
-                                                    policy="agent-shift", rides=400, batch=8)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    args = stress_args(out, "--ray", address, task="shift", policy=spec, rides=400, batch=8)
+    proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
     line = proc.stderr.readline()
     assert "Ctrl-C stops" in line, line
-    time.sleep(6.0)
+
+    def workers_past_their_first_chunk() -> int:
+        pids = [p.name.split("-")[0] for p in folder.iterdir()]
+        return sum(1 for pid in set(pids) if pid != str(proc.pid) and pids.count(pid) >= 3)
+
+    deadline = time.monotonic() + 120
+    while workers_past_their_first_chunk() < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, (stdout, stderr)
     rep = json.loads((out / "report.json").read_text())
     assert rep["partial"] and rep["interrupted_by"] == "SIGINT"
     n = rep["rides"]
-    assert 0 < n < 400 and n % 8 == 0, n  # whole chunks from ride 0
+    assert 8 <= n < 400 and n % 8 == 0, n  # whole chunks from ride 0, the first two at least
     # The outstanding tasks were cancelled: the cluster's CPUs come free.
     deadline = time.monotonic() + 30
     while ray_runtime.available_resources().get("CPU", 0) < 2 and time.monotonic() < deadline:
@@ -110,7 +160,7 @@ def test_ctrl_c_cancels_the_tasks_and_keeps_a_valid_partial_report(ray_runtime, 
     assert ray_runtime.available_resources().get("CPU", 0) == 2
     # The partial report's rides are those of a local run of as many rides.
     local = tmp_path / "local"
-    assert main(stress_args(local, task="shift", policy="agent-shift", rides=n, batch=8)) == 0
+    assert main(stress_args(local, task="shift", policy=spec, rides=n, batch=8)) == 0
     rows = (out / "rides.csv").read_text().splitlines()
     assert rows == (local / "rides.csv").read_text().splitlines()
 
@@ -134,3 +184,10 @@ def test_an_unreachable_cluster_is_reported(tmp_path):
                           timeout=120, env=env)  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert "127.0.0.1:9" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_bench_measures_stress_locally_and_through_ray(ray_runtime):
+    from velogym import bench
+
+    rates = bench.bench_stress_ray(rides=8, batch=4, runs=1)
+    assert set(rates) == {"local", "ray"} and all(r > 0 for r in rates.values())

@@ -142,6 +142,13 @@ def test_the_core_horizon_is_set_through_the_episode_section():
     for _ in range(20):
         *_, truncated, info = wrapped.step(np.zeros(2))
     assert truncated and "episode_stats" not in info
+    # gym.make_vec always passes the registered max_episode_steps (6000): the episode
+    # section still wins, and a top-level value alone still sets the horizon.
+    for kwargs, steps in (({"episode": {"max_episode_steps": 20}}, 20),
+                          ({"max_episode_steps": 30}, 30), ({}, velogym.MAX_EPISODE_STEPS)):  # fmt: skip
+        vec = gym.make_vec("velogym/Ride-v1", num_envs=2, action_mode="box", **kwargs)
+        assert json.loads(vec.config_json)["episode"]["max_episode_steps"] == steps, kwargs
+        vec.close()
 
 
 # --- the vector env: infos, reset_each, episode_stats, replay_options ----------------

@@ -62,6 +62,40 @@ def log_rows(out):
         return list(csv.DictReader(f))
 
 
+def test_train_reward_is_for_training_only(tmp_path, capsys):
+    """--reward changes the training env's reward; validation, the final evaluation and the
+    exported policy keep the task's, and a resume with another --reward is refused."""
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    assert train(out, "--reward", '{"force_cost": 0.5}', steps=512) == 0
+    capsys.readouterr()
+    meta = json.loads((out / "velogym.json").read_text())
+    assert meta["train_reward"] == {"force_cost": 0.5}
+    assert "reward" not in meta["env_kwargs"]
+    ckpt = json.loads((out / "checkpoints" / "step-000000000512" / "checkpoint.json").read_text())
+    assert ckpt["train_reward"] == {"force_cost": 0.5}
+    from velogym.mlp_policy import MlpPolicy
+
+    assert "reward" not in MlpPolicy.load(out / "policy.npz").env_kwargs
+    results = json.loads((out / "evaluate" / "results.json").read_text())
+    assert "reward" not in results["config"]["policies"][0]["env_kwargs"]
+    before = snapshot(out)
+    assert train(out, "--resume", "--reward", '{"force_cost": 0.4}', steps=1024) == 2
+    assert '--reward {"force_cost": 0.4} (the checkpoint: {"force_cost": 0.5})' in (
+        capsys.readouterr().err
+    )
+    assert snapshot(out) == before
+    other = tmp_path / "other"
+    assert main(["train", "--task", "cadence", "--algo", "ppo", "--out", str(other), "--quiet",
+                 "--env-kwargs", '{"reward": {"shift_cost": 0.3}}']) == 2  # fmt: skip
+    assert "--reward" in capsys.readouterr().err
+    assert main(["train", "--task", "cadence", "--algo", "ppo", "--out", str(other), "--quiet",
+                 "--reward", '{"force_cost": 7}']) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert "force_cost" in err and "7" in err
+    assert not other.exists() or not any(other.iterdir())
+
+
 def test_train_writes_its_files_and_resume_continues(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     out = tmp_path / "run"
@@ -177,6 +211,9 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
     assert train(out, "--set", "n_stepz=3") == 2
     assert "n_stepz" in capsys.readouterr().err
     assert train(out, "--steps", "0") == 2
+    for bad in ('"lin_x"', '"lin_-1"', "0", "true"):
+        assert train(out, "--set", f"learning_rate={bad}") == 2
+        assert "lin_<number>" in capsys.readouterr().err
     assert main(["train", "--task", "ride", "--algo", "ppo", "--out", str(out),
                  "--env-kwargs", "[1]"]) == 2  # fmt: skip
     assert "expected a JSON object" in capsys.readouterr().err
@@ -187,6 +224,18 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys):
         main(["train", "--task", "ride", "--algo", "dqn", "--out", str(out)])
     assert exc.value.code == 2
     assert list(out.iterdir()) == []
+
+
+def test_a_linear_learning_rate_decays_to_zero_at_the_last_step():
+    pytest.importorskip("stable_baselines3")
+    from velogym import training
+
+    hp = training.hyperparameters("ppo", 16, {"learning_rate": "lin_3e-4"})
+    schedule = training._model_kwargs("ppo", hp)["learning_rate"]
+    # SB3 calls it with the progress remaining: 1 at the first step, 0 at --steps.
+    assert [schedule(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
+    assert training._model_kwargs("ppo", training.hyperparameters("ppo", 16, {}))[
+        "learning_rate"] == 3e-4  # fmt: skip
 
 
 def test_ctrl_c_writes_a_checkpoint_that_resume_continues(tmp_path, capsys):

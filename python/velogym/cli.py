@@ -5,10 +5,10 @@
 | ``simulate SCENARIO --out trace.csv [--plot p.png]`` | one scenario file, its trace as CSV |
 | ``power-curve [--plot p.png]`` | resistive power against speed for the presets |
 | ``reproduce [--out DIR]`` | the thesis's chapter 4: figures, metrics.json, report.md |
-| ``evaluate --task T --policy P [--compare P2 ...] [--suite S / --scenario FILE]`` | policies on a benchmark suite: results.json, episodes.csv, plots |
-| ``stress --task T --policy P --rides N [--profile harsh]`` | rides from a harsh distribution: failure rates, percentiles, worst rides |
-| ``train --task T --algo ppo/sac [--steps N] [--out DIR] [--resume]`` | Stable-Baselines3 training with validation, checkpoints, a log, a learning curve and a final comparison (the ``train`` extra) |
-| ``bench fuzzy / env / suite / stress / train`` | throughput figures |
+| ``evaluate --task T --policy P [--compare P2 ...] [--suite S / --scenario FILE] [--ray [ADDRESS]]`` | policies on a benchmark suite: results.json, episodes.csv, plots; with ``--ray`` the batches run as Ray tasks (the ``ray`` extra) |
+| ``stress --task T --policy P --rides N [--profile harsh] [--ray [ADDRESS]]`` | rides from a harsh distribution: failure rates, percentiles, worst rides; ``--ray`` as for evaluate |
+| ``train --task T --algo ppo/sac [--backend sb3/rllib] [--steps N] [--out DIR] [--resume]`` | Stable-Baselines3 (the ``train`` extra) or RLlib PPO (the ``ray`` extra) training with validation, checkpoints, a log, a learning curve and a final comparison |
+| ``bench fuzzy / env / suite / stress / ray / train`` | throughput figures (``ray``: stress through Ray against local, and RLlib's sampling) |
 
 Bad input (a ``ValueError`` or ``OSError``: a scenario field, a numeric
 option outside its range, an output that is an input) prints one line
@@ -258,6 +258,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     check_int("--reps", args.reps, 1, MAX_REPS)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
+    check_int("--batch", args.batch, 1, MAX_BATCH)
     policies = [args.policy, *args.compare]
     inputs = [("--scenario", args.scenario), *policy_inputs(policies)]
     # An existing folder is replaced whole, so it may hold only a previous
@@ -265,9 +266,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     output.check_folder("--out", args.out, inputs, command="velogym evaluate",
                         ours=lambda e: e.name in EVALUATE_FILES)  # fmt: skip
     out = report.check_out_dir(args.out)
+    _connect_ray(args.ray)
     ev = output.run_in_worker(evaluation.evaluate, args.task, policies, suite=args.suite,
                               scenario_file=args.scenario, seed=args.seed, reps=args.reps,
-                              quiet=args.quiet)  # fmt: skip
+                              quiet=args.quiet, batch=args.batch,
+                              ray=args.ray is not None)  # fmt: skip
     evaluation.write_outputs(ev, out)
     cfg = ev.config
     where = (f"suite {cfg['suite']['name']} (version {cfg['suite']['version']})" if cfg["suite"]
@@ -299,6 +302,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _connect_ray(address: str | None) -> None:
+    """``--ray [ADDRESS]``: connect (or start a local runtime) before the run."""
+    if address is None:
+        return
+    from velogym import cluster
+
+    cluster.connect(address or None)
+
+
 def _stress_started(text: str) -> None:
     print(f"velogym stress: {text}; Ctrl-C stops with a partial report", file=sys.stderr,
           flush=True)  # fmt: skip
@@ -315,12 +327,14 @@ def cmd_stress(args: argparse.Namespace) -> int:
                         command="velogym stress",
                         ours=lambda e: e.name in STRESS_FILES)  # fmt: skip
     out = report.check_out_dir(args.out)
+    _connect_ray(args.ray)
     flag = stress.StopFlag()
     with stress.stop_on_signals(flag):
         result = stress.stress(args.task, args.policy, args.rides, profile=args.profile,
                                seed=args.seed, worst=args.worst, batch=args.batch,
                                quiet=args.quiet, should_stop=flag,
-                               signum=lambda: flag.signum, on_start=_stress_started)  # fmt: skip
+                               signum=lambda: flag.signum, on_start=_stress_started,
+                               ray=args.ray is not None)  # fmt: skip
         stress.write_outputs(result, out)
     print(stress.summary(result))
     print("\nreport.json, rides.csv" + (" and worst/" if result.worst else "") + f" in {out}")
@@ -334,6 +348,19 @@ def cmd_stress(args: argparse.Namespace) -> int:
     return 0
 
 
+def _json_object(option: str, text: str | None) -> dict | None:
+    """``text`` parsed as a JSON object, or None when the option was not given."""
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except ValueError as err:
+        raise UsageError(f"{option} {text!r}: not valid JSON ({err})") from None
+    if not isinstance(value, dict):
+        raise UsageError(f"{option} {text!r}: expected a JSON object")
+    return value
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from velogym import training
 
@@ -345,22 +372,23 @@ def cmd_train(args: argparse.Namespace) -> int:
         check_int("--seed", args.seed, 0, training.MAX_SEED)
     if args.eval_every is not None:
         check_int("--eval-every", args.eval_every, 1, training.MAX_STEPS)
-    env_kwargs = None
-    if args.env_kwargs is not None:
-        try:
-            env_kwargs = json.loads(args.env_kwargs)
-        except ValueError as err:
-            raise UsageError(f"--env-kwargs {args.env_kwargs!r}: not valid JSON ({err})") from None
-        if not isinstance(env_kwargs, dict):
-            raise UsageError(f"--env-kwargs {args.env_kwargs!r}: expected a JSON object")
-    out = args.out or f"out/train/{args.task}-{args.algo}"
+    if args.env_runners is not None:
+        check_int("--env-runners", args.env_runners, 0, 1024)
+    if args.envs_per_runner is not None:
+        check_int("--envs-per-runner", args.envs_per_runner, 1, training.MAX_ENVS)
+    env_kwargs = _json_object("--env-kwargs", args.env_kwargs)
+    reward = _json_object("--reward", args.reward)
+    suffix = "-rllib" if args.backend == "rllib" else ""
+    out = args.out or f"out/train/{args.task}-{args.algo}{suffix}"
     # The folder is added to, never replaced: only its name and place are checked here.
     output.check_folder("--out", out, command="velogym train")
     cfg = training.TrainConfig(task=args.task, algo=args.algo, out=Path(out), steps=args.steps,
                                envs=args.envs, seed=args.seed, eval_every=args.eval_every,
                                resume=args.resume, quiet=args.quiet,
                                overrides=training.parse_set(args.set), env_kwargs=env_kwargs,
-                               torch_threads=args.torch_threads)  # fmt: skip
+                               reward=reward, torch_threads=args.torch_threads,
+                               backend=args.backend, env_runners=args.env_runners,
+                               envs_per_runner=args.envs_per_runner)  # fmt: skip
     result = training.train(cfg)
     if result.stopped_by is not None:
         import signal
@@ -376,8 +404,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     if last is not None:
         print(f"\nvalidation at step {int(last['steps']):,}: score {last['val_score']:.1f}, mean "
               f"return {last['val_mean_return']:.1f}")  # fmt: skip
+    model = "" if args.backend == "rllib" else "model.zip, vecnormalize.pkl, "
     print(f"{result.steps:,} env-steps in {result.wall_s:.0f} s of training ({rate:,.0f} "
-          f"steps/s overall); model.zip, vecnormalize.pkl, velogym.json, policy.npz, log.csv, "
+          f"steps/s overall); {model}velogym.json, policy.npz, log.csv, "
           f"learning_curve.png, checkpoints/ and evaluate/ in {out}")  # fmt: skip
     return 0
 
@@ -397,6 +426,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"velogym stress, fuzzy-both on Ride-v1, harsh profile, {args.rides} rides in "
               f"batches of {args.batch}: {rate:,.0f} ride-minutes simulated per second "
               f"(best of {args.runs})")  # fmt: skip
+        return 0
+    if args.what == "ray":
+        rates = bench.bench_stress_ray(rides=args.rides, batch=args.batch, runs=args.runs)
+        print(f"velogym stress, fuzzy-both on Ride-v1, harsh profile, {args.rides} rides, "
+              f"batches of {args.batch} (best of {args.runs}):")  # fmt: skip
+        print(f"  local:           {rates['local']:8,.0f} rides/s")
+        print(f"  Ray (local, {os.cpu_count()} CPUs): {rates['ray']:8,.0f} rides/s "
+              f"({rates['ray'] / rates['local']:.2f} of local)")  # fmt: skip
+        from velogym import rllib
+
+        print("RLlib sampling on Ride-v1, 256 sub-envs per env runner (untrained PPO module):")
+        for r in rllib.bench_sampling("ride", env_runners=(1, 2), envs_per_runner=256,
+                                      seconds=max(2.0, 10 * args.seconds)):  # fmt: skip
+            print(f"  {r['env_runners']} env runner(s), {r['mode']:<18} {r['steps_per_s']:9,.0f} "
+                  f"env-steps/s ({r['steps_per_s_per_runner']:,.0f} per runner)")  # fmt: skip
         return 0
     if args.what == "train":
         print("SB3 PPO training on Ride-v1 (velogym train's defaults, 1 PyTorch thread):")
@@ -468,6 +512,13 @@ def build_parser() -> argparse.ArgumentParser:
                     "from the suite")  # fmt: skip
     ev.add_argument("--reps", type=int, default=2000,
                     help="bootstrap resamples for the CIs (default 2000)")  # fmt: skip
+    ev.add_argument("--batch", type=int, default=64,
+                    help="episodes per vector env, and per Ray task with --ray (default 64; "
+                    "results do not depend on it)")  # fmt: skip
+    ev.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                    help="run the batches as Ray tasks (pip install 'velogym[ray]'): on the cluster at ADDRESS "
+                    "(auto, host:port of the head node, ray://...), or without ADDRESS on a local Ray "
+                    "runtime started for the run; the results are the same, bit for bit")  # fmt: skip
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=cmd_evaluate)
 
@@ -490,30 +541,48 @@ def build_parser() -> argparse.ArgumentParser:
                     help="worst rides (lowest return) written as scenario files (default 5)")  # fmt: skip
     st.add_argument("--out", default="out/stress", help="output folder (default out/stress)")
     st.add_argument("--batch", type=int, default=512,
-                    help="rides per vector env (default 512; results do not depend on it)")  # fmt: skip
+                    help="rides per vector env, and per Ray task with --ray (default 512; results "
+                    "do not depend on it)")  # fmt: skip
+    st.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                    help="run the batches as Ray tasks (pip install 'velogym[ray]'): on the cluster at ADDRESS "
+                    "(auto, host:port of the head node, ray://...), or without ADDRESS on a local Ray "
+                    "runtime started for the run; the results are the same, bit for bit")  # fmt: skip
     st.add_argument("--quiet", action="store_true", help="no progress bar")
     st.set_defaults(run=cmd_stress)
 
     tr = sub.add_parser(
         "train",
-        help="train a Stable-Baselines3 agent (PPO or SAC) on a task (the train extra)",
+        help="train a Stable-Baselines3 agent (PPO or SAC) on a task (the train extra), or "
+        "RLlib PPO with --backend rllib (the ray extra)",
         description="Train PPO or SAC on the native batch with observation normalization, a "
         "progress bar, validation on a held-out split of the suite (seeds 2**63 + 1000..1003) "
         "every --eval-every steps, checkpoints that --resume continues from, log.csv and "
         "learning_curve.png, and at the end model.zip, vecnormalize.pkl, velogym.json, "
         "policy.npz (numpy-only) and evaluate/: the final model against the task's fuzzy "
         "baseline on the suite's test seeds. Ctrl-C writes a checkpoint and stops (exit 130). "
-        "Needs pip install 'velogym[train]'.",
+        "Needs pip install 'velogym[train]'. With --backend rllib: RLlib PPO on Ray env runners "
+        "(--env-runners, --envs-per-runner), the same folder without model.zip and "
+        "vecnormalize.pkl (the checkpoints hold RLlib's state); needs pip install 'velogym[ray]'.",
     )
     tr.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")
     tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm")
     tr.add_argument("--steps", type=int, default=1_000_000,
                     help="total env-steps, counting those of a resumed run (default 1000000)")  # fmt: skip
-    tr.add_argument("--envs", type=int, default=None, help="rides in the batch (default 16)")
+    tr.add_argument("--backend", choices=["sb3", "rllib"], default="sb3",
+                    help="sb3: Stable-Baselines3 (default); rllib: RLlib PPO on Ray (the ray "
+                    "extra; see velogym.training_rllib)")  # fmt: skip
+    tr.add_argument("--envs", type=int, default=None,
+                    help="rides in the batch (default 16; --backend sb3)")  # fmt: skip
+    tr.add_argument("--env-runners", type=int, default=None, metavar="K",
+                    help="RLlib env runners, each a Ray actor (default 1; 0: sampling in this "
+                    "process; --backend rllib)")  # fmt: skip
+    tr.add_argument("--envs-per-runner", type=int, default=None, metavar="M",
+                    help="rides in each env runner's batch (default 16; --backend rllib)")  # fmt: skip
     tr.add_argument("--seed", type=int, default=None,
                     help="sub-env i is seeded with seed + i (default 0)")  # fmt: skip
     tr.add_argument("--out", default=None,
-                    help="output folder (default out/train/<task>-<algo>)")  # fmt: skip
+                    help="output folder (default out/train/<task>-<algo>, with -rllib for "
+                    "--backend rllib)")  # fmt: skip
     tr.add_argument("--resume", action="store_true",
                     help="continue from the latest checkpoint in --out")  # fmt: skip
     tr.add_argument("--eval-every", type=int, default=None,
@@ -523,15 +592,19 @@ def build_parser() -> argparse.ArgumentParser:
                     "--set net_arch=[128,128]; see velogym.training")  # fmt: skip
     tr.add_argument("--env-kwargs", default=None, metavar="JSON",
                     help='env kwargs to train with, e.g. \'{"lookahead_m": [50, 100, 200]}\'')  # fmt: skip
+    tr.add_argument("--reward", default=None, metavar="JSON",
+                    help='reward terms for the training env only, e.g. \'{"shift_cost": 0.3}\' '
+                    "(validation and the final evaluation keep the task's reward)")  # fmt: skip
     tr.add_argument("--torch-threads", type=int, default=1,
                     help="PyTorch threads (default 1: small networks gain little from more)")  # fmt: skip
     tr.add_argument("--quiet", action="store_true", help="no progress bar or validation lines")
     tr.set_defaults(run=cmd_train)
 
     bench = sub.add_parser("bench", help="throughput benchmarks")
-    bench.add_argument("what", choices=["fuzzy", "env", "suite", "stress", "train"],
+    bench.add_argument("what", choices=["fuzzy", "env", "suite", "stress", "ray", "train"],
                        help="what to measure: the fuzzy engine, env steps, the evaluation of "
-                       "a suite, stress rides, SB3 PPO training (the train extra)")  # fmt: skip
+                       "a suite, stress rides, stress rides through Ray against local (the ray "
+                       "extra), SB3 PPO training (the train extra)")  # fmt: skip
     bench.add_argument("--seconds", type=float, default=0.5,
                        help="time per measurement (fuzzy, env)")  # fmt: skip
     bench.add_argument("--runs", type=int, default=3, help="runs, best reported (suite, stress)")

@@ -11,7 +11,7 @@ run writes, bit for bit.
 
 | what | how |
 | --- | --- |
-| the runtime | ``ray.init(address)`` with ``--ray ADDRESS`` (``auto``, ``host:port`` of a head node, ``ray://...``); a bare ``--ray`` starts a local runtime on this machine; a runtime already initialized by the caller is reused |
+| the runtime | ``ray.init(address)`` with ``--ray ADDRESS`` (``auto``, ``host:port`` of a head node, ``ray://...``); a bare ``--ray`` starts a local runtime on this machine, whose workers run at the driver's priority (``RAY_worker_niceness=0``; Ray's default is nice 15); a runtime already initialized by the caller is reused |
 | a task | ``num_cpus=1`` (the chunk's batch runs on one thread, so that Ray's scheduling decides the parallelism); retried up to :data:`MAX_RETRIES` times when its worker or node dies (Ray's ``max_retries``); an error raised by velogym in a chunk (a policy that does not fit, say) is not retried, it is re-raised in the driver as it would be locally |
 | progress | a bar over finished chunks (rides or episodes), polled every :data:`POLL_S` |
 | Ctrl-C / SIGTERM | the outstanding tasks are cancelled (``ray.cancel(force=True)``) and the caller gets the finished chunks |
@@ -57,12 +57,21 @@ def connect(address: str | None) -> Any:
         return ray
     if address:
         _check_reachable(address)
+    else:
+        # Ray runs workers at nice 15 by default; a runtime started for this run
+        # works for it alone, so its workers get the priority the run has.
+        os.environ.setdefault("RAY_worker_niceness", "0")
     try:
         ray.init(address=address or None, include_dashboard=False, log_to_driver=False,
                  configure_logging=False)  # fmt: skip
     except (ConnectionError, RuntimeError, ValueError) as err:
-        where = f"the Ray cluster at {address}" if address else "a local Ray runtime"
-        raise ClusterError(f"--ray: could not start or reach {where}: {err}") from None
+        if not address:
+            raise ClusterError(f"--ray: could not start a local Ray runtime: {err}") from None
+        hint = ("" if os.environ.get("RAY_AUTH_MODE") else "; a cluster with token "
+                "authentication needs RAY_AUTH_MODE=token here too, and its token (`ray "
+                "get-auth-token` on the head node) in ~/.ray/auth_token or RAY_AUTH_TOKEN")  # fmt: skip
+        raise ClusterError(f"--ray: could not reach the Ray cluster at {address}: {err}"
+                           f"{hint}") from None  # fmt: skip
     return ray
 
 

@@ -114,8 +114,9 @@ _COMMON_DOC = """
     ``gym.make(id, max_episode_steps=N)`` only adds Gymnasium's TimeLimit
     wrapper, which the env cannot see: to change the horizon of the
     episode statistics and the course-end credit too, pass
-    ``episode={"max_episode_steps": N}`` (``gym.make_vec`` passes its
-    ``max_episode_steps`` to the core).
+    ``episode={"max_episode_steps": N}``, which wins over a top-level
+    ``max_episode_steps`` (``gym.make_vec`` passes its own, the registered
+    6000, to the core).
     | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
 
     Box actions outside their bounds are clipped; NaN or infinite actions,
@@ -289,16 +290,18 @@ def build_config(task: str, **kwargs: Any) -> str:
     numpy scalars count as the numbers they hold."""
     config: dict[str, Any] = {"task": task}
     for key, value in kwargs.items():
-        if value is None:
-            continue
-        if key == "max_episode_steps":
-            config.setdefault("episode", {})["max_episode_steps"] = _check_steps(value)
+        if value is None or key == "max_episode_steps":
             continue
         if key == "episode":
             if not isinstance(value, Mapping):
                 raise _core.EnvError(f"episode must be a dict, got {type(value).__name__}")
-            value = {**value, **config.get("episode", {})}
+            value = dict(value)
         config[key] = value
+    steps = kwargs.get("max_episode_steps")
+    if steps is not None:
+        # ``episode={"max_episode_steps": N}`` is the more specific: it wins over the
+        # top-level value, which ``gym.make_vec`` always passes (the registered 6000).
+        config.setdefault("episode", {}).setdefault("max_episode_steps", _check_steps(steps))
     return dumps(config, "", _core.EnvError)
 
 

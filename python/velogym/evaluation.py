@@ -686,7 +686,9 @@ def _run_on_ray(ev: EvaluationResult, task: str, sources: Sequence[tuple[PolicyS
     finally:
         bar.close()
     for k, (source, role) in enumerate(sources):
-        ev.runs.append(_merge(source, role, [parts[k * len(slices) + j] for j in range(len(slices))]))
+        ev.runs.append(
+            _merge(source, role, [parts[k * len(slices) + j] for j in range(len(slices))])
+        )
 
 
 def results_document(ev: EvaluationResult) -> dict[str, Any]:

@@ -12,6 +12,9 @@ and the observation statistics of its ``VecNormalize`` into one ``.npz``;
     policy = mlp_policy.MlpPolicy.load("run/policy.npz")                        # numpy only
     actions, _ = policy.predict(obs)            # one observation (dim,) or a batch (n, dim)
 
+:func:`velogym.rllib.export` writes the actor of an RLlib PPO RLModule in
+the same format (:func:`contents` and :func:`write` are the shared parts).
+
 The deterministic action, as SB3's ``predict(obs, deterministic=True)``
 computes it:
 
@@ -48,7 +51,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ACTIVATIONS", "FORMAT", "MlpPolicy", "MlpPolicyError", "export", "from_model"]
+__all__ = ["ACTIVATIONS", "FORMAT", "MlpPolicy", "MlpPolicyError", "contents", "export", "from_model",
+           "write"]  # fmt: skip
 
 FORMAT = "velogym-mlp-policy"
 VERSION = 1
@@ -408,48 +412,88 @@ def _atomic_save_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
         raise
 
 
-def _contents(
-    model: Any, vecnorm: Any, task: str | None, env_kwargs: Mapping[str, Any] | None
+def contents(
+    *,
+    algorithm: str,
+    layers: list[tuple[np.ndarray, np.ndarray]],
+    activation: str,
+    output: str,
+    observation_space: Any,
+    action_space: Any,
+    obs_stats: tuple[np.ndarray, np.ndarray, float, float] | None = None,
+    task: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    num_timesteps: int = 0,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The header and the arrays of a policy file for a loaded model."""
-    algo, layers, activation, output = actor_layers(model)
-    obs_space = model.observation_space
-    if len(obs_space.shape) != 1:
+    """The header and the arrays of a policy file: the actor's linear layers
+    (``W`` of shape ``[out, in]``, the last one the action head), their
+    activation, the ``output`` rule (one of ``gaussian_mean_clip``,
+    ``tanh_squash``, ``argmax``, ``multi_argmax``) and, for normalized
+    observations, ``obs_stats = (mean, var, clip, epsilon)`` (see the module docs)."""
+    if len(observation_space.shape) != 1:
         raise MlpPolicyError(
-            f"observations of shape {obs_space.shape} are not supported (1-D only)"
+            f"observations of shape {observation_space.shape} are not supported (1-D only)"
         )
     arrays: dict[str, np.ndarray] = {}
     norm = None
-    if vecnorm is not None and getattr(vecnorm, "norm_obs", True):
-        rms = getattr(vecnorm, "obs_rms", None)
-        mean = np.asarray(getattr(rms, "mean", None), dtype=np.float64)
-        var = np.asarray(getattr(rms, "var", None), dtype=np.float64)
-        if mean.shape != obs_space.shape or var.shape != obs_space.shape:
-            raise MlpPolicyError(f"the VecNormalize statistics have shape {mean.shape}, the model "
-                                 f"observes {obs_space.shape}")  # fmt: skip
+    if obs_stats is not None:
+        mean, var, clip, epsilon = obs_stats
+        mean, var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
+        if mean.shape != observation_space.shape or var.shape != observation_space.shape:
+            raise MlpPolicyError(f"the observation statistics have shape {mean.shape}, the model "
+                                 f"observes {observation_space.shape}")  # fmt: skip
         arrays["obs_mean"], arrays["obs_var"] = mean, var
-        norm = {"clip": float(vecnorm.clip_obs), "epsilon": float(vecnorm.epsilon)}
+        norm = {"clip": float(clip), "epsilon": float(epsilon)}
     for k, (w, b) in enumerate(layers):
         arrays[f"W{k}"], arrays[f"b{k}"] = w, b
     header = {
         "format": FORMAT,
         "version": VERSION,
         "task": task,
-        "algorithm": algo,
+        "algorithm": algorithm,
         "env_kwargs": dict(env_kwargs or {}),
         "activation": activation,
         "layers": [[int(w.shape[1]), int(w.shape[0])] for w, _ in layers],
         "output": output,
-        "action_space": _space_header(model.action_space),
+        "action_space": _space_header(action_space),
         "observation_space": {
-            "shape": list(obs_space.shape),
-            "low": np.asarray(obs_space.low).tolist(),
-            "high": np.asarray(obs_space.high).tolist(),
+            "shape": list(observation_space.shape),
+            "low": np.asarray(observation_space.low).tolist(),
+            "high": np.asarray(observation_space.high).tolist(),
         },
         "obs_normalization": norm,
-        "num_timesteps": int(getattr(model, "num_timesteps", 0)),
+        "num_timesteps": int(num_timesteps),
     }
     return header, arrays
+
+
+def _contents(
+    model: Any, vecnorm: Any, task: str | None, env_kwargs: Mapping[str, Any] | None
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The header and the arrays of a policy file for a loaded SB3 model."""
+    algo, layers, activation, output = actor_layers(model)
+    stats = None
+    if vecnorm is not None and getattr(vecnorm, "norm_obs", True):
+        rms = getattr(vecnorm, "obs_rms", None)
+        stats = (np.asarray(getattr(rms, "mean", None), dtype=np.float64),
+                 np.asarray(getattr(rms, "var", None), dtype=np.float64),
+                 float(vecnorm.clip_obs), float(vecnorm.epsilon))  # fmt: skip
+    return contents(algorithm=algo, layers=layers, activation=activation, output=output,
+                    observation_space=model.observation_space, action_space=model.action_space,
+                    obs_stats=stats, task=task, env_kwargs=env_kwargs,
+                    num_timesteps=int(getattr(model, "num_timesteps", 0)))  # fmt: skip
+
+
+def write(header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+          out_npz: str | os.PathLike[str]) -> Path:  # fmt: skip
+    """Write a policy file from :func:`contents` (atomically) and check that it reads back."""
+    text = json.dumps(header, allow_nan=False, sort_keys=True)
+    data = {**arrays, "header": np.frombuffer(text.encode("utf-8"), dtype=np.uint8)}
+    out = Path(out_npz)
+    _atomic_save_npz(out, data)
+    # Check the written file reads back (a bad header is caught here, not at evaluation).
+    MlpPolicy.load(out)
+    return out
 
 
 def from_model(
@@ -517,10 +561,4 @@ def export(
             raise MlpPolicyError(f"{os.fspath(vecnormalize_pkl)} is not a readable VecNormalize "
                                  f"file: {type(err).__name__}: {err}") from None  # fmt: skip
     header, arrays = _contents(model, vecnorm, task, env_kwargs)
-    text = json.dumps(header, allow_nan=False, sort_keys=True)
-    arrays["header"] = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
-    out = Path(out_npz)
-    _atomic_save_npz(out, arrays)
-    # Check the written file reads back (a bad header is caught here, not at evaluation).
-    MlpPolicy.load(out)
-    return out
+    return write(header, arrays, out_npz)

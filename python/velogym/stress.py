@@ -320,7 +320,8 @@ def stress(
     chunks = [(first, min(step, rides - first)) for first in range(0, rides, step)]
     if on_start is not None:
         how = ("as Ray tasks, " if ray else "") + (
-            f"in the core, {step} at a time" if rider.rollout else f"in batches of {step}")
+            f"in the core, {step} at a time" if rider.rollout else f"in batches of {step}"
+        )
         on_start(f"{rides} rides of {env_id(task)} with {source.name} (profile {profile}, seeds "
                  f"{seed}..{int(seed) + rides - 1}) {how}")  # fmt: skip
 

@@ -1,6 +1,6 @@
-"""``velogym train``: Stable-Baselines3 PPO or SAC on the native batch, with
-validation, checkpoints, resumption, a log, a learning curve and a final
-comparison with the task's fuzzy baseline.
+"""``velogym train``: Stable-Baselines3 PPO or SAC on the native batch (or
+RLlib PPO, ``--backend rllib``), with validation, checkpoints, resumption, a
+log, a learning curve and a final comparison with the task's fuzzy baseline.
 
     velogym train --task ride --algo ppo --steps 3000000 --out runs/ride-ppo
     velogym train --task ride --algo ppo --steps 3000000 --out runs/ride-ppo --resume
@@ -16,7 +16,9 @@ What it does:
 | action mode | Ride: ``multi_discrete`` for PPO (a categorical shift cannot saturate as a Box shift ``round(2a)`` does once a Gaussian's mean leaves [-1, 1]), ``box`` for SAC (which needs a Box); Shift: the native ``Discrete(5)`` for PPO, ``box`` for SAC; Cadence: ``box`` |
 | validation | every ``--eval-every`` env-steps (and at step 0 and at the end) on a held-out split: the scenarios of ``standard-v1`` for the task with the seeds ``2^63 + 1000 + k``, k = 0..3 (:data:`VALIDATION_SEEDS`), never the suite's test seeds ``2^63 + 0..3``; the deterministic policy as shipped (the actor in numpy, :mod:`velogym.mlp_policy`, equal to SB3's ``predict`` to ~1e-7), the VecNormalize statistics frozen; the fuzzy baseline and ``constant`` are run once on the same episodes for the normalized score |
 | checkpoints | ``checkpoints/step-<n>/``: ``model.zip``, ``vecnormalize.pkl``, ``checkpoint.json`` (task, algorithm, env kwargs, hyperparameters, envs, seed, steps, wall time, log rows; no RNG state, so a resumed run is not bit-identical to an uninterrupted one) and for SAC ``replay_buffer.pkl`` (the latest checkpoint only); at each validation, at the end and when stopped by Ctrl-C / SIGTERM |
-| ``--resume`` | continues from the latest checkpoint: the step count goes on (``reset_num_timesteps=False``) up to ``--steps`` (the total), ``log.csv`` is appended to; another task's or algorithm's folder, a corrupt checkpoint or changed ``--envs`` / ``--seed`` / ``--set`` / ``--env-kwargs`` are refused (exit 2) before anything is written |
+| ``--reward`` | reward terms (``RewardConfig`` fields, e.g. ``{"shift_cost": 0.3}``) for the training env only: validation, the final evaluation and the exported policy keep the task's own reward, so every score stays comparable with the baselines'; recorded as ``train_reward`` |
+| ``--resume`` | continues from the latest checkpoint: the step count goes on (``reset_num_timesteps=False``) up to ``--steps`` (the total), ``log.csv`` is appended to; another task's or algorithm's folder, a corrupt checkpoint or changed ``--envs`` / ``--seed`` / ``--set`` / ``--env-kwargs`` / ``--reward`` are refused (exit 2) before anything is written |
+| ``--backend`` | ``sb3`` (the default: this module) or ``rllib``: RLlib PPO on Ray env runners (:mod:`velogym.training_rllib`) with the same folder, log, validation, learning curve, refusals and final evaluation; its checkpoints hold RLlib's state (``rllib/``) instead of ``model.zip`` and ``vecnormalize.pkl``, which it does not write at the end either; ``--resume`` refuses another backend's folder (checkpoints without a ``backend`` are SB3's) |
 | ``log.csv`` | one row per validation: :data:`LOG_COLUMNS` |
 | ``learning_curve.png`` | validation score, mean return, cadence error, shifts per minute, stall rate and episode length against env-steps, with the fuzzy baseline's validation values dashed, and the training episode return |
 | the end | ``model.zip``, ``vecnormalize.pkl``, ``velogym.json`` (``{"task", "algorithm", "env_kwargs", "steps", "seed", ...}``: ``velogym evaluate --policy DIR/model.zip`` works), ``policy.npz`` (the actor in numpy, :mod:`velogym.mlp_policy`: ``velogym evaluate --policy DIR/policy.npz`` without PyTorch), and ``evaluate/``: ``velogym evaluate`` of the final model against the task's fuzzy baseline and ``constant`` on the suite's test seeds, whose table is printed |
@@ -45,6 +47,7 @@ validation; every checkpoint is kept, and ``log.csv`` says which did best).
 
 from __future__ import annotations
 
+import abc
 import contextlib
 import csv
 import io
@@ -65,6 +68,7 @@ import numpy as np
 
 __all__ = [
     "ALGORITHMS",
+    "BACKENDS",
     "INSTALL_HINT",
     "LOG_COLUMNS",
     "PPO_DEFAULTS",
@@ -81,6 +85,11 @@ __all__ = [
 
 TASKS = ("cadence", "shift", "ride")
 ALGORITHMS = ("ppo", "sac")
+#: ``--backend``: Stable-Baselines3 in this process, or RLlib (:mod:`velogym.training_rllib`).
+BACKENDS = ("sb3", "rllib")
+#: What a checkpoint folder holds beside ``checkpoint.json``, by backend (RLlib's
+#: ``Algorithm.save_to_path`` folder is ``rllib/``).
+CHECKPOINT_FILES = {"sb3": ("model.zip", "vecnormalize.pkl"), "rllib": ("rllib",)}
 INSTALL_HINT = "install the training extra: pip install 'velogym[train]'"
 SUITE = "standard-v1"
 #: Reset seeds of the validation split (the suite's test seeds are 2**63 + 0..3).
@@ -214,11 +223,33 @@ def hyperparameters(algo: str, envs: int, overrides: Mapping[str, Any]) -> dict[
     for key in ("gamma", "gae_lambda", "tau"):
         if key in hp and not (isinstance(hp[key], (int, float)) and 0 < hp[key] <= 1):
             raise TrainingError(f"--set {key}={hp[key]!r}: expected a number in (0, 1]")
-    if not (isinstance(hp["learning_rate"], (int, float)) and hp["learning_rate"] > 0):
-        raise TrainingError(
-            f"--set learning_rate={hp['learning_rate']!r}: expected a positive number"
-        )
+    if _learning_rate(hp["learning_rate"]) is None:
+        raise TrainingError(f"--set learning_rate={hp['learning_rate']!r}: expected a positive "
+                            'number, or "lin_<number>" for a linear decay from it to 0')  # fmt: skip
     return hp
+
+
+def _learning_rate(value: Any) -> float | None:
+    """The initial learning rate of ``value`` (a number, or RL Zoo's ``"lin_<x>"``:
+    a linear decay from x at the start of training to 0 at its end), or None."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            value = float(value[4:])
+        except ValueError:
+            return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value) if math.isfinite(value) and value > 0 else None
+
+
+def _schedule(value: Any) -> Any:
+    """SB3's ``learning_rate``: a constant, or the linear schedule of ``"lin_<x>"``
+    (SB3 calls it with the progress remaining, 1 at the start, 0 at ``--steps``)."""
+    if isinstance(value, str):
+        from stable_baselines3.common.utils import LinearSchedule
+
+        return LinearSchedule(_learning_rate(value), 0.0, 1.0)
+    return value
 
 
 @dataclass
@@ -236,7 +267,16 @@ class TrainConfig:
     quiet: bool = False
     overrides: dict[str, Any] | None = None
     env_kwargs: dict[str, Any] | None = None
+    #: Reward terms (``RewardConfig`` fields) for the training env only; validation, the final
+    #: evaluation and the exported policy keep the task's own reward, so scores stay comparable.
+    reward: dict[str, Any] | None = None
+    #: Rayon threads of the SB3 batch (0: one per CPU); RLlib's env runners use one each.
     threads: int = 0
+    #: ``sb3`` or ``rllib`` (:data:`BACKENDS`).
+    backend: str = "sb3"
+    #: RLlib only: remote env runners (0: sampling in this process) and sub-envs in each.
+    env_runners: int | None = None
+    envs_per_runner: int | None = None
     #: PyTorch's intra-op threads: 1, since a second thread on small MLPs mostly
     #: contends with the env's threads (SAC's update went from 6 to 37 ms on 2 busy cores).
     torch_threads: int = 1
@@ -355,10 +395,19 @@ def _read_checkpoint(path: Path) -> _Checkpoint:
     if missing:
         raise TrainingError(f"checkpoint {path} is corrupt: checkpoint.json lacks "
                             f"{', '.join(missing)}{hint}")  # fmt: skip
-    for name in ("model.zip", "vecnormalize.pkl"):
-        if not (path / name).is_file():
+    backend = _backend_of(meta)
+    if backend not in CHECKPOINT_FILES:
+        raise TrainingError(f"checkpoint {path} is corrupt: checkpoint.json names the backend "
+                            f"{backend!r}, not one of {', '.join(BACKENDS)}{hint}")  # fmt: skip
+    for name in CHECKPOINT_FILES[backend]:
+        if not (path / name).exists():
             raise TrainingError(f"checkpoint {path} is corrupt: {name} is missing{hint}")
     return _Checkpoint(path, meta)
+
+
+def _backend_of(meta: Mapping[str, Any]) -> str:
+    """The backend of a checkpoint (those written before backends existed are SB3's)."""
+    return str(meta.get("backend", "sb3"))
 
 
 def latest_checkpoint(out: Path) -> _Checkpoint | None:
@@ -553,16 +602,6 @@ def _route_signals(stop: _Stop) -> Iterator[None]:
 # the run
 
 
-def _versions() -> dict[str, str]:
-    import stable_baselines3
-    import torch
-
-    import velogym
-
-    return {"velogym": velogym.__version__, "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__}  # fmt: skip
-
-
 def _activation_fn(name: str) -> Any:
     from torch import nn
 
@@ -571,12 +610,13 @@ def _activation_fn(name: str) -> Any:
 
 def _model_kwargs(algo: str, hp: Mapping[str, Any]) -> dict[str, Any]:
     kwargs = {k: v for k, v in hp.items() if k not in ("net_arch", "activation")}
+    kwargs["learning_rate"] = _schedule(hp["learning_rate"])
     kwargs["policy_kwargs"] = {"net_arch": list(hp["net_arch"]),
                                "activation_fn": _activation_fn(str(hp["activation"]).lower())}  # fmt: skip
     return kwargs
 
 
-def _check_dir(cfg: TrainConfig) -> _Checkpoint | None:
+def _check_dir(cfg: TrainConfig, trainer_cls: type[_Trainer]) -> _Checkpoint | None:
     """Check ``--out`` and ``--resume`` (nothing is written); the checkpoint to resume from."""
     out = cfg.out
     text = os.fspath(out)
@@ -605,16 +645,24 @@ def _check_dir(cfg: TrainConfig) -> _Checkpoint | None:
                             f"{meta['algorithm']}, not of task {cfg.task!r} with "
                             f"{cfg.algo.upper()}; give --task {meta['task']} --algo "
                             f"{str(meta['algorithm']).lower()}, or another --out")  # fmt: skip
+    backend = _backend_of(meta)
+    if backend != cfg.backend:
+        raise TrainingError(f"--resume: {out} holds a training with --backend {backend}, not "
+                            f"{cfg.backend}; give --backend {backend}, or another --out")  # fmt: skip
     changed = []
-    if cfg.envs is not None and cfg.envs != meta["envs"]:
-        changed.append(f"--envs {cfg.envs} (the checkpoint: {meta['envs']})")
-    if cfg.seed is not None and cfg.seed != meta["seed"]:
-        changed.append(f"--seed {cfg.seed} (the checkpoint: {meta['seed']})")
+    for option, value, key in (("--envs", cfg.envs, "envs"), ("--seed", cfg.seed, "seed"),
+                               ("--env-runners", cfg.env_runners, "env_runners"),
+                               ("--envs-per-runner", cfg.envs_per_runner, "envs_per_runner")):  # fmt: skip
+        if value is not None and value != meta.get(key):
+            changed.append(f"{option} {value} (the checkpoint: {meta.get(key)})")
     if cfg.env_kwargs is not None:
-        wanted = {"action_mode": default_action_mode(cfg.task, cfg.algo), **cfg.env_kwargs}
+        wanted = {**trainer_cls.default_env_kwargs(cfg), **cfg.env_kwargs}
         if wanted != meta["env_kwargs"]:
             changed.append(f"--env-kwargs {json.dumps(cfg.env_kwargs)} (the checkpoint: "
                            f"{json.dumps(meta['env_kwargs'])})")  # fmt: skip
+    if cfg.reward is not None and cfg.reward != meta.get("train_reward", {}):
+        changed.append(f"--reward {json.dumps(cfg.reward)} (the checkpoint: "
+                       f"{json.dumps(meta.get('train_reward', {}))})")  # fmt: skip
     if cfg.overrides:
         hp = meta["hyperparameters"]
         diff = {k: v for k, v in cfg.overrides.items() if hp.get(k, object()) != v}
@@ -628,101 +676,124 @@ def _check_dir(cfg: TrainConfig) -> _Checkpoint | None:
     return ckpt
 
 
-class _Trainer:
+class _Trainer(abc.ABC):
+    """What a training run does whatever the library: the settings (new or a
+    checkpoint's), the log, the progress bar, validation, checkpoint folders
+    and the learning curve. A backend fills in :meth:`configure` (the batch
+    size and the hyperparameters), :meth:`build` (the env and the model, new
+    or loaded), :meth:`steps`, :meth:`policy` (the deterministic actor as a
+    numpy :class:`~velogym.mlp_policy.MlpPolicy`), :meth:`save_into` (a
+    checkpoint's files), :meth:`learn` and :meth:`final_files`."""
+
+    #: ``--backend`` (recorded in the checkpoints and ``velogym.json``).
+    backend = ""
+
     def __init__(self, cfg: TrainConfig, say: Callable[[str], None]) -> None:
         self.cfg = cfg
         self.say = say
         self.out = cfg.out
         self.rows: list[dict[str, float]] = []
         self.bar: Any = None
-        self.train_returns: list[float] = []
+        self.train_return_sum = 0.0
+        self.train_episodes = 0
         self.last_checkpoint_steps: int | None = None
         self.last_eval_steps: int | None = None
         self.last_plot = -math.inf
         self.plotted_rows = -1
+        self.envs = 0
+
+    # -- what a backend provides -----------------------------------------------
+
+    @classmethod
+    def default_env_kwargs(cls, cfg: TrainConfig) -> dict[str, Any]:
+        """The env kwargs a new run trains with before ``--env-kwargs``."""
+        return {"action_mode": default_action_mode(cfg.task, cfg.algo)}
+
+    @abc.abstractmethod
+    def configure(self, meta: Mapping[str, Any] | None) -> None:
+        """Set ``envs``, ``hp`` (and what else the backend records) from the
+        options (``meta`` None) or from a checkpoint's metadata."""
+
+    @abc.abstractmethod
+    def build(self, ckpt: _Checkpoint | None) -> None:
+        """The training env and the model: new, or loaded from ``ckpt``."""
+
+    @abc.abstractmethod
+    def steps(self) -> int:
+        """Env-steps trained so far (counting those before a resume)."""
+
+    @abc.abstractmethod
+    def policy(self) -> Any:
+        """The deterministic policy as it is shipped: a numpy ``MlpPolicy``."""
+
+    @abc.abstractmethod
+    def save_into(self, folder: Path) -> None:
+        """Write the backend's checkpoint files into ``folder``."""
+
+    @abc.abstractmethod
+    def learn(self, stop: _Stop) -> None:
+        """Train up to ``cfg.steps``, calling :meth:`evaluate_and_checkpoint`
+        every ``eval_every`` steps; return early once ``stop()``."""
+
+    @abc.abstractmethod
+    def final_files(self) -> str:
+        """Write the final model files (``policy.npz`` included) into ``out``;
+        the policy spec that the final evaluation runs."""
+
+    def run_info(self) -> dict[str, Any]:
+        """The batch's size, as recorded in the metadata (beside ``envs``)."""
+        return {"envs": self.envs}
+
+    def describe(self) -> str:
+        """The algorithm and the batch for the learning curve's title."""
+        return f"{self.cfg.algo.upper()}, {self.envs} envs"
+
+    @abc.abstractmethod
+    def versions(self) -> dict[str, str]:
+        """The versions of velogym and of the libraries that trained."""
+
+    def close(self) -> None:
+        """Release what the run built (here the validation env; a backend adds its own)."""
+        validation = getattr(self, "validation", None)
+        if validation is not None and validation.vec is not None:
+            validation.vec.close()
+            validation.vec = None
 
     # -- setup ---------------------------------------------------------------
 
     def setup(self, ckpt: _Checkpoint | None) -> None:
-        import torch
-        from stable_baselines3 import PPO, SAC
-        from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
-        from velogym.sb3 import make_sb3_vec_env
-
         cfg = self.cfg
-        torch.set_num_threads(int(cfg.torch_threads))
-        self.algo_cls = PPO if cfg.algo == "ppo" else SAC
         if ckpt is None:
-            self.envs = DEFAULT_ENVS if cfg.envs is None else cfg.envs
             self.seed = DEFAULT_SEED if cfg.seed is None else cfg.seed
-            self.env_kwargs = {"action_mode": default_action_mode(cfg.task, cfg.algo),
-                               **(cfg.env_kwargs or {})}  # fmt: skip
-            self.hp = hyperparameters(cfg.algo, self.envs, cfg.overrides or {})
+            self.env_kwargs = {**self.default_env_kwargs(cfg), **(cfg.env_kwargs or {})}
+            self.train_reward = dict(cfg.reward or {})
             self.done = 0
             self.wall_base = 0.0
             self.log_rows = 0
             self.resumes = 0
         else:
             m = ckpt.meta
-            self.envs, self.seed = int(m["envs"]), int(m["seed"])
-            self.env_kwargs, self.hp = dict(m["env_kwargs"]), dict(m["hyperparameters"])
+            self.seed = int(m["seed"])
+            self.env_kwargs = dict(m["env_kwargs"])
+            self.train_reward = dict(m.get("train_reward", {}))
             self.done, self.wall_base = int(m["steps"]), float(m["wall_s"])
             self.log_rows = int(m["log_rows"])
             self.resumes = int(m.get("resumes", 0)) + 1
+        self.configure(None if ckpt is None else ckpt.meta)
         self.eval_every = DEFAULT_EVAL_EVERY if cfg.eval_every is None else cfg.eval_every
-        try:
-            base = make_sb3_vec_env(env_id(cfg.task), num_envs=self.envs, threads=cfg.threads,
-                                    **self.env_kwargs)  # fmt: skip
-        except TypeError as err:
-            raise TrainingError(f"--env-kwargs {json.dumps(cfg.env_kwargs)}: {err}") from None
-        self.base = base
-        monitored = VecMonitor(base)
-        norm_reward = cfg.algo == "ppo"
-        if ckpt is None:
-            self.venv = VecNormalize(monitored, norm_obs=True, norm_reward=norm_reward,
-                                     gamma=float(self.hp["gamma"]))  # fmt: skip
-            try:
-                self.model = self.algo_cls("MlpPolicy", self.venv, device="cpu", seed=self.seed,
-                                           verbose=0, **_model_kwargs(cfg.algo, self.hp))  # fmt: skip
-            except (ValueError, AssertionError, TypeError) as err:
-                raise TrainingError(f"{cfg.algo.upper()} refused the hyperparameters "
-                                    f"{self.hp}: {err}") from None  # fmt: skip
-        else:
-            self.venv, self.model = self._load(ckpt, monitored, norm_reward)
-            # Fresh episodes, not a replay of the first ones: sub-env i gets seed + steps + i.
-            self.model.set_random_seed(self.seed + self.done)
+        if "reward" in self.env_kwargs:
+            raise TrainingError("--env-kwargs: give the reward to train with as --reward "
+                                f"{json.dumps(self.env_kwargs['reward'])}, so the validation and "
+                                "the final evaluation keep the task's own reward")  # fmt: skip
+        self.build(ckpt)
         self.validation = _Validation.build(cfg.task, self.env_kwargs)
 
-    def _load(self, ckpt: _Checkpoint, monitored: Any, norm_reward: bool) -> tuple[Any, Any]:
-        from stable_baselines3.common.vec_env import VecNormalize
-
-        hint = "; remove that folder to resume from the previous checkpoint, or give another --out"
-        try:
-            venv = VecNormalize.load(str(ckpt.path / "vecnormalize.pkl"), monitored)
-        except Exception as err:
-            raise TrainingError(f"checkpoint {ckpt.path} is corrupt: vecnormalize.pkl does not "
-                                f"load ({type(err).__name__}: {err}){hint}") from None  # fmt: skip
-        venv.training = True
-        venv.norm_reward = norm_reward
-        try:
-            model = self.algo_cls.load(ckpt.path / "model.zip", env=venv, device="cpu")
-        except Exception as err:
-            raise TrainingError(f"checkpoint {ckpt.path} is corrupt: model.zip does not load as "
-                                f"{self.cfg.algo.upper()} ({type(err).__name__}: "
-                                f"{' '.join(str(err).split())[:300]}){hint}") from None  # fmt: skip
-        if int(model.num_timesteps) != self.done:
-            raise TrainingError(f"checkpoint {ckpt.path} is corrupt: model.zip has "
-                                f"{model.num_timesteps} steps, checkpoint.json "
-                                f"{self.done}{hint}")  # fmt: skip
-        buffer = ckpt.path / "replay_buffer.pkl"
-        if self.cfg.algo == "sac" and buffer.is_file():
-            try:
-                model.load_replay_buffer(buffer)
-            except Exception as err:
-                raise TrainingError(f"checkpoint {ckpt.path} is corrupt: replay_buffer.pkl does "
-                                    f"not load ({type(err).__name__}: {err}){hint}") from None  # fmt: skip
-        return venv, model
+    def train_env_kwargs(self) -> dict[str, Any]:
+        """The env kwargs of the training env: ``env_kwargs`` with ``--reward``."""
+        kwargs = dict(self.env_kwargs)
+        if self.train_reward:
+            kwargs["reward"] = self.train_reward
+        return kwargs
 
     def prepare_log(self) -> None:
         """Create ``log.csv``, or keep the rows of the checkpoint on resume (byte for byte)."""
@@ -792,26 +863,22 @@ class _Trainer:
     def wall(self) -> float:
         return self.wall_base + (time.perf_counter() - self.t0)
 
-    def predict_with(self) -> Callable[[np.ndarray], Any]:
-        """The deterministic policy as it is shipped: the actor in numpy
-        (``velogym.mlp_policy``, equal to SB3's ``predict`` to ~1e-7) with the
-        VecNormalize statistics of now, frozen."""
-        from velogym import mlp_policy
-
-        policy = mlp_policy.from_model(self.model, self.venv, task=self.cfg.task,
-                                       env_kwargs=self.env_kwargs)  # fmt: skip
-        return lambda obs: policy.predict(obs)[0]
+    def add_train_episodes(self, total_return: float, count: int) -> None:
+        """Training episodes that ended: ``count`` of them with returns summing to ``total_return``."""
+        self.train_return_sum += float(total_return)
+        self.train_episodes += int(count)
 
     def evaluate_and_checkpoint(self) -> None:
-        steps = int(self.model.num_timesteps)
+        steps = self.steps()
         if self.last_eval_steps == steps:
             return
         row: dict[str, float] = {"steps": float(steps)}
-        row.update(self.validation.evaluate(self.predict_with()))
-        returns = self.train_returns
-        row["train_episode_return"] = float(np.mean(returns)) if returns else math.nan
-        row["train_episodes"] = float(len(returns))
-        self.train_returns = []
+        policy = self.policy()
+        row.update(self.validation.evaluate(lambda obs: policy.predict(obs)[0]))
+        n = self.train_episodes
+        row["train_episode_return"] = self.train_return_sum / n if n else math.nan
+        row["train_episodes"] = float(n)
+        self.train_return_sum, self.train_episodes = 0.0, 0
         row["wall_s"] = round(self.wall(), 3)
         self.rows.append(row)
         self.last_eval_steps = steps
@@ -841,8 +908,8 @@ class _Trainer:
         name = REFERENCES[self.cfg.task]
         shown = {f"{name} (validation)": ref[name]} if name in ref else {}
         learning_curve(self.rows, self.out / "learning_curve.png", reference=shown,
-                       title=f"{env_id(self.cfg.task)}, {self.cfg.algo.upper()}, {self.envs} envs, "
-                             f"seed {self.seed}: validation split of {SUITE}")  # fmt: skip
+                       title=f"{env_id(self.cfg.task)}, {self.describe()}, seed {self.seed}: "
+                             f"validation split of {SUITE}")  # fmt: skip
 
     def metadata(self, steps: int) -> dict[str, Any]:
         return {
@@ -850,9 +917,11 @@ class _Trainer:
             "version": 1,
             "task": self.cfg.task,
             "algorithm": self.cfg.algo.upper(),
+            "backend": self.backend,
             "env_kwargs": self.env_kwargs,
+            "train_reward": self.train_reward,
             "hyperparameters": self.hp,
-            "envs": self.envs,
+            **self.run_info(),
             "seed": self.seed,
             "steps": steps,
             "target_steps": self.cfg.steps,
@@ -861,11 +930,11 @@ class _Trainer:
             "eval_every": self.eval_every,
             "resumes": self.resumes,
             "validation": {"suite": SUITE, "seeds": [str(s) for s in VALIDATION_SEEDS]},
-            "versions": _versions(),
+            "versions": self.versions(),
         }
 
     def checkpoint(self) -> None:
-        steps = int(self.model.num_timesteps)
+        steps = self.steps()
         if self.last_checkpoint_steps == steps:
             return
         folder = self.out / "checkpoints"
@@ -876,14 +945,12 @@ class _Trainer:
 
         try:
             os.chmod(tmp, 0o777 & ~_umask())
-            self.model.save(tmp / "model.zip")
-            self.venv.save(tmp / "vecnormalize.pkl")
-            if self.cfg.algo == "sac":
-                self.model.save_replay_buffer(tmp / "replay_buffer.pkl")
+            self.save_into(tmp)
             (tmp / "checkpoint.json").write_text(json.dumps(self.metadata(steps), indent=2) + "\n",
                                                  encoding="utf-8")  # fmt: skip
             for p in tmp.iterdir():
-                _readable(p)
+                if p.is_file():
+                    _readable(p)
             with output.critical():
                 if final.exists():
                     old = Path(tempfile.mkdtemp(dir=folder, prefix=f".{final.name}.old-"))
@@ -894,14 +961,121 @@ class _Trainer:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        # The replay buffer (megabytes) is kept in the latest checkpoint only.
-        for s, p in _checkpoint_dirs(self.out):
-            if s != steps and (p / "replay_buffer.pkl").exists():
-                (p / "replay_buffer.pkl").unlink()
         self.last_checkpoint_steps = steps
         self.latest = final
 
-    # -- training ------------------------------------------------------------
+
+class _SB3Trainer(_Trainer):
+    """Stable-Baselines3 PPO / SAC on the native batch (see the module docs)."""
+
+    backend = "sb3"
+
+    def configure(self, meta: Mapping[str, Any] | None) -> None:
+        cfg = self.cfg
+        if meta is None:
+            self.envs = DEFAULT_ENVS if cfg.envs is None else cfg.envs
+            self.hp = hyperparameters(cfg.algo, self.envs, cfg.overrides or {})
+        else:
+            self.envs, self.hp = int(meta["envs"]), dict(meta["hyperparameters"])
+
+    def build(self, ckpt: _Checkpoint | None) -> None:
+        import torch
+        from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+        from velogym.sb3 import make_sb3_vec_env
+
+        cfg = self.cfg
+        torch.set_num_threads(int(cfg.torch_threads))
+        self.algo_cls = PPO if cfg.algo == "ppo" else SAC
+        try:
+            base = make_sb3_vec_env(env_id(cfg.task), num_envs=self.envs, threads=cfg.threads,
+                                    **self.train_env_kwargs())  # fmt: skip
+        except TypeError as err:
+            raise TrainingError(f"--env-kwargs {json.dumps(cfg.env_kwargs)}: {err}") from None
+        except ValueError as err:
+            if not self.train_reward:
+                raise
+            raise TrainingError(f"--reward {json.dumps(self.train_reward)}: {err}") from None
+        self.base = base
+        monitored = VecMonitor(base)
+        norm_reward = cfg.algo == "ppo"
+        if ckpt is None:
+            self.venv = VecNormalize(monitored, norm_obs=True, norm_reward=norm_reward,
+                                     gamma=float(self.hp["gamma"]))  # fmt: skip
+            try:
+                self.model = self.algo_cls("MlpPolicy", self.venv, device="cpu", seed=self.seed,
+                                           verbose=0, **_model_kwargs(cfg.algo, self.hp))  # fmt: skip
+            except (ValueError, AssertionError, TypeError) as err:
+                raise TrainingError(f"{cfg.algo.upper()} refused the hyperparameters "
+                                    f"{self.hp}: {err}") from None  # fmt: skip
+        else:
+            self.venv, self.model = self._load(ckpt, monitored, norm_reward)
+            # Fresh episodes, not a replay of the first ones: sub-env i gets seed + steps + i.
+            self.model.set_random_seed(self.seed + self.done)
+
+    def _load(self, ckpt: _Checkpoint, monitored: Any, norm_reward: bool) -> tuple[Any, Any]:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        hint = "; remove that folder to resume from the previous checkpoint, or give another --out"
+        try:
+            venv = VecNormalize.load(str(ckpt.path / "vecnormalize.pkl"), monitored)
+        except Exception as err:
+            raise TrainingError(f"checkpoint {ckpt.path} is corrupt: vecnormalize.pkl does not "
+                                f"load ({type(err).__name__}: {err}){hint}") from None  # fmt: skip
+        venv.training = True
+        venv.norm_reward = norm_reward
+        try:
+            model = self.algo_cls.load(ckpt.path / "model.zip", env=venv, device="cpu")
+        except Exception as err:
+            raise TrainingError(f"checkpoint {ckpt.path} is corrupt: model.zip does not load as "
+                                f"{self.cfg.algo.upper()} ({type(err).__name__}: "
+                                f"{' '.join(str(err).split())[:300]}){hint}") from None  # fmt: skip
+        if int(model.num_timesteps) != self.done:
+            raise TrainingError(f"checkpoint {ckpt.path} is corrupt: model.zip has "
+                                f"{model.num_timesteps} steps, checkpoint.json "
+                                f"{self.done}{hint}")  # fmt: skip
+        buffer = ckpt.path / "replay_buffer.pkl"
+        if self.cfg.algo == "sac" and buffer.is_file():
+            try:
+                model.load_replay_buffer(buffer)
+            except Exception as err:
+                raise TrainingError(f"checkpoint {ckpt.path} is corrupt: replay_buffer.pkl does "
+                                    f"not load ({type(err).__name__}: {err}){hint}") from None  # fmt: skip
+        return venv, model
+
+    def steps(self) -> int:
+        return int(self.model.num_timesteps)
+
+    def versions(self) -> dict[str, str]:
+        import stable_baselines3
+        import torch
+
+        import velogym
+
+        return {"velogym": velogym.__version__, "stable_baselines3": stable_baselines3.__version__,
+                "torch": torch.__version__}  # fmt: skip
+
+    def policy(self) -> Any:
+        """The actor in numpy (``velogym.mlp_policy``, equal to SB3's
+        ``predict`` to ~1e-7) with the VecNormalize statistics of now, frozen."""
+        from velogym import mlp_policy
+
+        return mlp_policy.from_model(self.model, self.venv, task=self.cfg.task,
+                                     env_kwargs=self.env_kwargs)  # fmt: skip
+
+    def save_into(self, folder: Path) -> None:
+        self.model.save(folder / "model.zip")
+        self.venv.save(folder / "vecnormalize.pkl")
+        if self.cfg.algo == "sac":
+            self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+
+    def checkpoint(self) -> None:
+        super().checkpoint()
+        # The replay buffer (megabytes) is kept in the latest checkpoint only.
+        for s, p in _checkpoint_dirs(self.out):
+            if s != self.last_checkpoint_steps and (p / "replay_buffer.pkl").exists():
+                (p / "replay_buffer.pkl").unlink()
 
     def learn(self, stop: _Stop) -> None:
         from stable_baselines3.common.callbacks import BaseCallback
@@ -914,7 +1088,7 @@ class _Trainer:
                 for info in infos:
                     episode = info.get("episode")
                     if episode is not None:
-                        trainer.train_returns.append(float(episode["r"]))
+                        trainer.add_train_episodes(float(episode["r"]), 1)
                 trainer.tick(int(self.model.num_timesteps))
                 return not stop()
 
@@ -931,72 +1105,106 @@ class _Trainer:
             self.model.learn(remaining, callback=Callback(), reset_num_timesteps=(self.done == 0),
                              progress_bar=False)  # fmt: skip
 
+    def final_files(self) -> str:
+        from velogym import mlp_policy
 
-def train(cfg: TrainConfig, *, say: Callable[[str], None] = print) -> TrainResult:
-    """Train (or resume) as ``velogym train`` does; see the module docs.
-    Bad input raises :class:`TrainingError` before anything is written."""
+        _copy_atomic(self.latest / "model.zip", self.out / "model.zip")
+        _copy_atomic(self.latest / "vecnormalize.pkl", self.out / "vecnormalize.pkl")
+        mlp_policy.export(self.model, self.venv, self.out / "policy.npz", task=self.cfg.task,
+                          env_kwargs=self.env_kwargs)  # fmt: skip
+        return str(self.out / "model.zip")
+
+
+def _trainer_class(cfg: TrainConfig) -> type[_Trainer]:
+    """The trainer of ``cfg.backend`` after checking the options that pick it
+    (:class:`TrainingError` with the install hint when its library is missing)."""
     if cfg.task not in TASKS:
         raise TrainingError(f"--task {cfg.task!r} is not one of {', '.join(TASKS)}")
     if cfg.algo not in ALGORITHMS:
         raise TrainingError(f"--algo {cfg.algo!r} is not one of {', '.join(ALGORITHMS)}")
+    if cfg.backend not in BACKENDS:
+        raise TrainingError(f"--backend {cfg.backend!r} is not one of {', '.join(BACKENDS)}")
+    if cfg.backend == "rllib":
+        if cfg.algo != "ppo":
+            raise TrainingError(f"--algo {cfg.algo} --backend rllib: the RLlib backend trains "
+                                "PPO only; give --algo ppo, or --backend sb3 for "
+                                f"{cfg.algo.upper()}")  # fmt: skip
+        if cfg.envs is not None:
+            raise TrainingError(f"--envs {cfg.envs} --backend rllib: give the batch as "
+                                "--env-runners K --envs-per-runner M")  # fmt: skip
+        from velogym import rllib, training_rllib
+
+        rllib.require_rllib()
+        return training_rllib.RLlibTrainer
+    for option, value in (("--env-runners", cfg.env_runners),
+                          ("--envs-per-runner", cfg.envs_per_runner)):  # fmt: skip
+        if value is not None:
+            raise TrainingError(f"{option} {value} is an option of --backend rllib; with "
+                                "--backend sb3 give the batch as --envs")  # fmt: skip
     require_sb3()
-    ckpt = _check_dir(cfg)
-    trainer = _Trainer(cfg, say)
-    trainer.setup(ckpt)
-    trainer.validation.run_references()
-    cfg.out.mkdir(parents=True, exist_ok=True)
-    trainer.prepare_log()
-    trainer.t0 = time.perf_counter()
-    if ckpt is not None:
-        trainer.last_checkpoint_steps = trainer.done
-        trainer.latest = ckpt.path
-        trainer.last_eval_steps = int(trainer.rows[-1]["steps"]) if trainer.rows else None
-        trainer.note(f"resuming {cfg.out} at step {trainer.done:,} (checkpoint {ckpt.path.name}; "
-                     f"{trainer.log_rows} log rows kept)")  # fmt: skip
-    stop = _Stop()
-    trainer.open_bar()
+    return _SB3Trainer
+
+
+def train(cfg: TrainConfig, *, say: Callable[[str], None] = print) -> TrainResult:
+    """Train (or resume) as ``velogym train`` does; see the module docs.
+    Bad input raises :class:`TrainingError` before anything is written."""
+    trainer_cls = _trainer_class(cfg)
+    ckpt = _check_dir(cfg, trainer_cls)
+    trainer = trainer_cls(cfg, say)
     try:
-        with _route_signals(stop):
-            if trainer.done == 0:
-                trainer.evaluate_and_checkpoint()  # the untrained policy: the curve's first point
-            if not stop():
-                trainer.learn(stop)
-            steps = int(trainer.model.num_timesteps)
-            if stop():
-                trainer.checkpoint()
-            else:
-                trainer.evaluate_and_checkpoint()
-            if trainer.rows and trainer.plotted_rows != len(trainer.rows):
-                trainer.plot()  # the curve is redrawn at most every PLOT_EVERY_S, and at the end
-    finally:
-        trainer.close_bar()
-    result = TrainResult(cfg.out, steps, trainer.wall(), rows=trainer.rows)
-    if stop():
-        result.stopped_by = stop.signum
+        trainer.setup(ckpt)
+        trainer.validation.run_references()
+        cfg.out.mkdir(parents=True, exist_ok=True)
+        trainer.prepare_log()
+        trainer.t0 = time.perf_counter()
+        if ckpt is not None:
+            trainer.last_checkpoint_steps = trainer.done
+            trainer.latest = ckpt.path
+            trainer.last_eval_steps = int(trainer.rows[-1]["steps"]) if trainer.rows else None
+            trainer.note(f"resuming {cfg.out} at step {trainer.done:,} (checkpoint "
+                         f"{ckpt.path.name}; {trainer.log_rows} log rows kept)")  # fmt: skip
+        stop = _Stop()
+        trainer.open_bar()
+        try:
+            with _route_signals(stop):
+                if trainer.done == 0:
+                    trainer.evaluate_and_checkpoint()  # the untrained policy: the first point
+                if not stop():
+                    trainer.learn(stop)
+                steps = trainer.steps()
+                if stop():
+                    trainer.checkpoint()
+                else:
+                    trainer.evaluate_and_checkpoint()
+                if trainer.rows and trainer.plotted_rows != len(trainer.rows):
+                    trainer.plot()  # the curve is redrawn at most every PLOT_EVERY_S, and at the end
+        finally:
+            trainer.close_bar()
+        result = TrainResult(cfg.out, steps, trainer.wall(), rows=trainer.rows)
+        if stop():
+            result.stopped_by = stop.signum
+            return result
+        _finish(trainer, result)
         return result
-    _finish(trainer, result)
-    return result
+    finally:
+        trainer.close()
 
 
 def _finish(trainer: _Trainer, result: TrainResult) -> None:
     """The final files, the policy export and the evaluation on the suite's test seeds."""
-    from velogym import evaluation, mlp_policy
+    from velogym import evaluation
     from velogym.policies import REFERENCES
 
     out, cfg = trainer.out, trainer.cfg
-    latest = trainer.latest
-    _copy_atomic(latest / "model.zip", out / "model.zip")
-    _copy_atomic(latest / "vecnormalize.pkl", out / "vecnormalize.pkl")
-    meta = {"task": cfg.task, "algorithm": cfg.algo.upper(), "env_kwargs": trainer.env_kwargs,
-            "steps": result.steps, "seed": trainer.seed, "envs": trainer.envs,
+    evaluated = trainer.final_files()
+    meta = {"task": cfg.task, "algorithm": cfg.algo.upper(), "backend": trainer.backend,
+            "env_kwargs": trainer.env_kwargs, "train_reward": trainer.train_reward,
+            "steps": result.steps, "seed": trainer.seed, **trainer.run_info(),
             "hyperparameters": trainer.hp, "wall_s": round(result.wall_s, 3),
             "validation": {"suite": SUITE, "seeds": [str(s) for s in VALIDATION_SEEDS]},
-            "versions": _versions()}  # fmt: skip
+            "versions": trainer.versions()}  # fmt: skip
     _write_json(out / "velogym.json", meta)
-    mlp_policy.export(trainer.model, trainer.venv, out / "policy.npz", task=cfg.task,
-                      env_kwargs=trainer.env_kwargs)  # fmt: skip
-    ev = evaluation.evaluate(cfg.task, [str(out / "model.zip"), REFERENCES[cfg.task]],
-                             quiet=cfg.quiet)  # fmt: skip
+    ev = evaluation.evaluate(cfg.task, [evaluated, REFERENCES[cfg.task]], quiet=cfg.quiet)
     evaluation.write_outputs(ev, out / "evaluate")
     result.table = evaluation.summary_table(ev)
 

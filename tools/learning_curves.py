@@ -1,0 +1,56 @@
+"""Draws the learning curves of the shipped agents that the README shows,
+from the validation logs shipped beside them (``<name>-log.csv`` in
+``python/velogym/agents/``), with the task's fuzzy baseline on the same
+validation episodes as the dashed reference.
+
+    python tools/learning_curves.py     # writes docs/learning-curves/<agent>.png
+
+Needs matplotlib only (the logs are what ``velogym train`` wrote).
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+from velogym import agents, training
+from velogym.mlp_policy import MlpPolicy
+from velogym.policies import REFERENCES
+
+OUT = Path(__file__).resolve().parent.parent / "docs" / "learning-curves"
+
+
+def log_file(name: str) -> Path:
+    """The shipped validation log of agent ``name``."""
+    return agents.path(name).with_name(agents.path(name).stem + "-log.csv")
+
+
+def draw(name: str, out: Path = OUT) -> Path:
+    """``out/<name>.png`` from the agent's shipped log."""
+    task, _ = agents.AGENTS[name]
+    with log_file(name).open(newline="") as f:
+        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    policy = MlpPolicy.load(agents.path(name))
+    validation = training._Validation.build(task, policy.env_kwargs)
+    validation.run_references()
+    ref = REFERENCES[task]
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{name}.png"
+    training.learning_curve(rows, path, reference={f"{ref} (validation)": validation.reference[ref]},
+                            title=f"{name} ({training.env_id(task)}): the training run's "
+                                  "validation log")  # fmt: skip
+    return path
+
+
+def main() -> int:
+    for name in agents.AGENTS:
+        if log_file(name).exists():
+            print(draw(name))
+        else:
+            print(f"{name}: no log at {log_file(name)}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
