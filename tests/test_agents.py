@@ -36,6 +36,27 @@ print(json.dumps(out))
         assert n >= 100 and same, name
 
 
+def test_every_agent_scores_on_validation_what_its_training_log_says():
+    """The shipped deterministic policy, run on the validation split, gives the
+    numbers of its checkpoint's row in the training log (the log was written
+    by the same numpy actor, so to the last digit)."""
+    import csv
+
+    from velogym import training
+    from velogym.mlp_policy import MlpPolicy
+
+    for name, (task, _) in agents.AGENTS.items():
+        with agents.log_path(name).open(newline="") as f:
+            rows = {int(r["steps"]): r for r in csv.DictReader(f)}
+        logged = rows[agents.SELECTED_AT[name]]
+        policy = MlpPolicy.load(agents.path(name))
+        validation = training._Validation.build(task, policy.env_kwargs)
+        validation.run_references()
+        got = validation.evaluate(lambda obs, policy=policy: policy.predict(obs)[0])
+        for key, value in got.items():
+            assert float(logged[key]) == value, (name, key, logged[key], value)
+
+
 def test_agents_evaluate_by_name(tmp_path):
     for name, (task, _) in agents.AGENTS.items():
         out = tmp_path / name

@@ -21,15 +21,10 @@ from velogym.policies import REFERENCES
 OUT = Path(__file__).resolve().parent.parent / "docs" / "learning-curves"
 
 
-def log_file(name: str) -> Path:
-    """The shipped validation log of agent ``name``."""
-    return agents.path(name).with_name(agents.path(name).stem + "-log.csv")
-
-
 def draw(name: str, out: Path = OUT) -> Path:
     """``out/<name>.png`` from the agent's shipped log."""
     task, _ = agents.AGENTS[name]
-    with log_file(name).open(newline="") as f:
+    with agents.log_path(name).open(newline="") as f:
         rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
     policy = MlpPolicy.load(agents.path(name))
     validation = training._Validation.build(task, policy.env_kwargs)
@@ -45,10 +40,10 @@ def draw(name: str, out: Path = OUT) -> Path:
 
 def main() -> int:
     for name in agents.AGENTS:
-        if log_file(name).exists():
+        if agents.log_path(name).exists():
             print(draw(name))
         else:
-            print(f"{name}: no log at {log_file(name)}", file=sys.stderr)
+            print(f"{name}: no log at {agents.log_path(name)}", file=sys.stderr)
     return 0
 
 

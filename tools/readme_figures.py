@@ -43,7 +43,7 @@ BEGIN, END = markers("suite-table")
 POLICIES = {
     "cadence": ["fuzzy-force", "pid", "constant"],
     "shift": ["fuzzy-shift", "agent-shift", "constant"],
-    "ride": ["fuzzy-both", "fuzzy-force", "pid", "fuzzy-shift", "constant"],
+    "ride": ["fuzzy-both", "agent-ride", "fuzzy-force", "pid", "fuzzy-shift", "constant"],
 }
 
 

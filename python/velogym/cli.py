@@ -434,8 +434,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"  local:           {rates['local']:8,.0f} rides/s")
         print(f"  Ray (local, {os.cpu_count()} CPUs): {rates['ray']:8,.0f} rides/s "
               f"({rates['ray'] / rates['local']:.2f} of local)")  # fmt: skip
+        import ray
+
         from velogym import rllib
 
+        ray.shutdown()  # RLlib's runs start a runtime with a logical CPU per env runner and learner
         print("RLlib sampling on Ride-v1, 256 sub-envs per env runner (untrained PPO module):")
         for r in rllib.bench_sampling("ride", env_runners=(1, 2), envs_per_runner=256,
                                       seconds=max(2.0, 10 * args.seconds)):  # fmt: skip

@@ -529,8 +529,8 @@ def learning_curve(rows: Sequence[Mapping[str, float]], path: Path, *, title: st
     panels = (
         ("val_score", "validation score (100 = fuzzy)", None),
         ("val_mean_return", "mean return (validation; training dotted)", "train_episode_return"),
-        ("val_mean_abs_cadence_error_rpm", "mean |cadence error| rpm", None),
-        ("val_shifts_per_min", "shifts per minute", None),
+        ("val_mean_abs_cadence_error_rpm", "mean |cadence error| rpm (log scale)", None),
+        ("val_shifts_per_min", "shifts per minute (log scale)", None),
         ("val_stall_rate", "stall rate", None),
         ("val_mean_length", "episode length (steps)", None),
     )
@@ -547,6 +547,10 @@ def learning_curve(rows: Sequence[Mapping[str, float]], path: Path, *, title: st
         if key == "val_score":
             ax.axhline(100, linestyle="--", linewidth=1, color="C2")
             ax.axhline(0, linestyle="--", linewidth=1, color="C3")
+        if "log scale" in label and np.any(ys > 0):
+            # An untrained policy's errors and shifts are 10-100 times the trained ones'.
+            ax.set_yscale("symlog", linthresh=1.0)
+            ax.set_ylim(bottom=0)
         ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
     axes[0, 1].legend(fontsize=7)

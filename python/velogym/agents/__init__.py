@@ -3,10 +3,12 @@
 | name | task | file | trained |
 | --- | --- | --- | --- |
 | ``agent-shift`` | Shift-v1 | ``shift-ppo.npz`` | SB3 PPO, 16 envs, seed 0: the checkpoint at 2 252 800 env-steps (about 6 minutes on the 2-core machine) of a 3 M-step run, chosen by its score on the validation seeds |
+| ``agent-ride`` | Ride-v1 | ``ride-ppo.npz`` | SB3 PPO, 16 envs, seed 0, grade look-ahead at 50–400 m, a training reward with costlier shifts and less weight on power, a linearly decaying learning rate: the checkpoint at 9 752 576 env-steps (25 minutes) of a 10 M-step run, the lowest validation cadence error among those shifting at most 70 % as often as fuzzy-both |
 
 Use them by name anywhere a policy is taken::
 
     velogym evaluate --task shift --policy agent-shift --compare fuzzy-shift
+    velogym evaluate --task ride --policy agent-ride --compare fuzzy-both
 
 ``<name>-recorded.npz`` holds observations and the actions the trained SB3
 model took on them (the shipped policy must act identically;
@@ -22,7 +24,19 @@ from pathlib import Path
 #: Shipped agents by name: (task, file in this folder).
 AGENTS: dict[str, tuple[str, str]] = {
     "agent-shift": ("shift", "shift-ppo.npz"),
+    "agent-ride": ("ride", "ride-ppo.npz"),
 }
+
+#: The env-step of the training run's checkpoint each agent is (a row of its log).
+SELECTED_AT: dict[str, int] = {
+    "agent-shift": 2_252_800,
+    "agent-ride": 9_752_576,
+}
+
+
+def log_path(name: str) -> Path:
+    """The validation log of the training run of agent ``name``."""
+    return path(name).with_name(path(name).stem + "-log.csv")
 
 
 def path(name: str) -> Path:
