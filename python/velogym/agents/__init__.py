@@ -3,7 +3,7 @@
 | name | task | file | trained |
 | --- | --- | --- | --- |
 | ``agent-shift`` | Shift-v1 | ``shift-ppo.npz`` | SB3 PPO, 16 envs, seed 0: the checkpoint at 2 252 800 env-steps (about 6 minutes on the 2-core machine) of a 3 M-step run, chosen by its score on the validation seeds |
-| ``agent-ride`` | Ride-v1 | ``ride-ppo.npz`` | SB3 PPO, 16 envs, seed 0, grade look-ahead at 50–400 m, a training reward with costlier shifts and less weight on power, a linearly decaying learning rate: the checkpoint at 9 752 576 env-steps (25 minutes) of a 10 M-step run, the lowest validation cadence error among those shifting at most 70 % as often as fuzzy-both |
+| ``agent-ride`` | Ride-v1 | ``ride-ppo.npz`` | SB3 PPO, 16 envs, seed 0, grade look-ahead at 50-400 m, a training reward with costlier shifts and less weight on power, a linearly decaying learning rate: the checkpoint at 9 752 576 env-steps (25 minutes) of a 10 M-step run, the lowest validation cadence error among those shifting at most 70 % as often as fuzzy-both |
 
 Use them by name anywhere a policy is taken::
 
