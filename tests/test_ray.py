@@ -1,13 +1,19 @@
 """``--ray`` for evaluate and stress, against a real local Ray runtime (the
 session fixture ``ray_runtime``: loopback, two CPUs): the reports equal the
 local ones bit for bit, a chunk whose worker dies is retried, Ctrl-C cancels
-the outstanding tasks and keeps a valid partial report."""
+the outstanding tasks and keeps a valid partial report; a head node started
+with token authentication refuses a driver with the wrong token and serves
+one with the right token the local report."""
 
 import json
 import os
+import secrets
+import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -184,6 +190,89 @@ def test_an_unreachable_cluster_is_reported(tmp_path):
                           timeout=120, env=env)  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert "127.0.0.1:9" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_refused_connection_says_what_to_check(monkeypatch):
+    ray = pytest.importorskip("ray")
+    from velogym import cluster
+
+    def refuse(**_kwargs):
+        raise ConnectionError("Failed to connect to Ray cluster at 10.9.0.1:6379")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", refuse)
+    monkeypatch.setattr(cluster, "_check_reachable", lambda _address: None)
+    monkeypatch.delenv("RAY_AUTH_MODE", raising=False)
+    with pytest.raises(cluster.ClusterError, match="needs RAY_AUTH_MODE=token here too"):
+        cluster.connect("10.9.0.1:6379")
+    monkeypatch.setenv("RAY_AUTH_MODE", "token")
+    with pytest.raises(
+        cluster.ClusterError, match="check that this machine has the cluster's token"
+    ):
+        cluster.connect("10.9.0.1:6379")
+
+
+@pytest.fixture
+def token_cluster():
+    """A head node with token authentication started as README "Many
+    machines" starts one (``ray start --head``), on loopback with one CPU and
+    its own temp dir; yields its address and token. Stopped at the end by
+    signalling its ``--block``ing ``ray start``, which leaves the session's
+    runtime alone (``ray stop`` would stop every Ray process)."""
+    pytest.importorskip("ray")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    temp_dir = tempfile.mkdtemp(prefix="rt", dir="/tmp")  # Unix socket paths must stay short
+    token = secrets.token_hex(32)
+    env = {**os.environ, "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token,
+           "RAY_worker_niceness": "0", "RAY_ADDRESS": ""}  # fmt: skip
+    log_path = Path(temp_dir) / "ray-start.log"
+    ray_cli = Path(sys.executable).with_name("ray")
+    with log_path.open("wb") as log:
+        head = subprocess.Popen([str(ray_cli), "start", "--head", "--block", f"--port={port}",
+                                 "--node-ip-address=127.0.0.1", "--num-cpus=1",
+                                 "--include-dashboard=false", f"--temp-dir={temp_dir}"],
+                                env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
+    try:
+        for _ in range(1200):  # until `ray start` says that every process is up
+            assert head.poll() is None, log_path.read_text()
+            if "Ray runtime started" in log_path.read_text():
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail(f"ray start --head did not come up: {log_path.read_text()}")
+        yield f"127.0.0.1:{port}", token
+    finally:
+        head.send_signal(signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            head.kill()
+            head.wait()
+        subprocess.run(["pkill", "-f", temp_dir], check=False)  # anything left of this node
+        shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def test_a_token_cluster_refuses_a_wrong_token_and_serves_the_right_one(token_cluster, tmp_path,
+                                                                        capsys):  # fmt: skip
+    address, token = token_cluster
+
+    def driver(out, token):
+        script = f"import sys; from velogym.cli import main; sys.exit(main({stress_args(out, '--ray', address)!r}))"
+        env = {**os.environ, "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token, "RAY_ADDRESS": ""}
+        return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                              timeout=300, env=env)  # fmt: skip
+
+    wrong = driver(tmp_path / "wrong", "0" * 64)
+    assert wrong.returncode == 2, wrong.stderr
+    assert "check that this machine has the cluster's token" in wrong.stderr
+    assert "Traceback" not in wrong.stderr and not (tmp_path / "wrong").exists()
+    right = driver(tmp_path / "right", token)
+    assert right.returncode == 0, right.stderr
+    assert main(stress_args(tmp_path / "local", batch=7)) == 0
+    capsys.readouterr()
+    same_files(tmp_path / "local", tmp_path / "right", ["report.json", "rides.csv"])
 
 
 def test_bench_measures_stress_locally_and_through_ray(ray_runtime):

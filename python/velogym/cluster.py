@@ -67,12 +67,21 @@ def connect(address: str | None) -> Any:
     except (ConnectionError, RuntimeError, ValueError) as err:
         if not address:
             raise ClusterError(f"--ray: could not start a local Ray runtime: {err}") from None
-        hint = ("" if os.environ.get("RAY_AUTH_MODE") else "; a cluster with token "
-                "authentication needs RAY_AUTH_MODE=token here too, and its token (`ray "
-                "get-auth-token` on the head node) in ~/.ray/auth_token or RAY_AUTH_TOKEN")  # fmt: skip
         raise ClusterError(f"--ray: could not reach the Ray cluster at {address}: {err}"
-                           f"{hint}") from None  # fmt: skip
+                           f"{_auth_hint()}") from None  # fmt: skip
     return ray
+
+
+def _auth_hint() -> str:
+    """What to check when a reachable head node refused the connection."""
+    token = (
+        "its token (`ray get-auth-token` on the head node) in ~/.ray/auth_token or RAY_AUTH_TOKEN"
+    )
+    if os.environ.get("RAY_AUTH_MODE", "").lower() == "token":
+        return (
+            f"; with RAY_AUTH_MODE=token, check that this machine has the cluster's token: {token}"
+        )
+    return f"; a cluster with token authentication needs RAY_AUTH_MODE=token here too, and {token}"
 
 
 def _check_reachable(address: str) -> None:
