@@ -215,8 +215,8 @@ def test_a_refused_connection_says_what_to_check(monkeypatch):
 @pytest.fixture
 def token_cluster():
     """A head node with token authentication started as README "Many
-    machines" starts one (``ray start --head``), on loopback with one CPU and
-    its own temp dir; yields its address and token. Stopped at the end by
+    machines" starts one (``ray start --head``), on loopback with two CPUs
+    and its own temp dir; yields its address, token and temp dir. Stopped at the end by
     signalling its ``--block``ing ``ray start``, which leaves the session's
     runtime alone (``ray stop`` would stop every Ray process)."""
     pytest.importorskip("ray")
@@ -231,7 +231,7 @@ def token_cluster():
     ray_cli = Path(sys.executable).with_name("ray")
     with log_path.open("wb") as log:
         head = subprocess.Popen([str(ray_cli), "start", "--head", "--block", f"--port={port}",
-                                 "--node-ip-address=127.0.0.1", "--num-cpus=1",
+                                 "--node-ip-address=127.0.0.1", "--num-cpus=2",
                                  "--include-dashboard=false", f"--temp-dir={temp_dir}"],
                                 env=env, stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
     try:
@@ -242,7 +242,7 @@ def token_cluster():
             time.sleep(0.1)
         else:
             pytest.fail(f"ray start --head did not come up: {log_path.read_text()}")
-        yield f"127.0.0.1:{port}", token
+        yield f"127.0.0.1:{port}", token, Path(temp_dir)
     finally:
         head.send_signal(signal.SIGTERM)
         try:
@@ -256,23 +256,53 @@ def token_cluster():
 
 def test_a_token_cluster_refuses_a_wrong_token_and_serves_the_right_one(token_cluster, tmp_path,
                                                                         capsys):  # fmt: skip
-    address, token = token_cluster
-
-    def driver(out, token):
-        script = f"import sys; from velogym.cli import main; sys.exit(main({stress_args(out, '--ray', address)!r}))"
-        env = {**os.environ, "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token, "RAY_ADDRESS": ""}
-        return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                              timeout=300, env=env)  # fmt: skip
-
-    wrong = driver(tmp_path / "wrong", "0" * 64)
+    address, token, _ = token_cluster
+    wrong = on_cluster(stress_args(tmp_path / "wrong", "--ray", address), "0" * 64)
     assert wrong.returncode == 2, wrong.stderr
     assert "check that this machine has the cluster's token" in wrong.stderr
     assert "Traceback" not in wrong.stderr and not (tmp_path / "wrong").exists()
-    right = driver(tmp_path / "right", token)
+    right = on_cluster(stress_args(tmp_path / "right", "--ray", address), token)
     assert right.returncode == 0, right.stderr
     assert main(stress_args(tmp_path / "local", batch=7)) == 0
     capsys.readouterr()
     same_files(tmp_path / "local", tmp_path / "right", ["report.json", "rides.csv"])
+
+
+def on_cluster(args, token):
+    """``velogym ARGS`` in a driver process of its own with the cluster's token."""
+    script = f"import sys; from velogym.cli import main; sys.exit(main({args!r}))"
+    env = {**os.environ, "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token, "RAY_ADDRESS": ""}
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=600, env=env)  # fmt: skip
+
+
+def validation_rows(out):
+    """log.csv without its wall-clock column: the validations of the trained weights."""
+    rows = (out / "log.csv").read_text().splitlines()
+    return [",".join(c for i, c in enumerate(row.split(",")) if i != 1) for row in rows]
+
+
+def test_rllib_training_on_a_cluster_gives_the_local_runs_log(token_cluster, ray_runtime,
+                                                              tmp_path, capsys):  # fmt: skip
+    pytest.importorskip("ray.rllib")
+    pytest.importorskip("torch")
+    address, token, temp_dir = token_cluster
+
+    def train(out, *extra):
+        return ["train", "--task", "cadence", "--algo", "ppo", "--backend", "rllib", "--steps",
+                "512", "--eval-every", "256", "--env-runners", "1", "--envs-per-runner", "4",
+                "--set", "rollout_fragment_length=64", "--set", "num_epochs=1", "--env-kwargs",
+                '{"max_episode_steps": 150}', "--out", str(out), "--quiet", *extra]  # fmt: skip
+
+    remote = on_cluster(train(tmp_path / "cluster", "--ray", address), token)
+    assert remote.returncode == 0, remote.stderr
+    # The env runner was an actor of the cluster's node (the driver is not a node).
+    assert any("EnvRunner" in p.read_text(errors="replace")
+               for p in temp_dir.rglob("worker-*.out")), "no env runner ran on the cluster"  # fmt: skip
+    assert main(train(tmp_path / "local")) == 0
+    capsys.readouterr()
+    local, cluster = validation_rows(tmp_path / "local"), validation_rows(tmp_path / "cluster")
+    assert len(local) == 4 and cluster == local
 
 
 def test_bench_measures_stress_locally_and_through_ray(ray_runtime):

@@ -244,6 +244,29 @@ def test_train_backend_rllib_writes_the_folder_and_resume_continues(ray_runtime,
     assert MlpPolicy.load(out / "policy.npz").header["num_timesteps"] == 1024
 
 
+def test_ray_address_is_an_option_of_the_rllib_backend(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--task", "shift", "--algo", "ppo", "--ray", "127.0.0.1:9", "--out",
+                 str(out)]) == 2  # fmt: skip
+    assert "--ray 127.0.0.1:9 is an option of --backend rllib" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_train_on_an_unreachable_cluster_is_refused(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    args = ["train", "--task", "shift", "--algo", "ppo", "--backend", "rllib", "--ray",
+            "127.0.0.1:9", "--out", str(out)]  # fmt: skip
+    script = f"import sys; from velogym.cli import main; sys.exit(main({args!r}))"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert "127.0.0.1:9: no Ray head node answers there" in done.stderr
+    assert "Traceback" not in done.stderr and not out.exists()
+
+
 def test_train_backend_rllib_without_ray_says_how_to_install(tmp_path):
     import subprocess
     import sys

@@ -114,22 +114,22 @@ on_h1 ray start --head --node-ip-address=$HEAD --port=$PORT --num-cpus=0 \
   --include-dashboard=false --temp-dir=/tmp/ray-h1 >>"$OUT/head.log" 2>&1
 on_h2 ray start --address=$HEAD:$PORT --node-ip-address=10.9.0.2 --num-cpus=2 \
   --temp-dir=/tmp/ray-h2 >>"$OUT/node.log" 2>&1
-train() { # OUT_NAME, then how to run it
-  local name=$1 start rc
-  shift
+train() { # OUT_NAME RUNNER [train options]
+  local name=$1 runner=$2 start rc
+  shift 2
   start=$(date +%s)
-  "$@" velogym train --task shift --algo ppo --backend rllib --env-runners 1 \
+  $runner velogym train --task shift --algo ppo --backend rllib --env-runners 1 \
     --envs-per-runner 16 --steps 16384 --eval-every 8192 --seed 7 \
-    --out "$OUT/$name" >"$OUT/$name.log" 2>&1 && rc=0 || rc=$?
+    --out "$OUT/$name" "$@" >"$OUT/$name.log" 2>&1 && rc=0 || rc=$?
   echo "   $name: exit $rc in $(($(date +%s) - start)) s"
 }
-train rllib-cluster on_h1 env RAY_ADDRESS=$HEAD:$PORT
+train rllib-cluster on_h1 --ray $HEAD:$PORT
 runner_on() { grep -l "EnvRunner" -r "$1" --include='worker-*.out' -s | wc -l; }
 echo "   worker logs naming an EnvRunner: h1 $(runner_on /tmp/ray-h1), h2 $(runner_on /tmp/ray-h2)"
 ray stop --force >/dev/null 2>&1
 
 echo "== 5. the same training on a local runtime (no cluster)"
-train rllib-local env -u RAY_ADDRESS -u RAY_AUTH_MODE -u RAY_AUTH_TOKEN
+train rllib-local "env -u RAY_AUTH_MODE -u RAY_AUTH_TOKEN"
 # The log without its wall-clock column: the validations of the same weights.
 cut -d, -f1,3- "$OUT/rllib-local/log.csv" >"$OUT/rllib-local.val"
 cut -d, -f1,3- "$OUT/rllib-cluster/log.csv" >"$OUT/rllib-cluster.val"

@@ -7,7 +7,7 @@
 | ``reproduce [--out DIR]`` | the thesis's chapter 4: figures, metrics.json, report.md |
 | ``evaluate --task T --policy P [--compare P2 ...] [--suite S / --scenario FILE] [--ray [ADDRESS]]`` | policies on a benchmark suite: results.json, episodes.csv, plots; with ``--ray`` the batches run as Ray tasks (the ``ray`` extra) |
 | ``stress --task T --policy P --rides N [--profile harsh] [--ray [ADDRESS]]`` | rides from a harsh distribution: failure rates, percentiles, worst rides; ``--ray`` as for evaluate |
-| ``train --task T --algo ppo/sac [--backend sb3/rllib] [--steps N] [--out DIR] [--resume]`` | Stable-Baselines3 (the ``train`` extra) or RLlib PPO (the ``ray`` extra) training with validation, checkpoints, a log, a learning curve and a final comparison |
+| ``train --task T --algo ppo/sac [--backend sb3/rllib [--ray ADDRESS]] [--steps N] [--out DIR] [--resume]`` | Stable-Baselines3 (the ``train`` extra) or RLlib PPO (the ``ray`` extra) training with validation, checkpoints, a log, a learning curve and a final comparison |
 | ``bench fuzzy / env / suite / stress / ray / train`` | throughput figures (``ray``: stress through Ray against local, and RLlib's sampling) |
 
 Bad input (a ``ValueError`` or ``OSError``: a scenario field, a numeric
@@ -388,7 +388,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                                overrides=training.parse_set(args.set), env_kwargs=env_kwargs,
                                reward=reward, torch_threads=args.torch_threads,
                                backend=args.backend, env_runners=args.env_runners,
-                               envs_per_runner=args.envs_per_runner)  # fmt: skip
+                               envs_per_runner=args.envs_per_runner,
+                               ray_address=args.ray)  # fmt: skip
     result = training.train(cfg)
     if result.stopped_by is not None:
         import signal
@@ -581,6 +582,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "process; --backend rllib)")  # fmt: skip
     tr.add_argument("--envs-per-runner", type=int, default=None, metavar="M",
                     help="rides in each env runner's batch (default 16; --backend rllib)")  # fmt: skip
+    tr.add_argument("--ray", default=None, metavar="ADDRESS",
+                    help="run the env runners on the Ray cluster at ADDRESS (host:port of the "
+                    "head node, auto, ray://...; default: RAY_ADDRESS, else a local runtime; "
+                    "--backend rllib)")  # fmt: skip
     tr.add_argument("--seed", type=int, default=None,
                     help="sub-env i is seeded with seed + i (default 0)")  # fmt: skip
     tr.add_argument("--out", default=None,

@@ -306,18 +306,22 @@ def ppo_config(
     return config.debugging(seed=seed)
 
 
-def ensure_ray(cpus: int = 1) -> bool:
-    """Connect to Ray unless this process is connected: to the cluster that
-    ``RAY_ADDRESS`` names, else to a local runtime started now (no dashboard);
-    True when this call connected (the caller then ``ray.shutdown()``s).
-    ``cpus``: what the run reserves (1 for the driver's learner, 1 per env
-    runner): a local runtime gets at least that many logical CPUs (the
-    machine's count otherwise), a cluster must have them."""
+def ensure_ray(cpus: int = 1, address: str | None = None) -> bool:
+    """Connect to Ray unless this process is connected: to the cluster at
+    ``address`` (as ``--ray`` does, :func:`velogym.cluster.connect`: a
+    :class:`~velogym.cluster.ClusterError` if it cannot be reached), else to
+    the one ``RAY_ADDRESS`` names, else to a local runtime started now (no
+    dashboard); True when this call connected (the caller then
+    ``ray.shutdown()``s). ``cpus``: what the run reserves (1 for the driver's
+    learner, 1 per env runner): a local runtime gets at least that many
+    logical CPUs (the machine's count otherwise), a cluster must have them."""
     import ray
 
+    from velogym import cluster
+
     started = not ray.is_initialized()
-    if started and os.environ.get("RAY_ADDRESS"):
-        ray.init(include_dashboard=False)
+    if started and (address or os.environ.get("RAY_ADDRESS")):
+        cluster.connect(address or os.environ["RAY_ADDRESS"])
     elif started:
         ray.init(include_dashboard=False, num_cpus=max(os.cpu_count() or 1, int(cpus)))
     have = ray.cluster_resources().get("CPU", 0)

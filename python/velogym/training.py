@@ -277,6 +277,9 @@ class TrainConfig:
     #: RLlib only: remote env runners (0: sampling in this process) and sub-envs in each.
     env_runners: int | None = None
     envs_per_runner: int | None = None
+    #: RLlib only: the Ray cluster that runs the env runners (``host:port`` of its head
+    #: node, ``auto``, ``ray://...``); None: the one ``RAY_ADDRESS`` names, else a local runtime.
+    ray_address: str | None = None
     #: PyTorch's intra-op threads: 1, since a second thread on small MLPs mostly
     #: contends with the env's threads (SAC's update went from 6 to 37 ms on 2 busy cores).
     torch_threads: int = 1
@@ -1145,6 +1148,9 @@ def _trainer_class(cfg: TrainConfig) -> type[_Trainer]:
         if value is not None:
             raise TrainingError(f"{option} {value} is an option of --backend rllib; with "
                                 "--backend sb3 give the batch as --envs")  # fmt: skip
+    if cfg.ray_address is not None:
+        raise TrainingError(f"--ray {cfg.ray_address} is an option of --backend rllib: "
+                            "Stable-Baselines3 trains in this process")  # fmt: skip
     require_sb3()
     return _SB3Trainer
 

@@ -11,7 +11,7 @@ evaluation); what differs:
 
 | part | how |
 | --- | --- |
-| Ray | a local runtime (no dashboard, at least 1 + ``--env-runners`` logical CPUs) started when none is up and shut down at the end; one the caller started (``ray.init``, ``RAY_ADDRESS``) is used as it is |
+| Ray | ``--ray ADDRESS``: the env runners run on that cluster (``host:port`` of its head node, ``auto``; see README "Many machines"), the learner in this process; without it the cluster ``RAY_ADDRESS`` names, else a local runtime (no dashboard, at least 1 + ``--env-runners`` logical CPUs) started for the run and shut down at the end; a runtime the caller initialized (``ray.init``) is used as it is |
 | the batch | ``--env-runners K`` remote env runners (default 1; 0 samples in this process) of ``--envs-per-runner M`` sub-envs each (default 16: one runner of 16 is SB3's default batch); the learner runs in this process with ``--torch-threads`` threads |
 | the config | :func:`velogym.rllib.ppo_config` with ``--env-kwargs`` over ``{"action_mode": ..., "normalize": true}`` and ``--set`` over :data:`velogym.rllib.PPO_DEFAULTS` (RLlib's names: ``--set lr=1e-4``); sub-env ``i`` of runner ``w`` is seeded ``seed + w * M + i``, after a resume at step n ``seed + n + w * M + i`` |
 | an iteration | ``Algorithm.train()``: ``train_batch_size_per_learner`` env-steps (default 256 per sub-env), then the update; validation and checkpoints happen between iterations, and Ctrl-C stops after the running one |
@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from velogym import rllib, training
+from velogym.cluster import ClusterError
 from velogym.training import TrainingError
 
 __all__ = ["RLlibTrainer"]
@@ -74,7 +75,10 @@ class RLlibTrainer(training._Trainer):
         except rllib.RLlibError as err:
             given = "--env-kwargs / --reward" if self.train_reward else "--env-kwargs"
             raise TrainingError(f"{given}: {err}") from None
-        self.started_ray = rllib.ensure_ray(1 + self.env_runners)
+        try:
+            self.started_ray = rllib.ensure_ray(1 + self.env_runners, address=cfg.ray_address)
+        except ClusterError as err:
+            raise TrainingError(str(err)) from None
         self.algo = config.build_algo()
         if ckpt is not None:
             self._restore(ckpt)

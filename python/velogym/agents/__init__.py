@@ -3,7 +3,7 @@
 | name | task | file | trained |
 | --- | --- | --- | --- |
 | ``agent-shift`` | Shift-v1 | ``shift-ppo.npz`` | SB3 PPO, 16 envs, seed 0: the checkpoint at 2 252 800 env-steps (about 6 minutes on the 2-core machine) of a 3 M-step run, chosen by its score on the validation seeds |
-| ``agent-ride`` | Ride-v1 | ``ride-ppo.npz`` | SB3 PPO, 16 envs, seed 0, grade look-ahead at 50-400 m, a training reward with costlier shifts and less weight on power, a linearly decaying learning rate: the checkpoint at 9 752 576 env-steps (25 minutes) of a 10 M-step run, the lowest validation cadence error among those shifting at most 70 % as often as fuzzy-both |
+| ``agent-ride`` | Ride-v1 | ``ride-ppo.npz`` | SB3 PPO, 16 envs, seed 0, grade look-ahead at 50-400 m, force changes of up to 0.3 a step in 31 levels, a training reward with costlier shifts and less weight on power, a linearly decaying learning rate: the checkpoint at 9 502 720 env-steps (19 minutes) of a 10 M-step run, the lowest validation cadence error among those shifting at most 70 % as often as fuzzy-both |
 
 Use them by name anywhere a policy is taken::
 
@@ -12,7 +12,8 @@ Use them by name anywhere a policy is taken::
 
 ``<name>-recorded.npz`` holds observations and the actions the trained SB3
 model took on them (the shipped policy must act identically;
-``tests/test_agents.py``), and ``<name>-log.csv`` the run's validation log.
+``tests/test_agents.py``), and ``<name>-log.csv`` the run's validation log;
+``tools/ship_agent.py`` writes the three files from a run's checkpoint.
 ``AGENTS.md`` beside this file says how each agent was trained.
 """
 
@@ -30,7 +31,7 @@ AGENTS: dict[str, tuple[str, str]] = {
 #: The env-step of the training run's checkpoint each agent is (a row of its log).
 SELECTED_AT: dict[str, int] = {
     "agent-shift": 2_252_800,
-    "agent-ride": 9_752_576,
+    "agent-ride": 9_502_720,
 }
 
 
