@@ -96,6 +96,51 @@ def test_train_reward_is_for_training_only(tmp_path, capsys):
     assert not other.exists() or not any(other.iterdir())
 
 
+def test_train_profile_randomizes_the_training_envs_only(tmp_path, capsys, monkeypatch):
+    """--profile harsh gives the training envs the stress distributions; validation, the
+    final evaluation and the exported policy keep the env's own, and a resume with another
+    profile is refused."""
+    pytest.importorskip("stable_baselines3")
+    import velogym.sb3
+    from velogym import _core
+    from velogym.mlp_policy import MlpPolicy
+
+    built = []
+    real = velogym.sb3.make_sb3_vec_env
+
+    def spy(*args, **kwargs):
+        built.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(velogym.sb3, "make_sb3_vec_env", spy)
+    out = tmp_path / "run"
+    assert train(out, "--profile", "harsh", task="shift", steps=512) == 0
+    capsys.readouterr()
+    harsh = json.loads(_core.randomization_profile("harsh"))
+    assert harsh != json.loads(_core.randomization_profile("default"))
+    assert built and built[0]["randomization"] == harsh
+    meta = json.loads((out / "velogym.json").read_text())
+    assert meta["train_profile"] == "harsh" and "randomization" not in meta["env_kwargs"]
+    assert "randomization" not in MlpPolicy.load(out / "policy.npz").env_kwargs
+    before = snapshot(out)
+    assert train(out, "--resume", "--profile", "default", task="shift", steps=1024) == 2
+    assert "--profile default (the checkpoint: harsh)" in capsys.readouterr().err
+    assert snapshot(out) == before
+    built.clear()
+    assert train(tmp_path / "plain", task="shift", steps=512) == 0
+    assert "randomization" not in built[0]
+    assert json.loads((tmp_path / "plain" / "velogym.json").read_text())["train_profile"] == (
+        "default"
+    )
+    for bad, says in (("--profile", "gentle"), ("--env-kwargs", '{"randomization": {}}')):
+        other = tmp_path / f"bad{bad}"
+        assert main(["train", "--task", "shift", "--algo", "ppo", bad, says, "--out", str(other),
+                     "--quiet"]) == 2  # fmt: skip
+        err = capsys.readouterr().err
+        assert ("gentle" in err) if bad == "--profile" else ("--profile" in err), err
+        assert not other.exists() or not any(other.iterdir())
+
+
 def test_train_writes_its_files_and_resume_continues(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     out = tmp_path / "run"

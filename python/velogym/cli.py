@@ -389,7 +389,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                                reward=reward, torch_threads=args.torch_threads,
                                backend=args.backend, env_runners=args.env_runners,
                                envs_per_runner=args.envs_per_runner,
-                               ray_address=args.ray)  # fmt: skip
+                               ray_address=args.ray, profile=args.profile)  # fmt: skip
     result = training.train(cfg)
     if result.stopped_by is not None:
         import signal
@@ -603,6 +603,10 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--reward", default=None, metavar="JSON",
                     help='reward terms for the training env only, e.g. \'{"shift_cost": 0.3}\' '
                     "(validation and the final evaluation keep the task's reward)")  # fmt: skip
+    tr.add_argument("--profile", default=None,
+                    help="randomization profile of the training envs (default: default; also "
+                    "harsh, the distributions of velogym stress); validation and the final "
+                    "evaluation ride the suite either way")  # fmt: skip
     tr.add_argument("--torch-threads", type=int, default=1,
                     help="PyTorch threads (default 1: small networks gain little from more)")  # fmt: skip
     tr.add_argument("--quiet", action="store_true", help="no progress bar or validation lines")

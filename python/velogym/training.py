@@ -17,7 +17,8 @@ What it does:
 | validation | every ``--eval-every`` env-steps (and at step 0 and at the end) on a held-out split: the scenarios of ``standard-v1`` for the task with the seeds ``2^63 + 1000 + k``, k = 0..3 (:data:`VALIDATION_SEEDS`), never the suite's test seeds ``2^63 + 0..3``; the deterministic policy as shipped (the actor in numpy, :mod:`velogym.mlp_policy`, equal to SB3's ``predict`` to ~1e-7), the VecNormalize statistics frozen; the fuzzy baseline and ``constant`` are run once on the same episodes for the normalized score |
 | checkpoints | ``checkpoints/step-<n>/``: ``model.zip``, ``vecnormalize.pkl``, ``checkpoint.json`` (task, algorithm, env kwargs, hyperparameters, envs, seed, steps, wall time, log rows; no RNG state, so a resumed run is not bit-identical to an uninterrupted one) and for SAC ``replay_buffer.pkl`` (the latest checkpoint only); at each validation, at the end and when stopped by Ctrl-C / SIGTERM |
 | ``--reward`` | reward terms (``RewardConfig`` fields, e.g. ``{"shift_cost": 0.3}``) for the training env only: validation, the final evaluation and the exported policy keep the task's own reward, so every score stays comparable with the baselines'; recorded as ``train_reward`` |
-| ``--resume`` | continues from the latest checkpoint: the step count goes on (``reset_num_timesteps=False``) up to ``--steps`` (the total), ``log.csv`` is appended to; another task's or algorithm's folder, a corrupt checkpoint or changed ``--envs`` / ``--seed`` / ``--set`` / ``--env-kwargs`` / ``--reward`` are refused (exit 2) before anything is written |
+| ``--profile`` | the randomization of the training envs' episodes: ``default`` (the env's own) or ``harsh`` (the distributions of ``velogym stress``: steeper grades, stronger winds, heavier and lighter riders, wider targets); validation and the final evaluation ride the suite's scenarios either way; recorded as ``train_profile`` |
+| ``--resume`` | continues from the latest checkpoint: the step count goes on (``reset_num_timesteps=False``) up to ``--steps`` (the total), ``log.csv`` is appended to; another task's or algorithm's folder, a corrupt checkpoint or changed ``--envs`` / ``--seed`` / ``--set`` / ``--env-kwargs`` / ``--reward`` / ``--profile`` are refused (exit 2) before anything is written |
 | ``--backend`` | ``sb3`` (the default: this module) or ``rllib``: RLlib PPO on Ray env runners (:mod:`velogym.training_rllib`) with the same folder, log, validation, learning curve, refusals and final evaluation; its checkpoints hold RLlib's state (``rllib/``) instead of ``model.zip`` and ``vecnormalize.pkl``, which it does not write at the end either; ``--resume`` refuses another backend's folder (checkpoints without a ``backend`` are SB3's) |
 | ``log.csv`` | one row per validation: :data:`LOG_COLUMNS` |
 | ``learning_curve.png`` | validation score, mean return, cadence error, shifts per minute, stall rate and episode length against env-steps, with the fuzzy baseline's validation values dashed, and the training episode return |
@@ -270,6 +271,10 @@ class TrainConfig:
     #: Reward terms (``RewardConfig`` fields) for the training env only; validation, the final
     #: evaluation and the exported policy keep the task's own reward, so scores stay comparable.
     reward: dict[str, Any] | None = None
+    #: The randomization profile of the training envs (``velogym._core.randomization_profile``:
+    #: ``default`` or ``harsh``); None: ``default``. Validation and the final evaluation ride the
+    #: suite's scenarios, whatever the profile; recorded as ``train_profile``.
+    profile: str | None = None
     #: Rayon threads of the SB3 batch (0: one per CPU); RLlib's env runners use one each.
     threads: int = 0
     #: ``sb3`` or ``rllib`` (:data:`BACKENDS`).
@@ -286,6 +291,8 @@ class TrainConfig:
 
 
 DEFAULT_ENVS = 16
+#: The randomization profile of the training envs unless ``--profile`` says otherwise.
+DEFAULT_PROFILE = "default"
 DEFAULT_SEED = 0
 DEFAULT_EVAL_EVERY = 100_000
 
@@ -670,6 +677,9 @@ def _check_dir(cfg: TrainConfig, trainer_cls: type[_Trainer]) -> _Checkpoint | N
     if cfg.reward is not None and cfg.reward != meta.get("train_reward", {}):
         changed.append(f"--reward {json.dumps(cfg.reward)} (the checkpoint: "
                        f"{json.dumps(meta.get('train_reward', {}))})")  # fmt: skip
+    if cfg.profile is not None and cfg.profile != meta.get("train_profile", DEFAULT_PROFILE):
+        changed.append(f"--profile {cfg.profile} (the checkpoint: "
+                       f"{meta.get('train_profile', DEFAULT_PROFILE)})")  # fmt: skip
     if cfg.overrides:
         hp = meta["hyperparameters"]
         diff = {k: v for k, v in cfg.overrides.items() if hp.get(k, object()) != v}
@@ -774,6 +784,7 @@ class _Trainer(abc.ABC):
             self.seed = DEFAULT_SEED if cfg.seed is None else cfg.seed
             self.env_kwargs = {**self.default_env_kwargs(cfg), **(cfg.env_kwargs or {})}
             self.train_reward = dict(cfg.reward or {})
+            self.train_profile = cfg.profile or DEFAULT_PROFILE
             self.done = 0
             self.wall_base = 0.0
             self.log_rows = 0
@@ -783,6 +794,7 @@ class _Trainer(abc.ABC):
             self.seed = int(m["seed"])
             self.env_kwargs = dict(m["env_kwargs"])
             self.train_reward = dict(m.get("train_reward", {}))
+            self.train_profile = str(m.get("train_profile", DEFAULT_PROFILE))
             self.done, self.wall_base = int(m["steps"]), float(m["wall_s"])
             self.log_rows = int(m["log_rows"])
             self.resumes = int(m.get("resumes", 0)) + 1
@@ -792,14 +804,22 @@ class _Trainer(abc.ABC):
             raise TrainingError("--env-kwargs: give the reward to train with as --reward "
                                 f"{json.dumps(self.env_kwargs['reward'])}, so the validation and "
                                 "the final evaluation keep the task's own reward")  # fmt: skip
+        if "randomization" in self.env_kwargs:
+            raise TrainingError("--env-kwargs: give the randomization to train with as --profile "
+                                "(default or harsh), so that it stays out of the exported "
+                                "policy's env kwargs")  # fmt: skip
+        self.train_randomization = _randomization(self.train_profile)
         self.build(ckpt)
         self.validation = _Validation.build(cfg.task, self.env_kwargs)
 
     def train_env_kwargs(self) -> dict[str, Any]:
-        """The env kwargs of the training env: ``env_kwargs`` with ``--reward``."""
+        """The env kwargs of the training env: ``env_kwargs`` with ``--reward``
+        and ``--profile``."""
         kwargs = dict(self.env_kwargs)
         if self.train_reward:
             kwargs["reward"] = self.train_reward
+        if self.train_randomization is not None:
+            kwargs["randomization"] = self.train_randomization
         return kwargs
 
     def prepare_log(self) -> None:
@@ -927,6 +947,7 @@ class _Trainer(abc.ABC):
             "backend": self.backend,
             "env_kwargs": self.env_kwargs,
             "train_reward": self.train_reward,
+            "train_profile": self.train_profile,
             "hyperparameters": self.hp,
             **self.run_info(),
             "seed": self.seed,
@@ -1122,6 +1143,20 @@ class _SB3Trainer(_Trainer):
         return str(self.out / "model.zip")
 
 
+def _randomization(profile: str) -> dict[str, Any] | None:
+    """The core's randomization of ``profile`` as env kwargs; None for the
+    default profile (the env's own). :class:`TrainingError` for another name."""
+    from velogym import _core
+
+    try:
+        randomization = _core.randomization_profile(profile)
+    except (ValueError, KeyError) as err:
+        raise TrainingError(f"--profile {profile!r}: {err}") from None
+    if profile == DEFAULT_PROFILE:
+        return None
+    return json.loads(randomization) if isinstance(randomization, str) else dict(randomization)
+
+
 def _trainer_class(cfg: TrainConfig) -> type[_Trainer]:
     """The trainer of ``cfg.backend`` after checking the options that pick it
     (:class:`TrainingError` with the install hint when its library is missing)."""
@@ -1209,6 +1244,7 @@ def _finish(trainer: _Trainer, result: TrainResult) -> None:
     evaluated = trainer.final_files()
     meta = {"task": cfg.task, "algorithm": cfg.algo.upper(), "backend": trainer.backend,
             "env_kwargs": trainer.env_kwargs, "train_reward": trainer.train_reward,
+            "train_profile": trainer.train_profile,
             "steps": result.steps, "seed": trainer.seed, **trainer.run_info(),
             "hyperparameters": trainer.hp, "wall_s": round(result.wall_s, 3),
             "validation": {"suite": SUITE, "seeds": [str(s) for s in VALIDATION_SEEDS]},
