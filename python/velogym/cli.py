@@ -302,6 +302,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_ray_option(parser: argparse.ArgumentParser) -> None:
+    """``--ray [ADDRESS]`` of ``evaluate`` and ``stress``."""
+    parser.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                        help="run the batches as Ray tasks (pip install 'velogym[ray]'): on the "
+                        "cluster at ADDRESS (auto, host:port of the head node, ray://...), or "
+                        "without ADDRESS on a local Ray runtime started for the run; the results "
+                        "are the same, bit for bit")  # fmt: skip
+
+
 def _connect_ray(address: str | None) -> None:
     """``--ray [ADDRESS]``: connect (or start a local runtime) before the run."""
     if address is None:
@@ -519,10 +528,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--batch", type=int, default=64,
                     help="episodes per vector env, and per Ray task with --ray (default 64; "
                     "results do not depend on it)")  # fmt: skip
-    ev.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
-                    help="run the batches as Ray tasks (pip install 'velogym[ray]'): on the cluster at ADDRESS "
-                    "(auto, host:port of the head node, ray://...), or without ADDRESS on a local Ray "
-                    "runtime started for the run; the results are the same, bit for bit")  # fmt: skip
+    _add_ray_option(ev)
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=cmd_evaluate)
 
@@ -547,10 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--batch", type=int, default=512,
                     help="rides per vector env, and per Ray task with --ray (default 512; results "
                     "do not depend on it)")  # fmt: skip
-    st.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
-                    help="run the batches as Ray tasks (pip install 'velogym[ray]'): on the cluster at ADDRESS "
-                    "(auto, host:port of the head node, ray://...), or without ADDRESS on a local Ray "
-                    "runtime started for the run; the results are the same, bit for bit")  # fmt: skip
+    _add_ray_option(st)
     st.add_argument("--quiet", action="store_true", help="no progress bar")
     st.set_defaults(run=cmd_stress)
 

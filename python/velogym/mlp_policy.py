@@ -333,6 +333,18 @@ def _check_flatten(extractor: Any, where: str) -> None:
                              "supported (only an MlpPolicy's FlattenExtractor)")  # fmt: skip
 
 
+def discrete_output(space: Any) -> str | None:
+    """The output kind of a policy over a discrete action space: ``argmax``
+    (Discrete), ``multi_argmax`` (MultiDiscrete); None for another space."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Discrete):
+        return "argmax"
+    if isinstance(space, spaces.MultiDiscrete):
+        return "multi_argmax"
+    return None
+
+
 def actor_layers(model: Any) -> tuple[str, list[tuple[np.ndarray, np.ndarray]], str, str]:
     """``(algorithm, layers, activation, output)`` of a loaded SB3 PPO or SAC model."""
     from gymnasium import spaces
@@ -354,10 +366,8 @@ def actor_layers(model: Any) -> tuple[str, list[tuple[np.ndarray, np.ndarray]], 
             if policy.squash_output:
                 raise MlpPolicyError("PPO with squash_output=True is not supported")
             output = "gaussian_mean_clip"
-        elif isinstance(space, spaces.Discrete):
-            output = "argmax"
-        elif isinstance(space, spaces.MultiDiscrete):
-            output = "multi_argmax"
+        elif (kind := discrete_output(space)) is not None:
+            output = kind
         else:
             raise MlpPolicyError(f"PPO action space {space} is not supported")
         return "PPO", layers, activation or "identity", output

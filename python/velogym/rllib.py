@@ -405,10 +405,8 @@ def _actor(module: Any) -> tuple[list[tuple[np.ndarray, np.ndarray]], str, str]:
         half = int(np.prod(space.shape))
         layers[-1] = (w[:half], b[:half])  # the Gaussian's mean; the log-stds follow
         output = "gaussian_mean_clip"
-    elif isinstance(space, spaces.Discrete):
-        output = "argmax"
-    elif isinstance(space, spaces.MultiDiscrete):
-        output = "multi_argmax"
+    elif (kind := mlp_policy.discrete_output(space)) is not None:
+        output = kind
     else:
         raise mlp_policy.MlpPolicyError(f"action space {space} is not supported (Box, Discrete, "
                                         "MultiDiscrete)")  # fmt: skip
