@@ -8,6 +8,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``suite-table`` | a fresh ``velogym evaluate`` of every task's baselines |
 | ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
+| ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
 
 The energy-balance row of the measured figures needs the core's work
 integrals, which the Python trace does not carry; it is written as fixed
@@ -28,6 +29,7 @@ from pathlib import Path
 import velogym
 from velogym.evaluation import evaluate
 from velogym.reproduce import compute
+from velogym.stress import stress
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -170,11 +172,74 @@ def measured_figures() -> str:
     return "\n".join([begin, "", *rows, "", end])
 
 
+#: The rides of the stress comparison of agent-ride and fuzzy-both.
+STRESS_RIDES = 2000
+
+
+def agent_ride() -> str:
+    """The markdown block comparing agent-ride with fuzzy-both: the suite's
+    test seeds, overall and per course, and a stress run on the harsh
+    distributions."""
+    names = ["agent-ride", "fuzzy-both"]
+    ev = evaluate("ride", ["fuzzy-both", "agent-ride"], quiet=True)
+    policies = {n: ev.results["policies"][n] for n in names}
+
+    def mean(block: dict, key: str) -> dict:
+        return block["metrics"][key]["mean"]
+
+    def episodes(block: dict, key: str) -> str:
+        m = block["metrics"][key]["mean"]
+        return f"{round(m['point'] * m['n'])} of {m['n']}"
+
+    rows = [
+        "| Ride-v1 | agent-ride | fuzzy-both |",
+        "| --- | --- | --- |",
+    ]
+
+    def row(label: str, cell: Callable[[dict], str], scope: str = "suite") -> None:
+        rows.append(f"| {label} | " + " | ".join(cell(policies[n][scope]) for n in names) + " |")
+
+    row(
+        "mean \\|cadence error\\| rpm [95 % CI]",
+        lambda b: _ci(mean(b, "mean_abs_cadence_error_rpm"), fmt=".2f"),
+    )
+    row("shifts per minute [CI]", lambda b: _ci(mean(b, "shifts_per_min"), fmt=".2f"))
+    row("stalls", lambda b: f"{100 * mean(b, 'stalled')['point']:.0f} %")
+    row("time within ±5 rpm", lambda b: f"{100 * mean(b, 'within_5rpm_fraction')['point']:.0f} %")
+    row("IQM return [CI]", lambda b: _ci(b["metrics"]["return"]["iqm"], fmt=".0f"))
+    row("episodes with chatter (3 shifts within 2 s)", lambda b: episodes(b, "fail_chatter"))
+    row("episodes > 15 rpm off for over 10 s", lambda b: episodes(b, "fail_cadence"))
+    for course in policies["fuzzy-both"]["scenarios"]:
+        rows.append(f"| {course}: error rpm, shifts/min, episodes > 15 rpm off | " + " | ".join(
+            "{:.2f}, {:.1f}, {}".format(
+                mean(policies[n]["scenarios"][course], "mean_abs_cadence_error_rpm")["point"],
+                mean(policies[n]["scenarios"][course], "shifts_per_min")["point"],
+                episodes(policies[n]["scenarios"][course], "fail_cadence"))
+            for n in names) + " |")  # fmt: skip
+    reports = {n: stress("ride", n, STRESS_RIDES).report for n in names}
+    cells = {
+        "stalls": lambda r: f"{100 * r['failures']['stalled']['rate']:.1f} %",
+        "median \\|cadence error\\| rpm":
+            lambda r: f"{r['percentiles']['mean_abs_cadence_error_rpm']['p50']:.1f}",
+        "rides with chatter": lambda r: f"{100 * r['failures']['fail_chatter']['rate']:.0f} %",
+    }  # fmt: skip
+    for label, cell in cells.items():
+        rows.append(f"| stress, {STRESS_RIDES} harsh rides: {label} | "
+                    + " | ".join(cell(reports[n]) for n in names) + " |")  # fmt: skip
+    a, f = (mean(policies[n]["suite"], "shifts_per_min")["point"] for n in names)
+    note = (f"Test seeds of `{ev.config['suite']['name']}` (`velogym evaluate --task ride --policy "
+            f"agent-ride --compare fuzzy-both`); agent-ride shifts {100 * (1 - a / f):.0f} % less "
+            f"often. Stress: `velogym stress --task ride --policy P --rides {STRESS_RIDES}`.")  # fmt: skip
+    begin, end = markers("agent-ride")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
     "thesis-table": thesis_table,
     "measured-figures": measured_figures,
+    "agent-ride": agent_ride,
 }
 
 
