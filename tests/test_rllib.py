@@ -244,11 +244,59 @@ def test_train_backend_rllib_writes_the_folder_and_resume_continues(ray_runtime,
     assert MlpPolicy.load(out / "policy.npz").header["num_timesteps"] == 1024
 
 
+def test_train_backend_rllib_as_the_readme_runs_it(ray_runtime, tmp_path, monkeypatch, capsys):
+    """The task's own 6000-step episodes, so that no episode ends in an iteration
+    (RLlib's episode metrics are NaN then), and a relative --out (RLlib takes
+    absolute paths only)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "--task", "ride", "--algo", "ppo", "--backend", "rllib", "--steps",
+                 "8192", "--eval-every", "4096", "--out", "run", "--quiet"]) == 0  # fmt: skip
+    capsys.readouterr()
+    with (tmp_path / "run" / "log.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    steps = [int(r["steps"]) for r in rows]  # RLlib samples a few steps beyond each batch
+    assert len(steps) == 3 and steps[0] == 0 and 4096 <= steps[1] < 8192 <= steps[2] < 8500
+    assert all(int(r["train_episodes"]) >= 0 for r in rows)  # iterations with no ended episode
+    meta = json.loads((tmp_path / "run" / "velogym.json").read_text())
+    assert "max_episode_steps" not in meta["env_kwargs"] and meta["envs_per_runner"] == 16
+    for ckpt in (tmp_path / "run" / "checkpoints").iterdir():
+        assert MlpPolicy.load(ckpt / "policy.npz").header["num_timesteps"] == int(ckpt.name[5:])
+    assert (tmp_path / "run" / "evaluate" / "results.json").is_file()
+
+
+def test_a_sweep_on_ray_writes_the_local_sweep(ray_runtime, tmp_path, capsys):
+    """--seeds 2 --ray: each seed a Ray task; the folders, logs (but for the
+    wall-clock times) and chosen checkpoints are the local run's."""
+    tiny = ["--task", "shift", "--algo", "ppo", "--steps", "512", "--eval-every", "256",
+            "--envs", "4", "--set", "n_steps=32", "--set", "n_epochs=1", "--env-kwargs",
+            '{"max_episode_steps": 150}', "--seeds", "2", "--quiet"]  # fmt: skip
+    assert main(["train", *tiny, "--out", str(tmp_path / "local")]) == 0
+    assert main(["train", *tiny, "--ray", "--out", str(tmp_path / "ray")]) == 0
+    capsys.readouterr()
+    assert ray_runtime.is_initialized()
+
+    def content(folder):
+        files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+        logs = {}
+        for seed in (0, 1):
+            with (folder / f"seed-{seed}" / "log.csv").open() as f:
+                logs[seed] = [{k: v for k, v in r.items() if k != "wall_s"}
+                              for r in csv.DictReader(f)]  # fmt: skip
+        summary = json.loads((folder / "summary.json").read_text())
+        chosen = [s["selected_step"] for s in summary["per_seed"]]
+        return files, logs, chosen
+
+    assert content(tmp_path / "ray") == content(tmp_path / "local")
+
+
 def test_ray_address_is_an_option_of_the_rllib_backend(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", "--task", "shift", "--algo", "ppo", "--ray", "127.0.0.1:9", "--out",
                  str(out)]) == 2  # fmt: skip
-    assert "--ray 127.0.0.1:9 is an option of --backend rllib" in capsys.readouterr().err
+    assert (
+        "--ray with --backend sb3 trains the seeds of --seeds as Ray tasks"
+        in capsys.readouterr().err
+    )
     assert not out.exists()
 
 

@@ -276,10 +276,10 @@ def test_a_linear_learning_rate_decays_to_zero_at_the_last_step():
     from velogym import training
 
     hp = training.hyperparameters("ppo", 16, {"learning_rate": "lin_3e-4"})
-    schedule = training._model_kwargs("ppo", hp)["learning_rate"]
+    schedule = training.model_kwargs("ppo", hp)["learning_rate"]
     # SB3 calls it with the progress remaining: 1 at the first step, 0 at --steps.
     assert [schedule(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
-    assert training._model_kwargs("ppo", training.hyperparameters("ppo", 16, {}))[
+    assert training.model_kwargs("ppo", training.hyperparameters("ppo", 16, {}))[
         "learning_rate"] == 3e-4  # fmt: skip
 
 

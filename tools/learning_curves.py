@@ -27,7 +27,7 @@ def draw(name: str, out: Path = OUT) -> Path:
     with agents.log_path(name).open(newline="") as f:
         rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
     policy = MlpPolicy.load(agents.path(name))
-    validation = training._Validation.build(task, policy.env_kwargs)
+    validation = training.Validation.build(task, policy.env_kwargs)
     validation.run_references()
     ref = REFERENCES[task]
     out.mkdir(parents=True, exist_ok=True)

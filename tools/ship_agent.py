@@ -38,7 +38,7 @@ STRIDE = 250
 def record(task: str, env_kwargs: dict, model, vecnormalize) -> tuple[np.ndarray, np.ndarray]:
     """Raw observations of the validation episodes under the SB3 model's
     deterministic policy, and its actions on them."""
-    validation = training._Validation.build(task, env_kwargs)
+    validation = training.Validation.build(task, env_kwargs)
     vec = make_vec_env(task, len(validation.seeds), env_kwargs)
     kept: list[np.ndarray] = []
     step = 0

@@ -309,10 +309,11 @@ def bench_stress_ray(rides: int = 4096, batch: int = 512, runs: int = 3) -> dict
     return best
 
 
-def bench_train(steps: int = 20_000, envs: tuple[int, ...] = (16, 64)) -> list[dict[str, float]]:
-    """SB3 PPO training on Ride-v1 (``velogym.training``'s defaults): env-steps
-    per second and the env's share of the wall time (``step_wait``), per
-    number of envs. Needs the ``train`` extra."""
-    from velogym.training import bench_training
+def bench_train(seconds: float = 20.0) -> list[dict[str, Any]]:
+    """Training on Ride-v1 with each backend at its default settings
+    (:data:`velogym.train.bench.BENCH_CANDIDATES`), side by side: env-steps per
+    second and the env's share of the wall time. Needs the ``train`` extra
+    (and the ``ray`` extra for RLlib's row)."""
+    from velogym.train import bench_training
 
-    return bench_training(envs=envs, steps=steps)
+    return bench_training(seconds=seconds)

@@ -370,44 +370,79 @@ def _json_object(option: str, text: str | None) -> dict | None:
     return value
 
 
-def cmd_train(args: argparse.Namespace) -> int:
-    from velogym import training
+def _parse_seeds(text: str | None) -> list[int] | None:
+    """``--seeds``: a count N (seeds 0..N-1, or S..S+N-1 with ``--seed S``) or a list ``3,7,11``."""
+    if text is None:
+        return None
+    from velogym import train
 
-    check_int("--steps", args.steps, 1, training.MAX_STEPS)
+    items = [t.strip() for t in text.split(",")]
+    try:
+        values = [int(t) for t in items]
+    except ValueError:
+        raise UsageError(f"--seeds {text!r}: expected a count (e.g. 3) or a list of seeds "
+                         "(e.g. 0,1,2)") from None  # fmt: skip
+    if len(values) == 1:
+        check_int("--seeds", values[0], 1, train.MAX_SEEDS)
+        return list(range(values[0]))
+    for v in values:
+        check_int("--seeds", v, 0, train.MAX_SEED)
+    if len(set(values)) != len(values):
+        raise UsageError(f"--seeds {text!r}: a seed is given twice")
+    return values
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from velogym import train
+
+    check_int("--steps", args.steps, 1, train.MAX_STEPS)
     check_int("--torch-threads", args.torch_threads, 1, 256)
     if args.envs is not None:
-        check_int("--envs", args.envs, 1, training.MAX_ENVS)
+        check_int("--envs", args.envs, 1, train.MAX_ENVS)
     if args.seed is not None:
-        check_int("--seed", args.seed, 0, training.MAX_SEED)
+        check_int("--seed", args.seed, 0, train.MAX_SEED)
     if args.eval_every is not None:
-        check_int("--eval-every", args.eval_every, 1, training.MAX_STEPS)
+        check_int("--eval-every", args.eval_every, 1, train.MAX_STEPS)
     if args.env_runners is not None:
         check_int("--env-runners", args.env_runners, 0, 1024)
     if args.envs_per_runner is not None:
-        check_int("--envs-per-runner", args.envs_per_runner, 1, training.MAX_ENVS)
+        check_int("--envs-per-runner", args.envs_per_runner, 1, train.MAX_ENVS)
+    seeds = _parse_seeds(args.seeds)
+    if seeds is not None and args.seed is not None:
+        if len(args.seeds.split(",")) > 1:
+            raise UsageError("--seed and a list of --seeds: give one of them")
+        seeds = [args.seed + s for s in seeds]
+        check_int("--seed", seeds[-1], 0, train.MAX_SEED)
     env_kwargs = _json_object("--env-kwargs", args.env_kwargs)
     reward = _json_object("--reward", args.reward)
     suffix = "-rllib" if args.backend == "rllib" else ""
     out = args.out or f"out/train/{args.task}-{args.algo}{suffix}"
     # The folder is added to, never replaced: only its name and place are checked here.
     output.check_folder("--out", out, command="velogym train")
-    cfg = training.TrainConfig(task=args.task, algo=args.algo, out=Path(out), steps=args.steps,
-                               envs=args.envs, seed=args.seed, eval_every=args.eval_every,
-                               resume=args.resume, quiet=args.quiet,
-                               overrides=training.parse_set(args.set), env_kwargs=env_kwargs,
-                               reward=reward, torch_threads=args.torch_threads,
-                               backend=args.backend, env_runners=args.env_runners,
-                               envs_per_runner=args.envs_per_runner,
-                               ray_address=args.ray, profile=args.profile)  # fmt: skip
-    result = training.train(cfg)
+    if args.ray is not None and args.backend != "rllib" and seeds is None:
+        raise UsageError(f"--ray with --backend {args.backend} trains the seeds of --seeds as Ray tasks; "
+                         "give --seeds, or --backend rllib to sample on Ray")  # fmt: skip
+    sweep_ray = seeds is not None and args.backend != "rllib" and args.ray is not None
+    ray_address = (args.ray or None) if not sweep_ray else None
+    if args.ray == "" and args.backend == "rllib":
+        ray_address = None  # a bare --ray: RLlib's own local runtime
+    cfg = train.TrainConfig(task=args.task, algo=args.algo, out=Path(out), steps=args.steps,
+                            envs=args.envs, seed=args.seed, eval_every=args.eval_every,
+                            resume=args.resume, quiet=args.quiet,
+                            overrides=train.parse_set(args.set), env_kwargs=env_kwargs,
+                            reward=reward, torch_threads=args.torch_threads,
+                            backend=args.backend, env_runners=args.env_runners,
+                            envs_per_runner=args.envs_per_runner,
+                            ray_address=ray_address, profile=args.profile)  # fmt: skip
+    if seeds is not None:
+        return _train_sweep(args, cfg, seeds, sweep_ray)
+    if args.select_shift_ratio is not None or args.select_stall_rate is not None:
+        raise UsageError("--select-shift-ratio / --select-stall-rate choose each seed's "
+                         "checkpoint of a sweep: give them with --seeds")  # fmt: skip
+    result = train.train(cfg)
     if result.stopped_by is not None:
-        import signal
-
-        name = signal.Signals(result.stopped_by).name
-        print(f"velogym: stopped by {name} at step {result.steps:,}; checkpoint written in "
-              f"{Path(out) / 'checkpoints'}; continue with the same command and --resume",
-              file=sys.stderr)  # fmt: skip
-        return 128 + int(result.stopped_by)
+        return _stopped(result.stopped_by, f"at step {result.steps:,}; checkpoint written in "
+                        f"{Path(out) / 'checkpoints'}")  # fmt: skip
     print(result.table)
     rate = result.steps / result.wall_s if result.wall_s > 0 else float("nan")
     last = result.rows[-1] if result.rows else None
@@ -418,6 +453,31 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"{result.steps:,} env-steps in {result.wall_s:.0f} s of training ({rate:,.0f} "
           f"steps/s overall); {model}velogym.json, policy.npz, log.csv, "
           f"learning_curve.png, checkpoints/ and evaluate/ in {out}")  # fmt: skip
+    return 0
+
+
+def _stopped(signum: int, where: str) -> int:
+    import signal
+
+    print(f"velogym: stopped by {signal.Signals(signum).name} {where}; continue with the same "
+          "command and --resume", file=sys.stderr)  # fmt: skip
+    return 128 + int(signum)
+
+
+def _train_sweep(args: argparse.Namespace, cfg: Any, seeds: list[int], ray: bool) -> int:
+    from velogym import train
+
+    rule = train.SelectionRule(
+        max_shift_ratio=1.0 if args.select_shift_ratio is None else args.select_shift_ratio,
+        max_stall_rate=0.0 if args.select_stall_rate is None else args.select_stall_rate,
+    )
+    result = train.train_seeds(cfg, seeds, rule=rule, ray=ray,
+                               ray_address=(args.ray or None) if ray else None)  # fmt: skip
+    if result.stopped_by is not None:
+        seed = "" if result.stopped_seed is None else f"while training seed {result.stopped_seed} "
+        return _stopped(result.stopped_by, f"{seed}(the finished seeds are kept in {cfg.out})")
+    print(result.table)
+    print(f"summary.json, summary.md, learning_curves.png, sweep.json and seed-*/ in {cfg.out}")
     return 0
 
 
@@ -456,10 +516,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"env-steps/s ({r['steps_per_s_per_runner']:,.0f} per runner)")  # fmt: skip
         return 0
     if args.what == "train":
-        print("SB3 PPO training on Ride-v1 (velogym train's defaults, 1 PyTorch thread):")
-        for r in bench.bench_train():
-            print(f"  {r['envs']:>3} envs: {r['steps_per_s']:8,.0f} env-steps/s over {r['steps']:,} "
-                  f"steps; the env's share of the time {100 * r['env_share']:.1f} %")  # fmt: skip
+        seconds = max(5.0, 40 * args.seconds)
+        print(f"Training on Ride-v1, each backend at its defaults, ~{seconds:.0f} s each "
+              f"(1 PyTorch thread, {os.cpu_count()} CPUs):")  # fmt: skip
+        for r in bench.bench_train(seconds):
+            share = "n/a" if r["env_share"] is None else f"{100 * r['env_share']:.1f} %"
+            print(f"  {r['name']:<40} {r['steps_per_s']:9,.0f} env-steps/s over {r['steps']:,} "
+                  f"steps; the env's share of the time {share}")  # fmt: skip
         return 0
     if args.what == "fuzzy":
         results = bench.bench_fuzzy(args.seconds)
@@ -575,20 +638,31 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm")
     tr.add_argument("--steps", type=int, default=1_000_000,
                     help="total env-steps, counting those of a resumed run (default 1000000)")  # fmt: skip
-    tr.add_argument("--backend", choices=["sb3", "rllib"], default="sb3",
-                    help="sb3: Stable-Baselines3 (default); rllib: RLlib PPO on Ray (the ray "
-                    "extra; see velogym.training_rllib)")  # fmt: skip
+    tr.add_argument("--backend", choices=["sb3", "sbx", "rllib"], default="sb3",
+                    help="sb3: Stable-Baselines3 on PyTorch (default); sbx: SBX on JAX (the sbx "
+                    "extra); rllib: RLlib PPO on Ray (the ray extra; see velogym.train)")  # fmt: skip
     tr.add_argument("--envs", type=int, default=None,
-                    help="rides in the batch (default 16; --backend sb3)")  # fmt: skip
+                    help="rides in the batch (default 256 for PPO, 16 for SAC; --backend sb3)")  # fmt: skip
     tr.add_argument("--env-runners", type=int, default=None, metavar="K",
                     help="RLlib env runners, each a Ray actor (default 1; 0: sampling in this "
                     "process; --backend rllib)")  # fmt: skip
     tr.add_argument("--envs-per-runner", type=int, default=None, metavar="M",
                     help="rides in each env runner's batch (default 16; --backend rllib)")  # fmt: skip
-    tr.add_argument("--ray", default=None, metavar="ADDRESS",
-                    help="run the env runners on the Ray cluster at ADDRESS (host:port of the "
-                    "head node, auto, ray://...; default: RAY_ADDRESS, else a local runtime; "
-                    "--backend rllib)")  # fmt: skip
+    tr.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                    help="--backend rllib: run the env runners on the Ray cluster at ADDRESS "
+                    "(host:port of the head node, auto, ray://...; default: RAY_ADDRESS, else a "
+                    "local runtime); --backend sb3 with --seeds: train each seed as a Ray task "
+                    "there (without ADDRESS on a local runtime)")  # fmt: skip
+    tr.add_argument("--seeds", default=None, metavar="N|S1,S2,...",
+                    help="train several seeds into <out>/seed-<s>/ (N: seeds 0..N-1, from --seed "
+                    "if given; or a list), choose each one's checkpoint by the selection rule, "
+                    "evaluate it and write summary.json, summary.md and learning_curves.png")  # fmt: skip
+    tr.add_argument("--select-shift-ratio", type=float, default=None, metavar="X",
+                    help="with --seeds: a checkpoint qualifies when it shifts at most X times as "
+                    "often as the fuzzy baseline on validation (default 1)")  # fmt: skip
+    tr.add_argument("--select-stall-rate", type=float, default=None, metavar="R",
+                    help="with --seeds: ... and stalls in at most this share of the validation "
+                    "episodes (default 0)")  # fmt: skip
     tr.add_argument("--seed", type=int, default=None,
                     help="sub-env i is seeded with seed + i (default 0)")  # fmt: skip
     tr.add_argument("--out", default=None,
@@ -597,10 +671,11 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", action="store_true",
                     help="continue from the latest checkpoint in --out")  # fmt: skip
     tr.add_argument("--eval-every", type=int, default=None,
-                    help="env-steps between validations and checkpoints (default 100000)")  # fmt: skip
+                    help="env-steps between validations and checkpoints (default 500000 for PPO, "
+                    "100000 for SAC)")  # fmt: skip
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="change a hyperparameter (VALUE as JSON), e.g. --set n_steps=512 "
-                    "--set net_arch=[128,128]; see velogym.training")  # fmt: skip
+                    "--set net_arch=[128,128]; see velogym.train")  # fmt: skip
     tr.add_argument("--env-kwargs", default=None, metavar="JSON",
                     help='env kwargs to train with, e.g. \'{"lookahead_m": [50, 100, 200]}\'')  # fmt: skip
     tr.add_argument("--reward", default=None, metavar="JSON",

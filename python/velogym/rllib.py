@@ -11,7 +11,7 @@ the trained policy as a numpy file, and the sampling throughput.
     rllib.export(algo, "policy.npz", task="ride")   # velogym evaluate --policy policy.npz
 
 Needs the ``ray`` extra (``pip install 'velogym[ray]'``: Ray RLlib and
-PyTorch); ``velogym train --backend rllib`` (:mod:`velogym.training_rllib`)
+PyTorch); ``velogym train --backend rllib`` (:mod:`velogym.train.rllib_backend`)
 trains with it. What it does:
 
 | part | how | why |
@@ -20,7 +20,7 @@ trains with it. What it does:
 | env kwargs | ``env_config`` (RLlib passes it to ``gym.make_vec`` as keyword arguments); defaults ``action_mode`` as ``velogym train`` (Ride ``multi_discrete``, Shift its native ``Discrete(5)``, Cadence ``box``) and ``normalize=True`` | normalized observations need no ``MeanStdFilter`` connector, so the exported policy needs no filter statistics |
 | the horizon | ``max_episode_steps=N`` or ``episode={"max_episode_steps": N}`` are both passed as both | a vector entry point reads either (``episode``'s wins over the registered 6000 that ``gym.make_vec`` passes); a single env (``"sync"``) sees only ``episode`` (there the kwarg is Gymnasium's TimeLimit) |
 | seeds | sub-env ``i`` of env runner ``w`` (0 = the local one) starts from ``seed + w * envs_per_runner + i`` | RLlib seeds runner ``w`` with ``seed + w``, and a vector env's sub-env ``i`` with that ``+ i``: the runners' streams would overlap |
-| PPO | :data:`PPO_DEFAULTS`: the values of :data:`velogym.training.PPO_DEFAULTS` under RLlib's names (:data:`SB3_NAMES`), no KL penalty and no value-loss clipping (SB3 has neither), a 64-64 tanh MLP for the actor and another for the critic | the same algorithm as ``velogym train --backend sb3``, except that RLlib does not normalize rewards (the critic learns the raw return scale) |
+| PPO | :data:`PPO_DEFAULTS`: the values of :data:`velogym.train.PPO_CLASSIC` under RLlib's names (:data:`SB3_NAMES`), no KL penalty and no value-loss clipping (SB3 has neither), a 64-64 tanh MLP for the actor and another for the critic | the same algorithm as ``velogym train --backend sb3``, except that RLlib does not normalize rewards (the critic learns the raw return scale) |
 | training returns | ``env_runners/velogym_episode_return_sum`` and ``.../velogym_episodes``: the summed return and the number of the episodes that ended in an iteration | RLlib's ``episode_return_mean`` is a moving window over 100 episodes |
 | :func:`export` | the actor (encoder + ``pi`` head) of the trained RLModule as a :mod:`velogym.mlp_policy` file; the deterministic action is the argmax of each categorical head (Discrete, MultiDiscrete) or the Gaussian's mean clipped to the Box (RLlib's default ``normalize_actions`` maps [-1, 1] onto velogym's [-1, 1] Boxes and clips); checked against the module's outputs on random observations when written | ``velogym evaluate`` and every baseline run it without Ray or PyTorch |
 | :func:`bench_sampling` | RLlib's sampling (``EnvRunner.sample``: env steps, the module's exploration forward pass, connectors) in env-steps per second, native vs ``"sync"`` | the throughput an RLlib user gets |
@@ -38,8 +38,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from velogym import mlp_policy
-from velogym.training import PPO_DEFAULTS as SB3_PPO_DEFAULTS
-from velogym.training import TASKS, default_action_mode
+from velogym.train.config import PPO_CLASSIC as SB3_PPO_DEFAULTS
+from velogym.train.config import TASKS, default_action_mode
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -77,7 +77,7 @@ MAX_ENV_RUNNERS = 1024
 EPISODE_RETURN_SUM = "velogym_episode_return_sum"
 EPISODE_COUNT = "velogym_episodes"
 
-#: RLlib's name of each :data:`velogym.training.PPO_DEFAULTS` knob it has too.
+#: RLlib's name of each :data:`velogym.train.PPO_CLASSIC` knob it has too.
 SB3_NAMES = {
     "rollout_fragment_length": "n_steps",
     "minibatch_size": "batch_size",

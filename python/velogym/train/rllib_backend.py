@@ -5,7 +5,7 @@ the folder, the log, validation, checkpoints and resumption of ``velogym train``
         --steps 3000000 --out runs/ride-rllib
 
 Needs the ``ray`` extra (``pip install 'velogym[ray]'``). Everything that
-does not depend on the library is :mod:`velogym.training`'s (the same
+does not depend on the library is :mod:`velogym.train`'s (the same
 ``log.csv`` columns, validation split, learning curve, refusals and final
 evaluation); what differs:
 
@@ -25,20 +25,23 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from velogym import rllib, training
+from velogym import rllib
 from velogym.cluster import ClusterError
-from velogym.training import TrainingError
+from velogym.train.checkpoints import Checkpoint
+from velogym.train.config import TrainConfig, TrainingError
+from velogym.train.files import copy_atomic
+from velogym.train.trainer import Stop, Trainer
 
 __all__ = ["RLlibTrainer"]
 
 
-class RLlibTrainer(training._Trainer):
-    """RLlib PPO for :func:`velogym.training.train` (see the module docs)."""
+class RLlibTrainer(Trainer):
+    """RLlib PPO for :func:`velogym.train.train` (see the module docs)."""
 
     backend = "rllib"
 
     @classmethod
-    def default_env_kwargs(cls, cfg: training.TrainConfig) -> dict[str, Any]:
+    def default_env_kwargs(cls, cfg: TrainConfig) -> dict[str, Any]:
         return {**super().default_env_kwargs(cfg), "normalize": True}
 
     def configure(self, meta: Mapping[str, Any] | None) -> None:
@@ -59,7 +62,7 @@ class RLlibTrainer(training._Trainer):
             self.hp = dict(meta["hyperparameters"])
         self.envs = max(self.env_runners, 1) * self.envs_per_runner
 
-    def build(self, ckpt: training._Checkpoint | None) -> None:
+    def build(self, ckpt: Checkpoint | None) -> None:
         import torch
 
         cfg = self.cfg
@@ -83,12 +86,13 @@ class RLlibTrainer(training._Trainer):
         if ckpt is not None:
             self._restore(ckpt)
 
-    def _restore(self, ckpt: training._Checkpoint) -> None:
+    def _restore(self, ckpt: Checkpoint) -> None:
         from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
 
         hint = "; remove that folder to resume from the previous checkpoint, or give another --out"
         try:
-            self.algo.restore_from_path(ckpt.path / "rllib")
+            # RLlib takes absolute paths only ("URI has empty scheme" for a relative one).
+            self.algo.restore_from_path(str((ckpt.path / "rllib").resolve()))
         except Exception as err:
             raise TrainingError(f"checkpoint {ckpt.path} is corrupt: rllib/ does not restore "
                                 f"({type(err).__name__}: {' '.join(str(err).split())[:300]})"
@@ -109,9 +113,9 @@ class RLlibTrainer(training._Trainer):
                                    num_timesteps=self._steps)  # fmt: skip
 
     def save_into(self, folder: Path) -> None:
-        self.algo.save_to_path(folder / "rllib")
+        self.algo.save_to_path(str((folder / "rllib").resolve()))
 
-    def learn(self, stop: training._Stop) -> None:
+    def learn(self, stop: Stop) -> None:
         from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
 
         done_evals = self.done // self.eval_every
@@ -125,10 +129,13 @@ class RLlibTrainer(training._Trainer):
                 done_evals = self._steps // self.eval_every
                 self.evaluate_and_checkpoint()
 
-    def final_files(self) -> str:
-        path = self.out / "policy.npz"
+    def export_policy(self, path: Path) -> None:
         rllib.export(self.algo, path, task=self.cfg.task, env_kwargs=self.env_kwargs,
                      num_timesteps=self._steps)  # fmt: skip
+
+    def final_files(self) -> str:
+        path = self.out / "policy.npz"
+        copy_atomic(self.latest / "policy.npz", path)
         return str(path)
 
     def run_info(self) -> dict[str, Any]:

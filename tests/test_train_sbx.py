@@ -1,0 +1,53 @@
+"""velogym train --backend sbx: SBX (JAX) PPO and SAC through the same VecEnv
+adapter; every checkpoint's exported policy.npz takes exactly the SBX model's
+actions; the folder evaluates without JAX's model (policy.npz)."""
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("sbx")
+
+from velogym import train
+from velogym.mlp_policy import MlpPolicy
+
+
+def tiny(tmp_path: Path, task: str, algo: str) -> train.TrainConfig:
+    overrides = {"n_steps": 32, "n_epochs": 1} if algo == "ppo" else {"learning_starts": 64}
+    return train.TrainConfig(task=task, algo=algo, out=tmp_path / f"{task}-{algo}", steps=512,
+                             envs=4, eval_every=256, quiet=True, overrides=overrides,
+                             env_kwargs={"max_episode_steps": 150}, backend="sbx",
+                             final_evaluation=False)  # fmt: skip
+
+
+@pytest.mark.parametrize(("task", "algo"), [("ride", "ppo"), ("shift", "ppo"), ("cadence", "sac")])
+def test_every_sbx_checkpoint_exports_the_model_actions(tmp_path, task, algo):
+    from sbx import PPO, SAC
+
+    cfg = tiny(tmp_path, task, algo)
+    result = train.train(cfg, say=lambda _t: None)
+    assert result.stopped_by is None and result.steps >= 512
+    meta = json.loads((cfg.out / "velogym.json").read_text())
+    assert meta["backend"] == "sbx" and set(meta["versions"]) == {"velogym", "sbx", "jax"}
+    cls = PPO if algo == "ppo" else SAC
+    rng = np.random.default_rng(1)
+    checkpoints = sorted((cfg.out / "checkpoints").iterdir())
+    assert len(checkpoints) == 3
+    for ckpt in checkpoints:
+        model = cls.load(ckpt / "model.zip", device="cpu")
+        with (ckpt / "vecnormalize.pkl").open("rb") as f:
+            venv = pickle.load(f)
+        policy = MlpPolicy.load(ckpt / "policy.npz")
+        assert policy.algorithm == algo.upper()
+        low, high = model.observation_space.low, model.observation_space.high
+        obs = rng.uniform(np.maximum(low, -50), np.minimum(high, 50), (256, low.size))
+        obs = obs.astype(np.float32)
+        expected, _ = model.predict(venv.normalize_obs(obs), deterministic=True)
+        got = policy.predict(obs)[0]
+        if algo == "ppo" and task != "cadence":
+            assert np.array_equal(got, expected), ckpt.name
+        else:  # float32 JAX against float64 numpy: equal to rounding
+            np.testing.assert_allclose(got, expected, atol=2e-5, err_msg=ckpt.name)
