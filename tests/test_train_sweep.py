@@ -188,7 +188,7 @@ def test_sweep_and_hyperparameter_refusals_exit_2_and_write_nothing(tmp_path, ca
 
 
 def test_the_fast_default_learns_cadence_in_seconds_as_a_user_runs_it(tmp_path):
-    """``velogym train --task cadence --algo ppo`` with its defaults (256 envs,
+    """``velogym train --task cadence --algo ppo`` with its defaults (512 envs,
     the task's 6000-step episodes), a relative --out: validation improves."""
     done = subprocess.run([sys.executable, "-m", "velogym.cli", "train", "--task", "cadence",
                            "--algo", "ppo", "--steps", "400000", "--eval-every", "200000",
@@ -201,4 +201,4 @@ def test_the_fast_default_learns_cadence_in_seconds_as_a_user_runs_it(tmp_path):
     assert last["val_score"] > first["val_score"] + 30, rows
     assert last["val_mean_abs_cadence_error_rpm"] < 0.6 * first["val_mean_abs_cadence_error_rpm"]
     meta = json.loads((tmp_path / "run" / "velogym.json").read_text())
-    assert meta["envs"] == 256 and meta["hyperparameters"]["n_steps"] == 64
+    assert meta["envs"] == 512 and meta["hyperparameters"]["n_steps"] == 32

@@ -9,6 +9,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
 | ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
+| ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
 
 The energy-balance row of the measured figures needs the core's work
 integrals, which the Python trace does not carry; it is written as fixed
@@ -234,12 +235,62 @@ def agent_ride() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
+TRAIN_TABLE = README.parent / "docs" / "training" / "train-table.json"
+
+
+def _spread(block: dict, fmt: str) -> str:
+    if block["median"] is None:
+        return "n/a"
+    return f"{block['median']:{fmt}} [{block['min']:{fmt}}, {block['max']:{fmt}}]"
+
+
+def _is_default(candidate: dict) -> bool:
+    from velogym import train
+
+    hp = train.hyperparameters("ppo", candidate["envs"], candidate["overrides"])
+    return (candidate.get("backend", "sb3") == "sb3" and candidate["envs"] == train.DEFAULT_ENVS["ppo"]
+            and hp == train.hyperparameters("ppo", train.DEFAULT_ENVS["ppo"], {}))  # fmt: skip
+
+
+def training_table() -> str:
+    """The training candidates side by side (``docs/training/train-table.json``)."""
+    import json
+
+    doc = json.loads(TRAIN_TABLE.read_text(encoding="utf-8"))
+    rows = ["| trainer (PPO, Ride-v1) | env-steps/s | s to fuzzy-both's validation error, per seed "
+            "| validation score at the end | chosen checkpoint: test \\|error\\| rpm | test "
+            "shifts/min |", "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for c in doc["candidates"]:
+        summary = c["summary"]
+        o = summary["over_seeds"]
+        reached = ", ".join("not reached" if s["wall_s_to_reference_error"] is None
+                            else f"{s['wall_s_to_reference_error']:.0f}" for s in summary["per_seed"])  # fmt: skip
+        name = c["name"] + (" **(the default)**" if _is_default(c) else "")
+        rows.append(f"| {name} | {_spread(o['steps_per_s'], ',.0f')} | {reached} | "
+                    f"{_spread(o['final_val_score'], '.1f')} | "
+                    f"{_spread(o['test_mean_abs_cadence_error_rpm'], '.2f')} | "
+                    f"{_spread(o['test_shifts_per_min'], '.2f')} |")  # fmt: skip
+    ref = doc["candidates"][0]["summary"]["reference"]
+    m = doc["machine"]
+    note = (f"Median [min, max] over {len(doc['candidates'][0]['summary']['per_seed'])} seeds, "
+            f"each trained for {doc['seconds_per_seed']:.0f} s of wall-clock time (validation "
+            f"included) on {m['cpu']} ({m['instruction_set']}, {m['cores']} cores), one after "
+            "another in one run of `python tools/train_table.py`. fuzzy-both's validation "
+            f"error is {ref['val_mean_abs_cadence_error_rpm']:.2f} rpm at "
+            f"{ref['val_shifts_per_min']:.2f} shifts/min; each seed's checkpoint is chosen by "
+            f"the rule {doc['candidates'][0]['summary']['selection']['text']!r} and evaluated "
+            "on the suite's test seeds.")  # fmt: skip
+    begin, end = markers("training-table")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
     "thesis-table": thesis_table,
     "measured-figures": measured_figures,
     "agent-ride": agent_ride,
+    "training-table": training_table,
 }
 
 

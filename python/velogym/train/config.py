@@ -67,12 +67,12 @@ MAX_SEED = 2**28 - 1
 #: PPO's defaults: throughput settings (many envs, short rollouts, large minibatches, few
 #: epochs, as PufferLib and RL Zoo's Atari/MuJoCo-at-scale configurations), chosen from the
 #: side-by-side measurement in the README's training table (``tools/train_table.py``).
-#: With :data:`DEFAULT_ENVS` 256 envs a rollout is 256 x 64 = 16384 env-steps (27 minutes of
-#: riding), updated in 4 epochs of 4 minibatches of 4096.
+#: With :data:`DEFAULT_ENVS` 512 envs a rollout is 512 x 32 = 16384 env-steps (27 minutes of
+#: riding), updated in 2 epochs of 2 minibatches of 8192.
 PPO_DEFAULTS: dict[str, Any] = {
-    "n_steps": 64,
-    "batch_size": 4096,
-    "n_epochs": 4,
+    "n_steps": 32,
+    "batch_size": 8192,
+    "n_epochs": 2,
     "gamma": 0.995,
     "gae_lambda": 0.95,
     "learning_rate": 3e-4,
@@ -106,7 +106,7 @@ SAC_DEFAULTS: dict[str, Any] = {
 _DEFAULTS = {"ppo": PPO_DEFAULTS, "sac": SAC_DEFAULTS}
 #: The envs of the training batch per algorithm (``--envs``): PPO's throughput settings want
 #: many; SAC takes one gradient step per vector step, so more envs mean fewer updates per sample.
-DEFAULT_ENVS = {"ppo": 256, "sac": 16}
+DEFAULT_ENVS = {"ppo": 512, "sac": 16}
 #: Env-steps between two validations, per algorithm (a validation rides 28 episodes, ~1 s).
 DEFAULT_EVAL_EVERY = {"ppo": 500_000, "sac": 100_000}
 ACTIVATIONS = ("tanh", "relu", "elu", "leakyrelu")
