@@ -80,19 +80,33 @@ def bench_sb3(task: str, algo: str, envs: int, overrides: dict[str, Any], second
     clock: dict[str, float] = {}
 
     class Budget(BaseCallback):
-        """Stops at the first step after ``seconds`` (PPO: at a rollout's start, so
-        that every counted rollout had its update)."""
+        """Times from after the first update (PyTorch's first calls, JAX's compilation)
+        for about ``seconds``; PPO stops at a rollout's start, so that every counted
+        rollout had its update, SAC (an update per vector step) at any step."""
+
+        def start(self) -> None:
+            clock["t0"], clock["start"] = time.perf_counter(), self.model.num_timesteps
+            spent[0] = 0.0
+
+        def over(self) -> bool:
+            if time.perf_counter() - clock["t0"] < seconds:
+                return False
+            clock["steps"], clock["t1"] = self.model.num_timesteps, time.perf_counter()
+            return True
 
         def _on_rollout_start(self) -> None:
-            if "t0" in clock and time.perf_counter() - clock["t0"] >= seconds:
-                clock["steps"], clock["t1"] = self.model.num_timesteps, time.perf_counter()
+            if algo != "ppo" or self.model.num_timesteps == 0:
+                return
+            if "t0" not in clock:
+                self.start()
+            else:
+                self.over()
 
         def _on_step(self) -> bool:
-            if "t0" not in clock:  # after the first step: PyTorch's first calls are warm-up
-                clock["t0"], clock["start"] = time.perf_counter(), self.model.num_timesteps
-                spent[0] = 0.0
-            if algo == "sac" and time.perf_counter() - clock["t0"] >= seconds:
-                clock["steps"], clock["t1"] = self.model.num_timesteps, time.perf_counter()
+            if algo == "sac" and self.n_calls == 3:  # two updates done
+                self.start()
+            elif algo == "sac" and "t0" in clock:
+                self.over()
             return "t1" not in clock
 
     model.learn(10**12, callback=Budget())
