@@ -138,7 +138,9 @@ def test_bad_policy_files_are_refused(tmp_path):
     wrong = tmp_path / "wrong.npz"
     np.savez(wrong, header=text, W0=np.zeros((4, 9), np.float32), b0=np.zeros(4, np.float32),
              W1=np.zeros((5, 3), np.float32), b1=np.zeros(5, np.float32))  # fmt: skip
-    with pytest.raises(MlpPolicyError, match=r"layer 1: W1 \(5, 3\)"):
+    with pytest.raises(
+        MlpPolicyError, match=r"array W1 has shape \(5, 3\); the header needs \(5, 4\)"
+    ):
         MlpPolicy.load(wrong)
     good = tmp_path / "good.npz"
     np.savez(good, header=text, W0=np.zeros((4, 9), np.float32), b0=np.zeros(4, np.float32),

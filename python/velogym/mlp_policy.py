@@ -39,23 +39,45 @@ the float32 arrays ``W0, b0, W1, b1, ...`` (``W`` of shape ``[out, in]`` as
 in ``torch.nn.Linear``) and, when observations are normalized, the float64
 ``obs_mean`` and ``obs_var``. It is read with ``allow_pickle=False``: a
 policy file cannot run code.
+
+Loading is bounded and checked before anything is used
+(:meth:`MlpPolicy.load`):
+
+| what | limit |
+| --- | --- |
+| every array's declared size (its ``.npy`` header's shape and dtype, read before its data) | at most :data:`MAX_ARRAY_BYTES` (256 MiB) together, the header at most :data:`MAX_HEADER_BYTES` (1 MiB); only the arrays named above are read |
+| arrays | numeric dtypes only; the weights, biases and ``obs_mean`` finite, ``obs_var`` finite and at least 0 |
+| the header | every field of its type and range: at most :data:`MAX_LAYERS` layers of 1 to :data:`MAX_WIDTH` units, finite action bounds with low ≤ high, ``clip`` and ``epsilon`` finite and positive, ... |
+
+Anything else is an :class:`MlpPolicyError` naming the file and the field.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from velogym._jsonsafe import _short_repr
 
 __all__ = ["ACTIVATIONS", "FORMAT", "MlpPolicy", "MlpPolicyError", "contents", "export", "from_model",
            "write"]  # fmt: skip
 
 FORMAT = "velogym-mlp-policy"
 VERSION = 1
+#: The declared sizes of a policy file's arrays together (bytes): far above
+#: any MLP velogym trains (a few MB), far below a machine's memory.
+MAX_ARRAY_BYTES = 256 * 2**20
+#: The header's size (bytes).
+MAX_HEADER_BYTES = 2**20
+#: Layers (the action head included) and units per layer.
+MAX_LAYERS = 64
+MAX_WIDTH = 65_536
 
 
 class MlpPolicyError(ValueError):
@@ -85,134 +107,280 @@ ACTIVATIONS = {
 }
 
 _OUTPUTS = ("gaussian_mean_clip", "tanh_squash", "argmax", "multi_argmax")
+_TASKS = ("cadence", "shift", "ride")
+
+
+# ---------------------------------------------------------------------------
+# reading a file: sizes first, then the header, then the arrays it needs
+
+
+def _declared_arrays(path: str) -> dict[str, int]:
+    """``{name: declared bytes}`` of the arrays in the ``.npz`` at ``path``,
+    from each ``.npy`` header (shape and dtype) without reading any data;
+    :class:`MlpPolicyError` when they exceed the budget, or an array is not
+    of a numeric dtype."""
+    import zipfile
+
+    sizes: dict[str, int] = {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            key = info.filename.removesuffix(".npy")
+            with archive.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+                elif version == (2, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+                else:
+                    raise MlpPolicyError(f"{path}: array {key} has .npy format version "
+                                         f"{version}; expected 1.0 or 2.0")  # fmt: skip
+            if dtype.kind not in "fiub" or dtype.hasobject:
+                raise MlpPolicyError(f"{path}: array {key} has dtype {dtype}; expected a real "
+                                     "number dtype")  # fmt: skip
+            sizes[key] = math.prod(shape) * dtype.itemsize
+    header = sizes.get("header", 0)
+    if header > MAX_HEADER_BYTES:
+        raise MlpPolicyError(f"{path}: the header is {header} bytes; at most {MAX_HEADER_BYTES} "
+                             "are read")  # fmt: skip
+    total = sum(sizes.values())
+    if total > MAX_ARRAY_BYTES:
+        largest = max(sizes, key=sizes.__getitem__)
+        raise MlpPolicyError(f"{path}: its arrays declare {total} bytes (the largest, {largest}, "
+                             f"{sizes[largest]}); a policy file may hold at most "
+                             f"{MAX_ARRAY_BYTES} bytes (velogym.mlp_policy.MAX_ARRAY_BYTES)")  # fmt: skip
+    return sizes
+
+
+def _parse_header(path: str, raw: np.ndarray) -> dict[str, Any]:
+    """The JSON header (format and version checked), or :class:`MlpPolicyError`."""
+    try:
+        header = json.loads(np.asarray(raw, dtype=np.uint8).tobytes().decode("utf-8"))
+    except (ValueError, UnicodeDecodeError) as err:
+        raise MlpPolicyError(f"{path}: the header is not valid JSON ({err})") from None
+    except RecursionError:
+        raise MlpPolicyError(f"{path}: the header is nested too deeply") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        shown = header.get("format") if isinstance(header, dict) else None
+        raise MlpPolicyError(f"{path} is not a velogym policy file (format {_short_repr(shown)})")
+    try:
+        _int(header.get("version", 0), "version", 0, VERSION)
+    except MlpPolicyError as err:
+        raise MlpPolicyError(
+            f"{path}: {err} (this velogym reads up to version {VERSION})"
+        ) from None
+    return header
+
+
+def _wanted_arrays(header: Mapping[str, Any] | None) -> list[str]:
+    """The arrays a header needs: ``W<k>``, ``b<k>`` per layer, the
+    observation statistics (unknown or malformed layers: none, the header's
+    check names the problem)."""
+    if header is None:
+        return []
+    layers = header.get("layers")
+    count = len(layers) if isinstance(layers, list) else 0
+    names = [f"{p}{k}" for k in range(min(count, MAX_LAYERS)) for p in ("W", "b")]
+    return [*names, "obs_mean", "obs_var"]
 
 
 # ---------------------------------------------------------------------------
 # running it (numpy only)
 
 
+def _int(value: Any, name: str, lo: int, hi: int) -> int:
+    """``value`` if it is a JSON integer in ``[lo, hi]``, else :class:`MlpPolicyError`."""
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} must be an integer in [{lo}, {hi}]")
+    return value
+
+
+def _positive(value: Any, name: str) -> float:
+    """``value`` if it is a finite number > 0, else :class:`MlpPolicyError`."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} must be a finite number > 0")
+    if not (math.isfinite(value) and value > 0):
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} must be a finite number > 0")
+    return float(value)
+
+
+def _numbers(value: Any, name: str, n: int) -> np.ndarray:
+    """``value`` as float64 if it is a list of ``n`` finite numbers, else :class:`MlpPolicyError`."""
+    if (not isinstance(value, list) or len(value) != n
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):  # fmt: skip
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} must be a list of {n} numbers")
+    array = np.asarray(value, dtype=np.float64)
+    if not np.all(np.isfinite(array)):
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} holds a NaN or an infinity")
+    return array
+
+
+def _dict(value: Any, name: str) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} must be a JSON object")
+    return dict(value)
+
+
+def _choice(value: Any, name: str, allowed: Sequence[str]) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise MlpPolicyError(f"{name} = {_short_repr(value)} must be one of {sorted(allowed)}")
+    return value
+
+
+def _array(arrays: Mapping[str, np.ndarray], key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """The array ``key`` if present, numeric, of ``shape`` and finite."""
+    a = arrays.get(key)
+    if a is None:
+        raise MlpPolicyError(f"array {key} is missing")
+    if a.dtype.kind not in "fiu":
+        raise MlpPolicyError(f"array {key} has dtype {a.dtype}; expected a real number dtype")
+    if a.shape != shape:
+        raise MlpPolicyError(f"array {key} has shape {a.shape}; the header needs {shape}")
+    if not np.all(np.isfinite(a)):
+        raise MlpPolicyError(f"array {key} holds a NaN or an infinity")
+    return a
+
+
 class MlpPolicy:
-    """An exported actor MLP with SB3's ``predict`` signature (numpy only)."""
+    """An exported actor MLP with SB3's ``predict`` signature (numpy only).
+
+    The header and the arrays are checked field by field (see the module
+    docs); anything out of type or range raises :class:`MlpPolicyError`."""
 
     def __init__(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> None:
         self.header = dict(header)
-        self.task: str | None = header.get("task")
-        self.algorithm: str | None = header.get("algorithm")
+        task = header.get("task")
+        self.task: str | None = None if task is None else _choice(task, "task", _TASKS)
+        algorithm = header.get("algorithm")
+        if algorithm is not None and not isinstance(algorithm, str):
+            raise MlpPolicyError(f"algorithm = {_short_repr(algorithm)} must be a string")
+        self.algorithm: str | None = algorithm
         #: The env kwargs it was trained with (``velogym evaluate`` uses them).
-        self.env_kwargs: dict[str, Any] = dict(header.get("env_kwargs") or {})
-        activation = header.get("activation")
-        if activation not in ACTIVATIONS:
-            raise MlpPolicyError(f"unknown activation {activation!r}: expected one of "
-                                 f"{sorted(ACTIVATIONS)}")  # fmt: skip
-        self._act = ACTIVATIONS[activation]
-        layers = header.get("layers")
-        if not isinstance(layers, list) or not layers:
-            raise MlpPolicyError("the header has no layers")
+        self.env_kwargs: dict[str, Any] = _dict(
+            {} if header.get("env_kwargs") is None else header["env_kwargs"], "env_kwargs"
+        )
+        self._act = ACTIVATIONS[_choice(header.get("activation"), "activation", list(ACTIVATIONS))]
+        self._layers(header.get("layers"), arrays)
+        self._observations(header, arrays)
+        self.output = _choice(header.get("output"), "output", _OUTPUTS)
+        self._actions(_dict(header.get("action_space"), "action_space"))
+
+    def _layers(self, layers: Any, arrays: Mapping[str, np.ndarray]) -> None:
+        if not isinstance(layers, list) or not 1 <= len(layers) <= MAX_LAYERS:
+            raise MlpPolicyError(f"layers = {_short_repr(layers)} must be a list of 1 to "
+                                 f"{MAX_LAYERS} [in, out] pairs")  # fmt: skip
         self.weights: list[np.ndarray] = []
         self.biases: list[np.ndarray] = []
         previous = None
         for k, shape in enumerate(layers):
-            w, b = arrays.get(f"W{k}"), arrays.get(f"b{k}")
-            if w is None or b is None:
-                raise MlpPolicyError(f"layer {k}: W{k} or b{k} missing")
-            n_in, n_out = (int(s) for s in shape)
-            if w.shape != (n_out, n_in) or b.shape != (n_out,):
-                raise MlpPolicyError(f"layer {k}: W{k} {w.shape} / b{k} {b.shape} do not match "
-                                     f"the header's [{n_in}, {n_out}]")  # fmt: skip
+            if not isinstance(shape, list) or len(shape) != 2:
+                raise MlpPolicyError(f"layers[{k}] = {_short_repr(shape)} must be [in, out]")
+            n_in, n_out = (_int(v, f"layers[{k}][{j}]", 1, MAX_WIDTH) for j, v in enumerate(shape))
             if previous is not None and n_in != previous:
                 raise MlpPolicyError(
                     f"layer {k} takes {n_in} inputs, layer {k - 1} gives {previous}"
                 )
-            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
-                raise MlpPolicyError(f"layer {k} has NaN or infinite weights")
+            w = _array(arrays, f"W{k}", (n_out, n_in))
+            b = _array(arrays, f"b{k}", (n_out,))
             previous = n_out
             self.weights.append(np.ascontiguousarray(w.T, dtype=np.float32))  # [in, out]
             self.biases.append(np.asarray(b, dtype=np.float32))
         self.obs_dim = int(layers[0][0])
-        obs = header.get("observation_space") or {}
-        self.observation_shape = tuple(obs.get("shape", (self.obs_dim,)))
-        if self.observation_shape != (self.obs_dim,):
-            raise MlpPolicyError(f"observation shape {self.observation_shape} does not match the "
-                                 f"first layer's {self.obs_dim} inputs")  # fmt: skip
+        self.n_out = int(layers[-1][1])
+
+    def _observations(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> None:
+        space = header.get("observation_space")
+        obs = _dict({} if space is None else space, "observation_space")
+        shape = obs.get("shape", [self.obs_dim])
+        if shape != [self.obs_dim]:
+            raise MlpPolicyError(f"observation_space.shape = {_short_repr(shape)} does not match "
+                                 f"the first layer's {self.obs_dim} inputs")  # fmt: skip
+        self.observation_shape = (self.obs_dim,)
+        if "low" in obs or "high" in obs:
+            low = _numbers(obs.get("low"), "observation_space.low", self.obs_dim)
+            high = _numbers(obs.get("high"), "observation_space.high", self.obs_dim)
+            if np.any(low > high):
+                raise MlpPolicyError("observation_space.low is above observation_space.high")
         norm = header.get("obs_normalization")
         self.obs_mean = self.obs_var = None
         if norm is not None:
-            mean, var = arrays.get("obs_mean"), arrays.get("obs_var")
-            if (
-                mean is None
-                or var is None
-                or mean.shape != (self.obs_dim,)
-                or var.shape != (self.obs_dim,)
-            ):
-                raise MlpPolicyError("obs_mean / obs_var missing or of the wrong shape")
-            self.obs_mean = np.asarray(mean, dtype=np.float64)
-            self.obs_var = np.asarray(var, dtype=np.float64)
-            self.clip_obs = float(norm["clip"])
-            self.epsilon = float(norm["epsilon"])
-        space = header.get("action_space") or {}
-        self.action_kind = space.get("kind")
-        self.output = header.get("output")
-        if self.output not in _OUTPUTS:
-            raise MlpPolicyError(f"unknown output {self.output!r}")
-        n_out = int(layers[-1][1])
+            norm = _dict(norm, "obs_normalization")
+            self.clip_obs = _positive(norm.get("clip"), "obs_normalization.clip")
+            self.epsilon = _positive(norm.get("epsilon"), "obs_normalization.epsilon")
+            self.obs_mean = np.asarray(_array(arrays, "obs_mean", (self.obs_dim,)), np.float64)
+            self.obs_var = np.asarray(_array(arrays, "obs_var", (self.obs_dim,)), np.float64)
+            if np.any(self.obs_var < 0):
+                raise MlpPolicyError(f"array obs_var holds a negative variance "
+                                     f"({float(self.obs_var.min())!r})")  # fmt: skip
+
+    def _actions(self, space: dict[str, Any]) -> None:
+        self.action_kind = _choice(space.get("kind"), "action_space.kind",
+                                   ("box", "discrete", "multi_discrete"))  # fmt: skip
         if self.action_kind == "box":
-            self.action_shape = tuple(int(s) for s in space["shape"])
-            self.low = np.asarray(space["low"], dtype=np.float32).reshape(self.action_shape)
-            self.high = np.asarray(space["high"], dtype=np.float32).reshape(self.action_shape)
-            expected = int(np.prod(self.action_shape))
+            shape = space.get("shape")
+            if not isinstance(shape, list) or not 1 <= len(shape) <= 8:
+                raise MlpPolicyError(f"action_space.shape = {_short_repr(shape)} must be a list "
+                                     "of 1 to 8 sizes")  # fmt: skip
+            self.action_shape = tuple(_int(v, "action_space.shape", 1, MAX_WIDTH) for v in shape)
+            expected = math.prod(self.action_shape)
+            low = _numbers(space.get("low"), "action_space.low", expected)
+            high = _numbers(space.get("high"), "action_space.high", expected)
+            if np.any(low > high):
+                raise MlpPolicyError("action_space.low is above action_space.high")
+            self.low = low.astype(np.float32).reshape(self.action_shape)
+            self.high = high.astype(np.float32).reshape(self.action_shape)
             if self.output not in ("gaussian_mean_clip", "tanh_squash"):
                 raise MlpPolicyError(f"output {self.output!r} does not fit a Box action space")
         elif self.action_kind == "discrete":
-            self.n = int(space["n"])
-            self.start = int(space.get("start", 0))
+            self.n = _int(space.get("n"), "action_space.n", 1, MAX_WIDTH)
+            self.start = _int(space.get("start", 0), "action_space.start", -(2**31), 2**31)
             self.action_shape = ()
             expected = self.n
-        elif self.action_kind == "multi_discrete":
-            self.nvec = [int(v) for v in space["nvec"]]
+            if self.output != "argmax":
+                raise MlpPolicyError(f"output {self.output!r} does not fit a Discrete action space")
+        else:
+            nvec = space.get("nvec")
+            if not isinstance(nvec, list) or not 1 <= len(nvec) <= MAX_WIDTH:
+                raise MlpPolicyError(f"action_space.nvec = {_short_repr(nvec)} must be a list of "
+                                     "1 or more sizes")  # fmt: skip
+            self.nvec = [_int(v, "action_space.nvec", 1, MAX_WIDTH) for v in nvec]
             self.action_shape = (len(self.nvec),)
             self.splits = np.cumsum(self.nvec)[:-1]
             expected = int(sum(self.nvec))
-        else:
-            raise MlpPolicyError(f"unknown action space kind {self.action_kind!r}")
-        if n_out != expected:
-            raise MlpPolicyError(f"the last layer gives {n_out} outputs, the action space needs "
-                                 f"{expected}")  # fmt: skip
+            if self.output != "multi_argmax":
+                raise MlpPolicyError(f"output {self.output!r} does not fit a MultiDiscrete "
+                                     "action space")  # fmt: skip
+        if self.n_out != expected:
+            raise MlpPolicyError(f"the last layer gives {self.n_out} outputs, the action space "
+                                 f"needs {expected}")  # fmt: skip
 
     # -- loading -----------------------------------------------------------
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> MlpPolicy:
-        """Read a policy file written by :func:`export` (no pickle, no torch)."""
+        """Read a policy file written by :func:`export` (no pickle, no torch):
+        the arrays' declared sizes are checked against the budget before any
+        is read, and only the arrays the header needs are read."""
+        name = os.fspath(path)
         try:
+            declared = _declared_arrays(name)
             with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
+                raw = data["header"] if "header" in declared else None
+                header = None if raw is None else _parse_header(name, raw)
+                wanted = _wanted_arrays(header)
+                arrays = {k: data[k] for k in wanted if k in declared}
+        except MlpPolicyError:
+            raise
         except FileNotFoundError:
-            raise MlpPolicyError(f"policy file {os.fspath(path)} does not exist") from None
+            raise MlpPolicyError(f"policy file {name} does not exist") from None
         except Exception as err:
-            raise MlpPolicyError(f"{os.fspath(path)} is not a readable policy file (.npz): "
+            raise MlpPolicyError(f"{name} is not a readable policy file (.npz): "
                                  f"{type(err).__name__}: {err}") from None  # fmt: skip
-        raw = arrays.pop("header", None)
-        if raw is None:
-            raise MlpPolicyError(f"{os.fspath(path)} has no header: not a velogym policy file")
-        try:
-            header = json.loads(np.asarray(raw, dtype=np.uint8).tobytes().decode("utf-8"))
-        except (ValueError, UnicodeDecodeError) as err:
-            raise MlpPolicyError(
-                f"{os.fspath(path)}: the header is not valid JSON ({err})"
-            ) from None
-        if not isinstance(header, dict) or header.get("format") != FORMAT:
-            raise MlpPolicyError(f"{os.fspath(path)} is not a velogym policy file (format "
-                                 f"{header.get('format') if isinstance(header, dict) else None!r})")  # fmt: skip
-        if int(header.get("version", 0)) > VERSION:
-            raise MlpPolicyError(f"{os.fspath(path)} has format version {header['version']}; this "
-                                 f"velogym reads up to {VERSION}")  # fmt: skip
+        if header is None:
+            raise MlpPolicyError(f"{name} has no header: not a velogym policy file")
         try:
             return cls(header, arrays)
         except MlpPolicyError as err:
-            raise MlpPolicyError(f"{os.fspath(path)}: {err}") from None
-        except (KeyError, TypeError, ValueError) as err:
-            raise MlpPolicyError(f"{os.fspath(path)}: malformed header ({type(err).__name__}: "
-                                 f"{err})") from None  # fmt: skip
+            raise MlpPolicyError(f"{name}: {err}") from None
 
     # -- acting ------------------------------------------------------------
 
