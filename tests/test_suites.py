@@ -187,6 +187,10 @@ def test_write_then_load_gives_the_same_scenario(suite, tmp_path):
     )  # no temporary files left behind
 
 
+#: Episode stats that hold the awkward floats (``expected`` holds episode stats only).
+FLOAT_STATS = ("return", "duration_s", "distance_m", "energy_j", "mean_rider_power_w", "shifts")
+
+
 def test_round_trip_is_exact_for_awkward_floats_and_big_seeds(tmp_path):
     floats = [0.1 + 0.2, 1 / 3, 5e-324, 1.7976931348623157e308, -0.0, 2.0**-1074 * 3]
     s = Scenario(
@@ -195,7 +199,8 @@ def test_round_trip_is_exact_for_awkward_floats_and_big_seeds(tmp_path):
         tasks=("ride",),
         options={"target_power_w": 0.1 + 0.2, "wind": {"mean_mps": 1 / 3}, "gear": 3},
         seeds=(0, 2**64 - 1, 2**63),
-        expected={"return": floats, "end_reason": "course_end", "completion_time_s": math.nan},
+        expected={**dict(zip(FLOAT_STATS, floats, strict=True)), "end_reason": "course_end",
+                  "completion_time_s": math.nan},  # fmt: skip
         data_source="here",
         licence="CC0-1.0",
     )
@@ -207,7 +212,7 @@ def test_round_trip_is_exact_for_awkward_floats_and_big_seeds(tmp_path):
     want = dataclasses.replace(s, source=str(out.resolve()), expected=dict(s.expected))
     del want.expected["completion_time_s"]
     assert back == want
-    assert [x.hex() for x in back.expected["return"]] == [x.hex() for x in floats]
+    assert [back.expected[k].hex() for k in FLOAT_STATS] == [x.hex() for x in floats]
     assert back.options["target_power_w"] == 0.30000000000000004
     assert json.loads(out.read_text())["seeds"][1] == 2**64 - 1
 

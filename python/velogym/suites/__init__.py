@@ -267,7 +267,7 @@ def parse_scenario(
     options = _check_table(data["options"], where, "options")
     options = _resolve_gpx(options, Path(base_dir) if base_dir is not None else Path.cwd())
     # A key that is present must have its type (JSON null is not "absent").
-    expected = _check_table(data["expected"], where, "expected") if "expected" in data else None
+    expected = _check_expected(data["expected"], where) if "expected" in data else None
     data_source = _check_str(data["source"], where, "source") if "source" in data else None
     licence = _check_str(data["licence"], where, "licence") if "licence" in data else None
     return Scenario(
@@ -391,6 +391,32 @@ def _check_table(value: Any, where: str, field: str) -> dict[str, Any]:
         if not isinstance(key, str):
             raise SuiteError(f"{where}: {field} has a key {key!r} that is not a string")
     return _copy(dict(value))
+
+
+def _check_expected(value: Any, where: str) -> dict[str, Any]:
+    """``expected``: episode stats (``velogym.EPISODE_STAT_KEYS``: a number,
+    NaN and infinities included, or null) and ``end_reason`` (a string)."""
+    from velogym import EPISODE_STAT_KEYS
+
+    table = _check_table(value, where, "expected")
+    for key, v in table.items():
+        if key == "end_reason":
+            if not isinstance(v, str):
+                raise SuiteError(f"{where}: expected.end_reason = {v!r} must be a string")
+        elif key not in EPISODE_STAT_KEYS:
+            raise SuiteError(f"{where}: expected.{key} is not an episode stat (expected one of "
+                             f"{', '.join(EPISODE_STAT_KEYS)} or end_reason)")  # fmt: skip
+        elif v is not None and not _is_float(v):
+            raise SuiteError(f"{where}: expected.{key} = {str(v)[:40]} must be a number (a "
+                             "float; NaN and infinities allowed) or null")  # fmt: skip
+    return table
+
+
+def _is_float(value: Any) -> bool:
+    """A float, or an int a float can hold (not a bool)."""
+    if isinstance(value, float):
+        return True
+    return type(value) is int and abs(value) <= sys.float_info.max
 
 
 def _copy(value: Any) -> Any:
