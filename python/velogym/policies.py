@@ -26,12 +26,24 @@ first called with the whole batch of observations (shape ``(num_envs,
 dim)``); if that raises or gives the wrong shape, it is called once per
 sub-env with one observation (shape ``(dim,)``) from then on.
 
+The evaluation contract: a benchmark scores every policy on the task's own
+reward, episode rules, rider, bike and physics. A policy chooses only how it
+sees and acts, the env kwargs of :data:`POLICY_ENV_KWARGS`
+(``action_mode``, ``force_levels``, ``max_force_change``, ``lookahead_m``,
+``normalize``). What the env kwargs of any kind of policy (an ``.npz``
+header, ``velogym.json``, a user's ``env_kwargs``) set besides
+(``reward``, ``episode``, ``max_episode_steps``, ``randomization``, ...)
+is set aside when the policy is loaded (:func:`split_policy_env_kwargs`,
+in :class:`PolicySource`): never applied, said in a note and recorded as
+``env_kwargs_set_aside``. What each policy chose is its ``env_kwargs`` in
+``results.json`` and ``report.json``.
+
 Every problem is a :class:`PolicyError` (a ``ValueError``) naming the policy:
 
 | error | when |
 | --- | --- |
-| :class:`PolicyLoadError` | unknown name (the message lists the known ones), missing or corrupt model, a model for another task or other spaces (both observation shapes / both action spaces named), a module or attribute that does not import |
-| :class:`PolicyStepError` | a policy that raises, returns a wrong shape, a NaN or an action the env refuses (the message names the step) |
+| :class:`PolicyLoadError` | unknown name (the message lists the known ones), env kwargs that are not a dict, missing or corrupt model, a model for another task or other spaces (both observation shapes / both action spaces named), a module or attribute that does not import |
+| :class:`PolicyStepError` | a policy that raises (any exception, ``SystemExit`` included), returns a wrong shape, a NaN or an action the env refuses (the message names the step) |
 """
 
 from __future__ import annotations
@@ -42,6 +54,7 @@ import inspect
 import json
 import os
 import sys
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,12 +67,14 @@ from velogym.envs import flatten_action
 
 __all__ = [
     "BASELINES",
+    "POLICY_ENV_KWARGS",
     "REFERENCES",
     "Actor",
     "PolicyError",
     "PolicyLoadError",
     "PolicySource",
     "PolicyStepError",
+    "split_policy_env_kwargs",
     "load_policy",
 ]
 
@@ -90,6 +105,11 @@ _ALGORITHMS_BY_POLICY = {
 _ALL_ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN")
 _META_KEYS = ("task", "algorithm", "env_id")
 
+#: The env kwargs a policy may choose: how it sees (observation options) and
+#: how it acts (the action mode and its scales). The task fixes all others.
+POLICY_ENV_KWARGS = ("action_mode", "force_levels", "max_force_change", "lookahead_m",
+                     "normalize")  # fmt: skip
+
 
 class PolicyError(ValueError):
     """A policy that cannot be loaded or misbehaves (a ``ValueError``)."""
@@ -107,6 +127,34 @@ def _agent_names() -> list[str]:
     from velogym import agents
 
     return list(agents.AGENTS)
+
+
+def split_policy_env_kwargs(
+    name: str, env_kwargs: Any, where: str
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(chosen, set_aside)``: the keys of ``env_kwargs`` a policy may set
+    (:data:`POLICY_ENV_KWARGS`, the evaluation contract, see the module
+    docs) and the others, which the task fixes; :class:`PolicyLoadError`
+    naming the policy and ``where`` they come from if it is not a dict."""
+    if not isinstance(env_kwargs, Mapping):
+        raise PolicyLoadError(f"policy {name!r}: the env kwargs {where} must be a dict, got "
+                              f"{type(env_kwargs).__name__}")  # fmt: skip
+    chosen = {k: v for k, v in env_kwargs.items() if k in POLICY_ENV_KWARGS}
+    set_aside = {str(k): v for k, v in env_kwargs.items() if k not in POLICY_ENV_KWARGS}
+    return chosen, set_aside
+
+
+def _user_code_error(err: BaseException) -> bool:
+    """Whether ``err``, raised inside a user's code, is that code's failure
+    (any exception, ``SystemExit`` included) rather than a stop of this
+    process (a Ctrl-C arriving in the main thread)."""
+    from velogym import output
+
+    if isinstance(err, output.Interrupted):
+        return False
+    return not (
+        isinstance(err, KeyboardInterrupt) and threading.current_thread() is threading.main_thread()
+    )
 
 
 def known_policies_text() -> str:
@@ -138,6 +186,24 @@ class PolicySource:
     _check: Callable[[Any], None] | None = field(default=None)
     #: Actions that need no checks (the baselines, computed in Rust for the env's spaces).
     trusted: bool = False
+    #: Where the env kwargs come from (for messages).
+    env_kwargs_from: str = "it was given"
+    #: The env kwargs it came with that the task fixes (not applied).
+    set_aside: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.env_kwargs, self.set_aside = split_policy_env_kwargs(
+            self.name, self.env_kwargs, self.env_kwargs_from
+        )
+
+    def contract_note(self) -> str | None:
+        """A line saying which env kwargs were set aside (None if none were)."""
+        if not self.set_aside:
+            return None
+        return (f"policy {self.name}: the env kwargs {self.env_kwargs_from} set "
+                f"{', '.join(sorted(self.set_aside))}, which the task fixes: set aside (a policy "
+                f"chooses only {', '.join(POLICY_ENV_KWARGS)}; it is scored on the task's own "
+                "reward and episode rules)")  # fmt: skip
 
     def actor(self, vec_env: Any) -> Actor:
         """An :class:`Actor` for ``vec_env`` (a velogym vector env); a policy
@@ -149,8 +215,9 @@ class PolicySource:
 
     def describe(self) -> dict[str, Any]:
         """Name, kind, env kwargs and details (JSON-ready)."""
+        set_aside = {"env_kwargs_set_aside": self.set_aside} if self.set_aside else {}
         return {"name": self.name, "kind": self.kind, "env_kwargs": self.env_kwargs,
-                **self.details}  # fmt: skip
+                **set_aside, **self.details}  # fmt: skip
 
 
 def load_policy(spec: str, task: str) -> PolicySource:
@@ -229,6 +296,13 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
         raise PolicyLoadError(
             f"model {spec} was trained on task {meta['task']!r} ({meta_path}), not on {task!r}"
         )
+    if "env_kwargs" in meta:
+        env_kwargs = meta["env_kwargs"]
+    else:
+        env_kwargs = {k: v for k, v in meta.items() if k not in _META_KEYS}
+    if not isinstance(env_kwargs, Mapping):  # refused before the model's pickles are read
+        split_policy_env_kwargs(spec, env_kwargs, f"in {meta_path}")
+    env_kwargs = dict(env_kwargs)
     try:
         from stable_baselines3.common.save_util import load_from_zip_file
     except ImportError as err:
@@ -249,13 +323,6 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
         )
     obs_space, act_space = data["observation_space"], data["action_space"]
 
-    if "env_kwargs" in meta:
-        env_kwargs = meta["env_kwargs"]
-        if not isinstance(env_kwargs, dict):
-            raise PolicyLoadError(f"{meta_path}: env_kwargs must be a JSON object")
-        env_kwargs = dict(env_kwargs)
-    else:
-        env_kwargs = {k: v for k, v in meta.items() if k not in _META_KEYS}
     inferred: list[str] = []
     if "action_mode" not in env_kwargs:
         if isinstance(act_space, spaces.Box):
@@ -354,7 +421,8 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
         "velogym_json": meta_path.is_file(),
         "inferred_env_kwargs": inferred,
     }
-    return PolicySource(spec, "sb3", env_kwargs, details, build, check)
+    return PolicySource(spec, "sb3", env_kwargs, details, build, check,
+                        env_kwargs_from=f"in {meta_path}")  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -408,7 +476,8 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
     details = {"policy_file": shown, "algorithm": policy.algorithm, "format": "npz",
                "activation": header.get("activation"), "layers": header.get("layers")}  # fmt: skip
     return PolicySource(name or spec, "npz", env_kwargs, details,
-                        lambda vec_env: (policy, None), check)  # fmt: skip
+                        lambda vec_env: (policy, None), check,
+                        env_kwargs_from="in its header")  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -442,7 +511,9 @@ def _import_attr(spec: str) -> Any:
             module = importlib.import_module(module_part)
     except PolicyLoadError:
         raise
-    except Exception as err:
+    except BaseException as err:
+        if not _user_code_error(err):
+            raise
         raise PolicyLoadError(
             f"policy {spec!r}: importing {module_part} failed: {type(err).__name__}: {err}"
         ) from None
@@ -475,8 +546,6 @@ def _user_policy(spec: str) -> PolicySource:
     env_kwargs = getattr(obj, "env_kwargs", None)
     if env_kwargs is None:
         env_kwargs = {}
-    if not isinstance(env_kwargs, Mapping):
-        raise PolicyLoadError(f"policy {spec!r}: env_kwargs must be a dict, got {env_kwargs!r}")
     is_instance = not inspect.isclass(obj) and callable(getattr(obj, "predict", None))
     if not is_instance and not callable(obj):
         raise PolicyLoadError(
@@ -505,7 +574,9 @@ def _user_policy(spec: str) -> PolicySource:
                     )
             except PolicyLoadError:
                 raise
-            except Exception as err:
+            except BaseException as err:
+                if not _user_code_error(err):
+                    raise
                 raise PolicyLoadError(
                     f"policy {spec!r}: building it failed: {type(err).__name__}: {err}"
                 ) from None
@@ -517,7 +588,8 @@ def _user_policy(spec: str) -> PolicySource:
         return policy, None
 
     details = {"object": type(obj).__name__ if is_instance else getattr(obj, "__name__", "")}
-    return PolicySource(spec, "user", dict(env_kwargs), details, build)
+    return PolicySource(spec, "user", env_kwargs, details, build,
+                        env_kwargs_from="of its env_kwargs attribute")  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -554,7 +626,14 @@ class Actor:
         return f"policy {self.name!r} at step {self.step}{self.context}"
 
     def _call(self, obs: np.ndarray, state: Any, start: Any) -> tuple[Any, Any]:
-        out = self.predictor.predict(obs, state=state, episode_start=start, deterministic=True)
+        """``predict``'s ``(actions, state)``; whatever it raises (``SystemExit``
+        included) comes out as :class:`_PolicyRaisedError`."""
+        try:
+            out = self.predictor.predict(obs, state=state, episode_start=start, deterministic=True)
+        except BaseException as err:
+            if not _user_code_error(err):
+                raise
+            raise _PolicyRaisedError(f"{type(err).__name__}: {err}") from None
         if isinstance(out, tuple) and len(out) == 2:
             return out
         return out, None
@@ -596,10 +675,8 @@ class Actor:
         if self.batched:
             try:
                 actions, self._state = self._call(x, self._state, episode_start)
-            except Exception as err:
-                raise PolicyStepError(
-                    f"{self._where()} raised {type(err).__name__}: {err}"
-                ) from None
+            except _PolicyRaisedError as err:
+                raise PolicyStepError(f"{self._where()} raised {err}") from None
             try:
                 flat = self._check_batch(actions)
             except _ShapeError as err:
@@ -608,15 +685,18 @@ class Actor:
             return actions
         return self._rows(x, episode_start)
 
-    def _rows(self, x: np.ndarray, episode_start: np.ndarray) -> Any:
+    def _rows(self, x: np.ndarray, episode_start: np.ndarray, first: Any = None) -> Any:
+        """One call per sub-env; ``first``, the ``(action, state)`` the probe
+        of the first step got for sub-env 0, is used instead of calling again."""
         flats = []
         for i in range(self.num_envs):
-            try:
-                a, self._states[i] = self._call(x[i], self._states[i], bool(episode_start[i]))
-            except Exception as err:
-                raise PolicyStepError(
-                    f"{self._where()} (sub-env {i}) raised {type(err).__name__}: {err}"
-                ) from None
+            if i == 0 and first is not None:
+                a, self._states[0] = first
+            else:
+                try:
+                    a, self._states[i] = self._call(x[i], self._states[i], bool(episode_start[i]))
+                except _PolicyRaisedError as err:
+                    raise PolicyStepError(f"{self._where()} (sub-env {i}) raised {err}") from None
             try:
                 flats.append(self._check_one(a, i))
             except _ShapeError as err:
@@ -626,38 +706,42 @@ class Actor:
         return _unflatten(self.space, flat)
 
     def _first(self, x: np.ndarray, episode_start: np.ndarray) -> Any:
-        """The first step: batched if that works, else one observation at a time."""
+        """The first step: batched if that works, else one observation at a time
+        (sub-env 0's probe call is its call of this step)."""
         batch_error: str | None = None
         try:
             actions, state = self._call(x, None, episode_start)
             flat = self._check_batch(actions)
         except _ShapeError as err:
             batch_error = str(err)
-        except Exception as err:
-            batch_error = f"{self._where()} raised {type(err).__name__}: {err}"
+        except _PolicyRaisedError as err:
+            batch_error = f"{self._where()} raised {err}"
         else:
             self._finite(flat)
             self.batched, self._state = True, state
             return actions
         try:
-            a, _ = self._call(x[0], None, bool(episode_start[0]))
-            self._check_one(a, 0)
+            probe = self._call(x[0], None, bool(episode_start[0]))
+            self._check_one(probe[0], 0)
         except _ShapeError:
             raise PolicyStepError(batch_error) from None
-        except Exception as err:
-            one = f"{type(err).__name__}: {err}"
-            if batch_error.endswith(one):
+        except _PolicyRaisedError as err:
+            if batch_error.endswith(str(err)):
                 raise PolicyStepError(batch_error) from None
             raise PolicyStepError(
                 f"{batch_error} (with a batch of {self.num_envs} observations); with one "
-                f"observation it raised {one}"
+                f"observation it raised {err}"
             ) from None
         self.batched = False
-        return self._rows(x, episode_start)
+        return self._rows(x, episode_start, first=probe)
 
 
 class _ShapeError(Exception):
     pass
+
+
+class _PolicyRaisedError(Exception):
+    """What a policy's ``predict`` raised, as ``"Type: message"``."""
 
 
 def _describe(value: Any) -> str:
