@@ -46,10 +46,6 @@ from velogym.simulation import power_curves, run_writing_csv
 
 EXIT_BAD_INPUT = 2
 
-#: What `evaluate` and `stress` write into their folders (an existing folder
-#: holding anything else is not replaced).
-EVALUATE_FILES = {"results.json", "episodes.csv", "cadence_error.png", "example_ride.png"}
-STRESS_FILES = {"report.json", "rides.csv", "worst"}
 EXIT_INTERNAL = 70
 
 #: Allowed ranges of the numeric options (``bench``'s are in ``velogym.bench``):
@@ -254,7 +250,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from velogym import evaluation, report
+    from velogym import evaluation
 
     check_int("--reps", args.reps, 1, MAX_REPS)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
@@ -264,8 +260,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     # An existing folder is replaced whole, so it may hold only a previous
     # run's files; one that holds an input is refused.
     output.check_folder("--out", args.out, inputs, command="velogym evaluate",
-                        ours=lambda e: e.name in EVALUATE_FILES)  # fmt: skip
-    out = report.check_out_dir(args.out)
+                        owned=evaluation.OUTPUT_FILES)  # fmt: skip
+    out = Path(args.out)
     _connect_ray(args.ray)
     ev = output.run_in_worker(evaluation.evaluate, args.task, policies, suite=args.suite,
                               scenario_file=args.scenario, seed=args.seed, reps=args.reps,
@@ -326,24 +322,25 @@ def _stress_started(text: str) -> None:
 
 
 def cmd_stress(args: argparse.Namespace) -> int:
-    from velogym import report, stress
+    from velogym import stress
 
     check_int("--rides", args.rides, 1, MAX_RIDES)
     check_int("--batch", args.batch, 1, MAX_BATCH)
     check_int("--worst", args.worst, 0, MAX_WORST)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
     output.check_folder("--out", args.out, list(policy_inputs([args.policy])),
-                        command="velogym stress",
-                        ours=lambda e: e.name in STRESS_FILES)  # fmt: skip
-    out = report.check_out_dir(args.out)
+                        command="velogym stress", owned=stress.OUTPUT_FILES)  # fmt: skip
+    out = Path(args.out)
     _connect_ray(args.ray)
     flag = stress.StopFlag()
     with stress.stop_on_signals(flag):
-        result = stress.stress(args.task, args.policy, args.rides, profile=args.profile,
-                               seed=args.seed, worst=args.worst, batch=args.batch,
-                               quiet=args.quiet, should_stop=flag,
-                               signum=lambda: flag.signum, on_start=_stress_started,
-                               ray=args.ray is not None)  # fmt: skip
+        result = stress.stress_stoppably(flag, _stress_started, task=args.task,
+                                         policy=args.policy, rides=args.rides,
+                                         profile=args.profile, seed=args.seed, worst=args.worst,
+                                         batch=args.batch, quiet=args.quiet,
+                                         ray=args.ray is not None)  # fmt: skip
+        if flag.signum is not None and (result is None or result.rides == 0):
+            output.exit_interrupted(flag.signum)  # no ride finished: --out stays as it was
         stress.write_outputs(result, out)
     print(stress.summary(result))
     print("\nreport.json, rides.csv" + (" and worst/" if result.worst else "") + f" in {out}")
@@ -353,6 +350,8 @@ def cmd_stress(args: argparse.Namespace) -> int:
         print(f"velogym: stopped by {stress.signal.Signals(flag.signum).name}; the partial report "
               f"holds rides 0..{result.rides - 1} ({result.rides} rides){left_out}",
               file=sys.stderr)  # fmt: skip
+        if result.abandoned:  # its policy is still blocked in predict
+            output.exit_now(128 + int(flag.signum))
         return 128 + int(flag.signum)
     return 0
 

@@ -11,7 +11,7 @@ run writes, bit for bit.
 
 | what | how |
 | --- | --- |
-| the runtime | ``ray.init(address)`` with ``--ray ADDRESS`` (``auto``, ``host:port`` of a head node, ``ray://...``); a bare ``--ray`` starts a local runtime on this machine, whose workers run at the driver's priority (``RAY_worker_niceness=0``; Ray's default is nice 15); a runtime already initialized by the caller is reused |
+| the runtime | ``ray.init(address)``, given at most :data:`INIT_TIMEOUT_S` (60 s; Ctrl-C and SIGTERM stop the wait at once), with ``--ray ADDRESS`` (``auto``, ``host:port`` of a head node, ``ray://...``); a bare ``--ray`` starts a local runtime on this machine, whose workers run at the driver's priority (``RAY_worker_niceness=0``; Ray's default is nice 15); a runtime already initialized by the caller is reused |
 | a task | ``num_cpus=1`` (the chunk's batch runs on one thread, so that Ray's scheduling decides the parallelism); retried up to :data:`MAX_RETRIES` times when its worker or node dies (Ray's ``max_retries``); an error raised by velogym in a chunk (a policy that does not fit, say) is not retried, it is re-raised in the driver as it would be locally |
 | progress | a bar over finished chunks (rides or episodes), polled every :data:`POLL_S` |
 | Ctrl-C / SIGTERM | the outstanding tasks are cancelled (``ray.cancel(force=True)``) and the caller gets the finished chunks |
@@ -20,12 +20,21 @@ run writes, bit for bit.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import socket
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-__all__ = ["MAX_RETRIES", "ClusterError", "connect", "map_chunks", "portable_spec"]
+__all__ = [
+    "INIT_TIMEOUT_S",
+    "MAX_RETRIES",
+    "ClusterError",
+    "connect",
+    "map_chunks",
+    "portable_spec",
+]
 
 #: Retries of a chunk whose worker process or node dies (Ray's ``max_retries``).
 MAX_RETRIES = 3
@@ -33,6 +42,9 @@ MAX_RETRIES = 3
 CONNECT_TIMEOUT_S = 5.0
 #: Seconds between polls of the finished chunks (and of the stop flag).
 POLL_S = 0.1
+#: Seconds ``ray.init`` may take to connect (or to start a local runtime):
+#: Ray itself would retry an address that never answers without end.
+INIT_TIMEOUT_S = 60.0
 
 
 class ClusterError(ValueError):
@@ -52,6 +64,8 @@ def _ray() -> Any:
 def connect(address: str | None) -> Any:
     """The ``ray`` module, initialized: connected to ``address``, or a local
     runtime when ``address`` is None; an initialized runtime is reused."""
+    from velogym import output
+
     ray = _ray()
     if ray.is_initialized():
         return ray
@@ -62,14 +76,38 @@ def connect(address: str | None) -> Any:
         # works for it alone, so its workers get the priority the run has.
         os.environ.setdefault("RAY_worker_niceness", "0")
     try:
-        ray.init(address=address or None, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)  # fmt: skip
+        # In a worker thread, so that a signal stops the wait (and Ray sets no
+        # SIGTERM handler of its own over velogym's: it warns that it does not).
+        with _without_warning("ray._private.worker", "SIGTERM handler is not set"):
+            output.run_with_timeout(INIT_TIMEOUT_S, ray.init, address=address or None,
+                                    include_dashboard=False, log_to_driver=False,
+                                    configure_logging=False)  # fmt: skip
+    except TimeoutError:
+        what = "a local Ray runtime did not start" if not address else (
+            f"the Ray cluster at {address} did not answer")  # fmt: skip
+        raise ClusterError(f"--ray: {what} within {INIT_TIMEOUT_S:g} s "
+                           "(velogym.cluster.INIT_TIMEOUT_S)") from None  # fmt: skip
     except (ConnectionError, RuntimeError, ValueError) as err:
         if not address:
             raise ClusterError(f"--ray: could not start a local Ray runtime: {err}") from None
         raise ClusterError(f"--ray: could not reach the Ray cluster at {address}: {err}"
                            f"{_auth_hint()}") from None  # fmt: skip
     return ray
+
+
+@contextlib.contextmanager
+def _without_warning(logger: str, start: str) -> Iterator[None]:
+    """Inside the block, drop the records of ``logger`` whose message starts with ``start``."""
+
+    def keep(record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith(start)
+
+    log = logging.getLogger(logger)
+    log.addFilter(keep)
+    try:
+        yield
+    finally:
+        log.removeFilter(keep)
 
 
 def _auth_hint() -> str:

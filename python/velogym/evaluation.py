@@ -62,6 +62,9 @@ __all__ = [
 ]
 
 TASKS = ("cadence", "shift", "ride")
+#: What ``evaluate`` writes in its folder (``velogym.output.check_folder``
+#: patterns): a folder holding anything else is not replaced.
+OUTPUT_FILES = ("results.json", "episodes.csv", "cadence_error.png", "example_ride.png")
 DEFAULT_SUITE = "standard-v1"
 #: Episodes per native batch (and per Ray task with ``--ray``).
 DEFAULT_BATCH = 64
@@ -490,6 +493,7 @@ def prepare(
             f"also ran {' and '.join(notes)} as the reference{'s' if len(notes) > 1 else ''} "
             f"of the normalized score (0 = constant, 100 = {REFERENCES[task]})"
         )
+    ev.notes.extend(note for src, _ in sources if (note := src.contract_note()) is not None)
     return ev, sources
 
 
@@ -735,10 +739,12 @@ def summary_table(ev: EvaluationResult) -> str:
 
 def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
     """``results.json``, ``episodes.csv`` and the two plots, into a temporary
-    folder next to ``out_dir`` renamed into place when complete."""
-    from velogym import report
+    folder next to ``out_dir`` renamed into place when complete
+    (:func:`velogym.output.atomic_folder`: of a previous folder only
+    :data:`OUTPUT_FILES` are deleted)."""
+    from velogym import output, report
 
-    with report.atomic_dir(out_dir) as tmp:
+    with output.atomic_folder("--out", out_dir, OUTPUT_FILES) as tmp:
         report.write_json(tmp / "results.json", results_document(ev))
         header, rows = episode_rows(ev)
         report.write_csv(tmp / "episodes.csv", header, rows)

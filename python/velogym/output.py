@@ -15,6 +15,7 @@ Every command follows the same rules (issue 10):
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import os
 import shutil
 import signal
@@ -22,6 +23,7 @@ import stat
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO, TypeVar
@@ -30,13 +32,17 @@ __all__ = [
     "Interrupted",
     "OutputError",
     "OutputSet",
+    "Worker",
     "atomic_folder",
     "check_files",
     "check_folder",
     "critical",
     "exit_interrupted",
+    "exit_now",
+    "foreign_entries",
     "handle_signals",
     "run_in_worker",
+    "run_with_timeout",
     "umask",
 ]
 
@@ -208,6 +214,43 @@ def critical() -> Iterator[None]:
                 raise Interrupted(signum)
 
 
+class Worker:
+    """``fn(*args, **kwargs)`` started in a daemon thread: :meth:`wait` for it
+    in short slices (so that the main thread acts on a signal), then
+    :meth:`result` returns its value or re-raises its exception."""
+
+    def __init__(self, fn: Callable[..., Any], *args: Any, name: str = "velogym-worker",
+                 **kwargs: Any) -> None:  # fmt: skip
+        self._box: dict[str, Any] = {}
+
+        def target() -> None:
+            try:
+                self._box["value"] = fn(*args, **kwargs)
+            except BaseException as err:  # re-raised in the caller
+                self._box["error"] = err
+
+        self._thread = threading.Thread(target=target, name=name, daemon=True)
+        self._thread.start()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def wait(self, seconds: float = POLL_S) -> bool:
+        """Wait up to ``seconds``; whether it has finished."""
+        self._thread.join(seconds)
+        return not self._thread.is_alive()
+
+    def result(self) -> Any:
+        if "error" in self._box:
+            err = self._box.pop("error")
+            try:
+                raise err
+            finally:
+                del err
+        return self._box.get("value")
+
+
 def run_in_worker(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
     """``fn(*args, **kwargs)`` in a daemon thread while the main thread waits
     in short slices, so that a signal is acted on within :data:`POLL_S` even
@@ -215,46 +258,51 @@ def run_in_worker(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
     result is returned and an exception re-raised in the caller's thread."""
     if threading.current_thread() is not threading.main_thread():
         return fn(*args, **kwargs)
-    box: dict[str, Any] = {}
+    worker = Worker(fn, *args, **kwargs)
+    while not worker.wait():
+        pass
+    return worker.result()
 
-    def target() -> None:
-        try:
-            box["value"] = fn(*args, **kwargs)
-        except BaseException as err:  # re-raised in the caller
-            box["error"] = err
 
-    worker = threading.Thread(target=target, name="velogym-worker", daemon=True)
-    worker.start()
-    while worker.is_alive():
-        worker.join(POLL_S)
-    if "error" in box:
-        err = box.pop("error")
-        try:
-            raise err
-        finally:
-            del err
-    return box["value"]
+def run_with_timeout(seconds: float, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """:func:`run_in_worker` that gives up after ``seconds``: ``TimeoutError``
+    (the thread is left behind, to end with the process)."""
+    worker = Worker(fn, *args, **kwargs)
+    deadline = time.monotonic() + seconds
+    while not worker.wait():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no answer within {seconds:g} s")
+    return worker.result()
 
 
 def exit_interrupted(signum: int) -> None:
     """Remove the temporaries, print one line, exit 128 + signum now (a
     worker thread still in the core ends with the process)."""
-    with _lock:
-        cleanups = list(_cleanups)
-    for fn in cleanups:
-        with contextlib.suppress(Exception):
-            fn()
-    remove_temporaries()
     name = signal.Signals(signum).name
     with contextlib.suppress(OSError, ValueError):
         sys.stdout.flush()
     try:
         lead = "\r\x1b[K" if sys.stderr.isatty() else ""
         sys.stderr.write(f"{lead}velogym: interrupted by {name}\n")
-        sys.stderr.flush()
     except (OSError, ValueError):
         pass
-    os._exit(128 + signum)
+    exit_now(128 + signum)
+
+
+def exit_now(code: int) -> None:
+    """Cancel the work registered with :func:`on_interrupt`, remove the
+    temporaries, flush the output and exit with ``code`` at once, leaving
+    any worker thread behind (one stuck in a policy, say)."""
+    with _lock:
+        cleanups = list(_cleanups)
+    for fn in cleanups:
+        with contextlib.suppress(Exception):
+            fn()
+    remove_temporaries()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(code)
 
 
 # ---------------------------------------------------------------------------
@@ -326,41 +374,88 @@ def check_files(
                                   "different paths")  # fmt: skip
 
 
+def _matches(parts: tuple[str, ...], is_dir: bool, pattern: str) -> bool:
+    """Whether the relative path ``parts`` (a folder if ``is_dir``) matches
+    ``pattern``: ``/``-separated glob parts, a trailing ``/`` for a folder."""
+    wanted = pattern.rstrip("/").split("/")
+    return (pattern.endswith("/") == is_dir and len(wanted) == len(parts)
+            and all(fnmatch.fnmatchcase(p, w) for p, w in zip(parts, wanted, strict=True)))  # fmt: skip
+
+
+def foreign_entries(folder: str | os.PathLike[str], owned: Sequence[str]) -> list[str]:
+    """The entries anywhere below ``folder`` (``/``-separated, relative) that
+    match none of the ``owned`` patterns (see :func:`_matches`); links are
+    entries of their own, never followed."""
+    foreign: list[str] = []
+
+    def walk(path: str, parts: tuple[str, ...]) -> None:
+        with os.scandir(path) as entries:
+            for entry in sorted(entries, key=lambda e: e.name):
+                here = (*parts, entry.name)
+                is_dir = entry.is_dir(follow_symlinks=False)
+                if not any(_matches(here, is_dir, p) for p in owned):
+                    foreign.append("/".join(here) + ("/" if is_dir else ""))
+                elif is_dir:
+                    walk(entry.path, here)
+
+    walk(os.fspath(folder), ())
+    return foreign
+
+
+def _listed(names: Sequence[str]) -> str:
+    return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+
+
+def _file_above(path: Path) -> Path | None:
+    """The nearest existing ancestor of ``path`` that is not a folder, if any."""
+    for parent in path.absolute().parents:
+        if os.path.lexists(parent):
+            return None if parent.is_dir() else parent
+    return None
+
+
 def check_folder(
     label: str,
     out: str | os.PathLike[str],
     inputs: Iterable[tuple[str, str | os.PathLike[str] | None]] = (),
     *,
-    ours: Callable[[Path], bool] | None = None,
+    owned: Sequence[str] | None = None,
     command: str = "velogym",
 ) -> Path:
     """Check an output folder that will be replaced as a whole: it must not
-    be (or hold, or lie above) an input, not be an existing non-folder, and,
-    if it exists, hold only entries for which ``ours(entry)`` is true (files
-    a previous run of the command wrote), so that ``--out ~`` or ``--out
-    src`` never deletes anything else."""
-    path = Path(out)
+    be (or hold, or lie above) an input, not be an existing non-folder nor
+    lie under a file, and, if it exists, hold nothing anywhere in its tree
+    but entries matching the ``owned`` patterns (files a previous run of the
+    command wrote, see :func:`foreign_entries`), so that ``--out ~`` or
+    ``--out src`` never deletes anything else. :func:`atomic_folder` checks
+    again when it swaps. A link to a folder is followed (the folder it
+    names is the output)."""
     text = os.fspath(out)
-    if not text or path.name in ("", ".", "..") or os.path.realpath(path) == os.sep:
+    path = Path(os.path.realpath(out)) if text else Path(text)
+    if not text or Path(text).name in ("", ".", "..") or os.path.realpath(path) == os.sep:
         raise OutputError(f"{label} {text!s}: give a folder name (the folder is replaced as a "
                           "whole)")  # fmt: skip
+    above = _file_above(path)
+    if above is not None:
+        raise OutputError(f"{label} {text}: {above} is a file, not a folder")
     if path.exists() and not path.is_dir():
-        raise OutputError(f"{label} {path} exists and is not a folder")
+        raise OutputError(f"{label} {text} exists and is not a folder")
+    if path.is_relative_to("/proc") or path.is_relative_to("/sys"):
+        raise OutputError(f"{label} {text}: give a folder outside /proc and /sys")
     if _inside(Path.cwd(), path):
-        raise OutputError(f"{label} {path} holds the current folder; give a folder of its own")
+        raise OutputError(f"{label} {text} holds the current folder; give a folder of its own")
     for in_label, q in inputs:
         if q is None or not os.path.lexists(q):
             continue
         if _inside(q, path):
-            raise OutputError(f"{label} {path} holds the input {in_label} {q}, and the folder "
+            raise OutputError(f"{label} {text} holds the input {in_label} {q}, and the folder "
                               "is replaced as a whole; give another output folder")  # fmt: skip
-    if path.is_dir() and ours is not None:
-        foreign = sorted(e.name for e in path.iterdir() if not ours(e))
+    if path.is_dir() and owned is not None:
+        foreign = foreign_entries(path, owned)
         if foreign:
-            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
-            raise OutputError(f"{label} {path} holds files that {command} does not write "
-                              f"({shown}) and would be replaced as a whole; give a new or "
-                              "empty folder, or a previous output folder")  # fmt: skip
+            raise OutputError(f"{label} {text} holds files that {command} does not write "
+                              f"({_listed(foreign)}) and would be replaced as a whole; give a "
+                              "new or empty folder, or a previous output folder")  # fmt: skip
     return path
 
 
@@ -477,39 +572,85 @@ class OutputSet:
 
 
 @contextlib.contextmanager
-def atomic_folder(label: str, out: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary folder next to ``out`` (created with its parents);
-    when the block ends normally it replaces ``out`` (an existing ``out`` is
-    moved aside first and removed after). An exception or a signal removes
-    the temporary folder and leaves ``out`` as it was."""
-    out = Path(os.path.abspath(out))
+def atomic_folder(
+    label: str, out: str | os.PathLike[str], owned: Sequence[str] | None = None
+) -> Iterator[Path]:
+    """Yield a temporary folder next to ``out`` (created with its parents; a
+    link is followed: the folder it names is replaced); when the block ends
+    normally it replaces ``out``. An existing ``out`` is moved aside and
+    checked again (with ``owned``, see :func:`check_folder`): if anything
+    the command does not write appeared in it meanwhile, it is moved back
+    and :class:`OutputError` raised; else the new folder goes in, and of the
+    old one only the ``owned`` entries are deleted. An exception or a signal
+    removes the temporary folder and leaves ``out`` as it was."""
+    shown = os.fspath(out)
+    out = Path(os.path.realpath(out))
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}{TMP_INFIX}"))
     except OSError as err:
-        raise type(err)(f"{label} {out}: cannot create it: {_why(err)}") from None
+        raise OutputError(f"{label} {shown}: cannot create it: {_why(err)}") from None
     _register(tmp)
     try:
         os.chmod(tmp, folder_mode())
         yield tmp
         with critical():
-            old = None
-            if out.exists():
-                old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}.old-"))
-                _register(old)
-                os.rmdir(old)
-                os.rename(out, old)
+            old = _move_aside(label, shown, out, owned)
             try:
                 os.rename(tmp, out)
             except OSError as err:
                 if old is not None:
                     os.rename(old, out)
                     _forget(old)
-                raise type(err)(f"{label} {out}: cannot replace it: "
-                              f"{_why(err)}") from None  # fmt: skip
+                raise OutputError(f"{label} {shown}: cannot replace it: {_why(err)}") from None
             _forget(tmp)
         if old is not None:
-            _remove_tree(old)
+            _remove_owned(old, owned)
     finally:
         if os.path.lexists(tmp) and os.fspath(tmp) in _temporaries:
             _remove_tree(tmp)
+
+
+def _move_aside(label: str, shown: str, out: Path, owned: Sequence[str] | None) -> Path | None:
+    """Rename an existing ``out`` to a hidden name beside it (None if there
+    is none); one that now holds entries not ``owned`` is moved back and
+    refused."""
+    if not os.path.lexists(out):
+        return None
+    old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}.old-"))
+    os.rmdir(old)
+    try:
+        os.rename(out, old)
+    except OSError as err:
+        raise OutputError(f"{label} {shown}: cannot replace it: {_why(err)}") from None
+    _register(old)
+    foreign = [] if owned is None else foreign_entries(old, owned)
+    if foreign:
+        os.rename(old, out)
+        _forget(old)
+        raise OutputError(f"{label} {shown}: while the command ran, files it does not write "
+                          f"appeared in it ({_listed(foreign)}); it was left as it was (move "
+                          "them away and run again)")  # fmt: skip
+    return old
+
+
+def _remove_owned(old: Path, owned: Sequence[str] | None) -> None:
+    """Delete a replaced folder: with ``owned``, only its matching entries
+    (bottom-up; a folder that is not empty then stays, and with it
+    whatever it holds)."""
+    if owned is None:
+        _remove_tree(old)
+        return
+    for root, dirs, files in os.walk(old, topdown=False):
+        parts = Path(root).relative_to(old).parts
+        for name in files + [d for d in dirs if os.path.islink(os.path.join(root, d))]:
+            if any(_matches((*parts, name), False, p) for p in owned):
+                with contextlib.suppress(OSError):
+                    os.unlink(os.path.join(root, name))
+        for name in dirs:
+            if any(_matches((*parts, name), True, p) for p in owned):
+                with contextlib.suppress(OSError):
+                    os.rmdir(os.path.join(root, name))
+    with contextlib.suppress(OSError):
+        os.rmdir(old)
+    _forget(old)

@@ -3,7 +3,6 @@ atomically, JSON and CSV writers, and the evaluation plots (matplotlib, Agg).
 
 | function | writes |
 | --- | --- |
-| :func:`atomic_dir` | a temporary folder next to the target, renamed into place when complete (an existing folder is replaced only then); removed on any error |
 | :func:`write_json` | JSON, 2-space indent, no NaN (written as ``null``), a final newline |
 | :func:`write_csv` | CSV with a header; floats in their shortest exact form (``repr``) |
 | :func:`cadence_error_figure` | ``cadence_error.png``: per policy, the density of the per-step cadence error and the share of steps within ``x`` rpm |
@@ -12,80 +11,22 @@ atomically, JSON and CSV writers, and the evaluation plots (matplotlib, Agg).
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import math
 import os
-import shutil
-import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 __all__ = [
-    "atomic_dir",
     "cadence_error_figure",
-    "check_out_dir",
     "example_ride_figure",
     "write_csv",
     "write_json",
 ]
-
-#: Prefix of the temporary folders (``.<name>.tmp-XXXX`` next to the output folder).
-TMP_INFIX = ".tmp-"
-
-
-def check_out_dir(out: str | os.PathLike[str]) -> Path:
-    """``out`` as a Path; an existing path that is not a folder raises
-    ``NotADirectoryError`` (an ``OSError``) before anything is computed."""
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise NotADirectoryError(f"--out {path} exists and is not a folder")
-    if not path.name or path.name in (".", ".."):
-        raise IsADirectoryError(f"--out {out!s}: give a folder name, not {out!s}")
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-@contextlib.contextmanager
-def atomic_dir(out: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary folder next to ``out``; when the block ends without
-    an exception it is renamed to ``out`` (an existing ``out`` is moved
-    aside first and deleted after). On an exception the temporary folder
-    is removed and ``out`` is untouched."""
-    out = check_out_dir(out).absolute()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}{TMP_INFIX}"))
-    try:
-        os.chmod(tmp, 0o777 & ~_umask())
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    try:
-        if out.exists():
-            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))
-            os.rmdir(old)
-            os.rename(out, old)
-        os.rename(tmp, out)
-    except BaseException:
-        if old is not None and not out.exists():
-            os.rename(old, out)
-            old = None
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    finally:
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
 
 
 def _clean(value: Any) -> Any:
@@ -130,7 +71,9 @@ def write_csv(
 
 def _readable(path: Path) -> Path:
     """The usual permissions of a new file (the temporary file had 0600)."""
-    os.chmod(path, 0o666 & ~_umask())
+    from velogym import output
+
+    os.chmod(path, output.file_mode())
     return path
 
 

@@ -76,10 +76,9 @@ def report_markdown(checks: list[dict[str, Any]], seconds: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _ours(entry: Path) -> bool:
-    """A file ``reproduce`` writes (a folder holding anything else is not replaced)."""
-    return entry.is_file() and (entry.suffix == ".png" or entry.name in ("metrics.json",
-                                                                         "report.md"))  # fmt: skip
+#: What ``reproduce`` writes in its folder (``velogym.output.check_folder``
+#: patterns): a folder holding anything else is not replaced.
+OUTPUT_FILES = ("*.png", "metrics.json", "report.md")
 
 
 def reproduce(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
@@ -95,8 +94,8 @@ def reproduce(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     """
     from velogym import output
 
-    output.check_folder("--out", out_dir, ours=_ours, command="velogym reproduce")
-    with output.atomic_folder("--out", out_dir) as tmp:
+    output.check_folder("--out", out_dir, owned=OUTPUT_FILES, command="velogym reproduce")
+    with output.atomic_folder("--out", out_dir, OUTPUT_FILES) as tmp:
         start = time.perf_counter()
         result = output.run_in_worker(compute)
         seconds = time.perf_counter() - start

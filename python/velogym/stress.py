@@ -36,6 +36,7 @@ import contextlib
 import json
 import math
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -60,8 +61,10 @@ __all__ = [
     "PERCENTILES",
     "StopFlag",
     "StressResult",
+    "StressRun",
     "stop_on_signals",
     "stress",
+    "stress_stoppably",
     "wilson_interval",
     "write_outputs",
 ]
@@ -72,7 +75,15 @@ PERCENTILES = (5, 25, 50, 75, 95)
 CONFIDENCE = 0.95
 _Z = 1.959963984540054  # the standard normal's 97.5 % quantile
 DEFAULT_BATCH = 512
+#: What ``stress`` writes in its folder (``velogym.output.check_folder``
+#: patterns): a folder holding anything else is not replaced.
+OUTPUT_FILES = ("report.json", "rides.csv", "worst/", "worst/ride-*.json")
 DEFAULT_WORST = 5
+#: Seconds a stop waits for the rides to end at their next step before it
+#: takes the report of the finished ones (a policy blocked in ``predict``).
+STOP_GRACE_S = 0.5
+#: How often (s) the main thread looks at the stop flag while the rides go on.
+POLL_S = 0.05
 #: Rides per call of the core's rollout for the baselines: a fraction of a
 #: second of work, so a signal is noticed between calls.
 ROLLOUT_CHUNK = 128
@@ -97,11 +108,14 @@ class StopFlag:
 
     def __init__(self) -> None:
         self.signum: int | None = None
+        #: Signals received (a second one stops waiting for the rides).
+        self.count = 0
 
     def __call__(self) -> bool:
         return self.signum is not None
 
     def set(self, signum: int) -> None:
+        self.count += 1
         if self.signum is None:
             self.signum = signum
 
@@ -150,6 +164,8 @@ class StressResult:
     seconds: float
     batch: int
     report: dict[str, Any] = field(default_factory=dict)
+    #: The rides were still going when the report was taken (a blocked policy).
+    abandoned: bool = False
 
 
 @dataclass
@@ -268,6 +284,146 @@ def ride_chunk(task: str, policy: str, kwargs: dict[str, Any], seed: int, first:
         rider.close()
 
 
+class StressRun:
+    """A stress run, checked and ready (see :func:`stress` for the
+    arguments): :meth:`run` rides, :meth:`result` is the report of the rides
+    finished so far at any moment, from any thread (a stop that cannot wait
+    for a policy blocked in ``predict`` takes it while the rides go on)."""
+
+    def __init__(self, task: str, policy: str, rides: int, *, profile: str = "harsh",
+                 seed: int = 0, worst: int = DEFAULT_WORST, batch: int = DEFAULT_BATCH,
+                 quiet: bool = True, env_kwargs: dict[str, Any] | None = None,
+                 ray: bool = False) -> None:  # fmt: skip
+        from velogym import _core
+
+        env_id(task)
+        rides, batch, worst = int(rides), int(batch), int(worst)
+        if rides < 1:
+            raise EvaluationError(f"--rides = {rides} must be at least 1")
+        if batch < 1:
+            raise EvaluationError(f"--batch = {batch} must be at least 1")
+        if worst < 0:
+            raise EvaluationError(f"--worst = {worst} must be at least 0")
+        if int(seed) < 0 or int(seed) + rides > 2**64:
+            raise EvaluationError(f"--seed = {seed}: the ride seeds seed + k must be in [0, 2**64)")
+        self.task, self.policy, self.rides, self.worst = task, policy, rides, worst
+        self.profile, self.seed, self.ray = profile, int(seed), ray
+        self.source = load_policy(policy, task)
+        try:
+            randomization = _core.randomization_profile(profile)
+        except (ValueError, KeyError) as err:
+            raise EvaluationError(f"--profile {profile!r}: {err}") from None
+        if isinstance(randomization, str):  # the core gives the profile as JSON text
+            randomization = json.loads(randomization)
+        self.randomization = randomization
+        self.kwargs = {**self.source.env_kwargs, **(env_kwargs or {}),
+                       "randomization": randomization}  # fmt: skip
+        self.rider = _Rider(task, self.source, self.kwargs, self.seed)
+        # The core's rollout is not polled for signals while it rides: chunks of a
+        # fraction of a second of work keep a local run responsive.
+        in_core = self.rider.rollout is not None
+        self.step = min(batch, ROLLOUT_CHUNK) if in_core and not ray else batch
+        self.chunks = [(first, min(self.step, rides - first))
+                       for first in range(0, rides, self.step)]  # fmt: skip
+        keys = stat_keys()
+        self.stats: dict[str, np.ndarray] = {k: np.full(rides, np.nan) for k in keys}
+        self.stats["end_reason"] = np.full(rides, "", dtype=object)
+        self.finished = np.zeros(rides, dtype=bool)
+        self.candidates: list[_Worst] = []
+        self.failures = 0
+        self.bar = _Progress(rides, progress_enabled(quiet), "ride",
+                             desc=f"stress {self.source.name}")  # fmt: skip
+        self._lock = threading.Lock()
+        self._start = time.perf_counter()
+
+    def describe(self) -> str:
+        """What is about to run (one line)."""
+        how = ("as Ray tasks, " if self.ray else "") + (
+            f"in the core, {self.step} at a time" if self.rider.rollout
+            else f"in batches of {self.step}"
+        )  # fmt: skip
+        return (f"{self.rides} rides of {env_id(self.task)} with {self.source.name} (profile "
+                f"{self.profile}, seeds {self.seed}..{self.seed + self.rides - 1}) {how}")  # fmt: skip
+
+    def _on_rides(self, ended: int, failed: int) -> None:
+        self.failures += failed
+        self.bar.update(ended, failures=self.failures)
+
+    def _merge(self, chunk: _Chunk) -> None:
+        sl = slice(chunk.first, chunk.first + chunk.finished.size)
+        with self._lock:
+            for key, values in chunk.stats.items():
+                self.stats[key][sl] = values
+            self.finished[sl] = chunk.finished
+            self.candidates.extend(chunk.candidates)
+
+    def run(self, should_stop: Callable[[], bool] | None = None) -> None:
+        """Ride every chunk, or until ``should_stop()`` (polled every step)."""
+        self._start = time.perf_counter()
+        try:
+            if self.ray:
+                self._run_on_ray(should_stop)
+            else:
+                for first, m in self.chunks:
+                    if should_stop is not None and should_stop():
+                        break
+                    chunk = self.rider.ride(first, m, self.worst, should_stop=should_stop,
+                                            on_rides=self._on_rides)  # fmt: skip
+                    self._merge(chunk)
+                    if not chunk.finished.all():
+                        break
+        finally:
+            self.bar.close()
+            self.rider.close()
+
+    def _run_on_ray(self, should_stop: Callable[[], bool] | None) -> None:
+        from velogym import cluster
+
+        spec = cluster.portable_spec(self.policy)
+
+        def done(_i: int, chunk: _Chunk) -> None:
+            failed = np.zeros(chunk.finished.size, dtype=bool)
+            for f in FAILURES:
+                failed |= chunk.stats[f] > 0
+            self._on_rides(chunk.finished.size, int(failed.sum()))
+            self._merge(chunk)
+
+        cluster.map_chunks(
+            ride_chunk, [(self.task, spec, self.kwargs, self.seed, first, m, self.worst)
+                         for first, m in self.chunks],
+            on_done=done, should_stop=should_stop)  # fmt: skip
+
+    def result(self, signum: int | None = None) -> StressResult:
+        """The report of rides ``0 .. m-1``, the longest run of finished rides
+        from ride 0 (``signum``: the signal that stopped the run)."""
+        import velogym
+
+        with self._lock:
+            stats = {k: v.copy() for k, v in self.stats.items()}
+            finished = self.finished.copy()
+            candidates = list(self.candidates)
+        unfinished = np.flatnonzero(~finished)
+        included = int(unfinished[0]) if unfinished.size else self.rides
+        chosen = sorted([w for w in candidates if w.ride < included],
+                        key=lambda w: w.key)[: self.worst]  # fmt: skip
+        config = {
+            "task": self.task,
+            "env_id": env_id(self.task),
+            "policy": self.source.describe(),
+            "profile": {"name": self.profile, "randomization": self.randomization},
+            "seed": self.seed,
+            "rides_requested": self.rides,
+            "worst": self.worst,
+            "velogym_version": velogym.__version__,
+        }
+        left_out = int(np.count_nonzero(finished[included:]))
+        result = StressResult(self.task, config, self.source, stats, included,
+                              included < self.rides, left_out, signum, chosen,
+                              time.perf_counter() - self._start, self.step)  # fmt: skip
+        result.report = build_report(result)
+        return result
+
+
 def stress(
     task: str,
     policy: str,
@@ -293,108 +449,45 @@ def stress(
     just before the first ride. With ``ray`` (a runtime connected by
     :func:`velogym.cluster.connect`) every ``batch`` of rides is one Ray
     task; the result is the same, bit for bit."""
-    from velogym import _core
-
-    env_id(task)
-    rides, batch, worst = int(rides), int(batch), int(worst)
-    if rides < 1:
-        raise EvaluationError(f"--rides = {rides} must be at least 1")
-    if batch < 1:
-        raise EvaluationError(f"--batch = {batch} must be at least 1")
-    if worst < 0:
-        raise EvaluationError(f"--worst = {worst} must be at least 0")
-    if int(seed) < 0 or int(seed) + rides > 2**64:
-        raise EvaluationError(f"--seed = {seed}: the ride seeds seed + k must be in [0, 2**64)")
-    source = load_policy(policy, task)
-    try:
-        randomization = _core.randomization_profile(profile)
-    except (ValueError, KeyError) as err:
-        raise EvaluationError(f"--profile {profile!r}: {err}") from None
-    if isinstance(randomization, str):  # the core gives the profile as JSON text
-        randomization = json.loads(randomization)
-    kwargs = {**source.env_kwargs, **(env_kwargs or {}), "randomization": randomization}
-    rider = _Rider(task, source, kwargs, seed)
-    # The core's rollout is not polled for signals while it rides: chunks of a
-    # fraction of a second of work keep a local run responsive.
-    step = min(batch, ROLLOUT_CHUNK) if rider.rollout is not None and not ray else batch
-    chunks = [(first, min(step, rides - first)) for first in range(0, rides, step)]
+    run = StressRun(task, policy, rides, profile=profile, seed=seed, worst=worst, batch=batch,
+                    quiet=quiet, env_kwargs=env_kwargs, ray=ray)  # fmt: skip
     if on_start is not None:
-        how = ("as Ray tasks, " if ray else "") + (
-            f"in the core, {step} at a time" if rider.rollout else f"in batches of {step}"
-        )
-        on_start(f"{rides} rides of {env_id(task)} with {source.name} (profile {profile}, seeds "
-                 f"{seed}..{int(seed) + rides - 1}) {how}")  # fmt: skip
+        on_start(run.describe())
+    run.run(should_stop)
+    return run.result(None if signum is None else signum())
 
-    import velogym
 
-    keys = stat_keys()
-    stats: dict[str, np.ndarray] = {k: np.full(rides, np.nan) for k in keys}
-    stats["end_reason"] = np.full(rides, "", dtype=object)
-    finished = np.zeros(rides, dtype=bool)
-    candidates: list[_Worst] = []
-    failures = [0]
-    bar = _Progress(rides, progress_enabled(quiet), "ride", desc=f"stress {source.name}")
+def stress_stoppably(flag: StopFlag, on_start: Callable[[str], None], **kwargs: Any
+                     ) -> StressResult | None:  # fmt: skip
+    """:class:`StressRun` ``(**kwargs)`` built and ridden in a worker thread,
+    stopped by ``flag`` (set by SIGINT / SIGTERM, :func:`stop_on_signals`):
+    the rides stop at their next step; if they have not within
+    :data:`STOP_GRACE_S` (a policy blocked in ``predict``), or at a second
+    signal, the report is taken of the rides finished so far and the worker
+    is left behind (``result.abandoned``; the caller exits the process).
+    None when the stop came before the first ride."""
+    from velogym import output
 
-    def on_rides(ended: int, failed: int) -> None:
-        failures[0] += failed
-        bar.update(ended, failures=failures[0])
+    started: list[StressRun] = []
 
-    def merge(chunk: _Chunk) -> None:
-        sl = slice(chunk.first, chunk.first + chunk.finished.size)
-        for key, values in chunk.stats.items():
-            stats[key][sl] = values
-        finished[sl] = chunk.finished
-        candidates.extend(chunk.candidates)
+    def ride() -> None:
+        started.append(StressRun(**kwargs))
+        on_start(started[0].describe())
+        started[0].run(flag)
 
-    start_time = time.perf_counter()
-    try:
-        if ray:
-            from velogym import cluster
-
-            spec = cluster.portable_spec(policy)
-
-            def done(_i: int, chunk: _Chunk) -> None:
-                failed = np.zeros(chunk.finished.size, dtype=bool)
-                for f in FAILURES:
-                    failed |= chunk.stats[f] > 0
-                on_rides(chunk.finished.size, int(failed.sum()))
-
-            results = cluster.map_chunks(
-                ride_chunk, [(task, spec, kwargs, int(seed), first, m, worst) for first, m in chunks],
-                on_done=done, should_stop=should_stop)  # fmt: skip
-            for i in sorted(results):
-                merge(results[i])
-        else:
-            for first, m in chunks:
-                if should_stop is not None and should_stop():
-                    break
-                chunk = rider.ride(first, m, worst, should_stop=should_stop, on_rides=on_rides)
-                merge(chunk)
-                if not chunk.finished.all():
-                    break
-    finally:
-        bar.close()
-        rider.close()
-    seconds = time.perf_counter() - start_time
-    unfinished = np.flatnonzero(~finished)
-    included = int(unfinished[0]) if unfinished.size else rides
-    chosen = sorted([w for w in candidates if w.ride < included], key=lambda w: w.key)[:worst]
-    config = {
-        "task": task,
-        "env_id": env_id(task),
-        "policy": source.describe(),
-        "profile": {"name": profile, "randomization": randomization},
-        "seed": int(seed),
-        "rides_requested": rides,
-        "worst": worst,
-        "velogym_version": velogym.__version__,
-    }
-    left_out = int(np.count_nonzero(finished[included:]))
-    result = StressResult(task, config, source, stats, included, included < rides, left_out,
-                          None, chosen, seconds, step)  # fmt: skip
-    if signum is not None:
-        result.signum = signum()
-    result.report = build_report(result)
+    worker = output.Worker(ride, name="velogym-stress")
+    deadline = None
+    while not worker.wait(POLL_S):
+        if flag() and deadline is None:
+            deadline = time.monotonic() + STOP_GRACE_S
+        if deadline is not None and (time.monotonic() > deadline or flag.count > 1):
+            break
+    if not worker.alive:
+        worker.result()  # re-raises what the run raised
+    if not started:
+        return None
+    result = started[0].result(flag.signum)
+    result.abandoned = worker.alive
     return result
 
 
@@ -486,10 +579,12 @@ def worst_scenario(result: StressResult, w: _Worst) -> Any:
 
 def write_outputs(result: StressResult, out_dir: str | Path) -> Path:
     """``report.json``, ``rides.csv`` and ``worst/ride-<k>.json``, into a
-    temporary folder next to ``out_dir`` renamed into place when complete."""
-    from velogym import report, suites
+    temporary folder next to ``out_dir`` renamed into place when complete
+    (:func:`velogym.output.atomic_folder`: of a previous folder only
+    :data:`OUTPUT_FILES` are deleted)."""
+    from velogym import output, report, suites
 
-    with report.atomic_dir(out_dir) as tmp:
+    with output.atomic_folder("--out", out_dir, OUTPUT_FILES) as tmp:
         report.write_json(tmp / "report.json", result.report)
         header, rows = ride_rows(result)
         report.write_csv(tmp / "rides.csv", header, rows)
@@ -515,6 +610,7 @@ def summary(result: StressResult) -> str:
         + ("" if result.source.kind == "baseline" else f", batches of {result.batch}")
         + f": {minutes:,.0f} ride-minutes, {speed:,.0f} ride-minutes/s"
         + (" [PARTIAL]" if result.partial else ""),
+        *filter(None, [result.source.contract_note()]),
         "",
         f"{'failure':<22} {'rides':>7} {'rate':>8}   95% interval",
     ]
