@@ -1,0 +1,487 @@
+"""Hostile input, round two (issue 18): evaluation that cannot be cheated,
+outputs that never eat a user's files, stops that always stop. Every
+example of the issue; the CLI ones through subprocesses, the signals sent
+for real."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import velogym  # noqa: F401  (registers the tasks)
+from velogym import evaluation, mlp_policy, output, suites
+from velogym.mlp_policy import MlpPolicy, MlpPolicyError
+from velogym.policies import POLICY_ENV_KWARGS, PolicyLoadError, load_policy
+
+# About 40 s of riding: a few hundred steps an episode.
+SCENARIO = """
+name = "short"
+tasks = ["cadence", "shift", "ride"]
+seeds = [11, 12]
+
+[options]
+target_cadence_rpm = 90.0
+initial_speed_mps = 6.0
+
+[options.course]
+kind = "profile"
+points = [[0, 0.0], [200, 0.0]]
+"""
+
+POLICIES = '''
+import os, sys, time
+import numpy as np
+
+class Zero:
+    """Box(1) zeros for the Cadence task; ``env_kwargs`` set by the tests."""
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(obs), 1), np.float32), state
+
+class Exits(Zero):
+    def __init__(self):
+        self.calls = 0
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        if self.calls == 3:
+            sys.exit(0)
+        return super().predict(obs, state, episode_start, deterministic)
+
+class BlocksOnTheSecondBatch(Zero):
+    """Rides its first batch, then hangs in predict (a new batch starts
+    with every episode_start set)."""
+    def __init__(self):
+        self.calls = 0
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        if self.calls > 1 and np.all(episode_start):
+            print("blocked", file=sys.stderr, flush=True)
+            while True:
+                time.sleep(1)
+        return super().predict(obs, state, episode_start, deterministic)
+
+blocks = BlocksOnTheSecondBatch()
+
+class Slow(Zero):
+    """Never finishes a batch in the tests' time."""
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        time.sleep(0.05)
+        return super().predict(obs, state, episode_start, deterministic)
+
+class WritesIntoOut(Zero):
+    """Saves a file of the user's into the output folder while it runs."""
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        with open(os.environ["NOTES"], "w") as f:
+            f.write("mine")
+        return super().predict(obs, state, episode_start, deterministic)
+
+class Reward(Zero):
+    env_kwargs = {"max_force_change": 1.0, "reward": {"w_power": 0.0}}
+
+class OneAtATime:
+    """Stateful, one observation at a time: counts its calls per observation."""
+    def __init__(self):
+        self.seen = []
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        if obs.ndim != 1:
+            raise ValueError("one observation at a time")
+        self.seen.append(obs.tobytes())
+        return np.zeros(1, np.float32), state
+'''
+
+
+@pytest.fixture
+def files(tmp_path):
+    (tmp_path / "short.toml").write_text(SCENARIO)
+    (tmp_path / "hostile.py").write_text(textwrap.dedent(POLICIES))
+    return tmp_path
+
+
+def cli(*args, cwd, env=None, timeout=120):
+    return subprocess.run([sys.executable, "-m", "velogym.cli", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **(env or {})})  # fmt: skip
+
+
+def start(*args, cwd, env=None):
+    return subprocess.Popen([sys.executable, "-m", "velogym.cli", *map(str, args)], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **(env or {})})  # fmt: skip
+
+
+def stop(proc, signum, timeout=10):
+    """Send ``signum``; (seconds until the exit, stdout, stderr)."""
+    sent = time.monotonic()
+    proc.send_signal(signum)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        pytest.fail(f"still running {timeout} s after {signum!r}: {err}")
+    return time.monotonic() - sent, out, err
+
+
+def refused(result, *needles):
+    """Exit 2, a last line ``velogym: error: ...`` holding every needle (after
+    ``stress``'s start line), no traceback."""
+    assert result.returncode == 2, result.stderr
+    last = result.stderr.splitlines()[-1]
+    assert last.startswith("velogym: error: "), result.stderr
+    assert "Traceback" not in result.stderr
+    for needle in needles:
+        assert needle in last
+
+
+# ---------------------------------------------------------------------------
+# policy files
+
+
+def policy_file(path, *, env_kwargs=None, var=None, mean=None, header=None, **arrays):
+    """A Cadence-v1 policy (Box(1) actions) of one linear layer, its header
+    updated with ``header`` and its arrays with ``arrays``."""
+    vec = gym.make_vec("velogym/Cadence-v1", num_envs=1, max_force_change=1.0)
+    obs = vec.single_observation_space
+    dim = obs.shape[0]
+    stats = None
+    if var is not None or mean is not None:
+        stats = (np.zeros(dim) if mean is None else mean, np.ones(dim) if var is None else var,
+                 10.0, 1e-8)  # fmt: skip
+    layer = (np.zeros((1, dim), np.float32), np.zeros(1, np.float32))
+    head, data = mlp_policy.contents(algorithm="PPO", layers=[layer], activation="tanh",
+                                     output="gaussian_mean_clip", observation_space=obs,
+                                     action_space=vec.single_action_space, obs_stats=stats,
+                                     task="cadence",
+                                     env_kwargs={"max_force_change": 1.0, **(env_kwargs or {})})  # fmt: skip
+    vec.close()
+    head.update(header or {})
+    text = json.dumps(head).encode()
+    np.savez(path, header=np.frombuffer(text, np.uint8), **{**data, **arrays})
+    return path
+
+
+def test_a_policy_cannot_choose_the_reward_it_is_scored_on(files):
+    """Item 1: the same weights with reward: {w_power: 0} in the header
+    scored 139.5 instead of 107.6."""
+    cheat = policy_file(files / "cheat.npz", env_kwargs={"reward": {"w_power": 0.0},
+                                                         "max_episode_steps": 50})  # fmt: skip
+    plain = policy_file(files / "plain.npz")
+    result = cli("evaluate", "--task", "cadence", "--policy", cheat, "--compare", plain,
+                 "--scenario", "short.toml", "--out", "ev", "--reps", "10", "--quiet",
+                 cwd=files)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert (f"policy {cheat}: the env kwargs in its header set max_episode_steps, reward, which "
+            "the task fixes: set aside") in result.stdout  # fmt: skip
+    doc = json.loads((files / "ev" / "results.json").read_text())
+    described = {p["name"]: p for p in doc["config"]["policies"]}
+    assert described[str(cheat)]["env_kwargs"] == {"max_force_change": 1.0}
+    assert described[str(cheat)]["env_kwargs_set_aside"] == {"reward": {"w_power": 0.0},
+                                                             "max_episode_steps": 50}  # fmt: skip
+    assert "env_kwargs_set_aside" not in described[str(plain)]
+    scores = {name: p["suite"]["metrics"]["return"]["mean"]["point"]
+              for name, p in doc["policies"].items()}  # fmt: skip
+    assert scores[str(cheat)] == scores[str(plain)]
+    # A user's env_kwargs and a model's velogym.json: the same contract.
+    source = load_policy(f"{files / 'hostile.py'}:Reward", "cadence")
+    assert source.env_kwargs == {"max_force_change": 1.0}
+    assert source.set_aside == {"reward": {"w_power": 0.0}}
+    model = files / "run" / "model.zip"
+    model.parent.mkdir()
+    model.write_bytes(b"never unpickled")
+    (model.parent / "velogym.json").write_text(json.dumps({"env_kwargs": [1]}))
+    with pytest.raises(PolicyLoadError, match=r"velogym.json must be a dict, got list"):
+        load_policy(str(model), "cadence")
+
+
+def test_what_each_policy_chose_is_in_the_results(files):
+    npz = policy_file(files / "p.npz", env_kwargs={"lookahead_m": [50.0]})
+    ev = evaluation.prepare("cadence", [str(npz)], scenario_file=str(files / "short.toml"))[0]
+    chosen = {p["name"]: p["env_kwargs"] for p in ev.config["policies"]}
+    assert chosen[str(npz)] == {"max_force_change": 1.0, "lookahead_m": [50.0]}
+    assert set(chosen[str(npz)]) <= set(POLICY_ENV_KWARGS)
+
+
+def huge_member_npz(path, shape):
+    """A valid policy plus a member whose .npy header declares ``shape``
+    float64 (and holds no data: nothing may read it)."""
+    policy_file(path)
+    with zipfile.ZipFile(path, "a") as archive, archive.open("unused.npy", "w") as f:
+        np.lib.format.write_array_header_1_0(
+            f, {"descr": "<f8", "fortran_order": False, "shape": shape}
+        )
+    return path
+
+
+def test_array_sizes_are_checked_before_anything_is_read(tmp_path):
+    """Item 2: a 3 GiB array, declared in a few bytes."""
+    path = huge_member_npz(tmp_path / "bomb.npz", (3 * 2**27,))
+    t0 = time.perf_counter()
+    with pytest.raises(MlpPolicyError, match=r"declare 3221\d+ bytes .*unused.*MAX_ARRAY_BYTES"):
+        MlpPolicy.load(path)
+    assert time.perf_counter() - t0 < 1.0
+    small = huge_member_npz(tmp_path / "extra.npz", (4,))  # declared 32 bytes, holds none
+    assert MlpPolicy.load(small).obs_dim > 0  # an unknown array is not read
+
+
+@pytest.mark.parametrize(
+    ("stats", "needle"),
+    [
+        ({"var": np.full(9, np.nan)}, "array obs_var holds a NaN"),
+        ({"var": -np.ones(9)}, "obs_var holds a negative variance"),
+        ({"mean": np.full(9, np.inf)}, "array obs_mean holds a NaN or an infinity"),
+    ],
+)
+def test_bad_normalization_statistics_are_refused(files, stats, needle):
+    """Item 3: NaN or negative statistics made the network output NaN."""
+    dim = gym.make_vec("velogym/Cadence-v1", num_envs=1).single_observation_space.shape[0]
+    stats = {k: np.resize(v, dim) for k, v in stats.items()}
+    npz = policy_file(files / "p.npz", **stats)
+    result = cli("evaluate", "--task", "cadence", "--policy", npz, "--scenario", "short.toml",
+                 "--out", "ev", "--quiet", cwd=files)  # fmt: skip
+    refused(result, "p.npz", needle)
+
+
+@pytest.mark.parametrize(
+    ("header", "needle"),
+    [
+        ({"version": "1"}, "version = '1' must be an integer"),
+        ({"layers": [["9", 1]]}, "layers[0][0] = '9' must be an integer"),
+        ({"layers": [[9, 10**9]]}, "layers[0][1] = 1000000000 must be an integer in [1, 65536]"),
+        ({"obs_normalization": {"clip": 0, "epsilon": 1e-8}}, "obs_normalization.clip = 0"),
+        (
+            {"action_space": {"kind": "box", "shape": [1], "low": [1.0], "high": [-1.0]}},
+            "action_space.low is above",
+        ),
+        ({"env_kwargs": [1]}, "env_kwargs = [1] must be a JSON object"),
+        ({"task": 3}, "task = 3 must be one of"),
+    ],
+)
+def test_malformed_headers_are_refused_by_field(tmp_path, header, needle):
+    with pytest.raises(MlpPolicyError) as err:
+        MlpPolicy.load(policy_file(tmp_path / "p.npz", header=header))
+    assert needle in str(err.value) and "p.npz" in str(err.value)
+
+
+def test_a_deeply_nested_header_is_refused(tmp_path):
+    path = tmp_path / "deep.npz"
+    text = '{"format": "velogym-mlp-policy", "x": ' + "[" * 100_000 + "]" * 100_000 + "}"
+    np.savez(path, header=np.frombuffer(text.encode(), np.uint8))
+    with pytest.raises(MlpPolicyError, match="nested too deeply"):
+        MlpPolicy.load(path)
+
+
+# ---------------------------------------------------------------------------
+# users' code
+
+
+def test_sys_exit_in_a_policy_is_its_failure(files):
+    """Item 8: evaluate and stress exited 0 with no output."""
+    spec = f"{files / 'hostile.py'}:Exits"
+    env = {"PYTHONPATH": str(files)}
+    result = cli("evaluate", "--task", "cadence", "--policy", spec, "--scenario", "short.toml",
+                 "--out", "ev", "--quiet", cwd=files, env=env)  # fmt: skip
+    refused(result, "Exits' at step 3", "raised SystemExit")
+    result = cli("stress", "--task", "cadence", "--policy", spec, "--rides", "2", "--out", "st",
+                 "--quiet", cwd=files)  # fmt: skip
+    refused(result, "Exits' at step 3", "raised SystemExit")
+    assert not (files / "ev").exists() and not (files / "st").exists()
+
+
+def test_a_one_at_a_time_policy_sees_each_observation_once(files, monkeypatch):
+    """The batch probe called it twice on its first observation."""
+    monkeypatch.syspath_prepend(str(files))
+    import hostile
+
+    policy = hostile.OneAtATime()
+    monkeypatch.setattr(hostile, "one", policy, raising=False)
+    ev = evaluation.evaluate("cadence", ["hostile:one"], scenario_file=str(files / "short.toml"),
+                             reps=10)  # fmt: skip
+    assert len(policy.seen) == 2 * ev.runs[0].steps  # two sub-envs, one call each a step
+    assert policy.seen[0] != policy.seen[1]  # sub-env 0, then sub-env 1
+
+
+# ---------------------------------------------------------------------------
+# outputs
+
+
+def previous_stress(folder):
+    result = cli("stress", "--task", "ride", "--policy", "fuzzy-both", "--rides", "2",
+                 "--worst", "1", "--out", folder, "--quiet", cwd=folder.parent)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    return (folder / "report.json").read_text()
+
+
+def test_files_inside_an_outputs_subfolder_are_never_deleted(tmp_path):
+    """Item 7: the check looked at the top level of --out only."""
+    out = tmp_path / "st"
+    previous_stress(out)
+    mine = out / "worst" / "my-notes.txt"
+    mine.write_text("mine")
+    result = cli("stress", "--task", "ride", "--policy", "fuzzy-both", "--rides", "2",
+                 "--out", out, "--quiet", cwd=tmp_path)  # fmt: skip
+    refused(result, "worst/my-notes.txt", "does not write")
+    assert mine.read_text() == "mine"
+
+
+@pytest.mark.parametrize("command", ["evaluate", "stress"])
+def test_a_file_saved_into_out_while_the_command_runs_is_kept(files, command):
+    """Item 7: the check ran before the run, the swap after it."""
+    out = files / "out"
+    out.mkdir()
+    notes = out / "notes.txt"
+    spec = f"{files / 'hostile.py'}:WritesIntoOut"
+    args = ["--scenario", "short.toml"] if command == "evaluate" else ["--rides", "2"]
+    result = cli(command, "--task", "cadence", "--policy", spec, *args, "--out", out, "--quiet",
+                 cwd=files, env={"NOTES": str(notes)})  # fmt: skip
+    refused(result, "--out", "notes.txt", "appeared in it")
+    assert notes.read_text() == "mine"
+    assert sorted(p.name for p in files.iterdir()) == ["hostile.py", "out", "short.toml"]
+
+
+def test_an_out_that_is_a_link_to_a_folder_is_written_through(tmp_path):
+    target = tmp_path / "real"
+    before = previous_stress(target)
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    result = cli("stress", "--task", "ride", "--policy", "fuzzy-both", "--rides", "3",
+                 "--out", "link", "--quiet", cwd=tmp_path)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert (target / "report.json").read_text() != before
+    assert json.loads((target / "report.json").read_text())["rides"] == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]
+
+
+@pytest.mark.parametrize(
+    ("out", "needle"),
+    [("a-file/ev", "a-file is a file, not a folder"), ("/proc/velogym-ev", "outside /proc")],
+)
+def test_out_messages_name_the_option_and_the_path(tmp_path, out, needle):
+    (tmp_path / "a-file").write_text("x")
+    result = cli("evaluate", "--task", "ride", "--policy", "pid", "--out", out, cwd=tmp_path)
+    refused(result, "--out", needle)
+    assert ".tmp-" not in result.stderr
+
+
+def test_scenario_expectations_of_the_wrong_type_are_refused(tmp_path):
+    path = tmp_path / "s.toml"
+    for bad, needle in [('return = "high"', "expected.return = high must be a number"),
+                        ("return = 1e400000", None),  # TOML: inf, allowed
+                        ("end_reason = 3", "expected.end_reason = 3 must be a string"),
+                        ("speed = 1.0", "expected.speed is not an episode stat")]:  # fmt: skip
+        path.write_text(SCENARIO + "\n[expected]\n" + bad + "\n")
+        if needle is None:
+            suites.load_scenario(path)
+            continue
+        with pytest.raises(suites.SuiteError) as err:
+            suites.load_scenario(path)
+        assert needle in str(err.value) and "s.toml" in str(err.value)
+    path.write_text(SCENARIO + "\n[expected]\nreturn = [1, 2]\n")
+    refused(cli("evaluate", "--task", "ride", "--policy", "pid", "--scenario", path,
+                "--out", "ev", cwd=tmp_path), "expected.return")  # fmt: skip
+
+
+# ---------------------------------------------------------------------------
+# stops
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_before_the_first_batch_keeps_the_previous_report(files, signum):
+    """Item 4: an empty folder (rides: 0) was swapped in."""
+    out = files / "st"
+    out.mkdir()
+    before = previous_stress(out)
+    proc = start("stress", "--task", "cadence", "--policy", f"{files / 'hostile.py'}:Slow",
+                 "--rides", "4", "--out", out, "--quiet", cwd=files)  # fmt: skip
+    assert "rides of" in proc.stderr.readline()
+    time.sleep(0.3)
+    elapsed, _, err = stop(proc, signum)
+    assert proc.returncode == 128 + signum, err
+    assert elapsed < 2.0
+    assert (out / "report.json").read_text() == before
+    assert sorted(p.name for p in files.iterdir()) == ["hostile.py", "short.toml", "st"]
+
+
+def test_a_policy_blocked_in_predict_is_stopped_with_a_partial_report(files):
+    """Item 5: the flag was only checked between steps."""
+    out = files / "st"
+    proc = start("stress", "--task", "cadence", "--policy", f"{files / 'hostile.py'}:blocks",
+                 "--rides", "6", "--batch", "2", "--out", out, "--quiet", cwd=files)  # fmt: skip
+    assert "rides of" in proc.stderr.readline()
+    assert proc.stderr.readline() == "blocked\n"
+    elapsed, stdout, err = stop(proc, signal.SIGINT)
+    assert proc.returncode == 130, err
+    assert elapsed < 2.0
+    report = json.loads((out / "report.json").read_text())
+    assert report["partial"] is True and report["rides"] == 2
+    assert report["interrupted_by"] == "SIGINT"
+    assert "PARTIAL" in stdout
+    assert sorted(p.name for p in files.iterdir()) == ["hostile.py", "short.toml", "st"]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_evaluate_with_a_blocked_policy_stops(files, signum):
+    proc = start("evaluate", "--task", "cadence", "--policy", f"{files / 'hostile.py'}:blocks",
+                 "--scenario", "short.toml", "--batch", "1", "--out", "ev", "--quiet",
+                 cwd=files)  # fmt: skip
+    assert proc.stderr.readline() == "blocked\n"
+    elapsed, _, err = stop(proc, signum)
+    assert proc.returncode == 128 + signum, err
+    assert elapsed < 2.0
+    assert sorted(p.name for p in files.iterdir()) == ["hostile.py", "short.toml"]
+
+
+@pytest.fixture
+def silent_port():
+    """A TCP port that accepts connections and never answers."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(64)
+    yield server.getsockname()[1]
+    server.close()
+
+
+def test_ray_at_an_address_that_never_answers_stops_on_sigterm(tmp_path, silent_port):
+    """Item 6: ray.init retried without end, and SIGTERM did not stop it."""
+    proc = start("evaluate", "--task", "ride", "--policy", "pid", "--ray",
+                 f"127.0.0.1:{silent_port}", "--out", "ev", cwd=tmp_path)  # fmt: skip
+    time.sleep(4.0)  # importing Ray and starting its connection
+    assert proc.poll() is None
+    elapsed, _, err = stop(proc, signal.SIGTERM)
+    assert proc.returncode == 143, err
+    assert elapsed < 2.0
+
+
+def test_ray_at_an_address_that_never_answers_times_out(tmp_path, silent_port):
+    script = textwrap.dedent(f"""
+        import sys
+        from velogym import cluster
+        from velogym.cli import main
+        cluster.INIT_TIMEOUT_S = 2.0
+        sys.exit(main(["evaluate", "--task", "ride", "--policy", "pid", "--ray",
+                       "127.0.0.1:{silent_port}", "--out", "ev"]))
+    """)
+    t0 = time.monotonic()
+    result = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,
+                            text=True, timeout=60)  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    assert f"127.0.0.1:{silent_port} did not answer within 2 s" in result.stderr
+    assert time.monotonic() - t0 < 30
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_run_with_timeout_returns_raises_and_gives_up():
+    assert output.run_with_timeout(5, lambda x: x + 1, 1) == 2
+    with pytest.raises(ZeroDivisionError):
+        output.run_with_timeout(5, lambda: 1 / 0)
+    t0 = time.monotonic()
+    with pytest.raises(TimeoutError):
+        output.run_with_timeout(0.2, time.sleep, 5)
+    assert time.monotonic() - t0 < 1.0
