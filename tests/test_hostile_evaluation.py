@@ -16,7 +16,7 @@ import zipfile
 import gymnasium as gym
 import numpy as np
 import pytest
-import velogym  # noqa: F401  (registers the tasks)
+import velogym
 from velogym import evaluation, mlp_policy, output, suites
 from velogym.mlp_policy import MlpPolicy, MlpPolicyError
 from velogym.policies import POLICY_ENV_KWARGS, PolicyLoadError, load_policy
@@ -485,3 +485,97 @@ def test_run_with_timeout_returns_raises_and_gives_up():
     with pytest.raises(TimeoutError):
         output.run_with_timeout(0.2, time.sleep, 5)
     assert time.monotonic() - t0 < 1.0
+
+
+# ---------------------------------------------------------------------------
+# the vector env's evaluation API
+
+
+def test_the_vector_envs_evaluation_api_refuses_bad_calls():
+    vec = gym.make_vec("velogym/Cadence-v1", num_envs=2).unwrapped
+    with pytest.raises(gym.error.ResetNeeded, match=r"episode_stats\(\) needs a reset"):
+        vec.episode_stats()  # returned zeros
+    with pytest.raises(gym.error.ResetNeeded, match=r"replay_options\(0\) needs a reset"):
+        vec.replay_options(0)
+    with pytest.raises(velogym.EnvError, match=r"seeds\[0\] = None continues .* never reset"):
+        vec.reset_each([None, 3], [None, None])  # was taken silently
+    for bad in (None, "ab", 7):
+        with pytest.raises(velogym.EnvError, match=r"seeds = .* must be a list of 2 entries"):
+            vec.reset_each(bad, [None, None])  # TypeError
+    with pytest.raises(velogym.EnvError, match=r"options has 1 entries; expected 2"):
+        vec.reset_each([1, 2], [None])
+    vec.reset_each(np.array([1, 2]), (None, None))
+    for bad in (-1, 2, 1.0, "0", True, None):  # -1: OverflowError; 1.0, "0", True were taken
+        with pytest.raises(velogym.EnvError, match=r"index = .* must be an integer in \[0, 2\)"):
+            vec.replay_options(bad)
+    assert vec.replay_options(np.int64(1)) == vec.replay_options(1)
+    assert set(vec.episode_stats()) >= {"return", "end_reason"}
+    vec.reset_each([None, None], [None, None])  # after a reset, None continues the stream
+
+
+# ---------------------------------------------------------------------------
+# properties of the .npz loader (hypothesis)
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+JSON = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**70), 2**70) | st.floats() | st.text(max_size=5),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=4)
+    ),
+    max_leaves=12,
+)
+HEADER_KEYS = ["version", "task", "algorithm", "env_kwargs", "activation", "layers", "output",
+               "action_space", "observation_space", "obs_normalization"]  # fmt: skip
+DTYPES = st.sampled_from([np.float32, np.float64, np.float16, np.int8, np.uint8, np.bool_,
+                          np.complex64, np.str_])  # fmt: skip
+ARRAY_NAMES = st.sampled_from(["W0", "b0", "W1", "b1", "obs_mean", "obs_var", "extra"])
+
+
+def arrays_of(dtype):
+    values = st.floats(width=16) if np.dtype(dtype).kind in "fc" else st.integers(0, 1)
+    shapes = st.lists(st.integers(0, 12), min_size=0, max_size=3).map(tuple)
+    return shapes.flatmap(
+        lambda shape: st.lists(
+            values, min_size=int(np.prod(shape)), max_size=int(np.prod(shape))
+        ).map(lambda v: np.array(v).astype(dtype).reshape(shape))
+    )
+
+
+@pytest.fixture(scope="module")
+def valid_npz(tmp_path_factory):
+    """The header and arrays of a valid, normalized policy file."""
+    path = tmp_path_factory.mktemp("npz") / "p.npz"
+    dim = gym.make_vec("velogym/Cadence-v1", num_envs=1).single_observation_space.shape[0]
+    policy_file(path, mean=np.zeros(dim), var=np.ones(dim))
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    return json.loads(arrays.pop("header").tobytes()), arrays
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                 HealthCheck.function_scoped_fixture])  # fmt: skip
+@given(header_changes=st.dictionaries(st.sampled_from(HEADER_KEYS), JSON, max_size=3),
+       array_changes=st.dictionaries(ARRAY_NAMES, DTYPES.flatmap(arrays_of), max_size=3),
+       dropped=st.lists(ARRAY_NAMES, max_size=2))  # fmt: skip
+def test_any_npz_loads_into_a_finite_policy_or_is_refused(
+    tmp_path, valid_npz, header_changes, array_changes, dropped
+):
+    header, arrays = valid_npz
+    header = {**header, **header_changes}
+    arrays = {k: v for k, v in {**arrays, **array_changes}.items() if k not in dropped}
+    path = tmp_path / "p.npz"
+    text = json.dumps(header).encode()
+    np.savez(path, header=np.frombuffer(text, np.uint8), **arrays)
+    try:
+        policy = MlpPolicy.load(path)
+    except MlpPolicyError as err:
+        assert str(err).startswith(str(path)), err
+        return
+    obs = np.zeros((3, policy.obs_dim), np.float32)
+    actions, _ = policy.predict(obs)
+    assert np.all(np.isfinite(actions))
+    if policy.action_kind == "box":
+        assert np.all((actions >= policy.low) & (actions <= policy.high))

@@ -21,6 +21,7 @@ from gymnasium.vector.utils import batch_space
 
 from velogym import _core
 from velogym.envs import (
+    _short,
     build_config,
     check_count,
     check_seed,
@@ -130,27 +131,52 @@ class VectorEnv(gym.vector.VectorEnv):
     def reset_each(
         self, seeds: Sequence[int | None], options: Sequence[Mapping[str, Any] | None]
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Resets sub-env ``i`` with ``seeds[i]`` (None continues its stream)
-        and the reset options ``options[i]`` (None for none), which also apply
-        to its autoresets until the next reset: one batch for the episodes of
-        several scenarios, e.g. an evaluation suite."""
-        if len(seeds) != self.num_envs or len(options) != self.num_envs:
-            raise ValueError(
-                f"seeds and options need {self.num_envs} entries each (one per sub-env), "
-                f"got {len(seeds)} and {len(options)}"
-            )
+        """Resets sub-env ``i`` with ``seeds[i]`` (None continues its stream,
+        so it needs an earlier reset) and the reset options ``options[i]``
+        (None for none), which also apply to its autoresets until the next
+        reset: one batch for the episodes of several scenarios, e.g. an
+        evaluation suite. Both are lists (or tuples, 1-D arrays) of
+        ``num_envs`` entries; anything else is a :class:`velogym.EnvError`."""
+        seeds = self._entries(seeds, "seeds")
+        options = self._entries(options, "options")
         texts = [options_json(o, f"options[{i}]") for i, o in enumerate(options)]
-        checked = [None if s is None else check_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
+        checked = [self._reset_seed(s, i) for i, s in enumerate(seeds)]
         self._started = True
         obs = self._batch.reset_each(checked, texts)
         return obs, self._batch.infos()
+
+    def _entries(self, values: Any, name: str) -> list[Any]:
+        """``values`` as a list of one entry per sub-env, or :class:`velogym.EnvError`."""
+        if isinstance(values, np.ndarray) and values.ndim == 1:
+            values = list(values)
+        if not isinstance(values, (list, tuple)):
+            raise _core.EnvError(f"{name} = {_short(values)} must be a list of {self.num_envs} "
+                                 "entries (one per sub-env)")  # fmt: skip
+        if len(values) != self.num_envs:
+            raise _core.EnvError(f"{name} has {len(values)} entries; expected {self.num_envs} "
+                                 "(one per sub-env)")  # fmt: skip
+        return list(values)
+
+    def _reset_seed(self, seed: Any, i: int) -> int | None:
+        if seed is not None:
+            return check_seed(seed, f"seeds[{i}]")
+        if not self._started:
+            raise _core.EnvError(f"seeds[{i}] = None continues sub-env {i}'s stream, but the env "
+                                 "was never reset: give a seed")  # fmt: skip
+        return None
+
+    def _check_started(self, what: str) -> None:
+        if not self._started:
+            raise ResetNeeded(f"{what} needs a reset first (reset or reset_each)")
 
     def episode_stats(self) -> dict[str, np.ndarray]:
         """Each sub-env's episode statistics: of the episode that ended in
         the last step where one did (in ``NEXT_STEP`` mode until its autoreset
         in the next step), else of the running episode so far. Float arrays
         under ``velogym.EPISODE_STAT_KEYS``, and ``end_reason`` (object array
-        of str, ``""`` while running)."""
+        of str, ``""`` while running). Before the first reset:
+        ``gymnasium.error.ResetNeeded``."""
+        self._check_started("episode_stats()")
         return self._stats(self._batch.episode_stats())
 
     @staticmethod
@@ -165,7 +191,15 @@ class VectorEnv(gym.vector.VectorEnv):
     def replay_options(self, index: int) -> dict[str, Any]:
         """Reset options fixing every part of sub-env ``index``'s current
         episode (``NEXT_STEP`` mode: the one that just ended, until its
-        autoreset): a reset with them and the episode's seed replays it."""
+        autoreset): a reset with them and the episode's seed replays it.
+        ``index`` is an int (or numpy integer) in ``[0, num_envs)``, else
+        :class:`velogym.EnvError`; before the first reset:
+        ``gymnasium.error.ResetNeeded``."""
+        if (isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer))
+                or not 0 <= int(index) < self.num_envs):  # fmt: skip
+            raise _core.EnvError(f"index = {_short(index)} must be an integer in [0, "
+                                 f"{self.num_envs}) (a sub-env)")  # fmt: skip
+        self._check_started(f"replay_options({int(index)})")
         return json.loads(self._batch.replay_options_json(int(index)))
 
     def step(self, actions):
