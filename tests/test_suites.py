@@ -199,8 +199,11 @@ def test_round_trip_is_exact_for_awkward_floats_and_big_seeds(tmp_path):
         tasks=("ride",),
         options={"target_power_w": 0.1 + 0.2, "wind": {"mean_mps": 1 / 3}, "gear": 3},
         seeds=(0, 2**64 - 1, 2**63),
-        expected={**dict(zip(FLOAT_STATS, floats, strict=True)), "end_reason": "course_end",
-                  "completion_time_s": math.nan},  # fmt: skip
+        expected={
+            **dict(zip(FLOAT_STATS, floats, strict=True)),
+            "end_reason": "course_end",
+            "completion_time_s": math.nan,
+        },
         data_source="here",
         licence="CC0-1.0",
     )

@@ -25,7 +25,9 @@ to stderr.
 
 SIGINT / SIGTERM stop any command within half a second, remove its
 temporary files, print one line and exit with 130 / 143; previous outputs
-are left as they were. ``stress`` writes a partial report first.
+are left as they were. ``stress`` writes a partial report first (if a
+ride finished; a policy blocked in ``predict`` holds it at most
+``velogym.stress.STOP_GRACE_S``).
 """
 
 from __future__ import annotations

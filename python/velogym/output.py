@@ -4,12 +4,13 @@ Every command follows the same rules (issue 10):
 
 | rule | how |
 | --- | --- |
-| an output never overwrites an input | :func:`check_files` / :func:`check_folder` compare resolved paths (``os.path.realpath`` and ``samefile``) with the inputs and with each other before anything is computed; a folder output that would be replaced must hold no input and nothing but files of the command |
+| an output never overwrites an input | :func:`check_files` / :func:`check_folder` compare resolved paths (``os.path.realpath`` and ``samefile``) with the inputs and with each other before anything is computed; a folder output that would be replaced must hold no input and, anywhere in its tree, nothing but files of the command (``owned`` patterns, :func:`foreign_entries`) |
+| nothing else is deleted | :func:`atomic_folder` checks the folder it replaces again at the swap: one into which anything else was saved meanwhile is moved back and refused; of the replaced folder only the owned entries are deleted; a link to a folder is followed |
 | regular files are replaced atomically | :class:`OutputSet` writes each file into a private temporary folder next to its target (``.<name>.tmp-XXXX/<name>``) and renames it into place only when **every** output of the command is complete: a failed plot leaves no CSV |
 | pipes, devices and ``-`` are written directly | a FIFO, ``/dev/stdout``, ``/dev/null`` (anything that is not a regular file, or resolves into ``/proc``) is opened and written, never renamed over; ``-`` (or a path that is the process's stdout) is stdout, and the command's summary then goes to stderr |
 | the user's umask | created files get ``0o666 & ~umask``, folders ``0o777 & ~umask`` |
 | messages name the user's paths | errors say ``--out trace.csv: ...``, never a temporary name |
-| SIGINT / SIGTERM | :func:`handle_signals` turns both into :class:`Interrupted` in the main thread; long calls into the core run in a worker thread (:func:`run_in_worker`) so the main thread notices a signal within 50 ms; temporaries are removed and the process exits 130 / 143 with one line on stderr (:func:`exit_interrupted`) |
+| SIGINT / SIGTERM | :func:`handle_signals` turns both into :class:`Interrupted` in the main thread; long calls into the core and users' policies run in a worker thread (:func:`run_in_worker`, :class:`Worker`; :func:`run_with_timeout` gives up after a bound) so the main thread notices a signal within 50 ms whatever the worker is doing; temporaries are removed and the process exits 130 / 143 with one line on stderr (:func:`exit_interrupted`, :func:`exit_now`, which leaves a stuck worker behind) |
 """
 
 from __future__ import annotations

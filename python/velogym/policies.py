@@ -24,7 +24,9 @@ A user's ``predict(obs, state=None, episode_start=None, deterministic=True)``
 may return ``(actions, state)`` (SB3's style) or the actions alone. It is
 first called with the whole batch of observations (shape ``(num_envs,
 dim)``); if that raises or gives the wrong shape, it is called once per
-sub-env with one observation (shape ``(dim,)``) from then on.
+sub-env with one observation (shape ``(dim,)``) from then on (the probe
+with sub-env 0's first observation is its call of that step: each
+observation is seen once).
 
 The evaluation contract: a benchmark scores every policy on the task's own
 reward, episode rules, rider, bike and physics. A policy chooses only how it
@@ -74,8 +76,8 @@ __all__ = [
     "PolicyLoadError",
     "PolicySource",
     "PolicyStepError",
-    "split_policy_env_kwargs",
     "load_policy",
+    "split_policy_env_kwargs",
 ]
 
 #: Baselines by command-line name → ``velogym.baselines`` kind.

@@ -27,7 +27,14 @@ finished rides is written with ``"partial": true`` and the command exits
 with 130 / 143. A partial report holds rides ``0 .. m-1``, the longest run
 of finished rides from ride 0 (rides that ended early in the interrupted
 batch are left out, so that the partial rates are not biased towards early
-failures).
+failures). The rides run in a worker thread (:func:`stress_stoppably`): a
+policy blocked in ``predict`` does not hold the stop, the report is taken
+after :data:`STOP_GRACE_S` (or at a second signal). A stop before the
+first ride finished writes nothing: ``--out`` keeps its previous report.
+
+The policy's env kwargs follow the evaluation contract of
+:mod:`velogym.policies`: what the task fixes is set aside (and said in the
+summary and in ``config.policy.env_kwargs_set_aside``).
 """
 
 from __future__ import annotations
