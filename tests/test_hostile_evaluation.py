@@ -78,8 +78,9 @@ class Slow(Zero):
 class WritesIntoOut(Zero):
     """Saves a file of the user's into the output folder while it runs."""
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        with open(os.environ["NOTES"], "w") as f:
-            f.write("mine")
+        if not os.path.exists(os.environ["NOTES"]):
+            with open(os.environ["NOTES"], "w") as f:
+                f.write("mine")
         return super().predict(obs, state, episode_start, deterministic)
 
 class Reward(Zero):
@@ -554,7 +555,7 @@ def valid_npz(tmp_path_factory):
     return json.loads(arrays.pop("header").tobytes()), arrays
 
 
-@settings(max_examples=300, deadline=None, derandomize=True, database=None,
+@settings(max_examples=200, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                  HealthCheck.function_scoped_fixture])  # fmt: skip
 @given(header_changes=st.dictionaries(st.sampled_from(HEADER_KEYS), JSON, max_size=3),

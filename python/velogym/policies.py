@@ -13,6 +13,10 @@ Stable-Baselines3 models and users' own policies, from one command-line word.
     {"task": "ride", "algorithm": "PPO",
      "env_kwargs": {"action_mode": "box", "lookahead_m": [50, 100]}}
 
+A ``.zip`` model and its ``vecnormalize.pkl`` are pickles: loading them
+runs whatever code they hold, so load only models you trust (an ``.npz``
+policy is read without pickle and never runs code).
+
 A file without ``env_kwargs`` is read as the env kwargs themselves (its
 ``task``, ``algorithm`` and ``env_id`` keys aside). Without the file, the
 action mode comes from the model's action space (Box → ``"box"``,
