@@ -270,12 +270,24 @@ def test_malformed_headers_are_refused_by_field(tmp_path, header, needle):
     assert needle in str(err.value) and "p.npz" in str(err.value)
 
 
-def test_a_deeply_nested_header_is_refused(tmp_path):
+DEEP = '{"format": "velogym-mlp-policy", "x": ' + "[" * 100_000 + "]" * 100_000 + "}"
+
+
+def test_deeply_nested_json_is_refused_by_file(tmp_path):
     path = tmp_path / "deep.npz"
-    text = '{"format": "velogym-mlp-policy", "x": ' + "[" * 100_000 + "]" * 100_000 + "}"
-    np.savez(path, header=np.frombuffer(text.encode(), np.uint8))
-    with pytest.raises(MlpPolicyError, match="nested too deeply"):
+    np.savez(path, header=np.frombuffer(DEEP.encode(), np.uint8))
+    with pytest.raises(MlpPolicyError, match=r"deep\.npz: the header is nested too deeply"):
         MlpPolicy.load(path)
+    model = tmp_path / "run" / "model.zip"
+    model.parent.mkdir()
+    model.write_bytes(b"never read")
+    (model.parent / "velogym.json").write_text(DEEP)
+    with pytest.raises(PolicyLoadError, match=r"velogym\.json: nested too deeply"):
+        load_policy(str(model), "ride")
+    (tmp_path / "deep.json").write_text(DEEP)
+    result = cli("evaluate", "--task", "ride", "--policy", "pid", "--scenario", "deep.json",
+                 "--out", "ev", cwd=tmp_path)  # fmt: skip
+    refused(result, "deep.json", "nested too deeply")
 
 
 # ---------------------------------------------------------------------------

@@ -120,7 +120,7 @@ def scenario_inputs(scenario: str) -> list[tuple[str, str]]:
             import tomllib  # Python >= 3.11; on 3.10 the GPX file is not checked
 
             data = tomllib.loads(text)
-    except (OSError, ValueError, ImportError):
+    except (OSError, ValueError, ImportError, RecursionError):
         return files
     course = data.get("course") if isinstance(data, dict) else None
     if isinstance(course, dict) and course.get("kind") == "gpx":

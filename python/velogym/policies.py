@@ -296,6 +296,8 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
             meta = json.loads(meta_path.read_text())
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
             raise PolicyLoadError(f"{meta_path}: not valid JSON ({err})") from None
+        except RecursionError:
+            raise PolicyLoadError(f"{meta_path}: nested too deeply") from None
         if not isinstance(meta, dict):
             raise PolicyLoadError(f"{meta_path}: expected a JSON object")
     if "task" in meta and meta["task"] != task:
