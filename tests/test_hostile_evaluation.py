@@ -201,6 +201,17 @@ def test_a_policy_cannot_choose_the_reward_it_is_scored_on(files):
         load_policy(str(model), "cadence")
 
 
+def test_env_kwargs_the_env_refuses_name_the_policy(files):
+    npz = policy_file(files / "p.npz", env_kwargs={"force_levels": 10**9})
+    for command, extra in (
+        ("evaluate", ["--scenario", "short.toml"]),
+        ("stress", ["--rides", "1"]),
+    ):
+        result = cli(command, "--task", "cadence", "--policy", npz, *extra, "--out", "o",
+                     cwd=files)  # fmt: skip
+        refused(result, f"policy '{npz}'", "force_levels = 1000000000 is outside")
+
+
 def test_what_each_policy_chose_is_in_the_results(files):
     npz = policy_file(files / "p.npz", env_kwargs={"lookahead_m": [50.0]})
     ev = evaluation.prepare("cadence", [str(npz)], scenario_file=str(files / "short.toml"))[0]

@@ -94,16 +94,19 @@ def env_id(task: str) -> str:
     return f"velogym/{task.capitalize()}-v1"
 
 
-def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any]) -> Any:
-    """The native vector env of a task with a policy's env kwargs."""
+def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any],
+                 policy: str | None = None) -> Any:  # fmt: skip
+    """The native vector env of a task with a policy's env kwargs; an env
+    kwarg the env refuses is an :class:`EvaluationError` naming ``policy``."""
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
 
     try:
         return gym.make_vec(env_id(task), num_envs=int(num_envs), **dict(env_kwargs))
-    except TypeError as err:  # an unknown env kwarg
-        raise EvaluationError(f"env kwargs {dict(env_kwargs)}: {err}") from None
+    except (TypeError, ValueError) as err:  # an unknown or invalid env kwarg
+        whose = "" if policy is None else f"policy {policy!r}: "
+        raise EvaluationError(f"{whose}env kwargs {dict(env_kwargs)}: {err}") from None
 
 
 def stat_keys() -> tuple[str, ...]:
@@ -630,7 +633,8 @@ def evaluate(
     # Build an env and actor of every policy first: one that does not fit fails before any rollout.
     envs = {}
     for source, _ in sources:
-        envs[source.name] = make_vec_env(task, slices[0].stop - slices[0].start, source.env_kwargs)
+        envs[source.name] = make_vec_env(task, slices[0].stop - slices[0].start, source.env_kwargs,
+                                         source.name)  # fmt: skip
         source.actor(envs[source.name])
     try:
         if ray:

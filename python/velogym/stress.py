@@ -201,7 +201,7 @@ class _Rider:
         self.envs: dict[int, Any] = {}
         self.rollout = None
         if source.kind == "baseline":
-            self.probe = make_vec_env(task, 1, kwargs)
+            self.probe = make_vec_env(task, 1, kwargs, source.name)
             policy_json = json.dumps({"kind": source.details["baseline"]})
             self.rollout = _core.Rollout(self.probe.config_json, policy_json, int(threads))
         else:
@@ -209,7 +209,7 @@ class _Rider:
 
     def vec(self, m: int) -> Any:
         if m not in self.envs:
-            self.envs[m] = make_vec_env(self.task, m, self.kwargs)
+            self.envs[m] = make_vec_env(self.task, m, self.kwargs, self.source.name)
         return self.envs[m]
 
     def close(self) -> None:
