@@ -89,8 +89,6 @@ DEFAULT_WORST = 5
 #: Seconds a stop waits for the rides to end at their next step before it
 #: takes the report of the finished ones (a policy blocked in ``predict``).
 STOP_GRACE_S = 0.5
-#: How often (s) the main thread looks at the stop flag while the rides go on.
-POLL_S = 0.05
 #: Rides per call of the core's rollout for the baselines: a fraction of a
 #: second of work, so a signal is noticed between calls.
 ROLLOUT_CHUNK = 128
@@ -484,7 +482,7 @@ def stress_stoppably(flag: StopFlag, on_start: Callable[[str], None], **kwargs: 
 
     worker = output.Worker(ride, name="velogym-stress")
     deadline = None
-    while not worker.wait(POLL_S):
+    while not worker.wait():
         if flag() and deadline is None:
             deadline = time.monotonic() + STOP_GRACE_S
         if deadline is not None and (time.monotonic() > deadline or flag.count > 1):
