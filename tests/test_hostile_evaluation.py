@@ -240,6 +240,10 @@ def test_array_sizes_are_checked_before_anything_is_read(tmp_path):
     assert time.perf_counter() - t0 < 1.0
     small = huge_member_npz(tmp_path / "extra.npz", (4,))  # declared 32 bytes, holds none
     assert MlpPolicy.load(small).obs_dim > 0  # an unknown array is not read
+    many = tmp_path / "many.npz"
+    np.savez(many, **{f"a{i}": np.zeros(0) for i in range(mlp_policy.MAX_ARRAYS + 1)})
+    with pytest.raises(MlpPolicyError, match=r"holds 1025 arrays; a policy file may hold at most"):
+        MlpPolicy.load(many)
 
 
 @pytest.mark.parametrize(

@@ -45,7 +45,7 @@ Loading is bounded and checked before anything is used
 
 | what | limit |
 | --- | --- |
-| every array's declared size (its ``.npy`` header's shape and dtype, read before its data) | at most :data:`MAX_ARRAY_BYTES` (256 MiB) together, the header at most :data:`MAX_HEADER_BYTES` (1 MiB); only the arrays named above are read |
+| every array's declared size (its ``.npy`` header's shape and dtype, read before its data) | at most :data:`MAX_ARRAY_BYTES` (256 MiB) together, the header at most :data:`MAX_HEADER_BYTES` (1 MiB), at most :data:`MAX_ARRAYS` arrays; only the arrays named above are read |
 | arrays | numeric dtypes only; the weights, biases and ``obs_mean`` finite, ``obs_var`` finite and at least 0 |
 | the header | every field of its type and range: at most :data:`MAX_LAYERS` layers of 1 to :data:`MAX_WIDTH` units, finite action bounds with low ≤ high, ``clip`` and ``epsilon`` finite and positive, ... |
 
@@ -75,6 +75,8 @@ VERSION = 1
 MAX_ARRAY_BYTES = 256 * 2**20
 #: The header's size (bytes).
 MAX_HEADER_BYTES = 2**20
+#: Arrays in a policy file (its layers' two each and a few more).
+MAX_ARRAYS = 1024
 #: Layers (the action head included) and units per layer.
 MAX_LAYERS = 64
 MAX_WIDTH = 65_536
@@ -123,7 +125,11 @@ def _declared_arrays(path: str) -> dict[str, int]:
 
     sizes: dict[str, int] = {}
     with zipfile.ZipFile(path) as archive:
-        for info in archive.infolist():
+        members = archive.infolist()
+        if len(members) > MAX_ARRAYS:
+            raise MlpPolicyError(f"{path} holds {len(members)} arrays; a policy file may hold at "
+                                 f"most {MAX_ARRAYS}")  # fmt: skip
+        for info in members:
             key = info.filename.removesuffix(".npy")
             with archive.open(info) as f:
                 version = np.lib.format.read_magic(f)
