@@ -386,7 +386,7 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
 
     def check(vec_env: Any) -> None:
         env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
-        where = f"velogym/{task.capitalize()}-v1 with env kwargs {env_kwargs}"
+        where = f"velogym/{task.capitalize()}-v1 with env kwargs {source.env_kwargs}"
         hint = (
             f" (put the env kwargs it was trained with into {meta_path})"
             if not meta_path.is_file()
@@ -398,7 +398,7 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
                 f"but {where} gives observations of shape {env_obs.shape}{hint}"
             )
         if not _same_space(obs_space, env_obs):
-            if "normalize" not in env_kwargs:
+            if "normalize" not in source.env_kwargs:
                 hint += "; was it trained with normalize=True?"
             raise PolicyLoadError(
                 f"model {spec} was trained on observations in [{obs_space.low}, {obs_space.high}], "
@@ -429,8 +429,10 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
         "velogym_json": meta_path.is_file(),
         "inferred_env_kwargs": inferred,
     }
-    return PolicySource(spec, "sb3", env_kwargs, details, build, check,
-                        env_kwargs_from=f"in {meta_path}")  # fmt: skip
+    # ``check`` names the env kwargs the source keeps (the contract's).
+    source = PolicySource(spec, "sb3", env_kwargs, details, build, check,
+                          env_kwargs_from=f"in {meta_path}")  # fmt: skip
+    return source
 
 
 # ---------------------------------------------------------------------------
@@ -456,7 +458,7 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
 
     def check(vec_env: Any) -> None:
         env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
-        where = f"velogym/{task.capitalize()}-v1 with env kwargs {env_kwargs}"
+        where = f"velogym/{task.capitalize()}-v1 with env kwargs {source.env_kwargs}"
         if policy.observation_shape != env_obs.shape:
             raise PolicyLoadError(f"policy {spec} expects observations of shape "
                                   f"{policy.observation_shape}, but {where} gives observations "
@@ -483,9 +485,11 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
     shown = str(spec) if name is None else f"velogym/agents/{Path(spec).name}"
     details = {"policy_file": shown, "algorithm": policy.algorithm, "format": "npz",
                "activation": header.get("activation"), "layers": header.get("layers")}  # fmt: skip
-    return PolicySource(name or spec, "npz", env_kwargs, details,
-                        lambda vec_env: (policy, None), check,
-                        env_kwargs_from="in its header")  # fmt: skip
+    # ``check`` names the env kwargs the source keeps (the contract's).
+    source = PolicySource(name or spec, "npz", env_kwargs, details,
+                          lambda vec_env: (policy, None), check,
+                          env_kwargs_from="in its header")  # fmt: skip
+    return source
 
 
 # ---------------------------------------------------------------------------
