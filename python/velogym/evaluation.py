@@ -62,6 +62,9 @@ __all__ = [
 ]
 
 TASKS = ("cadence", "shift", "ride")
+#: What ``evaluate`` writes in its folder (``velogym.output.check_folder``
+#: patterns): a folder holding anything else is not replaced.
+OUTPUT_FILES = ("results.json", "episodes.csv", "cadence_error.png", "example_ride.png")
 DEFAULT_SUITE = "standard-v1"
 #: Episodes per native batch (and per Ray task with ``--ray``).
 DEFAULT_BATCH = 64
@@ -91,16 +94,19 @@ def env_id(task: str) -> str:
     return f"velogym/{task.capitalize()}-v1"
 
 
-def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any]) -> Any:
-    """The native vector env of a task with a policy's env kwargs."""
+def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any],
+                 policy: str | None = None) -> Any:  # fmt: skip
+    """The native vector env of a task with a policy's env kwargs; an env
+    kwarg the env refuses is an :class:`EvaluationError` naming ``policy``."""
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
 
     try:
         return gym.make_vec(env_id(task), num_envs=int(num_envs), **dict(env_kwargs))
-    except TypeError as err:  # an unknown env kwarg
-        raise EvaluationError(f"env kwargs {dict(env_kwargs)}: {err}") from None
+    except (TypeError, ValueError) as err:  # an unknown or invalid env kwarg
+        whose = "" if policy is None else f"policy {policy!r}: "
+        raise EvaluationError(f"{whose}env kwargs {dict(env_kwargs)}: {err}") from None
 
 
 def stat_keys() -> tuple[str, ...]:
@@ -490,6 +496,7 @@ def prepare(
             f"also ran {' and '.join(notes)} as the reference{'s' if len(notes) > 1 else ''} "
             f"of the normalized score (0 = constant, 100 = {REFERENCES[task]})"
         )
+    ev.notes.extend(note for src, _ in sources if (note := src.contract_note()) is not None)
     return ev, sources
 
 
@@ -626,7 +633,8 @@ def evaluate(
     # Build an env and actor of every policy first: one that does not fit fails before any rollout.
     envs = {}
     for source, _ in sources:
-        envs[source.name] = make_vec_env(task, slices[0].stop - slices[0].start, source.env_kwargs)
+        envs[source.name] = make_vec_env(task, slices[0].stop - slices[0].start, source.env_kwargs,
+                                         source.name)  # fmt: skip
         source.actor(envs[source.name])
     try:
         if ray:
@@ -735,10 +743,12 @@ def summary_table(ev: EvaluationResult) -> str:
 
 def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
     """``results.json``, ``episodes.csv`` and the two plots, into a temporary
-    folder next to ``out_dir`` renamed into place when complete."""
-    from velogym import report
+    folder next to ``out_dir`` renamed into place when complete
+    (:func:`velogym.output.atomic_folder`: of a previous folder only
+    :data:`OUTPUT_FILES` are deleted)."""
+    from velogym import output, report
 
-    with report.atomic_dir(out_dir) as tmp:
+    with output.atomic_folder("--out", out_dir, OUTPUT_FILES) as tmp:
         report.write_json(tmp / "results.json", results_document(ev))
         header, rows = episode_rows(ev)
         report.write_csv(tmp / "episodes.csv", header, rows)
