@@ -51,3 +51,16 @@ def test_every_sbx_checkpoint_exports_the_model_actions(tmp_path, task, algo):
             assert np.array_equal(got, expected), ckpt.name
         else:  # float32 JAX against float64 numpy: equal to rounding
             np.testing.assert_allclose(got, expected, atol=2e-5, err_msg=ckpt.name)
+
+
+def test_an_sbx_run_resumes_from_its_checkpoint(tmp_path):
+    import dataclasses
+
+    cfg = tiny(tmp_path, "cadence", "ppo")
+    assert train.train(cfg, say=lambda _t: None).stopped_by is None
+    log = (cfg.out / "log.csv").read_bytes()
+    result = train.train(dataclasses.replace(cfg, steps=768, resume=True), say=lambda _t: None)
+    assert result.steps == 768
+    assert (cfg.out / "log.csv").read_bytes().startswith(log)
+    assert json.loads((cfg.out / "velogym.json").read_text())["steps"] == 768
+    assert MlpPolicy.load(cfg.out / "policy.npz").header["num_timesteps"] == 768

@@ -248,7 +248,7 @@ def _is_default(candidate: dict) -> bool:
     from velogym import train
 
     hp = train.hyperparameters("ppo", candidate["envs"], candidate["overrides"])
-    return (candidate.get("backend", "sb3") == "sb3" and candidate["envs"] == train.DEFAULT_ENVS["ppo"]
+    return (candidate["backend"] == train.DEFAULT_BACKEND and candidate["envs"] == train.DEFAULT_ENVS["ppo"]
             and hp == train.hyperparameters("ppo", train.DEFAULT_ENVS["ppo"], {}))  # fmt: skip
 
 

@@ -414,6 +414,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise UsageError("--seed and a list of --seeds: give one of them")
         seeds = [args.seed + s for s in seeds]
         check_int("--seed", seeds[-1], 0, train.MAX_SEED)
+    args.backend = args.backend or train.DEFAULT_BACKEND
     env_kwargs = _json_object("--env-kwargs", args.env_kwargs)
     reward = _json_object("--reward", args.reward)
     suffix = "-rllib" if args.backend == "rllib" else ""
@@ -559,7 +560,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="out/reproduce", help="folder (default out/reproduce)")
     rep.set_defaults(run=cmd_reproduce)
 
-    tasks = ["cadence", "shift", "ride"]
+    from velogym.train import config as train_config
+
+    tasks = list(train_config.TASKS)
     ev = sub.add_parser(
         "evaluate",
         help="policies on a benchmark suite: metrics, bootstrap CIs, normalized score, plots",
@@ -639,9 +642,10 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm")
     tr.add_argument("--steps", type=int, default=1_000_000,
                     help="total env-steps, counting those of a resumed run (default 1000000)")  # fmt: skip
-    tr.add_argument("--backend", choices=["sb3", "sbx", "rllib"], default="sb3",
-                    help="sb3: Stable-Baselines3 on PyTorch (default); sbx: SBX on JAX (the sbx "
-                    "extra); rllib: RLlib PPO on Ray (the ray extra; see velogym.train)")  # fmt: skip
+    tr.add_argument("--backend", choices=["sb3", "sbx", "rllib"], default=None,
+                    help="sb3: Stable-Baselines3 on PyTorch; sbx: SBX, Stable-Baselines in JAX; "
+                    "rllib: RLlib PPO on Ray (the ray extra); default "
+                    f"{train_config.DEFAULT_BACKEND} (see velogym.train)")  # fmt: skip
     tr.add_argument("--envs", type=int, default=None,
                     help="rides in the batch (default 256 for PPO, 16 for SAC; --backend sb3)")  # fmt: skip
     tr.add_argument("--env-runners", type=int, default=None, metavar="K",

@@ -72,6 +72,7 @@ from velogym.train.bench import bench_training
 from velogym.train.config import (
     ALGORITHMS,
     BACKENDS,
+    DEFAULT_BACKEND,
     DEFAULT_ENVS,
     DEFAULT_EVAL_EVERY,
     INSTALL_HINT,
@@ -102,6 +103,7 @@ from velogym.train.validation import Validation
 __all__ = [
     "ALGORITHMS",
     "BACKENDS",
+    "DEFAULT_BACKEND",
     "DEFAULT_ENVS",
     "DEFAULT_EVAL_EVERY",
     "INSTALL_HINT",

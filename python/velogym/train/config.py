@@ -17,6 +17,7 @@ from typing import Any
 __all__ = [
     "ALGORITHMS",
     "BACKENDS",
+    "DEFAULT_BACKEND",
     "DEFAULT_ENVS",
     "DEFAULT_EVAL_EVERY",
     "INSTALL_HINT",
@@ -41,6 +42,9 @@ ALGORITHMS = ("ppo", "sac")
 #: ``--backend``: Stable-Baselines3 (PyTorch) or SBX (JAX, :mod:`velogym.train.sbx_backend`) in
 #: this process, or RLlib on Ray (:mod:`velogym.train.rllib_backend`).
 BACKENDS = ("sb3", "sbx", "rllib")
+#: The backend of ``velogym train`` without ``--backend``: the faster of SB3 and SBX at the same
+#: settings in the README's training table.
+DEFAULT_BACKEND = "sb3"
 #: What a checkpoint folder holds beside ``checkpoint.json`` and ``policy.npz``, by backend
 #: (RLlib's ``Algorithm.save_to_path`` folder is ``rllib/``).
 CHECKPOINT_FILES = {"sb3": ("model.zip", "vecnormalize.pkl"), "sbx": ("model.zip", "vecnormalize.pkl"),
@@ -75,7 +79,8 @@ PPO_DEFAULTS: dict[str, Any] = {
     "n_epochs": 2,
     "gamma": 0.995,
     "gae_lambda": 0.95,
-    "learning_rate": 3e-4,
+    # Fewer, larger updates than SB3's usual 10 epochs of 64: a larger step per update.
+    "learning_rate": 1e-3,
     "ent_coef": 0.001,
     "clip_range": 0.2,
     "vf_coef": 0.5,
@@ -88,7 +93,7 @@ PPO_DEFAULTS: dict[str, Any] = {
 #: 10 epochs: SB3's own style), kept for comparison (``--envs 16 --set n_steps=256 --set
 #: batch_size=1024 --set n_epochs=10``) and as the RLlib backend's defaults.
 PPO_CLASSIC: dict[str, Any] = {**PPO_DEFAULTS, "n_steps": 256, "batch_size": 1024,
-                               "n_epochs": 10}  # fmt: skip
+                               "n_epochs": 10, "learning_rate": 3e-4}  # fmt: skip
 SAC_DEFAULTS: dict[str, Any] = {
     "learning_rate": 3e-4,
     "buffer_size": 100_000,
@@ -335,8 +340,8 @@ class TrainConfig:
     profile: str | None = None
     #: Rayon threads of the SB3 batch (0: one per CPU); RLlib's env runners use one each.
     threads: int = 0
-    #: ``sb3`` or ``rllib`` (:data:`BACKENDS`).
-    backend: str = "sb3"
+    #: One of :data:`BACKENDS`.
+    backend: str = DEFAULT_BACKEND
     #: RLlib only: remote env runners (0: sampling in this process) and sub-envs in each.
     env_runners: int | None = None
     envs_per_runner: int | None = None

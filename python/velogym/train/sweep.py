@@ -111,7 +111,7 @@ def seed_folder(out: Path, seed: int) -> Path:
     return out / f"seed-{seed}"
 
 
-def _sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
+def sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
                     ray: bool) -> dict[str, Any]:  # fmt: skip
     return {"format": SWEEP_FORMAT, "version": 1, "task": cfg.task, "algorithm": cfg.algo.upper(),
             "backend": cfg.backend, "seeds": list(seeds), "steps": cfg.steps,
@@ -441,7 +441,7 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
     trainer_class(
         cfg
     )  # the task, algorithm, backend and extras, checked before anything is written
-    doc = _sweep_document(cfg, seeds, rule, ray)
+    doc = sweep_document(cfg, seeds, rule, ray)
     _check_sweep_dir(cfg, doc)
     cfg.out.mkdir(parents=True, exist_ok=True)
     if not (cfg.out / "sweep.json").exists():
