@@ -53,9 +53,10 @@ rollout):
   learner, not the env, sets the pace of SB3 (the env takes a few percent of
   the time), so many envs and few large minibatch updates buy throughput;
   :data:`PPO_CLASSIC` (16 envs x 256 steps, minibatches of 1024, 10 epochs)
-  are the earlier defaults and RLlib's. ``gamma`` 0.995 (an episode is up to
-  6000 steps of 0.1 s: a horizon of ~200 steps = 20 s sees a climb coming,
-  0.99 sees only 10 s), ``gae_lambda`` 0.95, ``learning_rate`` 3e-4,
+  are the earlier defaults and RLlib's. ``learning_rate`` 1e-3 (a larger step
+  for the fewer, larger updates; the classic settings keep 3e-4), ``gamma``
+  0.995 (an episode is up to 6000 steps of 0.1 s: a horizon of ~200 steps =
+  20 s sees a climb coming, 0.99 sees only 10 s), ``gae_lambda`` 0.95,
   ``ent_coef`` 0.001, ``clip_range`` 0.2, a 64-64 tanh MLP.
 - SAC: SB3's defaults with a 1e5-step replay buffer, ``learning_starts``
   10 000 (uniform random actions first, so the buffer holds falls and
