@@ -130,15 +130,16 @@ def scenario_inputs(scenario: str) -> list[tuple[str, str]]:
     return files
 
 
-def policy_inputs(specs: list[str]) -> Iterator[tuple[str, str]]:
-    """Files a policy spec reads: a model and the files beside it, or a .py file."""
+def policy_inputs(specs: list[str], task: str) -> Iterator[tuple[str, str]]:
+    """Files a policy spec reads: a model and the files it was trained with, or a .py file."""
+    from velogym import model_files
+
     for spec in specs:
         spec = spec.strip()
         if spec.endswith(".zip"):
-            model = Path(spec)
             yield ("--policy", spec)
-            yield ("--policy (vecnormalize.pkl)", str(model.parent / "vecnormalize.pkl"))
-            yield ("--policy (velogym.json)", str(model.parent / "velogym.json"))
+            for path in model_files.inputs(Path(spec), task):
+                yield (f"--policy ({path.name})", str(path))
         elif spec.endswith(".npz"):
             yield ("--policy", spec)
         elif ":" in spec:
@@ -258,7 +259,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
     check_int("--batch", args.batch, 1, MAX_BATCH)
     policies = [args.policy, *args.compare]
-    inputs = [("--scenario", args.scenario), *policy_inputs(policies)]
+    options = model_options(args)
+    inputs = [("--scenario", args.scenario), *policy_inputs(policies, args.task),
+              *model_option_inputs(options)]  # fmt: skip
     # An existing folder is replaced whole, so it may hold only a previous
     # run's files; one that holds an input is refused.
     output.check_folder("--out", args.out, inputs, command="velogym evaluate",
@@ -268,7 +271,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     ev = output.run_in_worker(evaluation.evaluate, args.task, policies, suite=args.suite,
                               scenario_file=args.scenario, seed=args.seed, reps=args.reps,
                               quiet=args.quiet, batch=args.batch,
-                              ray=args.ray is not None)  # fmt: skip
+                              ray=args.ray is not None, options=options)  # fmt: skip
     evaluation.write_outputs(ev, out)
     cfg = ev.config
     where = (f"suite {cfg['suite']['name']} (version {cfg['suite']['version']})" if cfg["suite"]
@@ -298,6 +301,35 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"total {ev.seconds:.2f} s; results.json, episodes.csv, cadence_error.png and "
           f"example_ride.png in {out}")  # fmt: skip
     return 0
+
+
+def model_options(args: argparse.Namespace) -> Any:
+    """``--vecnormalize`` and ``--env-kwargs`` of ``evaluate`` and ``stress``
+    (None when neither is given)."""
+    from velogym.model_files import ModelOptions
+
+    env_kwargs = _json_object("--env-kwargs", args.env_kwargs)
+    if args.vecnormalize is None and env_kwargs is None:
+        return None
+    return ModelOptions(args.vecnormalize, env_kwargs)
+
+
+def model_option_inputs(options: Any) -> list[tuple[str, str]]:
+    if options is None or options.vecnormalize is None:
+        return []
+    return [("--vecnormalize", options.vecnormalize)]
+
+
+def _add_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--vecnormalize PATH`` and ``--env-kwargs JSON`` of ``evaluate`` and ``stress``."""
+    parser.add_argument("--vecnormalize", metavar="PATH", default=None,
+                        help="the VecNormalize statistics (a .pkl, a pickle: trusted files only) "
+                        "the --policy model was trained with, instead of those found beside it "
+                        "(velogym train's vecnormalize.pkl, RL Zoo's <env>/vecnormalize.pkl)")  # fmt: skip
+    parser.add_argument("--env-kwargs", metavar="JSON", default=None,
+                        help="env kwargs the --policy model was trained with, over those found "
+                        "beside it (velogym.json, RL Zoo's config.yml / args.yml); only how a "
+                        "policy sees and acts is applied")  # fmt: skip
 
 
 def _add_ray_option(parser: argparse.ArgumentParser) -> None:
@@ -330,8 +362,10 @@ def cmd_stress(args: argparse.Namespace) -> int:
     check_int("--batch", args.batch, 1, MAX_BATCH)
     check_int("--worst", args.worst, 0, MAX_WORST)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
-    output.check_folder("--out", args.out, list(policy_inputs([args.policy])),
-                        command="velogym stress", owned=stress.OUTPUT_FILES)  # fmt: skip
+    options = model_options(args)
+    inputs = [*policy_inputs([args.policy], args.task), *model_option_inputs(options)]
+    output.check_folder("--out", args.out, inputs, command="velogym stress",
+                        owned=stress.OUTPUT_FILES)  # fmt: skip
     out = Path(args.out)
     _connect_ray(args.ray)
     flag = stress.StopFlag()
@@ -340,7 +374,7 @@ def cmd_stress(args: argparse.Namespace) -> int:
                                          policy=args.policy, rides=args.rides,
                                          profile=args.profile, seed=args.seed, worst=args.worst,
                                          batch=args.batch, quiet=args.quiet,
-                                         ray=args.ray is not None)  # fmt: skip
+                                         ray=args.ray is not None, options=options)  # fmt: skip
         if flag.signum is not None and (result is None or result.rides == 0):
             output.exit_interrupted(flag.signum)  # no ride finished: --out stays as it was
         stress.write_outputs(result, out)
@@ -570,8 +604,9 @@ def build_parser() -> argparse.ArgumentParser:
         "baseline (cadence: fuzzy-force, shift: fuzzy-shift, ride: fuzzy-both); both are run "
         "when not asked for.",
     )
-    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, constant; a Stable-Baselines3 "
-                   "model path/model.zip (vecnormalize.pkl and velogym.json beside it are used); "
+    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, constant; a Stable-Baselines3 or "
+                   "sb3-contrib model path/model.zip (what it was trained with is found in "
+                   "velogym train's and RL Zoo's folders: --vecnormalize, --env-kwargs); "
                    "or a policy of your own as module:attr or path/to/file.py:attr")  # fmt: skip
     ev.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")
     ev.add_argument("--policy", required=True, help=f"the policy to evaluate: {policy_help}")
@@ -592,6 +627,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--batch", type=int, default=64,
                     help="episodes per vector env, and per Ray task with --ray (default 64; "
                     "results do not depend on it)")  # fmt: skip
+    _add_model_options(ev)
     _add_ray_option(ev)
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=cmd_evaluate)
@@ -617,6 +653,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--batch", type=int, default=512,
                     help="rides per vector env, and per Ray task with --ray (default 512; results "
                     "do not depend on it)")  # fmt: skip
+    _add_model_options(st)
     _add_ray_option(st)
     st.add_argument("--quiet", action="store_true", help="no progress bar")
     st.set_defaults(run=cmd_stress)

@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from velogym.model_files import ModelOptions
 from velogym.policies import REFERENCES, PolicyError, PolicySource, PolicyStepError, load_policy
 
 __all__ = [
@@ -448,8 +449,10 @@ def prepare(
     scenario_file: str | None = None,
     seed: int = 0,
     reps: int = 2000,
+    options: ModelOptions | None = None,
 ) -> tuple[EvaluationResult, list[tuple[PolicySource, str]]]:
-    """Check every input and load the policies (nothing is run or written)."""
+    """Check every input and load the policies (nothing is run or written);
+    ``options`` are for ``policies[0]`` (a ``.zip`` model)."""
     env_id(task)
     if not policies:
         raise EvaluationError("give at least one policy")
@@ -463,7 +466,7 @@ def prepare(
     sources: list[tuple[PolicySource, str]] = []
     seen: set[str] = set()
     for i, spec in enumerate(policies):
-        source = load_policy(spec, task)
+        source = load_policy(spec, task, options if i == 0 else None)
         if source.name in seen:
             raise EvaluationError(f"policy {source.name!r} is given twice")
         seen.add(source.name)
@@ -496,6 +499,8 @@ def prepare(
             f"also ran {' and '.join(notes)} as the reference{'s' if len(notes) > 1 else ''} "
             f"of the normalized score (0 = constant, 100 = {REFERENCES[task]})"
         )
+    for src, _ in sources:
+        ev.notes.extend(src.notes)
     ev.notes.extend(note for src, _ in sources if (note := src.contract_note()) is not None)
     return ev, sources
 
@@ -582,11 +587,12 @@ def _ride_part(source: PolicySource, vec: Any, seeds: Sequence[int],
     return _Part(stats, errors, trace, steps, time.perf_counter() - t0)
 
 
-def episode_chunk(task: str, policy: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+def episode_chunk(task: str, policy: str, model_options: ModelOptions | None,
+                  env_kwargs: Mapping[str, Any], seeds: Sequence[int],
                   options: Sequence[Any]) -> _Part:  # fmt: skip
     """One batch of episodes from names and numbers only: the Ray task of
     ``velogym evaluate --ray`` (the policy is loaded on the node that runs it)."""
-    source = load_policy(policy, task)
+    source = load_policy(policy, task, model_options)
     vec = make_vec_env(task, len(seeds), env_kwargs)
     try:
         return _ride_part(source, vec, seeds, options)
@@ -613,10 +619,13 @@ def evaluate(
     quiet: bool = True,
     batch: int = DEFAULT_BATCH,
     ray: bool = False,
+    options: ModelOptions | None = None,
 ) -> EvaluationResult:
     """Run every policy on the suite's episodes of ``task`` and compute the
     aggregates (see the module docs). ``policies[0]`` is the one evaluated,
-    the others are compared with it. Episodes run ``batch`` at a time in a
+    the others are compared with it; ``options`` name what ``policies[0]``,
+    a ``.zip`` model, was trained with (``--vecnormalize``, ``--env-kwargs``).
+    Episodes run ``batch`` at a time in a
     native vector env; with ``ray`` (a runtime connected by
     :func:`velogym.cluster.connect`) every batch is one Ray task. Neither
     changes a number. Raises a ``ValueError`` subclass on bad input, before
@@ -625,7 +634,7 @@ def evaluate(
     if int(batch) < 1:
         raise EvaluationError(f"--batch = {batch} must be at least 1")
     ev, sources = prepare(task, policies, suite=suite, scenario_file=scenario_file, seed=seed,
-                          reps=reps)  # fmt: skip
+                          reps=reps, options=options)  # fmt: skip
     n = len(ev.episodes)
     seeds = [s for _, s in ev.episodes]
     options = [ev.scenarios[j].options for j, _ in ev.episodes]
@@ -684,7 +693,9 @@ def _run_on_ray(ev: EvaluationResult, task: str, sources: Sequence[tuple[PolicyS
                 quiet: bool) -> None:  # fmt: skip
     from velogym import cluster
 
-    chunks = [(task, cluster.portable_spec(source.name), source.env_kwargs, seeds[sl], options[sl])
+    chunks = [(task, cluster.portable_spec(source.name),
+               None if source.options is None else source.options.portable(), source.env_kwargs,
+               seeds[sl], options[sl])
               for source, _ in sources for sl in slices]  # fmt: skip
     bar = _Progress(len(seeds) * len(sources), progress_enabled(quiet), "episode",
                     desc="evaluate on Ray")  # fmt: skip

@@ -4,7 +4,7 @@ Stable-Baselines3 models and users' own policies, from one command-line word.
 | ``--policy`` | what it loads | env kwargs it is evaluated with |
 | --- | --- | --- |
 | ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``constant`` | :mod:`velogym.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
-| ``path/model.zip`` | a Stable-Baselines3 model (PPO, A2C, SAC, TD3, DDPG, DQN); ``vecnormalize.pkl`` beside it normalizes the observations | ``velogym.json`` beside it, else ``action_mode`` from the model's action space |
+| ``path/model.zip`` | a Stable-Baselines3 or sb3-contrib model (:data:`ALGORITHMS`: PPO, A2C, SAC, TD3, DDPG, DQN; ARS, CrossQ, MaskablePPO, QRDQN, RecurrentPPO, TQC, TRPO), loaded with its own class; the ``VecNormalize`` statistics it was trained with, found as :mod:`velogym.model_files` says (``velogym train``'s folder, RL Zoo's ``<env>/vecnormalize.pkl``, ``vecnormalize.pkl`` beside it) or named by ``--vecnormalize`` | ``velogym.json`` beside it or RL Zoo's ``config.yml`` / ``args.yml``, with ``--env-kwargs`` over them; ``action_mode`` from the model's action space if they do not set it |
 | ``path/policy.npz`` | an exported MLP (:mod:`velogym.mlp_policy`, numpy only: no PyTorch), e.g. ``policy.npz`` of ``velogym train`` | the env kwargs in its header |
 | ``module:attr``, ``path/to/file.py:attr`` | an object with SB3-style ``predict``, a zero-argument factory or class returning one, or a factory taking the vector env | the attribute's ``env_kwargs`` dict if it has one, else the task's defaults |
 
@@ -57,7 +57,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import inspect
-import json
 import os
 import sys
 import threading
@@ -70,8 +69,10 @@ import numpy as np
 from gymnasium import spaces
 
 from velogym.envs import flatten_action
+from velogym.model_files import ModelOptions
 
 __all__ = [
+    "ALGORITHMS",
     "BASELINES",
     "POLICY_ENV_KWARGS",
     "REFERENCES",
@@ -99,7 +100,17 @@ BASELINE_ENV_KWARGS: dict[str, Any] = {"max_force_change": 1.0}
 #: The fuzzy baseline of each task: 100 on the normalized score (0 = ``constant``).
 REFERENCES = {"cadence": "fuzzy-force", "shift": "fuzzy-shift", "ride": "fuzzy-both"}
 
-#: Algorithms tried for a model whose ``velogym.json`` does not name one, by policy class.
+#: The algorithms a ``.zip`` model is loaded with (by its own class), and their module.
+ALGORITHMS = {
+    **dict.fromkeys(("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN"), "stable_baselines3"),
+    **dict.fromkeys(("ARS", "CrossQ", "MaskablePPO", "QRDQN", "RecurrentPPO", "TQC", "TRPO"),
+                    "sb3_contrib"),
+}  # fmt: skip
+_LIBRARIES = {"stable_baselines3": "stable-baselines3", "sb3_contrib": "sb3-contrib"}
+#: RL Zoo's names (``rl_zoo3.utils.ALGOS``) that are not a class's name in lower case.
+_ZOO_ALGORITHMS = {"ppo_lstm": "RecurrentPPO"}
+#: Algorithms tried for a model whose files do not name one, by policy class (a TRPO
+#: model, whose policy is PPO's, loads as PPO: the same policy, the same actions).
 _ALGORITHMS_BY_POLICY = {
     "ActorCriticPolicy": ("PPO", "A2C"),
     "MultiInputActorCriticPolicy": ("PPO", "A2C"),
@@ -107,9 +118,16 @@ _ALGORITHMS_BY_POLICY = {
     "SACPolicy": ("SAC",),
     "TD3Policy": ("TD3", "DDPG"),
     "DQNPolicy": ("DQN",),
+    "ARSPolicy": ("ARS",),
+    "ARSLinearPolicy": ("ARS",),
+    "CrossQPolicy": ("CrossQ",),
+    "MaskableActorCriticPolicy": ("MaskablePPO",),
+    "MaskableMultiInputActorCriticPolicy": ("MaskablePPO",),
+    "QRDQNPolicy": ("QRDQN",),
+    "RecurrentActorCriticPolicy": ("RecurrentPPO",),
+    "RecurrentMultiInputActorCriticPolicy": ("RecurrentPPO",),
+    "TQCPolicy": ("TQC",),
 }
-_ALL_ALGORITHMS = ("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN")
-_META_KEYS = ("task", "algorithm", "env_id")
 
 #: The env kwargs a policy may choose: how it sees (observation options) and
 #: how it acts (the action mode and its scales). The task fixes all others.
@@ -196,6 +214,10 @@ class PolicySource:
     env_kwargs_from: str = "it was given"
     #: The env kwargs it came with that the task fixes (not applied).
     set_aside: dict[str, Any] = field(default_factory=dict)
+    #: What a ``.zip`` model was loaded with (:class:`~velogym.model_files.ModelOptions`).
+    options: ModelOptions | None = None
+    #: Lines to print: what was found and used.
+    notes: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.env_kwargs, self.set_aside = split_policy_env_kwargs(
@@ -226,12 +248,16 @@ class PolicySource:
                 **set_aside, **self.details}  # fmt: skip
 
 
-def load_policy(spec: str, task: str) -> PolicySource:
+def load_policy(spec: str, task: str, options: ModelOptions | None = None) -> PolicySource:
     """The policy named ``spec`` on the command line (see the module docs) for
-    ``task`` (``"cadence"``, ``"shift"`` or ``"ride"``)."""
+    ``task`` (``"cadence"``, ``"shift"`` or ``"ride"``); ``options``, what a
+    user names for a ``.zip`` model (``--vecnormalize``, ``--env-kwargs``)."""
     spec = spec.strip()
     if not spec:
         raise PolicyLoadError(f"empty policy name: expected {known_policies_text()}")
+    if options is not None and options != ModelOptions() and not spec.endswith(".zip"):
+        raise PolicyLoadError(f"--vecnormalize and --env-kwargs apply to a Stable-Baselines3 "
+                              f"model (path/model.zip), not to policy {spec!r}")  # fmt: skip
     name = spec.lower().replace("_", "-")
     if name in BASELINES:
         return _baseline(name, task)
@@ -240,7 +266,7 @@ def load_policy(spec: str, task: str) -> PolicySource:
     if name in agents.AGENTS:
         return _npz_policy(str(agents.path(name)), task, name=name)
     if spec.endswith(".zip"):
-        return _sb3_model(spec, task)
+        return _sb3_model(spec, task, options)
     if spec.endswith(".npz"):
         return _npz_policy(spec, task)
     if ":" in spec:
@@ -285,32 +311,8 @@ def _same_space(a: Any, b: Any) -> bool:
     return a == b
 
 
-def _sb3_model(spec: str, task: str) -> PolicySource:
-    path = Path(spec)
-    if not path.is_file():
-        raise PolicyLoadError(f"model file {spec} does not exist")
-    meta: dict[str, Any] = {}
-    meta_path = path.parent / "velogym.json"
-    if meta_path.is_file():
-        try:
-            meta = json.loads(meta_path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-            raise PolicyLoadError(f"{meta_path}: not valid JSON ({err})") from None
-        except RecursionError:
-            raise PolicyLoadError(f"{meta_path}: nested too deeply") from None
-        if not isinstance(meta, dict):
-            raise PolicyLoadError(f"{meta_path}: expected a JSON object")
-    if "task" in meta and meta["task"] != task:
-        raise PolicyLoadError(
-            f"model {spec} was trained on task {meta['task']!r} ({meta_path}), not on {task!r}"
-        )
-    if "env_kwargs" in meta:
-        env_kwargs = meta["env_kwargs"]
-    else:
-        env_kwargs = {k: v for k, v in meta.items() if k not in _META_KEYS}
-    if not isinstance(env_kwargs, Mapping):  # refused before the model's pickles are read
-        split_policy_env_kwargs(spec, env_kwargs, f"in {meta_path}")
-    env_kwargs = dict(env_kwargs)
+def _model_spaces(spec: str, path: Path) -> dict[str, Any]:
+    """The saved data of a ``.zip`` model (its spaces, policy class), read without building it."""
     try:
         from stable_baselines3.common.save_util import load_from_zip_file
     except ImportError as err:
@@ -329,68 +331,107 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
             f"model file {spec} is not a readable Stable-Baselines3 model "
             "(no observation or action space in it)"
         )
-    obs_space, act_space = data["observation_space"], data["action_space"]
+    return data
 
-    inferred: list[str] = []
-    if "action_mode" not in env_kwargs:
-        if isinstance(act_space, spaces.Box):
-            env_kwargs["action_mode"] = "box"
-        elif isinstance(act_space, spaces.MultiDiscrete):
-            env_kwargs["action_mode"] = "multi_discrete"
-        elif isinstance(act_space, spaces.Discrete):
-            env_kwargs["action_mode"] = "native"
-        else:
-            raise PolicyLoadError(
-                f"model {spec} has action space {act_space}, which no velogym task has"
-            )
-        inferred.append("action_mode")
 
-    vecnorm_path = path.parent / "vecnormalize.pkl"
-    vecnorm = None
-    if vecnorm_path.is_file():
-        import pickle
+def _action_mode(spec: str, act_space: Any) -> str:
+    """The action mode of a model's action space (no ``action_mode`` in its files)."""
+    if isinstance(act_space, spaces.Box):
+        return "box"
+    if isinstance(act_space, spaces.MultiDiscrete):
+        return "multi_discrete"
+    if isinstance(act_space, spaces.Discrete):
+        return "native"
+    raise PolicyLoadError(f"model {spec} has action space {act_space}, which no velogym task has")
 
-        try:
-            with vecnorm_path.open("rb") as f:
-                vecnorm = pickle.load(f)
-        except Exception as err:
-            raise PolicyLoadError(
-                f"{vecnorm_path} is not a readable VecNormalize file: {type(err).__name__}: {err}"
-            ) from None
-        if not callable(getattr(vecnorm, "normalize_obs", None)):
-            raise PolicyLoadError(f"{vecnorm_path} does not hold a VecNormalize object")
-        vecnorm.training = False
 
-    policy_class = data.get("policy_class")
-    class_name = getattr(policy_class, "__name__", "")
-    if "algorithm" in meta:
-        algorithms: tuple[str, ...] = (str(meta["algorithm"]).upper(),)
-    else:
-        algorithms = _ALGORITHMS_BY_POLICY.get(class_name, _ALL_ALGORITHMS)
-    model, used, errors = None, None, []
-    import stable_baselines3 as sb3
+def _load_vecnormalize(path: Path) -> Any:
+    import pickle
 
+    try:
+        with path.open("rb") as f:
+            vecnorm = pickle.load(f)
+    except Exception as err:
+        raise PolicyLoadError(
+            f"{path} is not a readable VecNormalize file: {type(err).__name__}: {err}"
+        ) from None
+    if not callable(getattr(vecnorm, "normalize_obs", None)):
+        raise PolicyLoadError(f"{path} does not hold a VecNormalize object")
+    vecnorm.training = False
+    return vecnorm
+
+
+def _supported_text() -> str:
+    by_library: dict[str, list[str]] = {}
+    for name, module in ALGORITHMS.items():
+        by_library.setdefault(module, []).append(name)
+    return "; ".join(f"{', '.join(names)} ({_LIBRARIES[m]})" for m, names in by_library.items())
+
+
+def _algorithm_names(spec: str, named: str | None, where: str, class_name: str) -> tuple[str, ...]:
+    """The algorithms to load a model with: the one its files name, else by its policy class."""
+    if named is None:
+        return _ALGORITHMS_BY_POLICY.get(class_name, tuple(ALGORITHMS))
+    key = named.lower()
+    by_lower = {**{n.lower(): n for n in ALGORITHMS}, **_ZOO_ALGORITHMS}
+    if key not in by_lower:
+        raise PolicyLoadError(f"model {spec}: algorithm {named!r} ({where}) is not supported; "
+                              f"supported: {_supported_text()}")  # fmt: skip
+    return (by_lower[key],)
+
+
+def _load_model(spec: str, path: Path, algorithms: tuple[str, ...]) -> tuple[Any, str]:
+    """The model loaded with its own class (the first of ``algorithms`` that loads it)."""
+    errors = []
     for algo in algorithms:
-        cls = getattr(sb3, algo, None)
-        if cls is None:
-            errors.append(f"{algo}: not an algorithm of Stable-Baselines3")
+        module_name = ALGORITHMS[algo]
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as err:
+            errors.append(f"{algo}: needs {_LIBRARIES[module_name]} (pip install "
+                          f"{_LIBRARIES[module_name]}): {err}")  # fmt: skip
             continue
         try:
-            model = cls.load(path, device="cpu")
-            used = algo
-            break
+            return getattr(module, algo).load(path, device="cpu"), algo
         except Exception as err:
             errors.append(f"{algo}: {type(err).__name__}: {err}")
-    if model is None:
-        raise PolicyLoadError(f"cannot load model {spec}: " + "; ".join(errors))
+    raise PolicyLoadError(f"cannot load model {spec}: " + "; ".join(errors)
+                          + f" (supported: {_supported_text()})")  # fmt: skip
+
+
+def _sb3_model(spec: str, task: str, options: ModelOptions | None = None) -> PolicySource:
+    from velogym.model_files import ModelFilesError, find
+
+    path = Path(spec)
+    if not path.is_file():
+        raise PolicyLoadError(f"model file {spec} does not exist")
+    try:
+        files = find(path, task, options)
+    except ModelFilesError as err:
+        raise PolicyLoadError(str(err)) from None
+    env_kwargs = files.env_kwargs
+    if not isinstance(env_kwargs, Mapping):  # refused before the model's pickles are read
+        split_policy_env_kwargs(spec, env_kwargs, files.env_kwargs_from)
+    env_kwargs = dict(env_kwargs)
+    data = _model_spaces(spec, path)
+    obs_space, act_space = data["observation_space"], data["action_space"]
+    inferred: list[str] = []
+    if "action_mode" not in env_kwargs:
+        env_kwargs["action_mode"] = _action_mode(spec, act_space)
+        inferred.append("action_mode")
+    vecnorm = None if files.vecnormalize is None else _load_vecnormalize(files.vecnormalize)
+    class_name = getattr(data.get("policy_class"), "__name__", "")
+    names = _algorithm_names(spec, files.algorithm, files.env_kwargs_from, class_name)
+    model, used = _load_model(spec, path, names)
+    meta_path = files.meta_path or path.parent / "velogym.json"
 
     def check(vec_env: Any) -> None:
         env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
         where = f"velogym/{task.capitalize()}-v1 with env kwargs {source.env_kwargs}"
         hint = (
-            f" (put the env kwargs it was trained with into {meta_path})"
-            if not meta_path.is_file()
-            else f" (check the env kwargs in {meta_path})"
+            f" (check the env kwargs {files.env_kwargs_from})"
+            if files.layout != "sb3"
+            else f" (put the env kwargs it was trained with into {meta_path} or --env-kwargs)"
         )
         if getattr(obs_space, "shape", None) != env_obs.shape:
             raise PolicyLoadError(
@@ -414,7 +455,7 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
             shape = getattr(getattr(rms, "mean", None), "shape", None)
             if getattr(vecnorm, "norm_obs", True) and shape != env_obs.shape:
                 raise PolicyLoadError(
-                    f"{vecnorm_path} normalizes observations of shape {shape}, but {where} "
+                    f"{files.vecnormalize} normalizes observations of shape {shape}, but {where} "
                     f"gives observations of shape {env_obs.shape}"
                 )
 
@@ -425,13 +466,14 @@ def _sb3_model(spec: str, task: str) -> PolicySource:
     details = {
         "model": str(spec),
         "algorithm": used,
-        "vecnormalize": vecnorm is not None,
-        "velogym_json": meta_path.is_file(),
+        **files.details,
         "inferred_env_kwargs": inferred,
     }
     # ``check`` names the env kwargs the source keeps (the contract's).
     source = PolicySource(spec, "sb3", env_kwargs, details, build, check,
-                          env_kwargs_from=f"in {meta_path}")  # fmt: skip
+                          env_kwargs_from=files.env_kwargs_from,
+                          options=options)  # fmt: skip
+    source.notes.append(files.note(spec, source.env_kwargs))
     return source
 
 

@@ -61,6 +61,7 @@ from velogym.evaluation import (
     run_first_episodes,
     stat_keys,
 )
+from velogym.model_files import ModelOptions
 from velogym.policies import PolicySource, load_policy
 
 __all__ = [
@@ -278,11 +279,11 @@ class _Rider:
         return _Chunk(first, stats, finished, candidates)
 
 
-def ride_chunk(task: str, policy: str, kwargs: dict[str, Any], seed: int, first: int, m: int,
-               worst: int) -> _Chunk:  # fmt: skip
+def ride_chunk(task: str, policy: str, options: ModelOptions | None, kwargs: dict[str, Any],
+               seed: int, first: int, m: int, worst: int) -> _Chunk:  # fmt: skip
     """One chunk of a stress run, from names and numbers only: the Ray task of
     ``velogym stress --ray`` (the policy is loaded on the node that runs it)."""
-    rider = _Rider(task, load_policy(policy, task), kwargs, seed, threads=1)
+    rider = _Rider(task, load_policy(policy, task, options), kwargs, seed, threads=1)
     try:
         return rider.ride(first, m, worst)
     finally:
@@ -298,7 +299,7 @@ class StressRun:
     def __init__(self, task: str, policy: str, rides: int, *, profile: str = "harsh",
                  seed: int = 0, worst: int = DEFAULT_WORST, batch: int = DEFAULT_BATCH,
                  quiet: bool = True, env_kwargs: dict[str, Any] | None = None,
-                 ray: bool = False) -> None:  # fmt: skip
+                 ray: bool = False, options: ModelOptions | None = None) -> None:  # fmt: skip
         from velogym import _core
 
         env_id(task)
@@ -313,7 +314,7 @@ class StressRun:
             raise EvaluationError(f"--seed = {seed}: the ride seeds seed + k must be in [0, 2**64)")
         self.task, self.policy, self.rides, self.worst = task, policy, rides, worst
         self.profile, self.seed, self.ray = profile, int(seed), ray
-        self.source = load_policy(policy, task)
+        self.source = load_policy(policy, task, options)
         try:
             randomization = _core.randomization_profile(profile)
         except (ValueError, KeyError) as err:
@@ -385,6 +386,7 @@ class StressRun:
         from velogym import cluster
 
         spec = cluster.portable_spec(self.policy)
+        options = None if self.source.options is None else self.source.options.portable()
 
         def done(_i: int, chunk: _Chunk) -> None:
             failed = np.zeros(chunk.finished.size, dtype=bool)
@@ -394,7 +396,7 @@ class StressRun:
             self._merge(chunk)
 
         cluster.map_chunks(
-            ride_chunk, [(self.task, spec, self.kwargs, self.seed, first, m, self.worst)
+            ride_chunk, [(self.task, spec, options, self.kwargs, self.seed, first, m, self.worst)
                          for first, m in self.chunks],
             on_done=done, should_stop=should_stop)  # fmt: skip
 
@@ -444,18 +446,20 @@ def stress(
     env_kwargs: dict[str, Any] | None = None,
     on_start: Callable[[str], None] | None = None,
     ray: bool = False,
+    options: ModelOptions | None = None,
 ) -> StressResult:
     """Ride ``rides`` rides of ``task`` with ``policy`` (see the module docs).
 
     ``should_stop()`` is polled every step; when it turns true the run ends
     with the finished rides (``partial``). ``env_kwargs`` (tests) are added
-    to the policy's. Bad input raises a ``ValueError`` subclass before
+    to the policy's; ``options`` name what a ``.zip`` model was trained with
+    (``--vecnormalize``, ``--env-kwargs``). Bad input raises a ``ValueError`` subclass before
     anything runs. ``on_start(text)`` is called once the inputs are checked,
     just before the first ride. With ``ray`` (a runtime connected by
     :func:`velogym.cluster.connect`) every ``batch`` of rides is one Ray
     task; the result is the same, bit for bit."""
     run = StressRun(task, policy, rides, profile=profile, seed=seed, worst=worst, batch=batch,
-                    quiet=quiet, env_kwargs=env_kwargs, ray=ray)  # fmt: skip
+                    quiet=quiet, env_kwargs=env_kwargs, ray=ray, options=options)  # fmt: skip
     if on_start is not None:
         on_start(run.describe())
     run.run(should_stop)
@@ -615,6 +619,7 @@ def summary(result: StressResult) -> str:
         + ("" if result.source.kind == "baseline" else f", batches of {result.batch}")
         + f": {minutes:,.0f} ride-minutes, {speed:,.0f} ride-minutes/s"
         + (" [PARTIAL]" if result.partial else ""),
+        *result.source.notes,
         *filter(None, [result.source.contract_note()]),
         "",
         f"{'failure':<22} {'rides':>7} {'rate':>8}   95% interval",
