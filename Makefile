@@ -30,8 +30,8 @@ $(VENV)/.created:
 # VIRTUAL_ENV names maturin's target: it would otherwise install into
 # whatever environment the caller has activated.
 .PHONY: develop
-develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, train, sbx and ray extras
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,train,sbx,ray
+develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, train, zoo, sbx and ray extras
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,train,zoo,sbx,ray
 
 # The main job needs only the package's own dependencies (no PyTorch).
 .PHONY: develop-core
