@@ -5,14 +5,17 @@ Zoo's files are read safely; what is missing or unsupported is refused by
 name. (RL Zoo runs themselves: tests/test_zoo.py.)"""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from model_checks import SCENARIO, predictor, same_actions, velogym_cli
-from velogym import model_files
+from velogym import evaluation, model_files
 from velogym.cli import main
 from velogym.model_files import ModelOptions
 from velogym.policies import PolicyLoadError, load_policy
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture
@@ -66,7 +69,7 @@ def _vecnormalize(task, **env_kwargs):
     return VecNormalize(venv, norm_reward=False)
 
 
-def test_a_plain_sb3_model_is_evaluated_with_its_statistics(tmp_path, scenario):
+def test_a_plain_sb3_model_is_evaluated_with_its_statistics(tmp_path, scenario, monkeypatch):
     sb3 = pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -96,6 +99,18 @@ def test_a_plain_sb3_model_is_evaluated_with_its_statistics(tmp_path, scenario):
     vn.training = False
     assert same_actions(source, "cadence", predictor(sb3.PPO.load(path, device="cpu")),
                         vn.normalize_obs)  # fmt: skip
+
+    # A Ray task of evaluate --ray loads the policy from names: the options made portable.
+    monkeypatch.chdir(tmp_path)
+    relative = ModelOptions("plain/stats.pkl", {"action_mode": "box"})
+    ev = evaluation.evaluate("cadence", ["plain/model.zip"], scenario_file=str(scenario), reps=20,
+                             options=relative)  # fmt: skip
+    portable = ev.runs[0].policy.options.portable()
+    assert portable.vecnormalize == str(stats)
+    monkeypatch.chdir(ROOT)
+    part = evaluation.episode_chunk("cadence", str(path), portable, ev.runs[0].policy.env_kwargs,
+                                    [s for _, s in ev.episodes], [ev.scenarios[0].options] * 2)  # fmt: skip
+    np.testing.assert_array_equal(part.stats["return"], ev.runs[0].stats["return"])
 
     # stress loads models the same way.
     result = velogym_cli("stress", "--task", "cadence", "--policy", str(path), "--vecnormalize",

@@ -78,6 +78,8 @@ class ModelFiles:
     #: Where the env kwargs come from (for messages: ``"in DIR/velogym.json"``).
     env_kwargs_from: str
     algorithm: str | None = None
+    #: The file that names the algorithm (for messages).
+    algorithm_from: str = ""
     #: The metadata file of the ``velogym`` layout (its hints name it).
     meta_path: Path | None = None
 
@@ -211,7 +213,8 @@ def _rl_zoo(model: Path, folder: Path) -> tuple[ModelFiles, bool]:
         required = (folder / "obs_rms.pkl").is_file()
     algo = args.get("algo")
     files = ModelFiles(model, "rl_zoo", None, "", dict(env_kwargs), where,
-                       algorithm=algo if isinstance(algo, str) else None)  # fmt: skip
+                       algorithm=algo if isinstance(algo, str) else None,
+                       algorithm_from=f"in {args_path}")  # fmt: skip
     return files, required
 
 
@@ -232,7 +235,8 @@ def _velogym(model: Path, task: str) -> tuple[ModelFiles, bool] | None:
         env_kwargs = {k: v for k, v in meta.items() if k not in _META_KEYS}
     algo = meta.get("algorithm")
     files = ModelFiles(model, "velogym", None, "", env_kwargs, f"in {meta_path}",
-                       algorithm=None if algo is None else str(algo), meta_path=meta_path)  # fmt: skip
+                       algorithm=None if algo is None else str(algo),
+                       algorithm_from=f"in {meta_path}", meta_path=meta_path)  # fmt: skip
     return files, VECNORMALIZE in CHECKPOINT_FILES.get(str(meta.get("backend")), ())
 
 

@@ -421,7 +421,7 @@ def _sb3_model(spec: str, task: str, options: ModelOptions | None = None) -> Pol
         inferred.append("action_mode")
     vecnorm = None if files.vecnormalize is None else _load_vecnormalize(files.vecnormalize)
     class_name = getattr(data.get("policy_class"), "__name__", "")
-    names = _algorithm_names(spec, files.algorithm, files.env_kwargs_from, class_name)
+    names = _algorithm_names(spec, files.algorithm, files.algorithm_from, class_name)
     model, used = _load_model(spec, path, names)
     meta_path = files.meta_path or path.parent / "velogym.json"
 
