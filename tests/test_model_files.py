@@ -42,8 +42,10 @@ def test_rl_zoo_files_are_read_without_running_their_python_tags(tmp_path):
         "!!python/object/apply:collections.OrderedDict\n"
         "- - - algo\n    - tqc\n  - - env_kwargs\n    - action_mode: box\n"
     )
+    (folder / "vecnormalize.pkl").write_bytes(b"not used: config.yml says normalize: false")
     files = model_files.find(tmp_path / "run" / "m.zip", "cadence")
     assert files.layout == "rl_zoo" and files.algorithm == "tqc" and files.vecnormalize is None
+    assert files.vecnormalize_from.endswith("config.yml does not say normalize")  # as RL Zoo
     assert files.env_kwargs == {"action_mode": "box"} and not (tmp_path / "pwned").exists()
     (folder / "config.yml").write_text("frame_stack: 4\n")
     with pytest.raises(model_files.ModelFilesError, match="frame_stack"):

@@ -6,7 +6,7 @@ stress`` (:func:`velogym.policies.load_policy` calls :func:`find`).
 | layout | how it is recognized | statistics | env kwargs, algorithm |
 | --- | --- | --- | --- |
 | ``velogym`` (``velogym train``'s folder or one of its checkpoints) | ``velogym.json`` (or ``checkpoint.json``) beside the ``.zip`` | ``vecnormalize.pkl`` beside it, required when the file names a backend that trains with ``VecNormalize`` (``sb3``, ``sbx``) | its ``env_kwargs`` and ``algorithm`` |
-| ``rl_zoo`` (``python -m rl_zoo3.train``'s ``logs/<algo>/<env>_<n>/``, any model in it: ``<env>.zip``, ``best_model.zip``, ``rl_model_<n>_steps.zip``) | the folder ``<env>/`` beside the ``.zip`` (``velogym-Ride-v1/``) with ``config.yml`` or ``args.yml`` | ``<env>/vecnormalize.pkl``, required when ``config.yml`` says ``normalize`` (as RL Zoo's ``enjoy`` loads it: ``rl_zoo3.utils.get_saved_hyperparams``, ``create_test_env``) | ``config.yml``'s ``env_kwargs``, replaced by ``args.yml``'s when not null; ``args.yml``'s ``algo`` |
+| ``rl_zoo`` (``python -m rl_zoo3.train``'s ``logs/<algo>/<env>_<n>/``, any model in it: ``<env>.zip``, ``best_model.zip``, ``rl_model_<n>_steps.zip``) | the folder ``<env>/`` beside the ``.zip`` (``velogym-Ride-v1/``) with ``config.yml`` or ``args.yml`` | ``<env>/vecnormalize.pkl`` when ``config.yml`` says ``normalize`` (then required), else none: as RL Zoo's ``enjoy`` loads it (``rl_zoo3.utils.get_saved_hyperparams``, ``create_test_env``) | ``config.yml``'s ``env_kwargs``, replaced by ``args.yml``'s when not null; ``args.yml``'s ``algo`` |
 | ``sb3`` (a plain ``model.save``) | neither | ``vecnormalize.pkl`` beside the ``.zip`` if there is one | the action mode from the model's action space; the algorithm from its policy class |
 
 :class:`ModelOptions` names them explicitly (``--vecnormalize PATH``,
@@ -258,12 +258,13 @@ def find(model: Path, task: str, options: ModelOptions | None = None) -> ModelFi
         files.vecnormalize, files.vecnormalize_from = Path(options.vecnormalize), "--vecnormalize"
         if not files.vecnormalize.is_file():
             raise ModelFilesError(f"--vecnormalize {options.vecnormalize}: no such file")
+    elif files.layout == "rl_zoo" and not required:  # RL Zoo's enjoy: no statistics then
+        files.vecnormalize_from = f"{stats_dir / 'config.yml'} does not say normalize"
     elif expected.is_file():
         files.vecnormalize, files.vecnormalize_from = expected, "found"
     elif required:
-        why = (f"{files.env_kwargs_from.removeprefix('in ')} names a backend trained with "
-               "VecNormalize" if files.layout == "velogym"
-               else f"{stats_dir / 'config.yml'} says normalize")  # fmt: skip
+        why = (f"{files.meta_path} names a backend trained with VecNormalize"
+               if files.layout == "velogym" else f"{stats_dir / 'config.yml'} says normalize")  # fmt: skip
         raise ModelFilesError(f"model {model} was trained with normalized observations ({why}), "
                               f"but {expected} does not exist: give the statistics with "
                               "--vecnormalize PATH")  # fmt: skip
