@@ -180,8 +180,17 @@ def test_an_algorithm_that_is_not_supported_is_refused_with_the_supported_ones(t
     with pytest.raises(PolicyLoadError, match=r"'HER-DDPG'.*not supported; supported: PPO, .*"
                        r"\(stable-baselines3\); .*RecurrentPPO, TQC, TRPO \(sb3-contrib\)"):  # fmt: skip
         load_policy(str(path), "cadence")
-    # velogym train's folder says it normalizes: statistics that are missing are refused.
-    (path.parent / "velogym.json").write_text(json.dumps({"algorithm": "PPO", "backend": "sb3"}))
+    # velogym train's folder (or a checkpoint's) says it normalizes: statistics that are missing
+    # are refused.
+    meta = {"task": "cadence", "algorithm": "PPO", "backend": "sb3",
+            "env_kwargs": {"action_mode": "box"}}  # fmt: skip
+    for name in ("velogym.json", "checkpoint.json"):
+        (path.parent / name).write_text(json.dumps(meta))
+        source = load_policy(str(path), "cadence")
+        assert source.details["layout"] == "velogym" and source.details["vecnormalize"] is True
+        assert source.details["env_kwargs_from"] == f"in {path.parent / name}"
+        (path.parent / name).unlink()
+    (path.parent / "velogym.json").write_text(json.dumps(meta))
     (path.parent / "vecnormalize.pkl").unlink()
     code = main(["evaluate", "--task", "cadence", "--policy", str(path), "--out",
                  str(tmp_path / "ev")])  # fmt: skip
