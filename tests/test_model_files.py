@@ -50,6 +50,12 @@ def test_rl_zoo_files_are_read_without_running_their_python_tags(tmp_path):
     (folder / "config.yml").write_text("frame_stack: 4\n")
     with pytest.raises(model_files.ModelFilesError, match="frame_stack"):
         model_files.find(tmp_path / "run" / "m.zip", "cadence")
+    for bad in ("a: [1\n", "!!python/object/apply:collections.OrderedDict {args: [1]}\n",
+                "!!python/object/apply:collections.OrderedDict\n- - - [x]\n    - 1\n"):  # fmt: skip
+        (folder / "config.yml").write_text(bad)
+        with pytest.raises(model_files.ModelFilesError, match=r"config.yml: not a readable RL Zoo "
+                           r"file \([^\n]*line 1"):  # fmt: skip
+            model_files.find(tmp_path / "run" / "m.zip", "cadence")
 
 
 # ---------------------------------------------------------------------------

@@ -136,7 +136,16 @@ def _yaml_loader() -> Any:
         pass
 
     def ordered(loader: Any, node: Any) -> dict[Any, Any]:
-        return dict(loader.construct_sequence(node.value[0], deep=True) if node.value else [])
+        """RL Zoo's ``yaml.dump(OrderedDict)``: one argument, a list of [key, value] pairs."""
+        args = node.value if isinstance(node, yaml.SequenceNode) else None
+        pairs = loader.construct_sequence(args[0], deep=True) if args else []
+        if (args is None or len(args) > 1 or not isinstance(pairs, list)
+                or any(not isinstance(p, list) or len(p) != 2 or not isinstance(p[0], str)
+                       for p in pairs)):  # fmt: skip
+            raise yaml.constructor.ConstructorError(
+                None, None, "expected RL Zoo's OrderedDict of [key, value] pairs", node.start_mark
+            )
+        return dict(pairs)
 
     def other(loader: Any, suffix: str, node: Any) -> str:
         return f"!!python/{suffix}"
@@ -155,7 +164,8 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         with path.open(encoding="utf-8") as f:
             doc = yaml.load(f, Loader=loader)  # a safe loader (_yaml_loader)
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
-        raise ModelFilesError(f"{path}: not a readable RL Zoo file ({err})") from None
+        text = " ".join(str(err).split())  # one line (PyYAML's marks span several)
+        raise ModelFilesError(f"{path}: not a readable RL Zoo file ({text})") from None
     if doc is None:
         return {}
     if not isinstance(doc, dict):
@@ -257,7 +267,8 @@ def find(model: Path, task: str, options: ModelOptions | None = None) -> ModelFi
     if options.vecnormalize is not None:
         files.vecnormalize, files.vecnormalize_from = Path(options.vecnormalize), "--vecnormalize"
         if not files.vecnormalize.is_file():
-            raise ModelFilesError(f"--vecnormalize {options.vecnormalize}: no such file")
+            raise ModelFilesError(f"--vecnormalize {options.vecnormalize}: no such file (give the "
+                                  "VecNormalize .pkl the model was trained with)")  # fmt: skip
     elif files.layout == "rl_zoo" and not required:  # RL Zoo's enjoy: no statistics then
         files.vecnormalize_from = f"{stats_dir / 'config.yml'} does not say normalize"
     elif expected.is_file():
