@@ -7,7 +7,7 @@ stress`` (:func:`velogym.policies.load_policy` calls :func:`find`).
 | --- | --- | --- | --- |
 | ``velogym`` (``velogym train``'s folder or one of its checkpoints) | ``velogym.json`` (or ``checkpoint.json``) beside the ``.zip`` | ``vecnormalize.pkl`` beside it, required when the file names a backend that trains with ``VecNormalize`` (``sb3``, ``sbx``) | its ``env_kwargs`` and ``algorithm`` |
 | ``rl_zoo`` (``python -m rl_zoo3.train``'s ``logs/<algo>/<env>_<n>/``, any model in it: ``<env>.zip``, ``best_model.zip``, ``rl_model_<n>_steps.zip``) | the folder ``<env>/`` beside the ``.zip`` (``velogym-Ride-v1/``) with ``config.yml`` or ``args.yml`` | ``<env>/vecnormalize.pkl`` when ``config.yml`` says ``normalize`` (then required), else none: as RL Zoo's ``enjoy`` loads it (``rl_zoo3.utils.get_saved_hyperparams``, ``create_test_env``) | ``config.yml``'s ``env_kwargs``, replaced by ``args.yml``'s when not null; ``args.yml``'s ``algo`` |
-| ``sb3`` (a plain ``model.save``) | neither | ``vecnormalize.pkl`` beside the ``.zip`` if there is one | the action mode from the model's action space; the algorithm from its policy class |
+| ``sb3`` (a plain ``model.save``) | neither | ``vecnormalize.pkl`` beside the ``.zip`` if there is one (a ``.zip`` does not record whether it was trained with ``VecNormalize``: :meth:`ModelFiles.note` says when none was found) | the action mode from the model's action space; the algorithm from its policy class |
 
 :class:`ModelOptions` names them explicitly (``--vecnormalize PATH``,
 ``--env-kwargs JSON`` of ``evaluate`` and ``stress``): the file instead of
