@@ -13,7 +13,7 @@ velogym/Cadence-v1:
   n_epochs: 2
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: 0.001
   ent_coef: 0.001
   clip_range: 0.2
   vf_coef: 0.5
@@ -31,7 +31,7 @@ velogym/Shift-v1:
   n_epochs: 2
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: 0.001
   ent_coef: 0.001
   clip_range: 0.2
   vf_coef: 0.5
@@ -49,7 +49,7 @@ velogym/Ride-v1:
   n_epochs: 2
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: 0.001
   ent_coef: 0.001
   clip_range: 0.2
   vf_coef: 0.5
