@@ -64,3 +64,15 @@ def test_an_sbx_run_resumes_from_its_checkpoint(tmp_path):
     assert (cfg.out / "log.csv").read_bytes().startswith(log)
     assert json.loads((cfg.out / "velogym.json").read_text())["steps"] == 768
     assert MlpPolicy.load(cfg.out / "policy.npz").header["num_timesteps"] == 768
+
+
+def test_evaluate_of_an_sbx_model_zip_points_to_its_policy(tmp_path, capsys):
+    from velogym.cli import main
+
+    cfg = tiny(tmp_path, "cadence", "ppo")
+    assert train.train(cfg, say=lambda _t: None).stopped_by is None
+    assert main(["evaluate", "--task", "cadence", "--policy", str(cfg.out / "model.zip"),
+                 "--out", str(tmp_path / "ev"), "--quiet"]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert "SBX (JAX) model" in err and str(cfg.out / "policy.npz") in err
+    assert not (tmp_path / "ev").exists()

@@ -239,6 +239,10 @@ def _velogym(model: Path, task: str) -> tuple[ModelFiles, bool] | None:
     if "task" in meta and meta["task"] != task:
         raise ModelFilesError(f"model {model} was trained on task {meta['task']!r} ({meta_path}), "
                               f"not on {task!r}")  # fmt: skip
+    if meta.get("backend") == "sbx":
+        raise ModelFilesError(f"model {model} is an SBX (JAX) model ({meta_path} names the backend "
+                              f"sbx): evaluate the policy.npz beside it, --policy "
+                              f"{model.parent / 'policy.npz'}")  # fmt: skip
     if "env_kwargs" in meta:
         env_kwargs = meta["env_kwargs"]
     else:
