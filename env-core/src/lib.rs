@@ -37,6 +37,7 @@ pub mod drivetrain;
 pub mod dynamics;
 pub mod env;
 pub mod fuzzy;
+pub mod integration_error;
 mod json;
 pub mod policy;
 pub mod power_curve;

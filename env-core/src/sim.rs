@@ -17,7 +17,7 @@ use crate::drivetrain::{Drivetrain, DrivetrainError};
 use multiversion::multiversion;
 use std::borrow::BorrowMut;
 
-use crate::dynamics::{lanes, Forces, Inputs, LaneRates, LaneStates, Model, State};
+use crate::dynamics::{lanes, Forces, Inputs, Integrator, LaneRates, LaneStates, Model, State};
 use crate::wind::{Wind, WindStep};
 
 /// Step sizes of the simulation.
@@ -35,6 +35,10 @@ pub struct SimConfig {
     /// [physics_step_s, 60]; a whole number of physics steps (see
     /// [`crate::wind`]).
     pub wind_step_s: f64,
+    /// How each physics step integrates ([`Integrator`]). Default `rk4`,
+    /// the thesis's and the v1 tasks'; `fitted_rk4` meets v1's
+    /// accuracy at twice the step (`docs/integration.md`).
+    pub integrator: Integrator,
 }
 
 impl Default for SimConfig {
@@ -46,6 +50,7 @@ impl Default for SimConfig {
             physics_step_s: 0.01,
             cadence_filter_tau_s: 1.0,
             wind_step_s: 0.1,
+            integrator: Integrator::Rk4,
         }
     }
 }
@@ -213,6 +218,9 @@ pub struct Ride {
     course: Course,
     wind: Wind,
     physics_step_s: f64,
+    /// How each physics step integrates ([`SimConfig::integrator`]).
+    #[serde(default)]
+    integrator: Integrator,
     substeps: usize,
     /// Physics steps the wind is held ([`SimConfig::wind_step_s`]).
     wind_substeps: usize,
@@ -242,6 +250,8 @@ struct RideState {
     course: Course,
     wind: Wind,
     physics_step_s: f64,
+    #[serde(default)]
+    integrator: Integrator,
     substeps: usize,
     wind_substeps: usize,
     steps_to_wind: usize,
@@ -262,6 +272,7 @@ impl TryFrom<RideState> for Ride {
             course: s.course,
             wind: s.wind,
             physics_step_s: s.physics_step_s,
+            integrator: s.integrator,
             substeps: s.substeps,
             wind_substeps: s.wind_substeps,
             steps_to_wind: s.steps_to_wind,
@@ -317,6 +328,7 @@ impl Ride {
             course,
             wind,
             physics_step_s: config.physics_step_s,
+            integrator: config.integrator,
             substeps,
             wind_substeps,
             steps_to_wind: wind_substeps,
@@ -460,6 +472,11 @@ impl Ride {
         self.physics_step_s
     }
 
+    /// How each physics step integrates.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
     /// Sets the pedal force fraction for the coming control periods; must be
     /// finite and in [0, 1].
     pub fn set_force_fraction(&mut self, force_fraction: f64) -> Result<(), SimError> {
@@ -486,15 +503,18 @@ impl Ride {
     /// Rides go [`LANES`] at a time through SIMD code (AVX-512 or AVX2 when
     /// the CPU has them, chosen at run time; SSE2 otherwise), the rest one by
     /// one; a group whose rides take different numbers of physics steps per
-    /// period is also advanced ride by ride.
+    /// period or integrate differently is also advanced ride by ride.
     pub fn advance_many<R: BorrowMut<Ride>>(rides: &mut [R]) {
         let mut groups = rides.chunks_exact_mut(LANES);
         for group in &mut groups {
             let mut it = group.iter_mut().map(|r| r.borrow_mut());
             let lanes: [&mut Ride; LANES] =
                 std::array::from_fn(|_| it.next().expect("a group holds LANES rides"));
-            let substeps = lanes[0].substeps;
-            if lanes.iter().all(|r| r.substeps == substeps) {
+            let (substeps, integrator) = (lanes[0].substeps, lanes[0].integrator);
+            if lanes
+                .iter()
+                .all(|r| r.substeps == substeps && r.integrator == integrator)
+            {
                 advance_group(lanes);
             } else {
                 for r in lanes {
@@ -507,12 +527,15 @@ impl Ride {
         }
     }
 
-    /// One control period of `L` rides with equal `substeps`, one ride per
-    /// lane of [`lanes::rk4`]; each ride's arithmetic is that of a lone ride.
+    /// One control period of `L` rides with equal `substeps` and
+    /// integrator, one ride per lane of [`lanes::rk4`]; each ride's
+    /// arithmetic is that of a lone ride.
     #[inline(always)]
     fn advance_lanes<const L: usize>(mut rides: [&mut Ride; L]) {
-        let substeps = rides[0].substeps;
-        debug_assert!(rides.iter().all(|r| r.substeps == substeps));
+        let (substeps, integrator) = (rides[0].substeps, rides[0].integrator);
+        debug_assert!(rides
+            .iter()
+            .all(|r| r.substeps == substeps && r.integrator == integrator));
         for r in rides.iter_mut() {
             if r.wind_step.is_none() {
                 let held_s = r.wind_substeps as f64 * r.physics_step_s;
@@ -547,9 +570,15 @@ impl Ride {
         let mut scratch = LaneStates::default();
         for _ in 0..substeps {
             rates.set_winds(&winds);
-            lanes::rk4(&mut rates, &mut states, &mut scratch, &times, &dts, |l, d, t| {
-                rides[l].course.grade_span(d, t, &mut hints[l])
-            });
+            lanes::rk4(
+                integrator,
+                &mut rates,
+                &mut states,
+                &mut scratch,
+                &times,
+                &dts,
+                |l, d, t| rides[l].course.grade_span(d, t, &mut hints[l]),
+            );
             for l in 0..L {
                 // The wind held for `wind_substeps` steps, then advanced (a
                 // count at or below 1 also covers a corrupt saved 0).

@@ -11,7 +11,7 @@
 // Loops index many arrays by the same lane, which is the point of the layout.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Inputs, Model, State, Work, FLUSH_BELOW};
+use super::{Inputs, Integrator, Model, State, Work, FLUSH_BELOW};
 use crate::course::GradeSpan;
 use crate::trig;
 use crate::GRAVITY_MPS2;
@@ -214,27 +214,126 @@ impl<const L: usize> LaneRates<L> {
             if (self.span_from_m[l] <= d) & (d < self.span_to_m[l]) {
                 continue;
             }
-            let span = span_at(l, d);
-            let grade = span.grade;
-            // sin(atan g) and cos(atan g) without trigonometry.
-            let cos_angle = 1.0 / (1.0 + grade * grade).sqrt();
-            self.slope_n[l] = self.weight_n[l] * grade * cos_angle;
-            self.rolling_moving_n[l] = self.rolling_coefficient[l] * self.weight_n[l] * cos_angle;
-            self.span_from_m[l] = span.from_m;
-            self.span_to_m[l] = span.to_m;
+            self.set_grade(l, span_at(l, d));
         }
     }
 
-    /// Time derivative of lane `l` at `state` (eqs 2-7..2-15, 2-20, 2-26,
-    /// 3-1), at the grade last set and with `cos_two_theta = cos 2θ`.
+    /// Sets the slope and rolling forces of each lane to their grade at its
+    /// distance, and for a lane that will cross into another span of road
+    /// within the step (by the estimate `d + v dt`) to their mean over the
+    /// road it will cover, each span's forces weighted by its length there:
+    /// the step's integral of a force that jumps at a profile point is then
+    /// exact to first order, where the grade taken at each stage errs by up
+    /// to `dt` times the jump. Such a lane's span is made to hold everywhere
+    /// for this step; [`LaneRates::forget_averaged`] then clears it. A lane
+    /// whose grade holds at one point only (a grade changing with time) keeps
+    /// the lookups at each stage. Returns which lanes were averaged.
     #[inline(always)]
-    fn derivative(&self, l: usize, state: &State, cos_two_theta: f64) -> State {
+    fn average_grades_over_step(
+        &mut self,
+        states: &LaneStates<L>,
+        times: &[f64; L],
+        dts: &[f64; L],
+        span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
+    ) -> [bool; L] {
+        let mut averaged = [false; L];
+        let mut all_hold = true;
+        let mut ends = [0.0; L];
+        for l in 0..L {
+            let d = states.distance_m[l];
+            ends[l] = d + states.speed_mps[l].max(0.0) * dts[l];
+            all_hold &= (self.span_from_m[l] <= d) & (ends[l] < self.span_to_m[l]);
+        }
+        if all_hold {
+            return averaged;
+        }
+        for l in 0..L {
+            let (from, to) = (states.distance_m[l], ends[l]);
+            if (self.span_from_m[l] <= from) & (to < self.span_to_m[l]) {
+                continue;
+            }
+            let mut span = span_at(l, from, times[l]);
+            if !span.holds_at(from) || to < span.to_m {
+                self.set_grade(l, span);
+                continue;
+            }
+            let (mut slope_m, mut rolling_m) = (0.0, 0.0);
+            let mut at = from;
+            loop {
+                let upto = span.to_m.min(to);
+                let (slope_n, rolling_n) = self.grade_forces(l, span.grade);
+                slope_m += (upto - at) * slope_n;
+                rolling_m += (upto - at) * rolling_n;
+                at = upto;
+                if at >= to {
+                    break;
+                }
+                span = span_at(l, at, times[l]);
+                if !span.holds_at(at) {
+                    break;
+                }
+            }
+            let covered_m = at - from;
+            self.slope_n[l] = slope_m / covered_m;
+            self.rolling_moving_n[l] = rolling_m / covered_m;
+            self.span_from_m[l] = f64::NEG_INFINITY;
+            self.span_to_m[l] = f64::INFINITY;
+            averaged[l] = true;
+        }
+        averaged
+    }
+
+    /// Makes the spans of the `averaged` lanes empty, so that their forces
+    /// are looked up afresh at the next step.
+    #[inline(always)]
+    fn forget_averaged(&mut self, averaged: &[bool; L]) {
+        for l in 0..L {
+            if averaged[l] {
+                self.span_from_m[l] = f64::INFINITY;
+                self.span_to_m[l] = f64::NEG_INFINITY;
+            }
+        }
+    }
+
+    /// `(m g sin(atan grade), C_r m g cos(atan grade))` of lane `l`, N (eqs
+    /// 2-13, 2-14), without trigonometry.
+    #[inline(always)]
+    fn grade_forces(&self, l: usize, grade: f64) -> (f64, f64) {
+        let cos_angle = 1.0 / (1.0 + grade * grade).sqrt();
+        (
+            self.weight_n[l] * grade * cos_angle,
+            self.rolling_coefficient[l] * self.weight_n[l] * cos_angle,
+        )
+    }
+
+    /// Makes lane `l`'s slope and rolling forces those of `span`'s grade, held over it.
+    #[inline(always)]
+    fn set_grade(&mut self, l: usize, span: GradeSpan) {
+        (self.slope_n[l], self.rolling_moving_n[l]) = self.grade_forces(l, span.grade);
+        self.span_from_m[l] = span.from_m;
+        self.span_to_m[l] = span.to_m;
+    }
+
+    /// Time derivative of lane `l` at `state` (eqs 2-7..2-15, 2-20, 2-26,
+    /// 3-1), at the grade last set and with `cos_two_theta = cos 2θ`. At rest
+    /// the rolling resistance is 0 (eq 2-14), or with `static_friction` the
+    /// force that holds the bicycle up to its moving value, `clamp(F_p − F_a −
+    /// F_s, 0, F_r)`: a start from rest then has no jump in its acceleration
+    /// for RK4's stages to straddle.
+    #[inline(always)]
+    fn derivative(&self, l: usize, state: &State, cos_two_theta: f64, static_friction: bool) -> State {
         let v = state.speed_mps.max(0.0);
         let propulsion_n = self.half_propulsion_n[l] * (1.0 + cos_two_theta);
         let air_mps = v + self.wind_mps[l];
         let aero_n = self.drag_factor[l] * air_mps * air_mps.abs();
-        let rolling_n = if v > 0.0 { self.rolling_moving_n[l] } else { 0.0 };
         let slope_n = self.slope_n[l];
+        let rolling_n = if v > 0.0 {
+            self.rolling_moving_n[l]
+        } else if static_friction {
+            (propulsion_n - aero_n - slope_n).clamp(0.0, self.rolling_moving_n[l])
+        } else {
+            0.0
+        };
         let net_n = propulsion_n - aero_n - slope_n - rolling_n;
         State {
             distance_m: v,
@@ -251,20 +350,16 @@ impl<const L: usize> LaneRates<L> {
     }
 }
 
-/// One classical Runge–Kutta step of every lane: lane `l` advances by
-/// `dts[l]` from time `times[l]`, its controls and wind held (`rates`), its
-/// grade at each stage taken from `span_at(l, distance_m, time_s)` (asked
-/// only when the lane leaves the span of the last one); `scratch` holds the
-/// stages (any content: a caller keeps one across steps). The speed is
-/// clamped at zero after the step and a cadence-filter state below
-/// [`FLUSH_BELOW`] set to 0.
-///
-/// The stages use the branch-free cosine; if any lane's `2θ` turns out
-/// beyond its range (a crank turned for many hours, or NaN), the step is
-/// redone with [`trig::cos`] itself, which gives the same bits for the other
-/// lanes and libm's for that one.
+/// One Runge–Kutta step of every lane by `integrator` ([`Integrator`]):
+/// lane `l` advances by `dts[l]` from time `times[l]`, its controls and
+/// wind held (`rates`), its grade taken from `span_at(l, distance_m,
+/// time_s)` (asked only when the lane leaves the span of the last one);
+/// `scratch` holds the stages (any content: a caller keeps one across
+/// steps). The speed is clamped at zero after the step and a cadence-filter
+/// state below [`FLUSH_BELOW`] set to 0.
 #[inline(always)]
 pub(crate) fn rk4<const L: usize>(
+    integrator: Integrator,
     rates: &mut LaneRates<L>,
     states: &mut LaneStates<L>,
     scratch: &mut LaneStates<L>,
@@ -272,31 +367,127 @@ pub(crate) fn rk4<const L: usize>(
     dts: &[f64; L],
     mut span_at: impl FnMut(usize, f64, f64) -> GradeSpan,
 ) {
-    let fast = rk4_with(
+    match integrator {
+        Integrator::Rk4 => weighted_rk4(
+            rates,
+            states,
+            scratch,
+            times,
+            dts,
+            &mut span_at,
+            false,
+            |_, l, _| (dts[l] / 6.0, dts[l] / 3.0),
+        ),
+        Integrator::FittedRk4 => {
+            let averaged = rates.average_grades_over_step(states, times, dts, &mut span_at);
+            weighted_rk4(
+                rates,
+                states,
+                scratch,
+                times,
+                dts,
+                &mut span_at,
+                true,
+                |rates, l, speed| {
+                    ripple_fitted_weights(rates.crank_rate_per_speed[l] * speed * dts[l], dts[l])
+                },
+            );
+            rates.forget_averaged(&averaged);
+        }
+    }
+}
+
+/// Largest half phase advance `x` of the ripple over a step for which
+/// [`ripple_fitted_weights`] fits the weights, rad: at `x = π` the ripple
+/// turns a whole period per step and the weights are `¼, ¼, ¼, ¼`, all
+/// still positive; faster lanes keep those weights.
+const FITTED_PHASE_LIMIT: f64 = std::f64::consts::PI;
+
+/// Below this half phase advance `x`, rad, the fitted end weight is taken
+/// from its series `(1 + x²/30) / 6` (relative truncation error below
+/// 10⁻⁹), which avoids the cancellation in `x − sin x` and is `1/6` at rest.
+const FITTED_SERIES_BELOW: f64 = 1e-2;
+
+/// The step-length weights `(end, mid)` of the RK4 stages, s (`end` for `k1`
+/// and `k4`, `mid` for each of `k2` and `k3`), with which the nodes `0, dt/2,
+/// dt` integrate `1`, `cos 2θ(t)` and `sin 2θ(t)` exactly over the step when
+/// `2θ` advances by `2x` at a steady rate (an exponentially fitted Simpson
+/// rule): `end = dt (x − sin x) / (2x (1 − cos x))`, which tends to the
+/// classical `dt/6` as `x → 0`, and `2 end + 2 mid = dt`. `x` is capped at
+/// [`FITTED_PHASE_LIMIT`].
+#[inline(always)]
+fn ripple_fitted_weights(half_phase_advance: f64, dt: f64) -> (f64, f64) {
+    let x = half_phase_advance.min(FITTED_PHASE_LIMIT);
+    let sin_x = trig::cos_in_range(x - std::f64::consts::FRAC_PI_2);
+    let cos_x = trig::cos_in_range(x);
+    let exact = (x - sin_x) / (2.0 * x * (1.0 - cos_x));
+    let series = (1.0 + x * x / 30.0) / 6.0;
+    let end = dt * if x < FITTED_SERIES_BELOW { series } else { exact };
+    (end, 0.5 * (dt - 2.0 * end))
+}
+
+/// [`weighted_rk4_with`] with the branch-free cosine; if any lane's `2θ`
+/// turns out beyond its range (a crank turned for many hours, or NaN), the
+/// step is redone with [`trig::cos`] itself, which gives the same bits for
+/// the other lanes and libm's for that one.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn weighted_rk4<const L: usize>(
+    rates: &mut LaneRates<L>,
+    states: &mut LaneStates<L>,
+    scratch: &mut LaneStates<L>,
+    times: &[f64; L],
+    dts: &[f64; L],
+    span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
+    static_friction: bool,
+    weights: impl Fn(&LaneRates<L>, usize, f64) -> (f64, f64),
+) {
+    let fast = weighted_rk4_with(
         rates,
         states,
         scratch,
         times,
         dts,
-        &mut span_at,
+        span_at,
+        static_friction,
+        &weights,
         trig::cos_in_range,
     );
     *states = match fast {
         (next, true) => next,
-        (_, false) => rk4_with(rates, states, scratch, times, dts, &mut span_at, trig::cos).0,
+        (_, false) => {
+            weighted_rk4_with(
+                rates,
+                states,
+                scratch,
+                times,
+                dts,
+                span_at,
+                static_friction,
+                &weights,
+                trig::cos,
+            )
+            .0
+        }
     };
 }
 
-/// [`rk4`] with the cosine `cos`; also tells whether every cosine argument
-/// was [`trig::in_range`].
+/// One step of the four classical RK4 stages combined with the weights
+/// `weights(rates, l, speed at the start)` (see [`ripple_fitted_weights`]), the
+/// rolling resistance at rest by `static_friction` ([`LaneRates::derivative`])
+/// and the cosine `cos`; also tells whether every cosine argument was
+/// [`trig::in_range`].
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rk4_with<const L: usize>(
+fn weighted_rk4_with<const L: usize>(
     rates: &mut LaneRates<L>,
     states: &LaneStates<L>,
     stage: &mut LaneStates<L>,
     times: &[f64; L],
     dts: &[f64; L],
     span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
+    static_friction: bool,
+    weights: &impl Fn(&LaneRates<L>, usize, f64) -> (f64, f64),
     cos: impl Fn(f64) -> f64,
 ) -> (LaneStates<L>, bool) {
     // Lanes with an argument out of range (an integer, so the loops vectorize).
@@ -304,9 +495,11 @@ fn rk4_with<const L: usize>(
     let mut stage_derivative = |rates: &LaneRates<L>, l: usize, s: &State| {
         let two_theta = 2.0 * s.crank_angle_rad;
         out_of_range |= u64::from(!trig::in_range(two_theta));
-        rates.derivative(l, s, cos(two_theta))
+        rates.derivative(l, s, cos(two_theta), static_friction)
     };
     let mut next = *states;
+    let mut end_weight = [0.0; L];
+    let mut mid_weight = [0.0; L];
     // k1 at the start; stage 2 at start + dt/2 k1.
     rates.update_grades(&states.distance_m, |l, d| span_at(l, d, times[l]));
     for l in 0..L {
@@ -314,8 +507,9 @@ fn rk4_with<const L: usize>(
         let k = stage_derivative(rates, l, &s);
         let dt = dts[l];
         stage.set_lane(l, &s.add_scaled(&k, 0.5 * dt));
+        (end_weight[l], mid_weight[l]) = weights(rates, l, s.speed_mps.max(0.0));
         let mut n = next.lane(l);
-        n.accumulate(&k, dt / 6.0);
+        n.accumulate(&k, end_weight[l]);
         next.set_lane(l, &n);
     }
     // k2 at stage 2, then stage 3 at start + dt/2 k2; k3 at stage 3, then
@@ -327,7 +521,7 @@ fn rk4_with<const L: usize>(
             let dt = dts[l];
             stage.set_lane(l, &states.lane(l).add_scaled(&k, to_next_stage * dt));
             let mut n = next.lane(l);
-            n.accumulate(&k, dt / 3.0);
+            n.accumulate(&k, mid_weight[l]);
             next.set_lane(l, &n);
         }
     }
@@ -336,9 +530,71 @@ fn rk4_with<const L: usize>(
     for l in 0..L {
         let k = stage_derivative(rates, l, &stage.lane(l));
         let mut n = next.lane(l);
-        n.accumulate(&k, dts[l] / 6.0);
+        n.accumulate(&k, end_weight[l]);
         n.finish_step();
         next.set_lane(l, &n);
     }
     (next, out_of_range == 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bike::{BikeSpec, Preset};
+    use crate::drivetrain::DrivetrainSpec;
+    use crate::rider::Rider;
+
+    #[test]
+    fn fitted_weights_integrate_the_ripple_exactly_and_are_classical_at_rest() {
+        let dt = 0.02;
+        let (end, mid) = ripple_fitted_weights(0.0, dt);
+        assert!((end - dt / 6.0).abs() < 1e-18 && (mid - dt / 3.0).abs() < 1e-18);
+        for x in [1e-3, 0.009, 0.011, 0.1, 0.5, 1.0, 2.0, 3.0, std::f64::consts::PI] {
+            let (end, mid) = ripple_fitted_weights(x, dt);
+            assert!((2.0 * end + 2.0 * mid - dt).abs() < 1e-17);
+            for phase in [0.0, 0.4, 1.3, 2.9, 5.0] {
+                // ∫ cos(phase + 2x t/dt) dt over the step, and the rule.
+                let exact = dt / (2.0 * x) * ((phase + 2.0 * x).sin() - phase.sin());
+                let rule = end * (phase.cos() + (phase + 2.0 * x).cos()) + 2.0 * mid * (phase + x).cos();
+                assert!(
+                    (rule - exact).abs() < 1e-9 * dt,
+                    "x {x}, phase {phase}: {rule} vs {exact}"
+                );
+            }
+        }
+        // Capped beyond half a turn of 2θ per half step.
+        assert_eq!(
+            ripple_fitted_weights(10.0, dt),
+            ripple_fitted_weights(std::f64::consts::PI, dt)
+        );
+        let (end, mid) = ripple_fitted_weights(std::f64::consts::PI, dt);
+        assert!((end - dt / 4.0).abs() < 1e-15 && (mid - dt / 4.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn static_friction_holds_a_bicycle_at_rest_until_the_push_exceeds_it() {
+        let bike = BikeSpec::preset(Preset::Sports).build().unwrap();
+        let rider = Rider::new(75.0).unwrap();
+        let (drivetrain, _) = DrivetrainSpec::default().build().unwrap();
+        let model = Model::new(&bike, &rider, &drivetrain, 1.0);
+        let at_rest = State::default();
+        for (force_fraction, moves) in [(0.001, false), (0.5, true)] {
+            let inputs = Inputs {
+                force_fraction,
+                ratio: drivetrain.ratio(3),
+                ..Inputs::default()
+            };
+            let mut rates = LaneRates::new([&model], [inputs]);
+            rates.set_grade(0, GradeSpan::at_one_point(0.0));
+            let held = rates.derivative(0, &at_rest, 1.0, true).speed_mps;
+            let classical = rates.derivative(0, &at_rest, 1.0, false).speed_mps;
+            let rolling = rates.rolling_moving_n[0] * rates.inv_mass[0];
+            assert!(classical > 0.0);
+            if moves {
+                assert!((held - (classical - rolling)).abs() < 1e-12 && held > 0.0);
+            } else {
+                assert_eq!(held, 0.0);
+            }
+        }
+    }
 }

@@ -112,6 +112,7 @@ impl Model {
         rates.set_winds(&[inputs.wind_mps]);
         let mut lanes = LaneStates::gather([*state]);
         lanes::rk4(
+            Integrator::Rk4,
             &mut rates,
             &mut lanes,
             &mut LaneStates::default(),
@@ -121,6 +122,28 @@ impl Model {
         );
         lanes.lane(0)
     }
+}
+
+/// How a physics step integrates the equations of motion (see
+/// `docs/integration.md` for the error analysis behind the choice).
+///
+/// Both take the four stages of classical RK4 (`k1` at the start, `k2`
+/// and `k3` at the middle, `k4` at the end of the step).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Classical Runge–Kutta, weights `1/6, 1/3, 1/3, 1/6`, the grade looked
+    /// up at each stage: the thesis reproduction and the v1 tasks, bit for bit.
+    #[default]
+    Rk4,
+    /// RK4 fitted to what limits its step on a ride. The weights integrate
+    /// the crank ripple `½ (1 + cos 2θ)` (eq 2-8) exactly while `2θ` turns at
+    /// the mid-step rate (classical RK4's error there grows like
+    /// `(2 ω_c dt)⁴`), and a step that crosses a profile point takes the slope
+    /// and rolling forces (eqs 2-13, 2-14) averaged over the road it covers
+    /// (a stage lookup errs by up to `dt` times the jump). At rest, and away
+    /// from profile points, it is classical RK4 up to rounding.
+    FittedRk4,
 }
 
 /// Magnitude below which the cadence-filter state is flushed to exactly 0

@@ -1,0 +1,70 @@
+//! The accuracy bound of the fitted physics step (#19), open loop against
+//! the fine reference: on the physics test scenarios and on random Ride
+//! episodes, the largest error of `FittedRk4` at 0.02 s is at most 1.5 times
+//! v1's (classical RK4 at 0.01 s, twice the stages). And
+//! `docs/integration.md` holds the table these numbers make.
+
+use velogym_core::integration_error::{
+    candidates, candidates_markdown, episode_cases, fitted_sim, markdown, physics_cases, rows, Row,
+};
+use velogym_core::sim::SimConfig;
+
+/// Largest v1 and candidate errors over `rows`.
+fn worst(rows: &[Row]) -> (f64, f64) {
+    rows.iter().fold((0.0f64, 0.0f64), |(v1, c), r| {
+        (v1.max(r.v1.worst()), c.max(r.candidate.worst()))
+    })
+}
+
+fn assert_bound(what: &str, rows: &[Row]) {
+    let (v1, candidate) = worst(rows);
+    eprintln!("{what}: worst v1 {v1:.2e}, fitted {candidate:.2e}");
+    assert!(
+        candidate <= 1.5 * v1,
+        "{what}: fitted {candidate:e} > 1.5 x v1's {v1:e}"
+    );
+}
+
+#[test]
+fn fitted_step_is_within_the_bound_on_the_physics_scenarios() {
+    assert_bound("physics scenarios", &rows(&physics_cases(), fitted_sim()));
+}
+
+#[test]
+fn fitted_step_is_within_the_bound_on_random_episodes() {
+    assert_bound("random episodes", &rows(&episode_cases(8), fitted_sim()));
+}
+
+#[test]
+fn classical_rk4_at_the_fitted_step_breaks_the_bound() {
+    // The bound can fail: the same stages with classical weights and stage
+    // grades at 0.02 s (the ripple and the profile points unfitted).
+    let plain = SimConfig {
+        physics_step_s: 0.02,
+        ..SimConfig::default()
+    };
+    let (v1, candidate) = worst(&rows(&physics_cases(), plain));
+    assert!(
+        candidate > 1.5 * v1,
+        "classical RK4 at 0.02 s: {candidate:e} vs v1 {v1:e}"
+    );
+}
+
+#[test]
+fn the_docs_hold_the_tables() {
+    let groups = [
+        ("the physics scenarios", physics_cases()),
+        ("8 random episodes", episode_cases(8)),
+    ];
+    let summary = candidates_markdown(&groups, &candidates());
+    let all: Vec<_> = groups.into_iter().flat_map(|(_, cases)| cases).collect();
+    let table = markdown(&rows(&all, fitted_sim()));
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/integration.md")).unwrap();
+    for (name, text) in [("integration-candidates", summary), ("integration-table", table)] {
+        assert!(
+            doc.contains(&format!("<!-- {name} begin -->\n{text}<!-- {name} end -->")),
+            "docs/integration.md is stale: run `cargo run --release -p velogym-core --example integration_table`"
+        );
+    }
+}
