@@ -1,0 +1,95 @@
+//! The thesis reproduction and the v1 tasks, pinned bit for bit: digests of
+//! every number they produce, recorded on main at 0fc558a (before the
+//! integrator became selectable, #19). A change to the default physics
+//! step, however small, changes a digest.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use velogym_core::env::{ActionMode, Env, EnvConfig, ResetOptions, Task};
+
+/// FNV-1a, 64 bits, over a stream of words.
+struct Digest(u64);
+
+impl Digest {
+    fn new() -> Self {
+        Digest(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn word(&mut self, word: u64) {
+        for byte in word.to_le_bytes() {
+            self.0 ^= u64::from(byte);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+/// Digest of 3000 steps of seeded random Box actions (episodes reset with
+/// the next seed at their ends): observations, rewards, flags, every info
+/// value and the episode statistics at each end.
+fn episodes_digest(task: Task) -> u64 {
+    let mut env = Env::new(EnvConfig {
+        task,
+        action_mode: ActionMode::Box,
+        ..EnvConfig::default()
+    })
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let mut digest = Digest::new();
+    let mut seed = 0;
+    env.reset(Some(seed), &ResetOptions::default()).unwrap();
+    for _ in 0..3000 {
+        let action: Vec<f64> = (0..env.action_dim())
+            .map(|_| rng.random_range(-1.0..=1.0))
+            .collect();
+        let r = env.step(&action).unwrap();
+        digest.word(r.reward.to_bits());
+        digest.word(u64::from(r.terminated) | u64::from(r.truncated) << 1);
+        for x in env.observation().unwrap() {
+            digest.word(u64::from(x.to_bits()));
+        }
+        let info = env.info().unwrap();
+        for x in info.float_values() {
+            digest.word(x.to_bits());
+        }
+        for x in info.int_values() {
+            digest.word(x as u64);
+        }
+        if r.terminated || r.truncated {
+            for x in env.episode_stats().unwrap().values() {
+                digest.word(x.to_bits());
+            }
+            seed += 1;
+            env.reset(Some(seed), &ResetOptions::default()).unwrap();
+        }
+    }
+    digest.0
+}
+
+#[test]
+fn v1_episodes_are_the_recorded_ones() {
+    let digests: Vec<(Task, u64)> = [Task::Cadence, Task::Shift, Task::Ride]
+        .into_iter()
+        .map(|task| (task, episodes_digest(task)))
+        .collect();
+    println!("{digests:#018x?}");
+    assert_eq!(
+        digests,
+        [
+            (Task::Cadence, 0xc8c8_f6bf_6764_a5d7),
+            (Task::Shift, 0xbfb9_df4b_17e3_3624),
+            (Task::Ride, 0x95fd_588e_8bf0_7b04),
+        ]
+    );
+}
+
+#[test]
+fn the_thesis_reproduction_is_the_recorded_one() {
+    let reproduction = velogym_core::reproduce::reproduce().unwrap();
+    let text = serde_json::to_string(&reproduction).unwrap();
+    let mut digest = Digest::new();
+    for byte in text.bytes() {
+        digest.word(u64::from(byte));
+    }
+    println!("reproduction: {:#018x}", digest.0);
+    assert_eq!(digest.0, 0xce37_037e_d020_2ac9);
+}
