@@ -1,14 +1,17 @@
 //! Criterion benchmarks of the simulation loop: one control period (10 RK4
 //! steps of 0.01 s) of a ride, the same for 64 rides advanced one by one
-//! ([`Ride::advance`]) and in SIMD groups ([`Ride::advance_many`]), and a
-//! whole 60 s scenario with its trace.
+//! ([`Ride::advance`]) and in SIMD groups ([`Ride::advance_many`]), the
+//! latter also with the fitted physics step of the v2 tasks (5 steps of
+//! 0.02 s, [`Integrator::FittedRk4`]), and a whole 60 s scenario with its
+//! trace.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 
 use velogym_core::course::CourseSpec;
+use velogym_core::dynamics::Integrator;
 use velogym_core::scenario::Scenario;
-use velogym_core::sim::Ride;
+use velogym_core::sim::{Ride, SimConfig};
 use velogym_core::wind::WindSpec;
 
 fn hilly_gusty() -> Scenario {
@@ -40,7 +43,7 @@ fn control_period(c: &mut Criterion) {
 /// 64 moving rides on a long rolling course, each with its own seed and
 /// force; reset to the start every 2000 control periods so they stay moving
 /// (and the crank angles stay in cos's medium range).
-fn many_rides() -> Vec<Ride> {
+fn many_rides(sim: SimConfig) -> Vec<Ride> {
     let points: Vec<[f64; 2]> = (0..200)
         .map(|i| [i as f64 * 250.0, if i % 2 == 0 { 0.0 } else { 8.0 }])
         .collect();
@@ -51,6 +54,7 @@ fn many_rides() -> Vec<Ride> {
                 points: points.clone(),
             };
             s.seed = i;
+            s.sim = sim;
             let mut ride = s.build_ride(None).expect("valid scenario");
             ride.set_force_fraction(0.3 + 0.005 * i as f64)
                 .expect("valid fraction");
@@ -62,11 +66,19 @@ fn many_rides() -> Vec<Ride> {
 fn many(c: &mut Criterion) {
     let mut group = c.benchmark_group("rides64");
     group.throughput(Throughput::Elements(64));
-    for simd in [false, true] {
-        let fresh = many_rides();
+    let fitted = SimConfig {
+        physics_step_s: 0.02,
+        integrator: Integrator::FittedRk4,
+        ..SimConfig::default()
+    };
+    for (name, simd, sim) in [
+        ("advance_each", false, SimConfig::default()),
+        ("advance_many", true, SimConfig::default()),
+        ("advance_many fitted_rk4 0.02 s", true, fitted),
+    ] {
+        let fresh = many_rides(sim);
         let mut rides = fresh.clone();
         let mut k = 0;
-        let name = if simd { "advance_many" } else { "advance_each" };
         group.bench_function(name, |b| {
             b.iter(|| {
                 k += 1;

@@ -54,14 +54,7 @@ pub fn in_range(x: f64) -> bool {
 /// over lanes vectorizes; meaningless for others.
 #[inline(always)]
 pub fn cos_in_range(x: f64) -> f64 {
-    // x = n π/2 + r with |r| ≤ π/4 (plus rounding).
-    let shifted = x * INV_PIO2 + ROUNDING;
-    let n = shifted - ROUNDING;
-    let quadrant = shifted.to_bits() & 3;
-    let r = (x - n * PIO2_HI) - n * PIO2_LO;
-    let z = r * r;
-    let cos_r = kernel_cos(r, z);
-    let sin_r = kernel_sin(r, z);
+    let (quadrant, sin_r, cos_r) = reduced(x);
     // cos(r + n π/2) = cos r, −sin r, −cos r, sin r for n mod 4 = 0..3,
     // chosen with bit masks: a `match` or `if` here becomes a branch per
     // lane, which blocks vectorization (and mispredicts).
@@ -69,6 +62,35 @@ pub fn cos_in_range(x: f64) -> f64 {
     let value = (sin_r.to_bits() & take_sin) | (cos_r.to_bits() & !take_sin);
     let negate = ((quadrant + 1) & 2) << 62;
     f64::from_bits(value ^ negate)
+}
+
+/// `(sin x, cos x)` for arguments [`in_range`], from one reduction; the
+/// cosine is [`cos_in_range`]'s, bit for bit, and the sine is within 2^-53
+/// of libm's likewise. Branch-free.
+#[inline(always)]
+pub fn sin_cos_in_range(x: f64) -> (f64, f64) {
+    let (quadrant, sin_r, cos_r) = reduced(x);
+    // sin(r + n π/2) = sin r, cos r, −sin r, −cos r for n mod 4 = 0..3.
+    let take_cos = (quadrant & 1).wrapping_neg();
+    let sin_value = (cos_r.to_bits() & take_cos) | (sin_r.to_bits() & !take_cos);
+    let sin_negate = (quadrant & 2) << 62;
+    let cos_value = (sin_r.to_bits() & take_cos) | (cos_r.to_bits() & !take_cos);
+    let cos_negate = ((quadrant + 1) & 2) << 62;
+    (
+        f64::from_bits(sin_value ^ sin_negate),
+        f64::from_bits(cos_value ^ cos_negate),
+    )
+}
+
+/// `x = n π/2 + r` with `|r| ≤ π/4` (plus rounding): `(n mod 4, sin r, cos r)`.
+#[inline(always)]
+fn reduced(x: f64) -> (u64, f64, f64) {
+    let shifted = x * INV_PIO2 + ROUNDING;
+    let n = shifted - ROUNDING;
+    let quadrant = shifted.to_bits() & 3;
+    let r = (x - n * PIO2_HI) - n * PIO2_LO;
+    let z = r * r;
+    (quadrant, kernel_sin(r, z), kernel_cos(r, z))
 }
 
 /// `cos r` on [−π/4, π/4], with `z = r²` (FreeBSD `__kernel_cos`, tail 0).
@@ -107,6 +129,22 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn sin_cos_matches_libm_and_cos_in_range_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..100_000 {
+            let x: f64 = rng.random_range(-20.0..20.0);
+            let (sin, cos) = sin_cos_in_range(x);
+            assert_eq!(cos.to_bits(), cos_in_range(x).to_bits(), "{x}");
+            assert!(
+                (sin - x.sin()).abs() <= f64::EPSILON,
+                "sin {x}: {sin} vs {}",
+                x.sin()
+            );
+        }
+        assert_eq!(sin_cos_in_range(0.0), (0.0, 1.0));
+    }
 
     /// Largest |cos(x) − x.cos()| over `xs` in units of 2^-53, and where.
     fn worst_ulp(xs: impl Iterator<Item = f64>) -> (f64, f64) {

@@ -154,6 +154,11 @@ pub(crate) struct LaneRates<const L: usize> {
     slope_n: [f64; L],
     /// `C_r m g cos(atan grade)`: rolling resistance when moving, N.
     rolling_moving_n: [f64; L],
+    /// The stage weights of [`Integrator::FittedRk4`], fitted at the crank
+    /// rates of the first step taken with these rates (the start of the
+    /// control period) and kept for its other steps: the crank rate changes
+    /// by about a percent over a period, and the fit costs two cosines.
+    fitted_weights: Option<StageWeights<L>>,
 }
 
 impl<const L: usize> LaneRates<L> {
@@ -175,6 +180,7 @@ impl<const L: usize> LaneRates<L> {
             span_to_m: [f64::NEG_INFINITY; L],
             slope_n: [0.0; L],
             rolling_moving_n: [0.0; L],
+            fitted_weights: None,
         };
         for (l, (model, inputs)) in models.iter().zip(inputs).enumerate() {
             let crank_rate_per_speed = inputs.ratio / model.wheel_radius_m;
@@ -330,7 +336,11 @@ impl<const L: usize> LaneRates<L> {
         let rolling_n = if v > 0.0 {
             self.rolling_moving_n[l]
         } else if static_friction {
-            (propulsion_n - aero_n - slope_n).clamp(0.0, self.rolling_moving_n[l])
+            // `max` then `min`, not `clamp`, whose check of its bounds is a
+            // branch that keeps the loop from vectorizing.
+            (propulsion_n - aero_n - slope_n)
+                .max(0.0)
+                .min(self.rolling_moving_n[l])
         } else {
             0.0
         };
@@ -376,22 +386,19 @@ pub(crate) fn rk4<const L: usize>(
             dts,
             &mut span_at,
             false,
-            |_, l, _| (dts[l] / 6.0, dts[l] / 3.0),
+            &StageWeights::classical(dts),
         ),
         Integrator::FittedRk4 => {
             let averaged = rates.average_grades_over_step(states, times, dts, &mut span_at);
-            weighted_rk4(
-                rates,
-                states,
-                scratch,
-                times,
-                dts,
-                &mut span_at,
-                true,
-                |rates, l, speed| {
-                    ripple_fitted_weights(rates.crank_rate_per_speed[l] * speed * dts[l], dts[l])
-                },
-            );
+            let weights = match rates.fitted_weights {
+                Some(weights) => weights,
+                None => {
+                    let weights = StageWeights::ripple_fitted(rates, states, dts);
+                    rates.fitted_weights = Some(weights);
+                    weights
+                }
+            };
+            weighted_rk4(rates, states, scratch, times, dts, &mut span_at, true, &weights);
             rates.forget_averaged(&averaged);
         }
     }
@@ -418,12 +425,49 @@ const FITTED_SERIES_BELOW: f64 = 1e-2;
 #[inline(always)]
 fn ripple_fitted_weights(half_phase_advance: f64, dt: f64) -> (f64, f64) {
     let x = half_phase_advance.min(FITTED_PHASE_LIMIT);
-    let sin_x = trig::cos_in_range(x - std::f64::consts::FRAC_PI_2);
-    let cos_x = trig::cos_in_range(x);
+    let (sin_x, cos_x) = trig::sin_cos_in_range(x);
     let exact = (x - sin_x) / (2.0 * x * (1.0 - cos_x));
     let series = (1.0 + x * x / 30.0) / 6.0;
     let end = dt * if x < FITTED_SERIES_BELOW { series } else { exact };
     (end, 0.5 * (dt - 2.0 * end))
+}
+
+/// Each lane's step-length weights of the RK4 stages, s: `end` for `k1` and
+/// `k4`, `mid` for each of `k2` and `k3` (`2 end + 2 mid = dt`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StageWeights<const L: usize> {
+    end: [f64; L],
+    mid: [f64; L],
+}
+
+impl<const L: usize> StageWeights<L> {
+    /// Classical RK4: `dt/6` and `dt/3`.
+    #[inline(always)]
+    fn classical(dts: &[f64; L]) -> Self {
+        let mut w = StageWeights {
+            end: [0.0; L],
+            mid: [0.0; L],
+        };
+        for l in 0..L {
+            w.end[l] = dts[l] / 6.0;
+            w.mid[l] = dts[l] / 3.0;
+        }
+        w
+    }
+
+    /// [`ripple_fitted_weights`] at each lane's crank rate at `states`.
+    #[inline(always)]
+    fn ripple_fitted(rates: &LaneRates<L>, states: &LaneStates<L>, dts: &[f64; L]) -> Self {
+        let mut w = StageWeights {
+            end: [0.0; L],
+            mid: [0.0; L],
+        };
+        for l in 0..L {
+            let x = rates.crank_rate_per_speed[l] * states.speed_mps[l].max(0.0) * dts[l];
+            (w.end[l], w.mid[l]) = ripple_fitted_weights(x, dts[l]);
+        }
+        w
+    }
 }
 
 /// [`weighted_rk4_with`] with the branch-free cosine; if any lane's `2θ`
@@ -440,7 +484,7 @@ fn weighted_rk4<const L: usize>(
     dts: &[f64; L],
     span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
     static_friction: bool,
-    weights: impl Fn(&LaneRates<L>, usize, f64) -> (f64, f64),
+    weights: &StageWeights<L>,
 ) {
     let fast = weighted_rk4_with(
         rates,
@@ -450,7 +494,7 @@ fn weighted_rk4<const L: usize>(
         dts,
         span_at,
         static_friction,
-        &weights,
+        weights,
         trig::cos_in_range,
     );
     *states = match fast {
@@ -464,7 +508,7 @@ fn weighted_rk4<const L: usize>(
                 dts,
                 span_at,
                 static_friction,
-                &weights,
+                weights,
                 trig::cos,
             )
             .0
@@ -472,8 +516,7 @@ fn weighted_rk4<const L: usize>(
     };
 }
 
-/// One step of the four classical RK4 stages combined with the weights
-/// `weights(rates, l, speed at the start)` (see [`ripple_fitted_weights`]), the
+/// One step of the four classical RK4 stages combined with `weights`, the
 /// rolling resistance at rest by `static_friction` ([`LaneRates::derivative`])
 /// and the cosine `cos`; also tells whether every cosine argument was
 /// [`trig::in_range`].
@@ -487,7 +530,7 @@ fn weighted_rk4_with<const L: usize>(
     dts: &[f64; L],
     span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
     static_friction: bool,
-    weights: &impl Fn(&LaneRates<L>, usize, f64) -> (f64, f64),
+    weights: &StageWeights<L>,
     cos: impl Fn(f64) -> f64,
 ) -> (LaneStates<L>, bool) {
     // Lanes with an argument out of range (an integer, so the loops vectorize).
@@ -498,8 +541,6 @@ fn weighted_rk4_with<const L: usize>(
         rates.derivative(l, s, cos(two_theta), static_friction)
     };
     let mut next = *states;
-    let mut end_weight = [0.0; L];
-    let mut mid_weight = [0.0; L];
     // k1 at the start; stage 2 at start + dt/2 k1.
     rates.update_grades(&states.distance_m, |l, d| span_at(l, d, times[l]));
     for l in 0..L {
@@ -507,9 +548,8 @@ fn weighted_rk4_with<const L: usize>(
         let k = stage_derivative(rates, l, &s);
         let dt = dts[l];
         stage.set_lane(l, &s.add_scaled(&k, 0.5 * dt));
-        (end_weight[l], mid_weight[l]) = weights(rates, l, s.speed_mps.max(0.0));
         let mut n = next.lane(l);
-        n.accumulate(&k, end_weight[l]);
+        n.accumulate(&k, weights.end[l]);
         next.set_lane(l, &n);
     }
     // k2 at stage 2, then stage 3 at start + dt/2 k2; k3 at stage 3, then
@@ -521,7 +561,7 @@ fn weighted_rk4_with<const L: usize>(
             let dt = dts[l];
             stage.set_lane(l, &states.lane(l).add_scaled(&k, to_next_stage * dt));
             let mut n = next.lane(l);
-            n.accumulate(&k, mid_weight[l]);
+            n.accumulate(&k, weights.mid[l]);
             next.set_lane(l, &n);
         }
     }
@@ -530,7 +570,7 @@ fn weighted_rk4_with<const L: usize>(
     for l in 0..L {
         let k = stage_derivative(rates, l, &stage.lane(l));
         let mut n = next.lane(l);
-        n.accumulate(&k, end_weight[l]);
+        n.accumulate(&k, weights.end[l]);
         n.finish_step();
         next.set_lane(l, &n);
     }

@@ -138,7 +138,7 @@ pub enum Integrator {
     Rk4,
     /// RK4 fitted to what limits its step on a ride. The weights integrate
     /// the crank ripple `½ (1 + cos 2θ)` (eq 2-8) exactly while `2θ` turns at
-    /// the mid-step rate (classical RK4's error there grows like
+    /// the control period's starting rate (classical RK4's error there grows like
     /// `(2 ω_c dt)⁴`), and a step that crosses a profile point takes the slope
     /// and rolling forces (eqs 2-13, 2-14) averaged over the road it covers
     /// (a stage lookup errs by up to `dt` times the jump). At rest, and away
