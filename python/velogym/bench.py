@@ -138,6 +138,11 @@ def print_table(title: str, results: dict[str, float], baseline: str | None, uni
 
 ACTIONS = ("zero actions", "random actions")
 NATIVE, NUMPY = "velogym native VectorEnv", "numpy Ride batch (numpy_ride.py)"
+#: The native vector env with the fitted physics step that the v2 tasks are to
+#: use (``docs/integration.md``); the numpy comparator does v1's arithmetic.
+FITTED = "fitted_rk4 0.02 s native VectorEnv"
+#: The ``sim`` config section of :data:`FITTED`.
+FITTED_SIM = {"physics_step_s": 0.02, "integrator": "fitted_rk4"}
 
 
 def env_key(harness: str, n: int, actions: str) -> str:
@@ -146,21 +151,25 @@ def env_key(harness: str, n: int, actions: str) -> str:
 
 
 def print_env_table(results: EnvResults) -> None:
-    """Native batch and numpy comparator with zero and random actions side by
-    side, their ratio, then the single-env harnesses."""
+    """Native batch (v1 and fitted physics step) and numpy comparator with
+    zero and random actions side by side, their ratios, then the single-env
+    harnesses."""
     print("Ride-v1 env-steps per second (best of the runs; runs of the native and numpy "
           "batches interleaved):")  # fmt: skip
     print(f"  {'':<44} {ACTIONS[0]:>14} {ACTIONS[1]:>15}")
+    harnesses = (NATIVE, FITTED, NUMPY)
     for n in results.sizes:
-        rows = [
-            (f"{h} N={n}", [results[env_key(h, n, a)] for a in ACTIONS]) for h in (NATIVE, NUMPY)
-        ]
-        for name, rates in rows:
-            print(f"  {name:<44} {rates[0]:14,.0f} {rates[1]:15,.0f}")
-        ratios = [f"{x / y:.1f}x" for x, y in zip(rows[0][1], rows[1][1], strict=True)]
-        print(f"  {'  native / numpy':<44} {ratios[0]:>14} {ratios[1]:>15}")
+        rates = {h: [results[env_key(h, n, a)] for a in ACTIONS] for h in harnesses}
+        for h in harnesses:
+            print(f"  {h + f' N={n}':<44} {rates[h][0]:14,.0f} {rates[h][1]:15,.0f}")
+        for label, top, bottom in [
+            ("native / numpy", NATIVE, NUMPY),
+            ("fitted / native", FITTED, NATIVE),
+        ]:
+            ratios = [f"{x / y:.2f}x" for x, y in zip(rates[top], rates[bottom], strict=True)]
+            print(f"  {'  ' + label:<44} {ratios[0]:>14} {ratios[1]:>15}")
     for name, rate in results.items():
-        if not name.startswith((NATIVE, NUMPY)):
+        if not name.startswith(harnesses):
             print(f"  {name:<44} {rate:14,.0f}")
 
 
@@ -194,8 +203,10 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
     replay options after ``reset(seed=0)``; its gusts come from its own
     stream) with all-zero actions and with uniform random Box actions: the
     same ``RANDOM_ACTION_STEPS`` steps of actions for both, drawn before the
-    timing from ``numpy.random.default_rng(0)`` and cycled through. Both
-    batches are reset before each run."""
+    timing from ``numpy.random.default_rng(0)`` and cycled through. The
+    native vector env also runs with :data:`FITTED_SIM` (:data:`FITTED`), its
+    runs interleaved with the others'. All batches are reset before each
+    run."""
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
@@ -215,6 +226,8 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
     for n in sizes:
         vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box")
         vec.reset(seed=0)
+        fitted = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box", sim=FITTED_SIM)
+        fitted.reset(seed=0)
         comparator = NumpyRideBatch([vec.replay_options(i) for i in range(n)], seed=0)
         pools = {
             ACTIONS[0]: np.zeros((1, n, 2), np.float32),
@@ -222,15 +235,20 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
             .astype(np.float32),
         }  # fmt: skip
 
-        def reset_both(vec: Any = vec, comparator: NumpyRideBatch = comparator) -> None:
+        def reset_all(
+            vec: Any = vec, fitted: Any = fitted, comparator: NumpyRideBatch = comparator
+        ) -> None:
             vec.reset(seed=0)
+            fitted.reset(seed=0)
             comparator.reset()
 
         for kind, pool in pools.items():
             fns = {env_key(NATIVE, n, kind): cycling(vec, pool),
+                   env_key(FITTED, n, kind): cycling(fitted, pool),
                    env_key(NUMPY, n, kind): cycling(comparator, pool)}  # fmt: skip
-            results.update(_rates(fns, seconds, before_run=reset_both))
+            results.update(_rates(fns, seconds, before_run=reset_all))
         vec.close()
+        fitted.close()
     sync_n = 16
     sync = gym.vector.SyncVectorEnv(
         [lambda: gym.make("velogym/Ride-v1", action_mode="box") for _ in range(sync_n)]
@@ -240,11 +258,14 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
     results[f"SyncVectorEnv of {sync_n} velogym envs"] = _rate(
         lambda: (sync.step(sync_actions), sync_n)[1], seconds
     )
-    for name, env_id, action in [
-        ("velogym single gym.make env", "velogym/Ride-v1", np.zeros(2, np.float32)),
-        ("CartPole-v1 single gym.make env", "CartPole-v1", 0),
-    ]:
-        kwargs = {"action_mode": "box"} if env_id.startswith("velogym") else {}
+    singles: list[tuple[str, str, Any, dict[str, Any]]] = [
+        ("velogym single gym.make env", "velogym/Ride-v1", np.zeros(2, np.float32),
+         {"action_mode": "box"}),
+        ("fitted_rk4 0.02 s single gym.make env", "velogym/Ride-v1", np.zeros(2, np.float32),
+         {"action_mode": "box", "sim": FITTED_SIM}),
+        ("CartPole-v1 single gym.make env", "CartPole-v1", 0, {}),
+    ]  # fmt: skip
+    for name, env_id, action, kwargs in singles:
         env = gym.make(env_id, **kwargs)
         env.reset(seed=0)
 
