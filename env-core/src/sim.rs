@@ -743,6 +743,11 @@ mod tests {
 
     /// Eight rides on hills with gusts, some starting at rest.
     fn group() -> Vec<Ride> {
+        group_with(SimConfig::default())
+    }
+
+    /// [`group`] integrated with `sim`.
+    fn group_with(sim: SimConfig) -> Vec<Ride> {
         (0..LANES)
             .map(|i| {
                 let s = Scenario {
@@ -757,6 +762,7 @@ mod tests {
                     },
                     seed: 7 + i as u64,
                     initial_speed_mps: (i % 3) as f64 * 3.0,
+                    sim,
                     ..Scenario::default()
                 };
                 let mut ride = s.build_ride(None).unwrap();
@@ -820,8 +826,8 @@ mod tests {
         assert!(with(f64::NAN).is_err());
     }
 
-    fn run(advance: impl Fn(&mut [Ride])) -> Vec<String> {
-        let mut rides = group();
+    fn run(sim: SimConfig, advance: impl Fn(&mut [Ride])) -> Vec<String> {
+        let mut rides = group_with(sim);
         (0..200)
             .map(|_| {
                 advance(&mut rides);
@@ -844,20 +850,57 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_bits_of_a_lone_ride() {
-        let alone = run(|rides| rides.iter_mut().for_each(Ride::advance));
-        // Dispatched (AVX-512 or AVX2 where the CPU has them).
-        assert_eq!(run(|rides| advance_group(lanes_of(rides))), alone, "dispatched");
-        // Baseline x86-64 (SSE2) or whatever the build targets.
-        assert_eq!(
-            run(|rides| Ride::advance_lanes(lanes_of(rides))),
-            alone,
-            "baseline"
-        );
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            let avx2 = run(|rides| unsafe { advance_avx2(lanes_of(rides)) });
-            assert_eq!(avx2, alone, "AVX2");
+        let fitted = SimConfig {
+            physics_step_s: 0.02,
+            integrator: Integrator::FittedRk4,
+            ..SimConfig::default()
+        };
+        for sim in [SimConfig::default(), fitted] {
+            let what = sim.integrator;
+            let alone = run(sim, |rides| rides.iter_mut().for_each(Ride::advance));
+            // Dispatched (AVX-512 or AVX2 where the CPU has them).
+            assert_eq!(
+                run(sim, |rides| advance_group(lanes_of(rides))),
+                alone,
+                "{what:?} dispatched"
+            );
+            // Baseline x86-64 (SSE2) or whatever the build targets.
+            assert_eq!(
+                run(sim, |rides| Ride::advance_lanes(lanes_of(rides))),
+                alone,
+                "{what:?} baseline"
+            );
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                let avx2 = run(sim, |rides| unsafe { advance_avx2(lanes_of(rides)) });
+                assert_eq!(avx2, alone, "{what:?} AVX2");
+            }
         }
+    }
+
+    #[test]
+    fn a_ride_saved_before_the_integrator_was_a_setting_loads_as_rk4() {
+        let ride = group().swap_remove(3);
+        let mut saved: serde_json::Value = serde_json::to_value(&ride).unwrap();
+        assert_eq!(saved["integrator"], "rk4");
+        saved.as_object_mut().unwrap().remove("integrator");
+        let loaded: Ride = serde_json::from_value(saved).unwrap();
+        assert_eq!(loaded.integrator(), Integrator::Rk4);
+        assert_eq!(
+            serde_json::to_string(&loaded).unwrap(),
+            serde_json::to_string(&ride).unwrap()
+        );
+        // A ride mixing integrators in one group is advanced ride by ride,
+        // each as alone.
+        let mut mixed = group();
+        mixed[5].integrator = Integrator::FittedRk4;
+        let mut alone = mixed.clone();
+        Ride::advance_many(&mut mixed);
+        alone.iter_mut().for_each(Ride::advance);
+        assert_eq!(
+            serde_json::to_string(&mixed).unwrap(),
+            serde_json::to_string(&alone).unwrap()
+        );
     }
 }
