@@ -7,15 +7,14 @@ import hashlib
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import interrupt_when
 from velogym.cli import main
 
 SCENARIO = """
@@ -286,21 +285,10 @@ def test_a_linear_learning_rate_decays_to_zero_at_the_last_step():
 def test_ctrl_c_writes_a_checkpoint_that_resume_continues(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "velogym.cli", "train", "--task", "shift", "--algo", "ppo",
-           "--steps", "1000000", "--eval-every", "256", "--out", str(out), *FAST]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 60
-        while not (out / "checkpoints" / "step-000000000256").is_dir():
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no checkpoint within 60 s"
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, err
+    args = ["train", "--task", "shift", "--algo", "ppo", "--steps", "1000000", "--eval-every",
+            "256", "--out", str(out), *FAST]  # fmt: skip
+    code, err = interrupt_when(args, out / "checkpoints" / "step-000000000256")
+    assert code == 130, err
     assert "stopped by SIGINT" in err and "--resume" in err
     steps = max(int(p.name[5:]) for p in (out / "checkpoints").iterdir())
     assert steps >= 256

@@ -23,7 +23,7 @@ def tiny(tmp_path: Path, task: str, algo: str) -> train.TrainConfig:
                              final_evaluation=False)  # fmt: skip
 
 
-@pytest.mark.parametrize(("task", "algo"), [("ride", "ppo"), ("shift", "ppo"), ("cadence", "sac")])
+@pytest.mark.parametrize(("task", "algo"), [("ride", "ppo"), ("cadence", "sac")])
 def test_every_sbx_checkpoint_exports_the_model_actions(tmp_path, task, algo):
     from sbx import PPO, SAC
 
@@ -53,10 +53,12 @@ def test_every_sbx_checkpoint_exports_the_model_actions(tmp_path, task, algo):
             np.testing.assert_allclose(got, expected, atol=2e-5, err_msg=ckpt.name)
 
 
-def test_an_sbx_run_resumes_from_its_checkpoint(tmp_path):
+def test_an_sbx_run_resumes_and_its_model_zip_points_to_its_policy(tmp_path, capsys):
     import dataclasses
 
-    cfg = tiny(tmp_path, "cadence", "ppo")
+    from velogym.cli import main
+
+    cfg = tiny(tmp_path, "shift", "ppo")  # Discrete(5): the argmax head
     assert train.train(cfg, say=lambda _t: None).stopped_by is None
     log = (cfg.out / "log.csv").read_bytes()
     result = train.train(dataclasses.replace(cfg, steps=768, resume=True), say=lambda _t: None)
@@ -64,14 +66,7 @@ def test_an_sbx_run_resumes_from_its_checkpoint(tmp_path):
     assert (cfg.out / "log.csv").read_bytes().startswith(log)
     assert json.loads((cfg.out / "velogym.json").read_text())["steps"] == 768
     assert MlpPolicy.load(cfg.out / "policy.npz").header["num_timesteps"] == 768
-
-
-def test_evaluate_of_an_sbx_model_zip_points_to_its_policy(tmp_path, capsys):
-    from velogym.cli import main
-
-    cfg = tiny(tmp_path, "cadence", "ppo")
-    assert train.train(cfg, say=lambda _t: None).stopped_by is None
-    assert main(["evaluate", "--task", "cadence", "--policy", str(cfg.out / "model.zip"),
+    assert main(["evaluate", "--task", "shift", "--policy", str(cfg.out / "model.zip"),
                  "--out", str(tmp_path / "ev"), "--quiet"]) == 2  # fmt: skip
     err = capsys.readouterr().err
     assert "SBX (JAX) model" in err and str(cfg.out / "policy.npz") in err

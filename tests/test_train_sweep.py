@@ -7,14 +7,13 @@ import csv
 import hashlib
 import json
 import math
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import interrupt_when
 from velogym.cli import main
 
 pytest.importorskip("stable_baselines3")
@@ -41,6 +40,7 @@ def snapshot(folder):
 
 def chosen(rows, reference_shifts, ratio=1.0):
     """The selection rule, written out independently of velogym.train.sweep."""
+    rows = [r for r in rows if r["steps"] > 0]
     ok = [r for r in rows if r["val_stall_rate"] <= 0.0
           and r["val_shifts_per_min"] <= ratio * reference_shifts
           and math.isfinite(r["val_mean_abs_cadence_error_rpm"])]  # fmt: skip
@@ -122,20 +122,9 @@ def test_every_checkpoint_holds_the_policy_of_its_model(tmp_path):
 def test_an_interrupted_sweep_resumes_the_unfinished_seed_and_keeps_the_finished(tmp_path):
     out = tmp_path / "sweep"
     args = sweep(out, "--seeds", "2", steps=2048)
-    proc = subprocess.Popen([sys.executable, "-m", "velogym.cli", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 180
-        while not (out / "seed-1" / "checkpoints" / "step-000000000256").is_dir():
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "seed 1 wrote no checkpoint within 180 s"
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, err
+    code, err = interrupt_when(args, out / "seed-1" / "checkpoints" / "step-000000000256",
+                               within_s=180)  # fmt: skip
+    assert code == 130, err
     assert "stopped by SIGINT while training seed 1" in err and "--resume" in err, err
     assert not (out / "summary.json").exists()
     finished = snapshot(out / "seed-0")

@@ -23,6 +23,7 @@ text, and checked by the Rust test ``energy_balances_over_a_hilly_windy_ride``
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -252,30 +253,46 @@ def _is_default(candidate: dict) -> bool:
             and hp == train.hyperparameters("ppo", train.DEFAULT_ENVS["ppo"], {}))  # fmt: skip
 
 
+def _range(values: list, fmt: str) -> str:
+    return f"{min(values):{fmt}} to {max(values):{fmt}}"
+
+
+def _final_error(summary: dict) -> str:
+    errors = sorted(s["final_validation"]["val_mean_abs_cadence_error_rpm"]
+                    for s in summary["per_seed"])  # fmt: skip
+    return f"{statistics.median(errors):.2f} [{errors[0]:.2f}, {errors[-1]:.2f}]"
+
+
 def training_table() -> str:
     """The training candidates side by side (``docs/training/train-table.json``)."""
     import json
 
     doc = json.loads(TRAIN_TABLE.read_text(encoding="utf-8"))
-    rows = ["| trainer (PPO, Ride-v1) | env-steps/s | s to fuzzy-both's validation error, per seed "
-            "| validation score at the end | chosen checkpoint: test \\|error\\| rpm | test "
-            "shifts/min |", "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    rows = ["| trainer (PPO, Ride-v1) | env-steps | wall-clock s | env-steps/s | s to fuzzy-both's validation error, per seed "
+            "| at the end: validation score | validation \\|error\\| rpm | chosen checkpoint: "
+            "test \\|error\\| rpm | test shifts/min |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for c in doc["candidates"]:
         summary = c["summary"]
         o = summary["over_seeds"]
         reached = ", ".join("not reached" if s["wall_s_to_reference_error"] is None
                             else f"{s['wall_s_to_reference_error']:.0f}" for s in summary["per_seed"])  # fmt: skip
         name = c["name"] + (" **(the default)**" if _is_default(c) else "")
-        rows.append(f"| {name} | {_spread(o['steps_per_s'], ',.0f')} | {reached} | "
-                    f"{_spread(o['final_val_score'], '.1f')} | "
+        per_seed = summary["per_seed"]
+        rows.append(f"| {name} | {_range([s['steps_trained'] for s in per_seed], ',')} | "
+                    f"{_range([s['wall_s'] for s in per_seed], '.0f')} | "
+                    f"{_spread(o['steps_per_s'], ',.0f')} | {reached} | "
+                    f"{_spread(o['final_val_score'], '.1f')} | {_final_error(summary)} | "
                     f"{_spread(o['test_mean_abs_cadence_error_rpm'], '.2f')} | "
                     f"{_spread(o['test_shifts_per_min'], '.2f')} |")  # fmt: skip
     ref = doc["candidates"][0]["summary"]["reference"]
     m = doc["machine"]
     note = (f"Median [min, max] over {len(doc['candidates'][0]['summary']['per_seed'])} seeds, "
-            f"each trained for {doc['seconds_per_seed']:.0f} s of wall-clock time (validation "
-            f"included) on {m['cpu']} ({m['instruction_set']}, {m['cores']} cores), one after "
-            "another in one run of `python tools/train_table.py`. fuzzy-both's validation "
+            f"each trained for the env-steps its rate, measured just before, gives in "
+            f"{doc['seconds_per_seed']:.0f} s (validation every 100 000 steps for the classic "
+            "settings, 500 000 for the others, adds to the wall-clock time and is counted in "
+            f"env-steps/s), round robin in one run of `python tools/train_table.py` on "
+            f"{m['cpu']} ({m['instruction_set']}, {m['cores']} cores). fuzzy-both's validation "
             f"error is {ref['val_mean_abs_cadence_error_rpm']:.2f} rpm at "
             f"{ref['val_shifts_per_min']:.2f} shifts/min; each seed's checkpoint is chosen by "
             f"the rule {doc['candidates'][0]['summary']['selection']['text']!r} and evaluated "

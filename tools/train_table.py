@@ -65,6 +65,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--out", default="out/train-table")
     parser.add_argument("--json", default=str(JSON))
     parser.add_argument("--only", type=int, nargs="*", help="candidate indices to run")
+    parser.add_argument("--summarize", action="store_true",
+                        help="train nothing: choose, evaluate and summarize the seeds in --out "
+                        "again, with the steps recorded in --json")  # fmt: skip
     args = parser.parse_args(argv)
     import torch
 
@@ -80,7 +83,11 @@ def main(argv: list[str]) -> int:
     steps: dict[int, list[int]] = {k: [] for k, _ in chosen}
     # Round robin (seed 0 of every candidate, then seed 1, ...), so that the machine's load
     # weighs on every candidate alike; each run's --steps from its rate measured just before.
-    for seed in seeds:
+    if args.summarize:
+        recorded = json.loads(Path(args.json).read_text(encoding="utf-8"))["candidates"]
+        steps = {k: next(c["steps"] for c in recorded if c["name"] == name)
+                 for k, (name, *_rest) in chosen}  # fmt: skip
+    for seed in [] if args.summarize else seeds:
         for k, (name, backend, envs, overrides, _) in chosen:
             rate = bench_sb3("ride", "ppo", envs, overrides, 8.0, seed, backend)["steps_per_s"]
             rollout = envs * overrides.get("n_steps", train.PPO_DEFAULTS["n_steps"])

@@ -184,13 +184,14 @@ def _on_signal(signum: int, _frame: Any) -> None:
 
 
 @contextlib.contextmanager
-def handle_signals(signums: Sequence[int] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+def handle_signals(signums: Sequence[int] = (signal.SIGINT, signal.SIGTERM),
+                   handler: Callable[[int, Any], None] | None = None) -> Iterator[None]:  # fmt: skip
     """SIGINT / SIGTERM raise :class:`Interrupted` in the main thread inside
-    the block (a no-op outside the main thread)."""
+    the block, or call ``handler`` when given (a no-op outside the main thread)."""
     previous = {}
     try:
         for s in signums:
-            previous[s] = signal.signal(s, _on_signal)
+            previous[s] = signal.signal(s, handler or _on_signal)
     except ValueError:  # not the main thread
         pass
     try:

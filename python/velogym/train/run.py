@@ -85,6 +85,7 @@ def train(cfg: TrainConfig, *, say: Callable[[str], None] = print) -> TrainResul
             trainer.note(f"resuming {cfg.out} at step {trainer.done:,} (checkpoint "
                          f"{ckpt.path.name}; {trainer.log_rows} log rows kept)")  # fmt: skip
         stop = Stop()
+        trainer.stop = stop
         trainer.open_bar()
         try:
             with route_signals(stop):

@@ -55,7 +55,8 @@ class SelectionRule:
     shift at most ``max_shift_ratio`` times as often as the task's fuzzy
     baseline on the same validation episodes (on a task that shifts) and
     stall in at most ``max_stall_rate`` of them. When no checkpoint qualifies,
-    the one with the highest validation score is taken and reported as such."""
+    the one with the highest validation score is taken and reported as such.
+    The untrained policy (step 0) is never chosen when a trained checkpoint exists."""
 
     max_shift_ratio: float = 1.0
     max_stall_rate: float = 0.0
@@ -69,7 +70,7 @@ class SelectionRule:
                                 "in [0, 1]")  # fmt: skip
 
     def describe(self) -> str:
-        return (f"lowest validation cadence error among checkpoints shifting at most "
+        return (f"lowest validation cadence error among trained checkpoints shifting at most "
                 f"{self.max_shift_ratio:g} x the fuzzy baseline's validation shifts/min and "
                 f"stalling in at most {100 * self.max_stall_rate:g} % of validation episodes; "
                 "else the highest validation score")  # fmt: skip
@@ -90,10 +91,11 @@ class SelectionRule:
             ok = math.isfinite(err) and row["val_stall_rate"] <= self.max_stall_rate
             return ok and (not shifts_apply or row["val_shifts_per_min"] <= limit)
 
-        good = [r for r in rows if qualifies(r)]
+        trained = [r for r in rows if r["steps"] > 0] or list(rows)  # not the untrained policy
+        good = [r for r in trained if qualifies(r)]
         if good:
             return min(good, key=lambda r: (r["val_mean_abs_cadence_error_rpm"], r["steps"])), True
-        scored = [r for r in rows if math.isfinite(r["val_score"])] or list(rows)
+        scored = [r for r in trained if math.isfinite(r["val_score"])] or trained
         return max(scored, key=lambda r: (r["val_score"], -r["steps"])), False
 
 

@@ -11,11 +11,10 @@ import json
 import math
 import os
 import shutil
-import signal
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -59,19 +58,11 @@ class Stop:
         raise output.Interrupted(signum)
 
 
-@contextlib.contextmanager
-def route_signals(stop: Stop) -> Iterator[None]:
-    previous = {}
-    try:
-        for s in (signal.SIGINT, signal.SIGTERM):
-            previous[s] = signal.signal(s, stop.handler)
-    except ValueError:  # not the main thread
-        pass
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
+def route_signals(stop: Stop) -> contextlib.AbstractContextManager[None]:
+    """SIGINT / SIGTERM inside the block go to ``stop``."""
+    from velogym import output
+
+    return output.handle_signals(handler=stop.handler)
 
 
 class Trainer(abc.ABC):
@@ -99,6 +90,8 @@ class Trainer(abc.ABC):
         self.last_plot = -math.inf
         self.plotted_rows = -1
         self.envs = 0
+        #: Ctrl-C / SIGTERM asked for a stop (:func:`velogym.train.run.train` sets its :class:`Stop`).
+        self.stop: Callable[[], bool] = lambda: False
 
     # -- what a backend provides -----------------------------------------------
 
@@ -298,7 +291,11 @@ class Trainer(abc.ABC):
             return
         row: dict[str, float] = {"steps": float(steps)}
         policy = self.policy()
-        row.update(self.validation.evaluate(lambda obs: policy.predict(obs)[0]))
+        validated = self.validation.evaluate(lambda obs: policy.predict(obs)[0], self.stop)
+        if validated is None:  # Ctrl-C during the validation: no row, a checkpoint at once
+            self.checkpoint()
+            return
+        row.update(validated)
         n = self.train_episodes
         row["train_episode_return"] = self.train_return_sum / n if n else math.nan
         row["train_episodes"] = float(n)

@@ -44,13 +44,14 @@ class Validation:
                 index.append(j)
         return cls(task, dict(env_kwargs), seeds, options, np.array(index), len(scenarios))
 
-    def _run(
-        self, vec: Any, actor: Callable[[np.ndarray, np.ndarray], Any]
-    ) -> dict[str, np.ndarray]:
+    def _run(self, vec: Any, actor: Callable[[np.ndarray, np.ndarray], Any],
+             should_stop: Callable[[], bool] | None = None) -> dict[str, np.ndarray] | None:  # fmt: skip
+        """The first episode of every validation ride; None when ``should_stop`` ended it early."""
         from velogym.evaluation import run_first_episodes
 
-        stats, _, _ = run_first_episodes(vec, actor, self.seeds, self.options)
-        return stats
+        stats, finished, _ = run_first_episodes(vec, actor, self.seeds, self.options,
+                                                should_stop=should_stop)  # fmt: skip
+        return stats if bool(np.all(finished)) else None
 
     def _summary(self, stats: Mapping[str, np.ndarray]) -> dict[str, float]:
         def mean(key: str) -> float:
@@ -94,13 +95,17 @@ class Validation:
             return math.nan
         return float(np.mean(100.0 * (mine[ok] - low[ok]) / (high[ok] - low[ok])))
 
-    def evaluate(self, predict: Callable[[np.ndarray], Any]) -> dict[str, float]:
-        """The deterministic policy ``predict(raw_obs) -> actions`` on the split."""
+    def evaluate(self, predict: Callable[[np.ndarray], Any],
+                 should_stop: Callable[[], bool] | None = None) -> dict[str, float] | None:  # fmt: skip
+        """The deterministic policy ``predict(raw_obs) -> actions`` on the split;
+        None when ``should_stop()`` (polled every step) ended it before every ride finished."""
         from velogym.evaluation import make_vec_env
 
         if self.vec is None:
             self.vec = make_vec_env(self.task, len(self.seeds), self.env_kwargs)
-        stats = self._run(self.vec, lambda obs, _starts: predict(obs))
+        stats = self._run(self.vec, lambda obs, _starts: predict(obs), should_stop)
+        if stats is None:
+            return None
         row = self._summary(stats)
         row["val_score"] = self.score(np.asarray(stats["return"], np.float64))
         return row
