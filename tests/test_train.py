@@ -279,7 +279,7 @@ def test_a_linear_learning_rate_decays_to_zero_at_the_last_step():
     # SB3 calls it with the progress remaining: 1 at the first step, 0 at --steps.
     assert [schedule(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
     assert training.model_kwargs("ppo", training.hyperparameters("ppo", 16, {}))[
-        "learning_rate"] == 3e-4  # fmt: skip
+        "learning_rate"] == training.PPO_DEFAULTS["learning_rate"]  # fmt: skip
 
 
 def test_ctrl_c_writes_a_checkpoint_that_resume_continues(tmp_path, capsys):

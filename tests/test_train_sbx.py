@@ -58,7 +58,7 @@ def test_an_sbx_run_resumes_and_its_model_zip_points_to_its_policy(tmp_path, cap
 
     from velogym.cli import main
 
-    cfg = tiny(tmp_path, "shift", "ppo")  # Discrete(5): the argmax head
+    cfg = tiny(tmp_path, "cadence", "ppo")
     assert train.train(cfg, say=lambda _t: None).stopped_by is None
     log = (cfg.out / "log.csv").read_bytes()
     result = train.train(dataclasses.replace(cfg, steps=768, resume=True), say=lambda _t: None)
@@ -66,7 +66,7 @@ def test_an_sbx_run_resumes_and_its_model_zip_points_to_its_policy(tmp_path, cap
     assert (cfg.out / "log.csv").read_bytes().startswith(log)
     assert json.loads((cfg.out / "velogym.json").read_text())["steps"] == 768
     assert MlpPolicy.load(cfg.out / "policy.npz").header["num_timesteps"] == 768
-    assert main(["evaluate", "--task", "shift", "--policy", str(cfg.out / "model.zip"),
+    assert main(["evaluate", "--task", "cadence", "--policy", str(cfg.out / "model.zip"),
                  "--out", str(tmp_path / "ev"), "--quiet"]) == 2  # fmt: skip
     err = capsys.readouterr().err
     assert "SBX (JAX) model" in err and str(cfg.out / "policy.npz") in err

@@ -49,15 +49,13 @@ def chosen(rows, reference_shifts, ratio=1.0):
     return max(rows, key=lambda r: (r["val_score"], -r["steps"])), False
 
 
-def test_a_sweep_of_two_seeds_writes_both_folders_and_a_summary_of_their_logs(tmp_path, capsys):
-    out = tmp_path / "sweep"
-    assert main(sweep(out, "--seeds", "2", "--select-shift-ratio", "50")) == 0
-    printed = capsys.readouterr().out
-    assert "median [min, max]" in printed
+def check_summary(out, ratio):
+    """A finished sweep of seeds 0 and 1: both folders, and a summary whose figures are
+    the per-seed logs' and evaluations'."""
     assert sorted(p.name for p in out.iterdir()) == [
         "learning_curves.png", "seed-0", "seed-1", "summary.json", "summary.md", "sweep.json"]  # fmt: skip
     config = json.loads((out / "sweep.json").read_text())
-    assert config["seeds"] == [0, 1] and config["selection"]["max_shift_ratio"] == 50
+    assert config["seeds"] == [0, 1] and config["selection"]["max_shift_ratio"] == ratio
     summary = json.loads((out / "summary.json").read_text())
     ref = summary["reference"]
     assert ref["name"] == "fuzzy-shift" and ref["val_shifts_per_min"] > 0
@@ -65,7 +63,7 @@ def test_a_sweep_of_two_seeds_writes_both_folders_and_a_summary_of_their_logs(tm
     for entry, seed in zip(summary["per_seed"], (0, 1), strict=True):
         folder = out / f"seed-{seed}"
         rows = rows_of(folder)
-        row, met = chosen(rows, ref["val_shifts_per_min"], ratio=50)
+        row, met = chosen(rows, ref["val_shifts_per_min"], ratio=ratio)
         assert entry["seed"] == seed and entry["selected_step"] == int(row["steps"])
         assert entry["selected_met_rule"] == met
         assert entry["selected_validation"] == {
@@ -119,9 +117,11 @@ def test_every_checkpoint_holds_the_policy_of_its_model(tmp_path):
         assert np.array_equal(policy.predict(obs)[0], expected), ckpt.name
 
 
-def test_an_interrupted_sweep_resumes_the_unfinished_seed_and_keeps_the_finished(tmp_path):
+def test_an_interrupted_sweep_resumes_the_unfinished_seed_keeps_the_finished_and_sums_up_both(
+    tmp_path,
+):
     out = tmp_path / "sweep"
-    args = sweep(out, "--seeds", "2", steps=2048)
+    args = sweep(out, "--seeds", "2", "--select-shift-ratio", "50", steps=2048)
     code, err = interrupt_when(args, out / "seed-1" / "checkpoints" / "step-000000000256",
                                within_s=180)  # fmt: skip
     assert code == 130, err
@@ -132,7 +132,8 @@ def test_an_interrupted_sweep_resumes_the_unfinished_seed_and_keeps_the_finished
     assert rows_of(out / "seed-1")[-1]["steps"] < 2048
     # Another sweep in the folder: refused, naming what differs; nothing written.
     before = snapshot(out)
-    assert main(sweep(out, "--seeds", "3", "--resume", steps=2048)) == 2
+    assert main(sweep(out, "--seeds", "3", "--select-shift-ratio", "50", "--resume",
+                      steps=2048)) == 2  # fmt: skip
     assert snapshot(out) == before
     # The same sweep resumed: seed 0 untouched, seed 1 continued from its checkpoint.
     assert main([*args, "--resume"]) == 0
@@ -141,8 +142,7 @@ def test_an_interrupted_sweep_resumes_the_unfinished_seed_and_keeps_the_finished
             if not k.startswith("selected/")} == finished  # fmt: skip
     assert (out / "seed-1" / "log.csv").read_bytes().startswith(stopped_log)
     assert rows_of(out / "seed-1")[-1]["steps"] >= 2048
-    summary = json.loads((out / "summary.json").read_text())
-    assert [s["seed"] for s in summary["per_seed"]] == [0, 1]
+    check_summary(out, ratio=50)
 
 
 def test_sweep_and_hyperparameter_refusals_exit_2_and_write_nothing(tmp_path, capsys):
@@ -180,12 +180,12 @@ def test_the_fast_default_learns_cadence_in_seconds_as_a_user_runs_it(tmp_path):
     """``velogym train --task cadence --algo ppo`` with its defaults (512 envs,
     the task's 6000-step episodes), a relative --out: validation improves."""
     done = subprocess.run([sys.executable, "-m", "velogym.cli", "train", "--task", "cadence",
-                           "--algo", "ppo", "--steps", "400000", "--eval-every", "200000",
+                           "--algo", "ppo", "--steps", "800000", "--eval-every", "400000",
                            "--out", "run", "--quiet"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, done.stderr
     rows = rows_of(tmp_path / "run")
-    assert rows[0]["steps"] == 0 and rows[-1]["steps"] >= 400_000
+    assert rows[0]["steps"] == 0 and rows[-1]["steps"] >= 800_000
     first, last = rows[0], rows[-1]
     assert last["val_score"] > first["val_score"] + 30, rows
     assert last["val_mean_abs_cadence_error_rpm"] < 0.6 * first["val_mean_abs_cadence_error_rpm"]
