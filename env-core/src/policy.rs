@@ -630,7 +630,12 @@ impl Policy {
         env.validate()?;
         config.validate(env.task)?;
         let (drivetrain, _) = env.drivetrain.build().map_err(EnvError::from)?;
-        let layout = ObservationLayout::new(drivetrain.gear_count(), env.lookahead_m.len(), env.normalize);
+        let layout = ObservationLayout::new(
+            drivetrain.gear_count(),
+            env.observe_shift_history,
+            env.lookahead_m.len(),
+            env.normalize,
+        );
         let (force, shift) = match config {
             PolicyConfig::FuzzyForce {} => (true, false),
             PolicyConfig::FuzzyShift { .. } => (false, true),

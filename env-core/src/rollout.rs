@@ -46,7 +46,7 @@ pub enum RolloutError {
 }
 
 /// The result of one ride.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
     /// The ride's reset seed.
     pub seed: u64,
@@ -134,7 +134,7 @@ impl Rollout {
             env.step(&action).map_err(|e| fail(step, e.to_string()))?;
             let ended = env.info().and_then(|i| i.end_reason);
             if let Some(end_reason) = ended {
-                let stats = env.episode_stats().copied().unwrap_or_default();
+                let stats = env.episode_stats().cloned().unwrap_or_default();
                 return Ok(Outcome {
                     seed,
                     stats,

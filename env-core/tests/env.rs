@@ -626,6 +626,8 @@ fn ride_reward(info: &StepInfo, target_power_w: f64, scale_rpm: f64) -> RewardTe
         cadence,
         power,
         shift: -q * cs,
+        shift_recency: 0.0,
+        reversal: 0.0,
         force: -q * cf,
         stall: 0.0,
         finish: 0.0,

@@ -23,9 +23,17 @@ impl Digest {
     }
 }
 
+/// Info floats, info integers and episode statistics of v1, the first
+/// entries of each list: the v2 tasks appended keys (shift history, costs,
+/// feasibility, new metrics) that v1 episodes also report, and which these
+/// digests, recorded before them, leave out.
+const V1_INFO_FLOATS: usize = 17;
+const V1_INFO_INTS: usize = 3;
+const V1_STATS: usize = 19;
+
 /// Digest of 3000 steps of seeded random Box actions (episodes reset with
-/// the next seed at their ends): observations, rewards, flags, every info
-/// value and the episode statistics at each end.
+/// the next seed at their ends): observations, rewards, flags, every v1
+/// info value and the v1 episode statistics at each end.
 fn episodes_digest(task: Task) -> u64 {
     let mut env = Env::new(EnvConfig {
         task,
@@ -48,14 +56,14 @@ fn episodes_digest(task: Task) -> u64 {
             digest.word(u64::from(x.to_bits()));
         }
         let info = env.info().unwrap();
-        for x in info.float_values() {
+        for x in &info.float_values()[..V1_INFO_FLOATS] {
             digest.word(x.to_bits());
         }
-        for x in info.int_values() {
-            digest.word(x as u64);
+        for x in &info.int_values()[..V1_INFO_INTS] {
+            digest.word(*x as u64);
         }
         if r.terminated || r.truncated {
-            for x in env.episode_stats().unwrap().values() {
+            for x in &env.episode_stats().unwrap().values()[..V1_STATS] {
                 digest.word(x.to_bits());
             }
             seed += 1;

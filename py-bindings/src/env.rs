@@ -13,7 +13,7 @@ use pyo3::types::{PyBytes, PyDict, PyString};
 use velogym_core::batch::{AutoresetMode, Batch as CoreBatch, InfoColumns};
 use velogym_core::env::{
     observation, ActionComponent, EndReason, Env as CoreEnv, EnvConfig, EnvError, EpisodeStats,
-    RandomizationConfig, ResetOptions, StepInfo, DEFAULT_MAX_EPISODE_STEPS,
+    RandomizationConfig, ResetOptions, StepInfo, DEFAULT_MAX_EPISODE_STEPS, TASK_VERSIONS,
 };
 
 use crate::errors;
@@ -264,6 +264,15 @@ impl Env {
         ))
     }
 
+    /// The mask of the next step's actions (int8, 1 = allowed): the choices
+    /// of each discrete action component in order (see
+    /// `velogym_core::env::Env::write_action_mask`).
+    fn action_mask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i8>>> {
+        let mut mask = vec![0i8; self.inner.action_mask_len().map_err(env_error)?];
+        self.inner.write_action_mask(&mut mask).map_err(env_error)?;
+        Ok(mask.into_pyarray(py))
+    }
+
     /// The statistics of the current episode (or of the one that just
     /// ended), in the order of `EPISODE_STAT_KEYS`, and its end reason;
     /// None before the first reset.
@@ -383,6 +392,19 @@ impl Batch {
             .env(0)
             .ok_or_else(|| errors::EnvError::new_err("empty batch"))?;
         Ok(action_components(env))
+    }
+
+    /// Every env's mask of the next step's actions, an (N, K) int8 array
+    /// (see `Env.action_mask`; an env the next step resets allows all).
+    fn action_masks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i8>>> {
+        let len = self.inner.action_mask_len().map_err(env_error)?;
+        let masks = PyArray2::<i8>::zeros(py, (self.inner.num_envs(), len), false);
+        {
+            let mut view = masks.readwrite();
+            let out = view.as_slice_mut()?;
+            self.inner.write_action_masks(out).map_err(env_error)?;
+        }
+        Ok(masks)
     }
 
     /// Resets every env (env i seeded with seed + i); returns the (N, dim) observations.
@@ -601,5 +623,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .collect();
     m.add("END_REASONS", reasons)?;
     m.add("DEFAULT_MAX_EPISODE_STEPS", DEFAULT_MAX_EPISODE_STEPS)?;
+    m.add("TASK_VERSIONS", TASK_VERSIONS.to_vec())?;
     Ok(())
 }

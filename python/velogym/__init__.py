@@ -4,13 +4,13 @@ The model, the fuzzy controllers and the environment logic live in the
 compiled extension ``velogym._core``; this package adds the Python-facing
 API, the Gymnasium environments, the command line (``velogym``) and the
 plots. Importing it registers ``velogym/Cadence-v1``, ``velogym/Shift-v1``
-and ``velogym/Ride-v1`` (single envs and native vector envs); the version
-history of the tasks is in :mod:`velogym.envs`.
+and ``velogym/Ride-v1``, and their ``-v2`` versions (single envs and native
+vector envs); the version history of the tasks is in :mod:`velogym.envs`.
 """
 
 import gymnasium
 
-from velogym import metrics, suites
+from velogym import _core, metrics, suites
 from velogym._core import (
     DEFAULT_MAX_EPISODE_STEPS,
     EPISODE_STAT_KEYS,
@@ -29,15 +29,20 @@ from velogym.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, Vect
 #: the core's default horizon.
 MAX_EPISODE_STEPS = DEFAULT_MAX_EPISODE_STEPS
 
+#: The task versions registered (``velogym/<Task>-v<version>``).
+TASK_VERSIONS = tuple(_core.TASK_VERSIONS)
+
 for _name in ("Cadence", "Shift", "Ride"):
-    _id = f"velogym/{_name}-v1"
-    if _id not in gymnasium.registry:
-        gymnasium.register(
-            id=_id,
-            entry_point=f"velogym.envs:{_name}Env",
-            vector_entry_point=f"velogym.vector:{_name}VectorEnv",
-            max_episode_steps=MAX_EPISODE_STEPS,
-        )
+    for _version in TASK_VERSIONS:
+        _id = f"velogym/{_name}-v{_version}"
+        if _id not in gymnasium.registry:
+            gymnasium.register(
+                id=_id,
+                entry_point=f"velogym.envs:{_name}Env",
+                vector_entry_point=f"velogym.vector:{_name}VectorEnv",
+                max_episode_steps=MAX_EPISODE_STEPS,
+                kwargs={} if _version == 1 else {"version": _version},
+            )
 
 __all__ = [
     "EPISODE_STAT_KEYS",
@@ -53,6 +58,7 @@ __all__ = [
     "ShiftEnv",
     "ShiftVectorEnv",
     "StatsError",
+    "TASK_VERSIONS",
     "VectorEnv",
     "__version__",
     "metrics",

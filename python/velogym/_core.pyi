@@ -14,6 +14,7 @@ __all__ = [
     "GEAR_SHIFTER_FIS",
     "PRESETS",
     "RANDOMIZATION_PROFILES",
+    "TASK_VERSIONS",
     "TRACE_COLUMNS",
     "Batch",
     "Env",
@@ -44,6 +45,7 @@ EPISODE_STAT_KEYS: list[str]
 END_REASONS: list[str]
 RANDOMIZATION_PROFILES: list[str]
 DEFAULT_MAX_EPISODE_STEPS: int
+TASK_VERSIONS: list[int]
 FORCE_CONTROLLER_FIS: str
 GEAR_SHIFTER_FIS: str
 
@@ -120,6 +122,7 @@ class Env:
     def step(
         self, action: _FloatArray
     ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def action_mask(self) -> npt.NDArray[np.int8]: ...
     def episode_stats(self) -> tuple[list[float], str | None] | None: ...
     def replay_options_json(self) -> str | None: ...
     def scenario_json(self) -> str | None: ...
@@ -149,6 +152,7 @@ class Batch:
     def reset_each(
         self, seeds: list[int | None], options_json: list[str | None]
     ) -> npt.NDArray[np.float32]: ...
+    def action_masks(self) -> npt.NDArray[np.int8]: ...
     def episode_stats(
         self, mask: npt.NDArray[np.bool_] | None = None
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8]]: ...

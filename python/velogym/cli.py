@@ -253,6 +253,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_task_version(parser: argparse.ArgumentParser) -> None:
+    from velogym import evaluation
+
+    parser.add_argument("--task-version", type=int, default=evaluation.DEFAULT_VERSION,
+                        choices=evaluation.VERSIONS,
+                        help=f"the task version (default {evaluation.DEFAULT_VERSION}; "
+                        "v2 prices bursts, reversals and force dithering)")  # fmt: skip
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from velogym import evaluation
 
@@ -272,7 +281,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     ev = output.run_in_worker(evaluation.evaluate, args.task, policies, suite=args.suite,
                               scenario_file=args.scenario, seed=args.seed, reps=args.reps,
                               quiet=args.quiet, batch=args.batch,
-                              ray=args.ray is not None, options=options)  # fmt: skip
+                              ray=args.ray is not None, options=options,
+                              version=args.task_version)  # fmt: skip
     evaluation.write_outputs(ev, out)
     cfg = ev.config
     where = (f"suite {cfg['suite']['name']} (version {cfg['suite']['version']})" if cfg["suite"]
@@ -375,7 +385,8 @@ def cmd_stress(args: argparse.Namespace) -> int:
                                          policy=args.policy, rides=args.rides,
                                          profile=args.profile, seed=args.seed, worst=args.worst,
                                          batch=args.batch, quiet=args.quiet,
-                                         ray=args.ray is not None, options=options)  # fmt: skip
+                                         ray=args.ray is not None, options=options,
+                                         version=args.task_version)  # fmt: skip
         if flag.signum is not None and (result is None or result.rides == 0):
             output.exit_interrupted(flag.signum)  # no ride finished: --out stays as it was
         stress.write_outputs(result, out)
@@ -612,7 +623,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "sb3-contrib model path/model.zip (what it was trained with is found in "
                    "velogym train's and RL Zoo's folders: --vecnormalize, --env-kwargs); "
                    "or a policy of your own as module:attr or path/to/file.py:attr")  # fmt: skip
-    ev.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")
+    ev.add_argument("--task", required=True, choices=tasks,
+                    help="the task (velogym/<Task>-v<--task-version>)")  # fmt: skip
+    _add_task_version(ev)
     ev.add_argument("--policy", required=True, help=f"the policy to evaluate: {policy_help}")
     ev.add_argument("--compare", nargs="+", action="extend", default=[], metavar="POLICY",
                     help="more policies to compare with it (same forms)")  # fmt: skip
@@ -645,7 +658,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario` replays. Writes report.json, rides.csv and worst/ into --out. Ctrl-C or "
         "SIGTERM stops within a second with a partial report (exit 130 / 143).",
     )
-    st.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")
+    st.add_argument("--task", required=True, choices=tasks,
+                    help="the task (velogym/<Task>-v<--task-version>)")  # fmt: skip
+    _add_task_version(st)
     st.add_argument("--policy", required=True, help=f"the policy: {policy_help}")
     st.add_argument("--rides", type=int, required=True, help="number of rides")
     st.add_argument("--profile", default="harsh",

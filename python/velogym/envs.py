@@ -47,7 +47,13 @@ _COMMON_DOC = """
     | 6 | force fraction (pedal force / rider weight) | 1 | 0 | 1 | 0.5 | 0.5 |
     | 7 | target power | W | 0 | 2000 | 200 | 100 |
     | 8 | cadence error (target - cadence) | rpm | -300 | 300 | 0 | 10 |
-    | 9+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 | 0 | 0.05 |
+    | 9 | time since the last shift (v2; 10 before any) | s | 0 | 10 | 5 | 5 |
+    | 10 | last shift's direction (v2; +1 harder, -1 easier, 0 none) | 1 | -1 | 1 | 0 | 1 |
+    | 9(+2)+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 | 0 | 0.05 |
+
+    v2 observes the shift history (``observe_shift_history=True``) and the
+    grade 10, 30, 60 and 120 m ahead (``lookahead_m``): 15 entries; v1 has
+    neither: 9.
 
     ## Rewards
 
@@ -57,18 +63,43 @@ _COMMON_DOC = """
     + w_power)`` with ``q_c = 1 - min(abs(target - cadence) / 20 rpm, 1)`` and
     ``q_p = 1 - min(abs(P_rider - P_target) / P_target, 1)``.
 
-    | term | formula | default |
-    | --- | --- | --- |
-    | cadence | w_cadence q_c / (w_cadence + w_power) | w_cadence 1 |
-    | power | w_power q_p / (w_cadence + w_power) | w_power: Ride 0.5, else 0 |
-    | shift | -q * shift_cost * abs(gears actually shifted) | 0.05 |
-    | force | -q * force_cost * abs(force change applied by the agent) (0 in Shift) | 0.2 |
-    | stall | -stall_penalty when the episode ends by stalling | 0 |
-    | finish | at the course's end: the steps left to ``max_episode_steps`` at the episode's mean reward | |
+    | term | formula | v1 | v2 |
+    | --- | --- | --- | --- |
+    | cadence | w_cadence q_c / (w_cadence + w_power) | w_cadence 1 | same |
+    | power | w_power q_p / (w_cadence + w_power) | w_power: Ride 0.5, else 0 | same |
+    | shift | -k * shift_cost * abs(gears actually shifted) | 0.05 | 5 |
+    | shift_recency | -k * shift_cost * gears * shift_recency_cost * exp(-dt / 2 s), dt since the previous shift | 0 | 2 |
+    | reversal | -k * reversal_cost for a shift undoing one made at most 2 s before | 0 | 10 |
+    | force | -k * force_cost * abs(force change applied by the agent) (0 in Shift) | 0.2 | 1 |
+    | stall | -stall_penalty when the episode ends by stalling | 0 | 0 |
+    | finish | at the course's end: the steps left to ``max_episode_steps`` at the episode's mean reward | | |
+
+    v1 charges the costs as shares of the step's quality (``k = q``,
+    ``reward={"costs": "quality_share"}``): rewards in [0, 1], and a shift
+    costs at most a twentieth of one 0.1 s step, so bursts, gear hunting
+    and a force sawtooth cost almost nothing. v2 charges them in step-rewards
+    (``k = 1``, ``"costs": "absolute"``): a shift costs half a second of
+    riding, twice that again right after another, a reversal within 2 s ten
+    steps more, and dithering the force by +-x every step 2x a step. Every
+    v2 cost depends only on the action and the observed shift history.
 
     Stalling forfeits every step left, and a finished ride scores
     ``max_episode_steps x`` its mean reward, so neither giving up nor riding
     slower or faster pays: only riding well does.
+
+    ## Minimum dwell, action masks and cost
+
+    ``min_shift_interval_s`` (0 to 60 s, default 0: none) turns a shift asked
+    for less than that after the last one into no shift, reported as
+    ``info["shift_blocked"] = 1``. ``env.action_masks()`` (and the vector
+    env's, an ``(N, K)`` array; sb3-contrib's ``MaskablePPO`` calls it) gives
+    the allowed actions as int8, each discrete component's choices in order
+    (Ride ``multi_discrete``: 21 force levels, then 5 shifts); with a dwell on,
+    ``info["action_mask"]`` holds it too, as Taxi-v3 does. ``info["cost"]``
+    is the step's constrained-RL cost (Safety-Gymnasium's convention): 1 for
+    a shift less than 1 s after the previous one (chatter) plus 1 for a
+    reversal within 2 s. ``info["target_feasible"]`` says whether some gear
+    could hold the target at that grade and wind with at most full force.
 
     ## Starting state
 
@@ -103,9 +134,12 @@ _COMMON_DOC = """
 
     | argument | default | meaning |
     | --- | --- | --- |
+    | ``version`` | 1 (``-v2``: 2) | the task version whose defaults apply to what is not given |
     | ``action_mode`` | ``"native"`` | ``"native"``, ``"box"`` or ``"multi_discrete"`` (SB3 needs box or multi_discrete for Ride) |
     | ``normalize`` | False | observations as ``(x - center) / scale`` (table above) |
-    | ``lookahead_m`` | () | distances ahead (m) at which the grade is observed |
+    | ``lookahead_m`` | v1 (), v2 (10, 30, 60, 120) | distances ahead (m) at which the grade is observed |
+    | ``observe_shift_history`` | v1 False, v2 True | observe the time since the last shift and its direction |
+    | ``min_shift_interval_s`` | 0 | minimum dwell between shifts (s, 0-60; tasks with shifts) |
     | ``max_force_change`` | 0.1 | the force change of action 1 (the thesis's fuzzy controllers use 1.0) |
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
     | ``reward``, ``episode``, ``stats``, ``randomization``, ``rider_model``, ``drivetrain``, ``sim`` | core defaults | dicts overriding the core's config sections (see README) |
@@ -132,6 +166,12 @@ _COMMON_DOC = """
 
     ## Version History
 
+    * v2: costs in step-rewards that price bursts (recency), gear hunting
+      (reversals within 2 s) and force dithering; the shift history and a
+      grade look-ahead at 10-120 m observed; an optional minimum dwell with
+      action masks; ``info["cost"]``, ``info["shift_blocked"]``,
+      ``info["target_feasible"]``; the fitted RK4 integrator at a 0.02 s
+      step (v1's accuracy at half the work). v1 episodes are unchanged.
     * v1: reward of quality in [0, 1] per step with a course-end credit
       (stalling never pays); cadence-error observation; normalization by
       typical scales; ``max_force_change`` 0.1; Shift charges no force cost;
@@ -324,9 +364,12 @@ class VelogymEnv(gym.Env):
     def __init__(
         self,
         *,
+        version: int = 1,
         action_mode: str = "native",
         normalize: bool = False,
-        lookahead_m: Sequence[float] = (),
+        lookahead_m: Sequence[float] | None = None,
+        observe_shift_history: bool | None = None,
+        min_shift_interval_s: float | None = None,
         max_force_change: float | None = None,
         force_levels: int | None = None,
         reward: Mapping[str, Any] | None = None,
@@ -343,7 +386,9 @@ class VelogymEnv(gym.Env):
             raise ValueError(f"render_mode = {render_mode!r} is not one of {RENDER_MODES} or None")
         self.render_mode = render_mode
         config = build_config(
-            self.task, action_mode=action_mode, normalize=normalize, lookahead_m=lookahead_m,
+            self.task, version=version, action_mode=action_mode, normalize=normalize,
+            lookahead_m=lookahead_m, observe_shift_history=observe_shift_history,
+            min_shift_interval_s=min_shift_interval_s,
             max_force_change=max_force_change, force_levels=force_levels, reward=reward,
             episode=episode, stats=stats, randomization=randomization, rider_model=rider_model,
             drivetrain=drivetrain, sim=sim, max_episode_steps=max_episode_steps,
@@ -351,6 +396,7 @@ class VelogymEnv(gym.Env):
         self._core = _core.Env(config)
         self.observation_names, self.observation_space, self.action_space = core_spaces(self._core)
         self.observation_units = list(self._core.observation_layout()[1])
+        self._masks_in_info = masks_in_info(self._core.config_json)
         self._last_obs: np.ndarray | None = None
         self._last_info: dict[str, Any] = {}
         self._stream_started = False
@@ -388,8 +434,21 @@ class VelogymEnv(gym.Env):
             seed = int(self.np_random.integers(0, 2**63))
         self._stream_started = True
         obs, info = self._core.reset(seed, options_text)
+        if self._masks_in_info:
+            info["action_mask"] = self._core.action_mask()
         self._last_obs, self._last_info = obs, info
         return obs, info
+
+    def action_masks(self) -> np.ndarray:
+        """The next step's allowed actions, int8 (1 = allowed), as
+        sb3-contrib's ``MaskablePPO`` reads them: each discrete component's
+        choices in order (Shift: 5; Ride ``multi_discrete``: the force levels,
+        then the 5 shifts). Inside the minimum dwell
+        (``min_shift_interval_s``) only "no shift" is allowed. A task without
+        shifts or a ``box`` action mode raises :class:`velogym.EnvError`."""
+        if self._last_obs is None:
+            raise ResetNeeded("call reset() before action_masks()")
+        return self._core.action_mask()
 
     def step(self, action):
         flat = flatten_action(self.action_space, action)
@@ -399,6 +458,8 @@ class VelogymEnv(gym.Env):
             raise ResetNeeded(str(err)) from err
         if terminated or truncated:
             info["episode_stats"] = self.episode_stats()
+        elif self._masks_in_info:
+            info["action_mask"] = self._core.action_mask()
         self._last_obs, self._last_info = obs, info
         return obs, reward, terminated, truncated, info
 
@@ -425,6 +486,13 @@ class VelogymEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+
+def masks_in_info(config_json: str) -> bool:
+    """Whether infos carry ``action_mask``: with a minimum dwell on (a task
+    with shifts and a discrete shift, as the core validates)."""
+    config = json.loads(config_json)
+    return config["min_shift_interval_s"] > 0 and config["action_mode"] != "box"
 
 
 def stats_dict(values: Sequence[float], end_reason: str | None) -> dict[str, Any]:

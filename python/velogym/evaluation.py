@@ -16,13 +16,14 @@ its seed and options, so neither the batch size nor Ray changes a number.
 | ``episodes.csv`` | one row per policy x episode: ``policy, scenario, seed``, every key of ``velogym.EPISODE_STAT_KEYS``, ``end_reason`` |
 | ``cadence_error.png`` | the distribution of the per-step cadence error (target - cadence) of each policy |
 | ``example_ride.png`` | the first scenario's first seed ridden by each policy: cadence and target, gear, force, grade against distance |
+| ``pareto.png`` | each policy's mean cadence error against its shifts per km, and its force variation per second beside it |
 
 The numbers, per policy, per scenario and over the suite (strata = scenarios):
 
 | quantity | how |
 | --- | --- |
 | mean, IQM of every episode metric | over the suite with 95 % stratified-bootstrap percentile CIs (``velogym.metrics.aggregate``, ``--reps`` resamples, ``--seed``); per scenario with CIs for the return (``lo``, ``hi`` null for the others) |
-| normalized score | ``100 (R - R_constant) / (R_fuzzy - R_constant)`` of the per-scenario mean returns, averaged over the scenarios; the fuzzy reference is ``fuzzy-force`` (cadence), ``fuzzy-shift`` (shift), ``fuzzy-both`` (ride) |
+| normalized score | ``100 (R - R_constant) / (R_fuzzy - R_constant)`` of the per-scenario mean returns; the fuzzy reference is ``fuzzy-force`` (cadence), ``fuzzy-shift`` (shift), ``fuzzy-both`` (ride). Over the suite: the IQM over the scenarios (``normalized_score_iqm``, the table's ``norm.``), as rliable aggregates tasks, so that no one scenario (a descent where every gear spins out) rules the suite; and their mean (``normalized_score``) |
 | probability of improvement | P(return of X > return of Y) for every ordered pair (``velogym.metrics.probability_of_improvement``) |
 
 The two reference policies of the normalized score are run too when they are
@@ -47,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from velogym import _core
 from velogym.model_files import ModelOptions
 from velogym.policies import REFERENCES, PolicyError, PolicySource, PolicyStepError, load_policy
 
@@ -65,7 +67,8 @@ __all__ = [
 TASKS = ("cadence", "shift", "ride")
 #: What ``evaluate`` writes in its folder (``velogym.output.check_folder``
 #: patterns): a folder holding anything else is not replaced.
-OUTPUT_FILES = ("results.json", "episodes.csv", "cadence_error.png", "example_ride.png")
+OUTPUT_FILES = ("results.json", "episodes.csv", "cadence_error.png", "example_ride.png",
+                "pareto.png")  # fmt: skip
 DEFAULT_SUITE = "standard-v1"
 #: Episodes per native batch (and per Ray task with ``--ray``).
 DEFAULT_BATCH = 64
@@ -75,11 +78,15 @@ CONFIDENCE = 0.95
 TRACE_KEYS = ("time_s", "distance_m", "cadence_rpm", "cadence_error_rpm", "gear",
               "force_fraction", "grade", "speed_mps", "rider_power_w")  # fmt: skip
 
-#: The terminal table's columns: (title, episode stat, scale).
+#: The terminal table's columns: (title, episode stat, scale), means over
+#: the suite's episodes.
 SUMMARY = (
     ("|error| rpm", "mean_abs_cadence_error_rpm", 1.0),
     ("±5 rpm %", "within_5rpm_fraction", 100.0),
-    ("shifts/min", "shifts_per_min", 1.0),
+    ("shifts/km", "shifts_per_km", 1.0),
+    ("reversals", "reversals", 1.0),
+    ("chatter/h", "chatter_per_hour", 1.0),
+    ("force var/s", "force_variation_per_s", 1.0),
     ("stall %", "stalled", 100.0),
 )
 
@@ -88,23 +95,31 @@ class EvaluationError(ValueError):
     """Bad input to an evaluation (task, suite, scenario, policies, options)."""
 
 
-def env_id(task: str) -> str:
-    """The Gymnasium id of a task: ``velogym/<Task>-v1``."""
+#: Task versions (``velogym/<Task>-v<version>``).
+VERSIONS = tuple(_core.TASK_VERSIONS)
+DEFAULT_VERSION = 1
+
+
+def env_id(task: str, version: int = DEFAULT_VERSION) -> str:
+    """The Gymnasium id of a task: ``velogym/<Task>-v<version>``."""
     if task not in TASKS:
         raise EvaluationError(f"task = {task!r} is not one of {list(TASKS)}")
-    return f"velogym/{task.capitalize()}-v1"
+    if isinstance(version, bool) or version not in VERSIONS:
+        raise EvaluationError(f"task version = {version!r} is not one of {list(VERSIONS)}")
+    return f"velogym/{task.capitalize()}-v{version}"
 
 
 def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any],
-                 policy: str | None = None) -> Any:  # fmt: skip
-    """The native vector env of a task with a policy's env kwargs; an env
-    kwarg the env refuses is an :class:`EvaluationError` naming ``policy``."""
+                 policy: str | None = None, version: int = DEFAULT_VERSION) -> Any:  # fmt: skip
+    """The native vector env of a task version with a policy's env kwargs;
+    an env kwarg the env refuses is an :class:`EvaluationError` naming
+    ``policy``."""
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
 
     try:
-        return gym.make_vec(env_id(task), num_envs=int(num_envs), **dict(env_kwargs))
+        return gym.make_vec(env_id(task, version), num_envs=int(num_envs), **dict(env_kwargs))
     except (TypeError, ValueError) as err:  # an unknown or invalid env kwarg
         whose = "" if policy is None else f"policy {policy!r}: "
         raise EvaluationError(f"{whose}env kwargs {dict(env_kwargs)}: {err}") from None
@@ -297,6 +312,7 @@ class EvaluationResult:
     results: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    version: int = DEFAULT_VERSION
 
 
 def _strata(run: EpisodeRun, key: str, episodes: list[tuple[int, int]], n_scen: int):
@@ -348,6 +364,7 @@ def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any
             "episodes": len(reasons),
             "suite": {
                 "normalized_score": _num(np.mean(scores)) if scores else None,
+                "normalized_score_iqm": _num(metrics.iqm(np.array(scores))) if scores else None,
                 "end_reasons": dict(sorted(end_counts.items())),
                 "metrics": {k: _metric_block(strata[k], reps, seed) for k in keys},
             },
@@ -450,10 +467,11 @@ def prepare(
     seed: int = 0,
     reps: int = 2000,
     options: ModelOptions | None = None,
+    version: int = DEFAULT_VERSION,
 ) -> tuple[EvaluationResult, list[tuple[PolicySource, str]]]:
     """Check every input and load the policies (nothing is run or written);
     ``options`` are for ``policies[0]`` (a ``.zip`` model)."""
-    env_id(task)
+    env_id(task, version)
     if not policies:
         raise EvaluationError("give at least one policy")
     if int(reps) < 1:
@@ -482,7 +500,8 @@ def prepare(
 
     config = {
         "task": task,
-        "env_id": env_id(task),
+        "task_version": int(version),
+        "env_id": env_id(task, version),
         **where,
         "scenarios": [{"name": s.name, "seeds": [int(x) for x in s.seeds]} for s in scenarios],
         "episodes": len(episodes),
@@ -490,10 +509,11 @@ def prepare(
         "bootstrap": {"reps": int(reps), "seed": int(seed), "confidence": CONFIDENCE,
                       "strata": "scenarios", "method": "stratified bootstrap, percentile"},
         "normalized_score": {"0": "constant", "100": REFERENCES[task],
-                             "from": "per-scenario mean returns, averaged over scenarios"},
+                             "from": "per-scenario mean returns; normalized_score_iqm: their "
+                                     "IQM over the scenarios, normalized_score: their mean"},
         "velogym_version": velogym.__version__,
     }  # fmt: skip
-    ev = EvaluationResult(task, config, scenarios, episodes, runs=[])
+    ev = EvaluationResult(task, config, scenarios, episodes, runs=[], version=int(version))
     if notes:
         ev.notes.append(
             f"also ran {' and '.join(notes)} as the reference{'s' if len(notes) > 1 else ''} "
@@ -589,11 +609,11 @@ def _ride_part(source: PolicySource, vec: Any, seeds: Sequence[int],
 
 def episode_chunk(task: str, policy: str, model_options: ModelOptions | None,
                   env_kwargs: Mapping[str, Any], seeds: Sequence[int],
-                  options: Sequence[Any]) -> _Part:  # fmt: skip
+                  options: Sequence[Any], version: int = DEFAULT_VERSION) -> _Part:  # fmt: skip
     """One batch of episodes from names and numbers only: the Ray task of
     ``velogym evaluate --ray`` (the policy is loaded on the node that runs it)."""
     source = load_policy(policy, task, model_options)
-    vec = make_vec_env(task, len(seeds), env_kwargs)
+    vec = make_vec_env(task, len(seeds), env_kwargs, version=version)
     try:
         return _ride_part(source, vec, seeds, options)
     finally:
@@ -620,6 +640,7 @@ def evaluate(
     batch: int = DEFAULT_BATCH,
     ray: bool = False,
     options: ModelOptions | None = None,
+    version: int = DEFAULT_VERSION,
 ) -> EvaluationResult:
     """Run every policy on the suite's episodes of ``task`` and compute the
     aggregates (see the module docs). ``policies[0]`` is the one evaluated,
@@ -634,7 +655,7 @@ def evaluate(
     if int(batch) < 1:
         raise EvaluationError(f"--batch = {batch} must be at least 1")
     ev, sources = prepare(task, policies, suite=suite, scenario_file=scenario_file, seed=seed,
-                          reps=reps, options=options)  # fmt: skip
+                          reps=reps, options=options, version=version)  # fmt: skip
     n = len(ev.episodes)
     seeds = [s for _, s in ev.episodes]
     options = [ev.scenarios[j].options for j, _ in ev.episodes]
@@ -643,7 +664,7 @@ def evaluate(
     envs = {}
     for source, _ in sources:
         envs[source.name] = make_vec_env(task, slices[0].stop - slices[0].start, source.env_kwargs,
-                                         source.name)  # fmt: skip
+                                         source.name, ev.version)  # fmt: skip
         source.actor(envs[source.name])
     try:
         if ray:
@@ -674,7 +695,8 @@ def _run_locally(ev: EvaluationResult, task: str, sources: Sequence[tuple[Policy
                 vec = envs[source.name]
                 if int(vec.num_envs) != size:
                     vec.close()
-                    vec = envs[source.name] = make_vec_env(task, size, source.env_kwargs)
+                    vec = envs[source.name] = make_vec_env(task, size, source.env_kwargs,
+                                                           version=ev.version)
                 before = sum(p.stats["return"].size for p in parts)
 
                 def on_step(done, before=before):
@@ -695,7 +717,7 @@ def _run_on_ray(ev: EvaluationResult, task: str, sources: Sequence[tuple[PolicyS
 
     chunks = [(task, cluster.portable_spec(source.name),
                None if source.options is None else source.options.portable(), source.env_kwargs,
-               seeds[sl], options[sl])
+               seeds[sl], options[sl], ev.version)
               for source, _ in sources for sl in slices]  # fmt: skip
     bar = _Progress(len(seeds) * len(sources), progress_enabled(quiet), "episode",
                     desc="evaluate on Ray")  # fmt: skip
@@ -747,13 +769,28 @@ def summary_table(ev: EvaluationResult) -> str:
         name = run.policy.name + (" (ref.)" if run.role == "reference" else "")
         if len(name) > 28:
             name = "…" + name[-27:]
-        lines.append(f"{name:<28} {ci:>27} {f(p['suite']['normalized_score'], '.1f'):>7} "
+        lines.append(f"{name:<28} {ci:>27} {f(p['suite']['normalized_score_iqm'], '.1f'):>7} "
                      + " ".join(cols))  # fmt: skip
     return "\n".join(lines)
 
 
+def pareto_points(ev: EvaluationResult) -> dict[str, tuple[float, float, float]]:
+    """Per policy: (shifts per km, mean |cadence error| rpm, force variation
+    per s), means over the suite's episodes (NaN where none is finite)."""
+
+    def mean(values: Any) -> float:
+        finite = _finite(values)
+        return float(np.mean(finite)) if finite.size else math.nan
+
+    return {
+        r.policy.name: (mean(r.stats["shifts_per_km"]), mean(r.stats["mean_abs_cadence_error_rpm"]),
+                        mean(r.stats["force_variation_per_s"]))  # fmt: skip
+        for r in ev.runs
+    }
+
+
 def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
-    """``results.json``, ``episodes.csv`` and the two plots, into a temporary
+    """``results.json``, ``episodes.csv`` and the three plots, into a temporary
     folder next to ``out_dir`` renamed into place when complete
     (:func:`velogym.output.atomic_folder`: of a previous folder only
     :data:`OUTPUT_FILES` are deleted)."""
@@ -765,12 +802,14 @@ def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
         report.write_csv(tmp / "episodes.csv", header, rows)
         report.cadence_error_figure({r.policy.name: r.cadence_errors for r in ev.runs},
                                     tmp / "cadence_error.png",
-                                    title=f"{env_id(ev.task)}: cadence error per step, "
+                                    title=f"{env_id(ev.task, ev.version)}: cadence error per step, "
                                           f"{len(ev.episodes)} episodes")  # fmt: skip
+        report.pareto_figure(pareto_points(ev), tmp / "pareto.png",
+                             title=f"{env_id(ev.task, ev.version)}: {len(ev.episodes)} episodes")
         first = ev.scenarios[ev.episodes[0][0]]
         report.example_ride_figure({r.policy.name: r.trace for r in ev.runs},
                                    tmp / "example_ride.png",
-                                   title=f"{env_id(ev.task)}: scenario {first.name!r}, "
+                                   title=f"{env_id(ev.task, ev.version)}: scenario {first.name!r}, "
                                          f"seed {ev.episodes[0][1]}")  # fmt: skip
     return Path(out_dir)
 

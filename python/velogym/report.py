@@ -7,6 +7,7 @@ atomically, JSON and CSV writers, and the evaluation plots (matplotlib, Agg).
 | :func:`write_csv` | CSV with a header; floats in their shortest exact form (``repr``) |
 | :func:`cadence_error_figure` | ``cadence_error.png``: per policy, the density of the per-step cadence error and the share of steps within ``x`` rpm |
 | :func:`example_ride_figure` | ``example_ride.png``: one ride per policy on the same course: cadence with the target, gear, force fraction, grade against distance |
+| :func:`pareto_figure` | ``pareto.png``: per policy, mean cadence error against shifts per km (lower left is better on both), and force variation per second |
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 __all__ = [
     "cadence_error_figure",
     "example_ride_figure",
+    "pareto_figure",
     "write_csv",
     "write_json",
 ]
@@ -115,6 +117,43 @@ def cadence_error_figure(
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8, loc="lower right")
     fig.suptitle(title or "Cadence error per step")
+    fig.tight_layout()
+    return _readable(save_atomically(fig, path))
+
+
+def pareto_figure(
+    points: Mapping[str, tuple[float, float, float]], path: str | os.PathLike[str],
+    title: str = "",
+) -> Path:
+    """Per policy ``(shifts per km, mean |cadence error| rpm, force variation
+    per s)``: the error against the shifts, the policies on the lower-left
+    front marked, and the force variation as bars beside it."""
+    import matplotlib.pyplot as plt
+
+    from velogym.plots import save_atomically
+
+    names = [n for n, p in points.items() if all(math.isfinite(v) for v in p[:2])]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8), width_ratios=[3, 2])
+    front = {n for n in names
+             if not any(points[m][0] <= points[n][0] and points[m][1] <= points[n][1]
+                        and points[m][:2] != points[n][:2] for m in names)}  # fmt: skip
+    for n in names:
+        x, y, _ = points[n]
+        ax1.scatter([x], [y], s=60, marker="o" if n in front else "x", zorder=3)
+        ax1.annotate(n, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+    ax1.set_xlabel("shifts per km")
+    ax1.set_ylabel("mean |cadence error| (rpm)")
+    ax1.set_xlim(left=0)
+    ax1.set_ylim(bottom=0)
+    ax1.grid(alpha=0.3)
+    ax1.set_title("error against shifting (o: on the front, x: beaten on both)", fontsize=9)
+    variation = [points[n][2] for n in points]
+    ax2.barh(list(points), [v if math.isfinite(v) else 0.0 for v in variation])
+    ax2.invert_yaxis()
+    ax2.set_xlabel("force variation (force fraction per s)")
+    ax2.grid(alpha=0.3, axis="x")
+    ax2.tick_params(axis="y", labelsize=8)
+    fig.suptitle(title or "Cadence error, shifting and force variation")
     fig.tight_layout()
     return _readable(save_atomically(fig, path))
 

@@ -87,6 +87,11 @@ class SubEnv:
         """Reset options fixing every part of this sub-env's current episode."""
         return json.loads(self._vec._batch.replay_options_json(self.index))
 
+    def action_masks(self) -> np.ndarray:
+        """This sub-env's allowed actions for the next step (int8, 1 =
+        allowed), as sb3-contrib's ``MaskablePPO`` reads them."""
+        return self._vec.action_masks()[self.index]
+
 
 class VelogymSB3VecEnv(VecEnv):
     """``num_envs`` rides of one task stepped by the Rust batch."""
@@ -107,7 +112,7 @@ class VelogymSB3VecEnv(VecEnv):
         if isinstance(action_space, gym.spaces.Dict):
             raise ValueError(
                 "Stable-Baselines3 does not support Dict actions: "
-                "pass action_mode='box' or 'multi_discrete' for Ride-v1"
+                "pass action_mode='box' or 'multi_discrete' for Ride"
             )
         # The views first: VecEnv.__init__ asks them for the render mode.
         self._views = [SubEnv(self, i, spec) for i in range(num_envs)]
@@ -165,9 +170,18 @@ class VelogymSB3VecEnv(VecEnv):
         for i in self._get_indices(indices):
             setattr(self._views[i], attr_name, value)
 
+    def action_masks(self) -> np.ndarray:
+        """Every sub-env's allowed actions for the next step, ``(N, K)`` int8
+        (see :meth:`velogym.envs.VelogymEnv.action_masks`)."""
+        return self._batch.action_masks()
+
     def env_method(
         self, method_name: str, *args, indices: VecEnvIndices = None, **kwargs
     ) -> list[Any]:
+        if method_name == "action_masks" and not args and not kwargs:
+            # sb3-contrib asks every sub-env each step: one call to the core.
+            masks = self._batch.action_masks()
+            return [masks[i] for i in self._get_indices(indices)]
         return [
             getattr(self._views[i], method_name)(*args, **kwargs)
             for i in self._get_indices(indices)
@@ -184,5 +198,6 @@ def make_sb3_vec_env(
     truncated at the registration's ``max_episode_steps`` unless given."""
     spec = gym.spec(env_id)
     task = spec.entry_point.split(":")[1].removesuffix("Env").lower()
+    kwargs = {**spec.kwargs, **kwargs}
     kwargs.setdefault("max_episode_steps", spec.max_episode_steps or MAX_EPISODE_STEPS)
     return VelogymSB3VecEnv(task, num_envs, threads, spec=spec, **kwargs)

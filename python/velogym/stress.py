@@ -19,6 +19,17 @@ Failure kinds (share of rides, each a 0/1 episode stat): ``stalled``,
 ``fail_chatter`` (three shifts within 2 s), ``fail_force_saturated`` (full
 force for more than 30 s in a row) and ``any`` of them.
 
+Harsh rides have stretches where nobody could hold the target (a 20 % climb
+with a 50 rpm target in the easiest gear at full force, a descent where the
+hardest gear spins out with no force): the core knows, step by step, whether
+some gear holds the target at no more than full force at that grade and
+wind (``target_feasible`` in the infos, ``infeasible_fraction`` per ride).
+``failures_feasible`` in the report counts the failures on feasible time
+only: ``fail_cadence_feasible`` and ``fail_force_saturated_feasible`` count
+only runs of feasible steps (an infeasible step ends a run), chatter is the
+same, ``any`` includes a stall on a feasible step. These rank controllers;
+the failures over all time mostly measure the profile.
+
 ``velogym evaluate --scenario worst/ride-<k>.json --policy P --task T``
 replays a worst ride and checks its metrics against ``expected``.
 
@@ -53,6 +64,7 @@ from typing import Any
 import numpy as np
 
 from velogym.evaluation import (
+    DEFAULT_VERSION,
     EvaluationError,
     _Progress,
     env_id,
@@ -79,6 +91,10 @@ __all__ = [
 
 #: Failure kinds: episode stats that are 0/1 per ride; "any" is their OR.
 FAILURES = ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated")
+#: The failure kinds on feasible time, by kind (``any``: ``fail_any_feasible``).
+FEASIBLE_FAILURES = {"fail_cadence": "fail_cadence_feasible", "fail_chatter": "fail_chatter",
+                     "fail_force_saturated": "fail_force_saturated_feasible",
+                     "any": "fail_any_feasible"}  # fmt: skip
 PERCENTILES = (5, 25, 50, 75, 95)
 CONFIDENCE = 0.95
 _Z = 1.959963984540054  # the standard normal's 97.5 % quantile
@@ -193,14 +209,15 @@ class _Rider:
     rides are the same arithmetic either way."""
 
     def __init__(self, task: str, source: PolicySource, kwargs: dict[str, Any], seed: int,
-                 threads: int = 0) -> None:  # fmt: skip
+                 threads: int = 0, version: int = DEFAULT_VERSION) -> None:  # fmt: skip
         from velogym import _core
 
         self.task, self.source, self.kwargs, self.seed = task, source, kwargs, int(seed)
+        self.version = version
         self.envs: dict[int, Any] = {}
         self.rollout = None
         if source.kind == "baseline":
-            self.probe = make_vec_env(task, 1, kwargs, source.name)
+            self.probe = make_vec_env(task, 1, kwargs, source.name, version)
             policy_json = json.dumps({"kind": source.details["baseline"]})
             self.rollout = _core.Rollout(self.probe.config_json, policy_json, int(threads))
         else:
@@ -208,7 +225,7 @@ class _Rider:
 
     def vec(self, m: int) -> Any:
         if m not in self.envs:
-            self.envs[m] = make_vec_env(self.task, m, self.kwargs, self.source.name)
+            self.envs[m] = make_vec_env(self.task, m, self.kwargs, self.source.name, self.version)
         return self.envs[m]
 
     def close(self) -> None:
@@ -280,10 +297,12 @@ class _Rider:
 
 
 def ride_chunk(task: str, policy: str, options: ModelOptions | None, kwargs: dict[str, Any],
-               seed: int, first: int, m: int, worst: int) -> _Chunk:  # fmt: skip
+               seed: int, first: int, m: int, worst: int,
+               version: int = DEFAULT_VERSION) -> _Chunk:  # fmt: skip
     """One chunk of a stress run, from names and numbers only: the Ray task of
     ``velogym stress --ray`` (the policy is loaded on the node that runs it)."""
-    rider = _Rider(task, load_policy(policy, task, options), kwargs, seed, threads=1)
+    rider = _Rider(task, load_policy(policy, task, options), kwargs, seed, threads=1,
+                   version=version)  # fmt: skip
     try:
         return rider.ride(first, m, worst)
     finally:
@@ -299,10 +318,12 @@ class StressRun:
     def __init__(self, task: str, policy: str, rides: int, *, profile: str = "harsh",
                  seed: int = 0, worst: int = DEFAULT_WORST, batch: int = DEFAULT_BATCH,
                  quiet: bool = True, env_kwargs: dict[str, Any] | None = None,
-                 ray: bool = False, options: ModelOptions | None = None) -> None:  # fmt: skip
+                 ray: bool = False, options: ModelOptions | None = None,
+                 version: int = DEFAULT_VERSION) -> None:  # fmt: skip
         from velogym import _core
 
-        env_id(task)
+        env_id(task, version)
+        self.version = int(version)
         rides, batch, worst = int(rides), int(batch), int(worst)
         if rides < 1:
             raise EvaluationError(f"--rides = {rides} must be at least 1")
@@ -324,7 +345,7 @@ class StressRun:
         self.randomization = randomization
         self.kwargs = {**self.source.env_kwargs, **(env_kwargs or {}),
                        "randomization": randomization}  # fmt: skip
-        self.rider = _Rider(task, self.source, self.kwargs, self.seed)
+        self.rider = _Rider(task, self.source, self.kwargs, self.seed, version=self.version)
         # The core's rollout is not polled for signals while it rides: chunks of a
         # fraction of a second of work keep a local run responsive.
         in_core = self.rider.rollout is not None
@@ -348,7 +369,7 @@ class StressRun:
             f"in the core, {self.step} at a time" if self.rider.rollout
             else f"in batches of {self.step}"
         )  # fmt: skip
-        return (f"{self.rides} rides of {env_id(self.task)} with {self.source.name} (profile "
+        return (f"{self.rides} rides of {env_id(self.task, self.version)} with {self.source.name} (profile "
                 f"{self.profile}, seeds {self.seed}..{self.seed + self.rides - 1}) {how}")  # fmt: skip
 
     def _on_rides(self, ended: int, failed: int) -> None:
@@ -396,8 +417,8 @@ class StressRun:
             self._merge(chunk)
 
         cluster.map_chunks(
-            ride_chunk, [(self.task, spec, options, self.kwargs, self.seed, first, m, self.worst)
-                         for first, m in self.chunks],
+            ride_chunk, [(self.task, spec, options, self.kwargs, self.seed, first, m, self.worst,
+                          self.version) for first, m in self.chunks],
             on_done=done, should_stop=should_stop)  # fmt: skip
 
     def result(self, signum: int | None = None) -> StressResult:
@@ -415,7 +436,8 @@ class StressRun:
                         key=lambda w: w.key)[: self.worst]  # fmt: skip
         config = {
             "task": self.task,
-            "env_id": env_id(self.task),
+            "task_version": self.version,
+            "env_id": env_id(self.task, self.version),
             "policy": self.source.describe(),
             "profile": {"name": self.profile, "randomization": self.randomization},
             "seed": self.seed,
@@ -447,6 +469,7 @@ def stress(
     on_start: Callable[[str], None] | None = None,
     ray: bool = False,
     options: ModelOptions | None = None,
+    version: int = DEFAULT_VERSION,
 ) -> StressResult:
     """Ride ``rides`` rides of ``task`` with ``policy`` (see the module docs).
 
@@ -459,7 +482,8 @@ def stress(
     :func:`velogym.cluster.connect`) every ``batch`` of rides is one Ray
     task; the result is the same, bit for bit."""
     run = StressRun(task, policy, rides, profile=profile, seed=seed, worst=worst, batch=batch,
-                    quiet=quiet, env_kwargs=env_kwargs, ray=ray, options=options)  # fmt: skip
+                    quiet=quiet, env_kwargs=env_kwargs, ray=ray, options=options,
+                    version=version)  # fmt: skip
     if on_start is not None:
         on_start(run.describe())
     run.run(should_stop)
@@ -514,6 +538,11 @@ def build_report(result: StressResult) -> dict[str, Any]:
         fail[kind] = {"count": int(flags.sum()), "rate": p, "lo": lo, "hi": hi}
     p, lo, hi = wilson_interval(int(any_fail.sum()), n)
     fail["any"] = {"count": int(any_fail.sum()), "rate": p, "lo": lo, "hi": hi}
+    feasible = {}
+    for kind, key in FEASIBLE_FAILURES.items():
+        flags = np.asarray(result.stats[key][sl]) > 0
+        p, lo, hi = wilson_interval(int(flags.sum()), n)
+        feasible[kind] = {"stat": key, "count": int(flags.sum()), "rate": p, "lo": lo, "hi": hi}
     percentiles = {}
     for key in keys:
         values = np.asarray(result.stats[key][sl], dtype=np.float64)
@@ -538,6 +567,7 @@ def build_report(result: StressResult) -> dict[str, Any]:
         "rides": n,
         "rides_left_out": result.left_out,
         "failures": fail,
+        "failures_feasible": feasible,
         "failure_interval": "Wilson score, 95 %",
         "end_reasons": dict(sorted(reasons.items())),
         "percentiles": percentiles,
@@ -614,7 +644,8 @@ def summary(result: StressResult) -> str:
     speed = minutes / result.seconds if result.seconds > 0 else math.nan
     seeds = f", seeds {result.config['seed']}..{result.config['seed'] + n - 1}" if n else ""
     lines = [
-        f"{n} rides of {env_id(result.task)} with {result.source.name} "
+        f"{n} rides of {env_id(result.task, result.config['task_version'])} with "
+        f"{result.source.name} "
         f"(profile {result.config['profile']['name']}{seeds}) in {result.seconds:.1f} s"
         + ("" if result.source.kind == "baseline" else f", batches of {result.batch}")
         + f": {minutes:,.0f} ride-minutes, {speed:,.0f} ride-minutes/s"
@@ -622,17 +653,28 @@ def summary(result: StressResult) -> str:
         *result.source.notes,
         *filter(None, [result.source.contract_note()]),
         "",
-        f"{'failure':<22} {'rides':>7} {'rate':>8}   95% interval",
+        f"{'failure':<22} {'rides':>7} {'rate':>8}   {'95% interval':<18} "
+        f"{'on feasible time':>16}   95% interval",
     ]
-    for kind, f in rep["failures"].items():
+
+    def rate(f: dict[str, Any]) -> tuple[str, str]:
         if f["rate"] is None or (isinstance(f["rate"], float) and math.isnan(f["rate"])):
-            lines.append(f"{kind:<22} {f['count']:>7} {'n/a':>8}")
-            continue
-        lines.append(f"{kind:<22} {f['count']:>7} {100 * f['rate']:7.2f}%   "
-                     f"[{100 * f['lo']:.2f}, {100 * f['hi']:.2f}] %")  # fmt: skip
+            return f"{'n/a':>8}", ""
+        return f"{100 * f['rate']:7.2f}%", f"[{100 * f['lo']:.2f}, {100 * f['hi']:.2f}] %"
+
+    for kind, f in rep["failures"].items():
+        all_rate, all_ci = rate(f)
+        feasible = rep["failures_feasible"].get(kind)
+        feas_rate, feas_ci = rate(feasible) if feasible else (f"{'-':>8}", "")
+        lines.append(f"{kind:<22} {f['count']:>7} {all_rate}   {all_ci:<18} {feas_rate:>16}   "
+                     f"{feas_ci}".rstrip())  # fmt: skip
+    infeasible = rep["percentiles"].get("infeasible_fraction", {})
+    if infeasible.get("n"):
+        lines.append(f"time on which nobody could hold the target: {100 * infeasible['mean']:.1f} % "
+                     f"(median ride {100 * infeasible['p50']:.1f} %)")  # fmt: skip
     lines += ["", f"{'metric':<28} " + " ".join(f"{'p' + str(p):>9}" for p in PERCENTILES)]
-    for key in ("return", "mean_abs_cadence_error_rpm", "within_5rpm_fraction", "shifts_per_min",
-                "mean_rider_power_w", "duration_s"):  # fmt: skip
+    for key in ("return", "mean_abs_cadence_error_rpm", "within_5rpm_fraction", "shifts_per_km",
+                "reversals", "force_variation_per_s", "mean_rider_power_w", "duration_s"):  # fmt: skip
         entry = rep["percentiles"].get(key)
         if entry is None or not entry["n"]:
             continue

@@ -27,6 +27,7 @@ from velogym.envs import (
     check_seed,
     core_spaces,
     flatten_action,
+    masks_in_info,
     options_json,
 )
 
@@ -94,6 +95,7 @@ class VectorEnv(gym.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._started = False
+        self._masks_in_info = masks_in_info(self._batch.config_json)
 
     @property
     def config_json(self) -> str:
@@ -126,7 +128,20 @@ class VectorEnv(gym.vector.VectorEnv):
             seed = int(self.np_random.integers(0, 2**63))
         self._started = True
         obs = self._batch.reset(seed, options_text)
-        return obs, self._batch.infos()
+        return obs, self._with_masks(self._batch.infos())
+
+    def _with_masks(self, infos: dict[str, Any]) -> dict[str, Any]:
+        if self._masks_in_info:
+            infos["action_mask"] = self._batch.action_masks()
+            infos["_action_mask"] = np.ones(self.num_envs, dtype=bool)
+        return infos
+
+    def action_masks(self) -> np.ndarray:
+        """Every sub-env's allowed actions for the next step, an ``(N, K)``
+        int8 array (see :meth:`velogym.envs.VelogymEnv.action_masks`; a sub-env
+        the next step resets allows every action)."""
+        self._check_started("action_masks()")
+        return self._batch.action_masks()
 
     def reset_each(
         self, seeds: Sequence[int | None], options: Sequence[Mapping[str, Any] | None]
@@ -143,7 +158,7 @@ class VectorEnv(gym.vector.VectorEnv):
         checked = [self._reset_seed(s, i) for i, s in enumerate(seeds)]
         self._started = True
         obs = self._batch.reset_each(checked, texts)
-        return obs, self._batch.infos()
+        return obs, self._with_masks(self._batch.infos())
 
     def _entries(self, values: Any, name: str) -> list[Any]:
         """``values`` as a list of one entry per sub-env, or :class:`velogym.EnvError`."""
@@ -221,22 +236,22 @@ class VectorEnv(gym.vector.VectorEnv):
                     objects[i] = final_obs[i]
                 infos["final_obs"], infos["_final_obs"] = objects, mask
                 infos["final_info"], infos["_final_info"] = final_info, mask.copy()
-        return obs, rewards, terminated, truncated, infos
+        return obs, rewards, terminated, truncated, self._with_masks(infos)
 
 
 class CadenceVectorEnv(VectorEnv):
-    """Native batch of ``velogym/Cadence-v1``."""
+    """Native batch of ``velogym/Cadence-v1`` (and ``-v2``, with ``version=2``)."""
 
     task = "cadence"
 
 
 class ShiftVectorEnv(VectorEnv):
-    """Native batch of ``velogym/Shift-v1``."""
+    """Native batch of ``velogym/Shift-v1`` (and ``-v2``, with ``version=2``)."""
 
     task = "shift"
 
 
 class RideVectorEnv(VectorEnv):
-    """Native batch of ``velogym/Ride-v1``."""
+    """Native batch of ``velogym/Ride-v1`` (and ``-v2``, with ``version=2``)."""
 
     task = "ride"

@@ -402,13 +402,16 @@ impl Batch {
             if !wanted(i) {
                 continue;
             }
-            let (stats, reason) = if slot.has_final {
-                (slot.final_stats, slot.final_info.end_reason)
+            let (values, reason) = if slot.has_final {
+                (slot.final_stats.values(), slot.final_info.end_reason)
             } else {
-                let stats = slot.env.episode_stats().copied().unwrap_or_default();
-                (stats, slot.env.info().and_then(|i| i.end_reason))
+                let values = slot
+                    .env
+                    .episode_stats()
+                    .map_or_else(|| EpisodeStats::default().values(), EpisodeStats::values);
+                (values, slot.env.info().and_then(|i| i.end_reason))
             };
-            row.copy_from_slice(&stats.values());
+            row.copy_from_slice(&values);
             reasons[i] = reason;
         }
         (values, reasons)
@@ -434,6 +437,27 @@ impl Batch {
         check_len("observations", out.len(), self.slots.len() * self.obs_dim)?;
         for (i, (slot, o)) in self.slots.iter().zip(out.chunks_mut(self.obs_dim)).enumerate() {
             slot.env.write_observation(o).map_err(in_env(i))?;
+        }
+        Ok(())
+    }
+
+    /// Entries of one env's action mask ([`Env::action_mask_len`]).
+    pub fn action_mask_len(&self) -> Result<usize, EnvError> {
+        crate::env::action_mask_len(&self.config)
+    }
+
+    /// Writes every env's action mask for the next step, row-major `N ×`
+    /// [`Batch::action_mask_len`] ([`Env::write_action_mask`]); an env the
+    /// next step resets takes any action, so its row is all ones.
+    pub fn write_action_masks(&self, out: &mut [i8]) -> Result<(), EnvError> {
+        let len = self.action_mask_len()?;
+        check_len("action masks", out.len(), self.slots.len() * len)?;
+        for (i, (slot, row)) in self.slots.iter().zip(out.chunks_mut(len.max(1))).enumerate() {
+            if slot.pending_reset {
+                row.fill(1);
+            } else {
+                slot.env.write_action_mask(row).map_err(in_env(i))?;
+            }
         }
         Ok(())
     }
@@ -696,7 +720,7 @@ fn finish_slot(
                     slot.final_info = *info;
                 }
                 if let Some(stats) = slot.env.episode_stats() {
-                    slot.final_stats = *stats;
+                    slot.final_stats.clone_from(stats);
                 }
                 slot.has_final = true;
                 slot.env.reset_resolved(None, &slot.options)?;

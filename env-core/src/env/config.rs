@@ -4,13 +4,13 @@
 //! Every struct is serde with `deny_unknown_fields` and defaults for every
 //! field, so the Python side can pass a partial JSON object.
 
-use crate::check::RangeError;
+use crate::check::{Num, RangeError};
 use serde::{Deserialize, Serialize};
 
 use super::episode_stats::StatsConfig;
 use super::error::{check_range, EnvError};
 use super::randomize::RandomizationConfig;
-use super::reward::RewardConfig;
+use super::reward::{CostMode, RewardConfig};
 use super::rider_model::RiderModel;
 use crate::drivetrain::DrivetrainSpec;
 use crate::sim::SimConfig;
@@ -124,12 +124,43 @@ pub const MAX_LOOKAHEAD: usize = 64;
 /// Largest look-ahead distance, m.
 pub const MAX_LOOKAHEAD_M: f64 = 10_000.0;
 
+/// The task versions: 1 (`-v1`) and 2 (`-v2`).
+pub const TASK_VERSIONS: [u32; 2] = [1, 2];
+
+/// The grade look-ahead of the v2 tasks, m. At a typical 8 m/s these are
+/// 1.25, 4, 7.5 and 15 s ahead (0.5–6 s at 20 m/s on a descent): the
+/// nearest tells a shifter that a climb starts within its persistence time,
+/// the farthest spans the shortest roller piece of the random courses
+/// (50–200 m), so at least one point always lies past the next grade
+/// change.
+pub const V2_LOOKAHEAD_M: [f64; 4] = [10.0, 30.0, 60.0, 120.0];
+/// v2's cost per gear shifted, step-rewards ([`crate::env::reward`]).
+pub const V2_SHIFT_COST: f64 = 5.0;
+/// v2's extra share of the shift cost right after another shift.
+pub const V2_SHIFT_RECENCY_COST: f64 = 2.0;
+/// v2's cost of a reversal, step-rewards.
+pub const V2_REVERSAL_COST: f64 = 10.0;
+/// v2's cost per unit of force fraction changed, step-rewards.
+pub const V2_FORCE_COST: f64 = 1.0;
+/// v2's physics step, s, with the fitted integrator (`docs/integration.md`:
+/// v1's accuracy at half its work).
+pub const V2_PHYSICS_STEP_S: f64 = 0.02;
+
+/// Largest minimum dwell between shifts, s.
+pub const MAX_SHIFT_INTERVAL_S: f64 = 60.0;
+
 /// The whole environment configuration. Every field has a default; unknown
 /// keys are rejected. [`EnvConfig::validate`] checks everything and is run
 /// by [`crate::env::Env::new`].
+///
+/// `version` picks the defaults of the fields a JSON configuration leaves
+/// out ([`EnvConfig::from_json`]): version 1 those of the `-v1` tasks,
+/// version 2 those of the `-v2` tasks (table in [`crate::env`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvConfig {
+    /// The task version, 1 or 2. Default 1.
+    pub version: u32,
     /// The task. Default `ride`.
     pub task: Task,
     /// How actions are read. Default `native`.
@@ -145,9 +176,18 @@ pub struct EnvConfig {
     /// Distances ahead of the rider, m, at which the grade is observed
     /// (`grade_ahead_1..K`), each in [0, 10000], at most 64. Default empty.
     pub lookahead_m: Vec<f64>,
+    /// Observe the time since the last shift and its direction
+    /// (`time_since_shift_s`, `last_shift_direction`). Default false; v2
+    /// true.
+    pub observe_shift_history: bool,
     /// Map each observation affinely from its bounds to [−1, 1] (the Python
     /// side then declares the Box as [−1, 1]). Default false (raw units).
     pub normalize: bool,
+    /// Minimum dwell between shifts, s, in [0, 60]: a shift requested less
+    /// than this after the last one becomes no shift (reported as
+    /// `shift_blocked`), and the action masks forbid it. Default 0 (none);
+    /// only for tasks where the agent shifts.
+    pub min_shift_interval_s: f64,
     /// Reward weights and scales.
     pub reward: RewardConfig,
     /// Episode end.
@@ -169,12 +209,15 @@ pub struct EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
+            version: 1,
             task: Task::default(),
             action_mode: ActionMode::default(),
             max_force_change: DEFAULT_MAX_FORCE_CHANGE,
             force_levels: 21,
             lookahead_m: Vec::new(),
+            observe_shift_history: false,
             normalize: false,
+            min_shift_interval_s: 0.0,
             reward: RewardConfig::default(),
             episode: EpisodeConfig::default(),
             stats: StatsConfig::default(),
@@ -195,16 +238,109 @@ impl EnvConfig {
         }
     }
 
-    /// Parses a (partial) JSON configuration; unknown keys are errors.
+    /// The default configuration of `task` in task version `version`.
+    pub fn for_version(task: Task, version: u32) -> Self {
+        let mut config = EnvConfig {
+            version,
+            ..EnvConfig::for_task(task)
+        };
+        if version >= 2 {
+            config.apply_v2_defaults(&serde_json::Value::Null);
+        }
+        config
+    }
+
+    /// Parses a (partial) JSON configuration; unknown keys are errors. The
+    /// fields it leaves out take the defaults of its `version` (1 if none).
     pub fn from_json(text: &str) -> Result<Self, EnvError> {
-        crate::json::from_str(text).map_err(|e| EnvError::Parse {
+        let parse = |message| EnvError::Parse {
             what: "env config",
-            message: e,
-        })
+            message,
+        };
+        let mut config: EnvConfig = crate::json::from_str(text).map_err(parse)?;
+        if !TASK_VERSIONS.contains(&config.version) {
+            return Err(EnvError::from(RangeError::new(
+                "version",
+                f64::from(config.version),
+                "1 or 2",
+            )));
+        }
+        if config.version >= 2 {
+            let given: serde_json::Value = serde_json::from_str(text).map_err(|e| parse(e.to_string()))?;
+            config.apply_v2_defaults(&given);
+        }
+        Ok(config)
+    }
+
+    /// Sets each field whose default differs in v2 and that `given` (the
+    /// parsed JSON, `Null` for none) does not set to its v2 default.
+    fn apply_v2_defaults(&mut self, given: &serde_json::Value) {
+        let absent = |path: &[&str]| {
+            let mut v = given;
+            for key in path {
+                match v.get(key) {
+                    Some(inner) => v = inner,
+                    None => return true,
+                }
+            }
+            false
+        };
+        if absent(&["lookahead_m"]) {
+            self.lookahead_m = V2_LOOKAHEAD_M.to_vec();
+        }
+        if absent(&["observe_shift_history"]) {
+            self.observe_shift_history = true;
+        }
+        let r = &mut self.reward;
+        if absent(&["reward", "costs"]) {
+            r.costs = CostMode::Absolute;
+        }
+        if absent(&["reward", "shift_cost"]) {
+            r.shift_cost = V2_SHIFT_COST;
+        }
+        if absent(&["reward", "shift_recency_cost"]) {
+            r.shift_recency_cost = V2_SHIFT_RECENCY_COST;
+        }
+        if absent(&["reward", "reversal_cost"]) {
+            r.reversal_cost = V2_REVERSAL_COST;
+        }
+        if absent(&["reward", "force_cost"]) {
+            r.force_cost = V2_FORCE_COST;
+        }
+        if absent(&["sim", "physics_step_s"]) {
+            self.sim.physics_step_s = V2_PHYSICS_STEP_S;
+        }
+        if absent(&["sim", "integrator"]) {
+            self.sim.integrator = crate::dynamics::Integrator::FittedRk4;
+        }
     }
 
     /// Checks every field; errors name the field, the value and the range.
     pub fn validate(&self) -> Result<(), EnvError> {
+        if !TASK_VERSIONS.contains(&self.version) {
+            return Err(EnvError::from(RangeError::new(
+                "version",
+                f64::from(self.version),
+                "1 or 2",
+            )));
+        }
+        check_range(
+            "min_shift_interval_s",
+            self.min_shift_interval_s,
+            0.0,
+            MAX_SHIFT_INTERVAL_S,
+            "[0, 60] s",
+        )?;
+        if self.min_shift_interval_s > 0.0 && !self.task.controls_gear() {
+            return Err(EnvError::Invalid {
+                field: "min_shift_interval_s".into(),
+                message: format!(
+                    "= {} s, but the agent does not shift in the {} task; allowed: 0",
+                    Num(self.min_shift_interval_s),
+                    self.task.name()
+                ),
+            });
+        }
         check_range(
             "max_force_change",
             self.max_force_change,
@@ -282,8 +418,18 @@ impl EnvConfig {
         }
     }
 
-    /// Values in one observation: 9 + `lookahead_m.len()`.
+    /// Values in one observation: 9, + 2 with `observe_shift_history`, +
+    /// `lookahead_m.len()`.
     pub fn observation_dim(&self) -> usize {
-        super::observation::BASE_DIM + self.lookahead_m.len()
+        super::observation::BASE_DIM + self.shift_history_dim() + self.lookahead_m.len()
+    }
+
+    /// Observation entries of the shift history: 2 or 0.
+    pub fn shift_history_dim(&self) -> usize {
+        if self.observe_shift_history {
+            super::observation::SHIFT_HISTORY_DIM
+        } else {
+            0
+        }
     }
 }

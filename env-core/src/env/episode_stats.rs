@@ -21,14 +21,29 @@
 //! | `fail_cadence` | 0/1 | `|error| > fail_cadence_band_rpm` (15) for longer than `fail_cadence_time_s` (10 s) in a row |
 //! | `fail_chatter` | 0/1 | `fail_chatter_shifts` (3) shifts within `fail_chatter_window_s` (2 s) |
 //! | `fail_force_saturated` | 0/1 | at the force ceiling for longer than `fail_force_time_s` (30 s) in a row |
+//! | `fail_any` | 0/1 | any of the four above |
+//! | `force_variation_per_s` | 1/s | total variation of the force fraction, `Σ |f_k − f_{k−1}|` over the steps (whoever sets it), per second of ride |
+//! | `reversals` | — | shifts in the direction opposite to the previous shift, at most `reversal_window_s` (2 s) after it |
+//! | `shifts_per_km` | 1/km | `shifts` per km ridden (NaN before the first metre) |
+//! | `shortest_shift_interval_s` | s | shortest time between two consecutive shifts (NaN with fewer than 2 shifts) |
+//! | `median_shift_interval_s` | s | their median (the mean of the middle two for an even count) |
+//! | `chatter_per_hour` | 1/h | `chatter_shifts` per hour of ride |
+//! | `infeasible_fraction` | 1 | share of steps at which nobody could have held the target cadence ([`super::reachable::target_holdable`]) |
+//! | `fail_cadence_feasible` | 0/1 | as `fail_cadence`, counting only steps where the target could be held: an infeasible step ends the run |
+//! | `fail_force_saturated_feasible` | 0/1 | as `fail_force_saturated`, counting only feasible steps |
+//! | `fail_any_feasible` | 0/1 | a stall on a feasible step, `fail_cadence_feasible`, `fail_chatter` or `fail_force_saturated_feasible` |
 //!
 //! The cadence error is sampled at the end of each control step, as the
 //! reward's. A shift at step k happens at time `k · control_period_s`.
+//! The keys after `fail_any` came with the v2 tasks; they are computed for
+//! v1 episodes too (nothing about a v1 episode changes).
 
 use crate::check::RangeError;
 use serde::{Deserialize, Serialize};
 
 use super::error::{check_range, EnvError};
+use super::reward::DEFAULT_REVERSAL_WINDOW_S;
+use super::shift_history::ShiftContext;
 
 /// Thresholds of the statistics and failure kinds (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,6 +66,9 @@ pub struct StatsConfig {
     /// Longest time at the force ceiling before `fail_force_saturated`, s,
     /// in [0, 1e5]. Default 30.
     pub fail_force_time_s: f64,
+    /// A shift opposite to the previous one at most this long after it is
+    /// a reversal, s, in [0, 600]. Default 2.
+    pub reversal_window_s: f64,
 }
 
 impl Default for StatsConfig {
@@ -62,6 +80,7 @@ impl Default for StatsConfig {
             fail_chatter_shifts: 3,
             fail_chatter_window_s: 2.0,
             fail_force_time_s: 30.0,
+            reversal_window_s: DEFAULT_REVERSAL_WINDOW_S,
         }
     }
 }
@@ -117,6 +136,13 @@ impl StatsConfig {
             1e5,
             "[0, 1e5] s",
         )?;
+        check_range(
+            "stats.reversal_window_s",
+            self.reversal_window_s,
+            0.0,
+            600.0,
+            "[0, 600] s",
+        )?;
         Ok(())
     }
 }
@@ -126,15 +152,29 @@ impl StatsConfig {
 pub(crate) struct StepSample {
     pub reward: f64,
     pub cadence_error_rpm: f64,
-    pub shifted: bool,
+    /// The step's shift relative to the previous one; `None` for no shift.
+    pub shift: Option<ShiftContext>,
+    /// `|f_k − f_{k−1}|`, the force fraction's change over the step.
+    pub force_change_abs: f64,
+    /// Whether the target cadence could be held at the step's end.
+    pub feasible: bool,
     pub at_force_ceiling: bool,
     pub rider_power_w: f64,
     pub time_s: f64,
     pub distance_m: f64,
 }
 
+/// What [`EpisodeStats::record`] counted of a step's shift.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct ShiftEvents {
+    /// The shift was chatter (less than `chatter_window_s` after the previous).
+    pub chatter: bool,
+    /// The shift was a reversal.
+    pub reversal: bool,
+}
+
 /// The running statistics of one episode (module docs).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeStats {
     steps: u64,
     return_sum: f64,
@@ -157,6 +197,17 @@ pub struct EpisodeStats {
     fail_cadence: bool,
     fail_chatter: bool,
     fail_force_saturated: bool,
+    force_variation: f64,
+    reversals: u64,
+    /// Times between consecutive shifts, s, in order.
+    shift_intervals_s: Vec<f64>,
+    infeasible_steps: u64,
+    feasible_out_of_band_s: f64,
+    feasible_saturated_s: f64,
+    fail_cadence_feasible: bool,
+    fail_force_saturated_feasible: bool,
+    /// Whether the last step was feasible (a stall there is a feasible failure).
+    last_feasible: bool,
 }
 
 /// A ring of the times of the last [`MAX_CHATTER_SHIFTS`] shifts, s.
@@ -192,7 +243,7 @@ impl RecentShifts {
 
 impl EpisodeStats {
     /// Names of [`EpisodeStats::values`], in order.
-    pub const KEYS: [&'static str; 19] = [
+    pub const KEYS: [&'static str; 29] = [
         "return",
         "length",
         "duration_s",
@@ -212,10 +263,20 @@ impl EpisodeStats {
         "fail_chatter",
         "fail_force_saturated",
         "fail_any",
+        "force_variation_per_s",
+        "reversals",
+        "shifts_per_km",
+        "shortest_shift_interval_s",
+        "median_shift_interval_s",
+        "chatter_per_hour",
+        "infeasible_fraction",
+        "fail_cadence_feasible",
+        "fail_force_saturated_feasible",
+        "fail_any_feasible",
     ];
 
-    /// Adds one control step of `dt_s` seconds.
-    pub(crate) fn record(&mut self, cfg: &StatsConfig, dt_s: f64, s: &StepSample) {
+    /// Adds one control step of `dt_s` seconds; says what its shift was.
+    pub(crate) fn record(&mut self, cfg: &StatsConfig, dt_s: f64, s: &StepSample) -> ShiftEvents {
         self.steps += 1;
         self.return_sum += s.reward;
         self.duration_s = s.time_s;
@@ -226,7 +287,8 @@ impl EpisodeStats {
         if e <= WITHIN_RPM {
             self.within_steps += 1;
         }
-        if e > cfg.fail_cadence_band_rpm {
+        let out_of_band = e > cfg.fail_cadence_band_rpm;
+        if out_of_band {
             self.out_of_band_s += dt_s;
             if self.out_of_band_s > cfg.fail_cadence_time_s {
                 self.fail_cadence = true;
@@ -234,14 +296,27 @@ impl EpisodeStats {
         } else {
             self.out_of_band_s = 0.0;
         }
-        if s.shifted {
+        self.feasible_out_of_band_s = if out_of_band && s.feasible {
+            self.feasible_out_of_band_s + dt_s
+        } else {
+            0.0
+        };
+        if self.feasible_out_of_band_s > cfg.fail_cadence_time_s {
+            self.fail_cadence_feasible = true;
+        }
+        let mut events = ShiftEvents::default();
+        if let Some(shift) = s.shift {
             let t = s.time_s;
-            if self
-                .recent_shifts
-                .back(0)
-                .is_some_and(|prev| t - prev < cfg.chatter_window_s)
-            {
-                self.chatter_shifts += 1;
+            if let Some(prev) = self.recent_shifts.back(0) {
+                self.shift_intervals_s.push(t - prev);
+                if t - prev < cfg.chatter_window_s {
+                    self.chatter_shifts += 1;
+                    events.chatter = true;
+                }
+            }
+            if shift.is_reversal(cfg.reversal_window_s) {
+                self.reversals += 1;
+                events.reversal = true;
             }
             self.shifts += 1;
             self.recent_shifts.push(t);
@@ -263,8 +338,22 @@ impl EpisodeStats {
         } else {
             self.saturated_s = 0.0;
         }
+        self.feasible_saturated_s = if s.at_force_ceiling && s.feasible {
+            self.feasible_saturated_s + dt_s
+        } else {
+            0.0
+        };
+        if self.feasible_saturated_s > cfg.fail_force_time_s {
+            self.fail_force_saturated_feasible = true;
+        }
+        if !s.feasible {
+            self.infeasible_steps += 1;
+        }
+        self.last_feasible = s.feasible;
+        self.force_variation += s.force_change_abs;
         self.power_sum_w += s.rider_power_w;
         self.energy_j += s.rider_power_w * dt_s;
+        events
     }
 
     /// Adds a reward to the last step (the course-end credit).
@@ -293,12 +382,36 @@ impl EpisodeStats {
         self.stalled || self.fail_cadence || self.fail_chatter || self.fail_force_saturated
     }
 
+    /// Whether a failure happened where the target could be held (module docs).
+    pub fn failed_feasible(&self) -> bool {
+        (self.stalled && self.last_feasible)
+            || self.fail_cadence_feasible
+            || self.fail_chatter
+            || self.fail_force_saturated_feasible
+    }
+
+    /// The median time between consecutive shifts, s (NaN with fewer than 2).
+    fn median_shift_interval_s(&self) -> f64 {
+        let mut v = self.shift_intervals_s.clone();
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        v.sort_unstable_by(f64::total_cmp);
+        let m = v.len() / 2;
+        if v.len() % 2 == 1 {
+            v[m]
+        } else {
+            0.5 * (v[m - 1] + v[m])
+        }
+    }
+
     /// The statistics in the order of [`EpisodeStats::KEYS`] (means of an
     /// episode without steps are NaN; flags are 0 or 1).
-    pub fn values(&self) -> [f64; 19] {
+    pub fn values(&self) -> [f64; 29] {
         let n = self.steps as f64;
         let per_step = |x: f64| if self.steps == 0 { f64::NAN } else { x / n };
         let minutes = self.duration_s / 60.0;
+        let per = |x: f64, amount: f64| if amount > 0.0 { x / amount } else { f64::NAN };
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         [
             self.return_sum,
@@ -324,6 +437,20 @@ impl EpisodeStats {
             flag(self.fail_chatter),
             flag(self.fail_force_saturated),
             flag(self.failed()),
+            per(self.force_variation, self.duration_s),
+            self.reversals as f64,
+            per(self.shifts as f64, self.distance_m / 1000.0),
+            self.shift_intervals_s
+                .iter()
+                .copied()
+                .min_by(f64::total_cmp)
+                .unwrap_or(f64::NAN),
+            self.median_shift_interval_s(),
+            per(self.chatter_shifts as f64, self.duration_s / 3600.0),
+            per_step(self.infeasible_steps as f64),
+            flag(self.fail_cadence_feasible),
+            flag(self.fail_force_saturated_feasible),
+            flag(self.failed_feasible()),
         ]
     }
 }
@@ -336,7 +463,9 @@ mod tests {
         StepSample {
             reward: 0.5,
             cadence_error_rpm: err,
-            shifted,
+            shift: shifted.then_some(ShiftContext::default()),
+            force_change_abs: 0.0,
+            feasible: true,
             at_force_ceiling: full,
             rider_power_w: 100.0,
             time_s: t,

@@ -83,6 +83,7 @@ pub mod reachable;
 mod render;
 pub mod reward;
 pub mod rider_model;
+pub mod shift_history;
 
 use crate::check::{Num, RangeError};
 use std::sync::Arc;
@@ -94,6 +95,7 @@ use serde::{Deserialize, Serialize};
 pub use action::{Action, ActionComponent, ActionLayout};
 pub use config::{
     ActionMode, EnvConfig, EpisodeConfig, Task, DEFAULT_MAX_EPISODE_STEPS, DEFAULT_MAX_FORCE_CHANGE,
+    TASK_VERSIONS,
 };
 pub use episode_stats::{EpisodeStats, StatsConfig};
 pub use error::EnvError;
@@ -102,8 +104,9 @@ pub use randomize::{
     random_course, random_profile, random_profile_within, CourseRandomization, RandomizationConfig,
     ResetOptions, ResolvedOptions, SegmentWeights, StartGear, WindRandomization, PROFILES,
 };
-pub use reward::{RewardConfig, RewardTerms};
+pub use reward::{CostMode, RewardConfig, RewardTerms};
 pub use rider_model::{target_power_fraction, RiderModel};
+pub use shift_history::ShiftHistory;
 
 use crate::bike::{BikeSpec, Preset};
 use crate::drivetrain::Drivetrain;
@@ -191,6 +194,16 @@ pub struct StepInfo {
     pub force_fraction: f64,
     /// Change of the force fraction actually applied this step.
     pub force_change: f64,
+    /// A shift was asked for inside the minimum dwell and not made.
+    pub shift_blocked: bool,
+    /// Some gear the agent may use holds the target cadence at the step's
+    /// grade and wind with a force in [0, force cap]
+    /// ([`reachable::target_holdable`]).
+    pub target_feasible: bool,
+    /// The constrained-RL cost of the step (Safety-Gymnasium's convention):
+    /// 1 for a chatter shift (less than `stats.chatter_window_s` after the
+    /// previous) plus 1 for a reversal (within `stats.reversal_window_s`).
+    pub cost: f64,
     /// Why the episode ended this step, if it did.
     pub end_reason: Option<EndReason>,
 }
@@ -199,7 +212,7 @@ impl StepInfo {
     /// Names of [`StepInfo::float_values`]: the info's float entries by key,
     /// the same for one env (a dict of numbers) and a batch (arrays over
     /// envs). The reward terms are `reward_*`; the total is the reward itself.
-    pub const FLOAT_KEYS: [&'static str; 17] = [
+    pub const FLOAT_KEYS: [&'static str; 20] = [
         "reward_cadence",
         "reward_power",
         "reward_shift",
@@ -217,14 +230,23 @@ impl StepInfo {
         "time_s",
         "force_fraction",
         "force_change",
+        "reward_shift_recency",
+        "reward_reversal",
+        "cost",
     ];
 
     /// Names of [`StepInfo::int_values`].
-    pub const INT_KEYS: [&'static str; 3] = ["steps", "gear", "shifted_gears"];
+    pub const INT_KEYS: [&'static str; 5] = [
+        "steps",
+        "gear",
+        "shifted_gears",
+        "shift_blocked",
+        "target_feasible",
+    ];
 
     /// The float entries, in the order of [`StepInfo::FLOAT_KEYS`].
     #[inline]
-    pub fn float_values(&self) -> [f64; 17] {
+    pub fn float_values(&self) -> [f64; 20] {
         let r = &self.reward;
         [
             r.cadence,
@@ -244,13 +266,22 @@ impl StepInfo {
             self.time_s,
             self.force_fraction,
             self.force_change,
+            r.shift_recency,
+            r.reversal,
+            self.cost,
         ]
     }
 
     /// The integer entries, in the order of [`StepInfo::INT_KEYS`].
     #[inline]
-    pub fn int_values(&self) -> [i64; 3] {
-        [self.steps as i64, self.gear as i64, self.shifted_gears]
+    pub fn int_values(&self) -> [i64; 5] {
+        [
+            self.steps as i64,
+            self.gear as i64,
+            self.shifted_gears,
+            i64::from(self.shift_blocked),
+            i64::from(self.target_feasible),
+        ]
     }
 }
 
@@ -303,6 +334,7 @@ pub(crate) struct PendingStep {
     new_gear: usize,
     old_f: f64,
     new_f: f64,
+    shift_blocked: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -313,6 +345,9 @@ struct Episode {
     stall_steps: u64,
     info: StepInfo,
     stats: EpisodeStats,
+    /// The last shift (v2's observation, costs and dwell).
+    #[serde(default)]
+    shifts: ShiftHistory,
     /// A step met a non-finite ride state ([`EnvError::NonFinite`]): the
     /// episode is over and needs a reset.
     #[serde(default)]
@@ -471,6 +506,7 @@ impl Env {
     pub fn observation_layout(&self) -> ObservationLayout {
         ObservationLayout::new(
             self.config.drivetrain.cassette.len(),
+            self.config.observe_shift_history,
             self.config.lookahead_m.len(),
             self.config.normalize,
         )
@@ -623,9 +659,12 @@ impl Env {
             stall_steps: 0,
             info: StepInfo::default(),
             stats: EpisodeStats::default(),
+            shifts: ShiftHistory::default(),
             diverged: false,
         };
         episode.info = read_info(&episode, RewardTerms::default(), 0, 0, 0.0, None);
+        episode.info.target_feasible =
+            target_feasible(cfg, &episode, episode.info.grade, episode.info.wind_mps);
         self.episode = Some(episode);
         Ok(())
     }
@@ -669,11 +708,17 @@ impl Env {
         let ride = &mut ep.ride;
         let old_gear = ride.gear();
         let old_f = ride.force_fraction();
-        let new_gear = if cfg.task.controls_gear() {
+        let mut new_gear = if cfg.task.controls_gear() {
             ride.drivetrain().saturate_gear(old_gear as i64 + action.shift)
         } else {
             old_gear
         };
+        let dt = cfg.sim.control_period_s;
+        let shift_blocked =
+            new_gear != old_gear && ep.shifts.blocks(ep.info.steps + 1, dt, cfg.min_shift_interval_s);
+        if shift_blocked {
+            new_gear = old_gear;
+        }
         if new_gear != old_gear {
             ride.set_gear(new_gear)?;
         }
@@ -700,6 +745,7 @@ impl Env {
             new_gear,
             old_f,
             new_f,
+            shift_blocked,
         })
     }
 
@@ -716,6 +762,7 @@ impl Env {
             new_gear,
             old_f,
             new_f,
+            shift_blocked,
         } = pending;
         let cfg = &self.config;
         let ep = self
@@ -745,12 +792,16 @@ impl Env {
             None
         };
         info.end_reason = end_reason;
+        info.shift_blocked = shift_blocked;
         let ended_by_stall = end_reason == Some(EndReason::Stalled);
+        let dt = cfg.sim.control_period_s;
+        let shift = ep.shifts.context(steps, dt, shifted);
         let mut reward = cfg.reward.terms(
             cfg.reward.power_weight(cfg.task),
             &RewardInput {
                 cadence_error_rpm: info.cadence_error_rpm,
                 shifted_gears: shifted,
+                shift,
                 agent_force_change: if cfg.task.controls_force() { df } else { 0.0 },
                 rider_power_w: info.rider_power_w,
                 target_power_w: ep.scenario.target_power_w,
@@ -786,20 +837,24 @@ impl Env {
         } else {
             cfg.rider_model.force_cap()
         };
-        let dt = cfg.sim.control_period_s;
-        ep.stats.record(
+        info.target_feasible = target_feasible(cfg, ep, info.grade, info.wind_mps);
+        let events = ep.stats.record(
             &cfg.stats,
             dt,
             &StepSample {
                 reward: reward.total,
                 cadence_error_rpm: info.cadence_error_rpm,
-                shifted: shifted != 0,
+                shift: (shifted != 0).then_some(shift),
+                force_change_abs: df.abs(),
+                feasible: info.target_feasible,
                 at_force_ceiling: info.force_fraction >= force_ceiling,
                 rider_power_w: info.rider_power_w,
                 time_s: info.time_s,
                 distance_m: info.distance_m,
             },
         );
+        info.cost = f64::from(u8::from(events.chatter) + u8::from(events.reversal));
+        ep.shifts.record(steps, shifted);
         if end_reason == Some(EndReason::CourseEnd) {
             let left = ep_cfg.max_episode_steps.map_or(0, |m| m.saturating_sub(steps));
             reward.finish = finish_credit(ep.stats.episode_return(), steps, left);
@@ -861,15 +916,72 @@ impl Env {
             };
             *o = encode(x, observation::BASE_LOW[i], hi, center, scale, norm);
         }
+        let mut next = observation::BASE_DIM;
+        if self.config.observe_shift_history {
+            let dt = self.config.sim.control_period_s;
+            let values = [
+                ep.shifts.clock_s(info.steps, dt),
+                f64::from(ep.shifts.direction()),
+            ];
+            for (k, x) in values.into_iter().enumerate() {
+                out[next + k] = encode(
+                    x,
+                    observation::SHIFT_HISTORY_LOW[k],
+                    observation::SHIFT_HISTORY_HIGH[k],
+                    observation::SHIFT_HISTORY_CENTER[k],
+                    observation::SHIFT_HISTORY_SCALE[k],
+                    norm,
+                );
+            }
+            next += observation::SHIFT_HISTORY_DIM;
+        }
         let [lo, hi] = observation::GRADE_AHEAD_BOUNDS;
         let scale = observation::GRADE_AHEAD_SCALE;
         let course = ep.ride.course();
         let t = ep.ride.time_s();
-        for (o, ahead) in out[observation::BASE_DIM..]
-            .iter_mut()
-            .zip(&self.config.lookahead_m)
-        {
+        for (o, ahead) in out[next..].iter_mut().zip(&self.config.lookahead_m) {
             *o = encode(course.grade(info.distance_m + ahead, t), lo, hi, 0.0, scale, norm);
+        }
+        Ok(())
+    }
+
+    /// Entries of one action mask: for each Discrete or MultiDiscrete
+    /// component of the action its choices, in slice order (Ride's
+    /// `multi_discrete`: `force_levels + 5`), the layout sb3-contrib's
+    /// `MaskablePPO` reads. Errors for a task without shifts, and for an
+    /// action mode whose shift is not discrete (`box`).
+    pub fn action_mask_len(&self) -> Result<usize, EnvError> {
+        action_mask_len(&self.config)
+    }
+
+    /// Writes the mask of the next step's actions into `out` (length
+    /// [`Env::action_mask_len`]): 1 = allowed. Every force level is
+    /// allowed; inside the minimum dwell only "no shift" (index 2) is, else
+    /// every shift (one past the cassette's end saturates, as always).
+    pub fn write_action_mask(&self, out: &mut [i8]) -> Result<(), EnvError> {
+        let len = self.action_mask_len()?;
+        if out.len() != len {
+            return Err(EnvError::BufferLength {
+                what: "action mask",
+                expected: len,
+                got: out.len(),
+            });
+        }
+        let ep = self
+            .episode
+            .as_ref()
+            .ok_or(EnvError::NeedsReset("has not started"))?;
+        let cfg = &self.config;
+        let blocked = ep.shifts.blocks(
+            ep.info.steps + 1,
+            cfg.sim.control_period_s,
+            cfg.min_shift_interval_s,
+        );
+        out.fill(1);
+        if blocked {
+            let shifts = &mut out[len - action::SHIFT_CHOICES as usize..];
+            shifts.fill(0);
+            shifts[action::MAX_SHIFT as usize] = 1;
         }
         Ok(())
     }
@@ -949,6 +1061,63 @@ impl Env {
     }
 }
 
+/// See [`Env::action_mask_len`].
+pub(crate) fn action_mask_len(config: &EnvConfig) -> Result<usize, EnvError> {
+    if !config.task.controls_gear() {
+        return Err(EnvError::Invalid {
+            field: "action_masks".into(),
+            message: format!(
+                "the {} task has no shift to mask; allowed: the shift and ride tasks",
+                config.task.name()
+            ),
+        });
+    }
+    if config.action_mode == ActionMode::Box {
+        return Err(EnvError::Invalid {
+            field: "action_masks".into(),
+            message: "action_mode = box has no discrete shift to mask; allowed: native or multi_discrete"
+                .into(),
+        });
+    }
+    Ok(ActionLayout::new(config)
+        .components
+        .iter()
+        .map(|c| match c {
+            ActionComponent::Discrete { n, .. } => *n as usize,
+            ActionComponent::Continuous { .. } => 0,
+        })
+        .sum())
+}
+
+/// Whether the target cadence can be held on `grade` in wind `wind_mps`
+/// (m/s along the road) in a gear the agent may use ([`reachable::target_holdable`]): any gear in
+/// the tasks where it shifts, the current one in Cadence; up to full force
+/// where it sets the force, the rider model's cap in Shift.
+fn target_feasible(cfg: &EnvConfig, ep: &Episode, grade: f64, wind_mps: f64) -> bool {
+    let ride = &ep.ride;
+    let drivetrain = ride.drivetrain();
+    let gear = ride.gear();
+    let gears = if cfg.task.controls_gear() {
+        1..=drivetrain.gear_count()
+    } else {
+        gear..=gear
+    };
+    let cap = if cfg.task.controls_force() {
+        1.0
+    } else {
+        cfg.rider_model.force_cap()
+    };
+    reachable::target_holdable(
+        ride.model(),
+        drivetrain,
+        gears,
+        ep.scenario.target_cadence_rpm,
+        cap,
+        grade,
+        wind_mps,
+    )
+}
+
 /// The info of `ep`'s current state, with the given step bookkeeping.
 fn read_info(
     ep: &Episode,
@@ -978,6 +1147,9 @@ fn read_info(
         shifted_gears,
         force_fraction: s.force_fraction,
         force_change,
+        shift_blocked: false,
+        target_feasible: false,
+        cost: 0.0,
         end_reason,
     }
 }

@@ -1,4 +1,4 @@
-//! The observation (tasks v1): one `f32` layout for all three tasks.
+//! The observation: one `f32` layout for all three tasks.
 //!
 //! | index | name | unit | low | high | center | scale |
 //! | --- | --- | --- | --- | --- | --- | --- |
@@ -11,7 +11,17 @@
 //! | 6 | `force_fraction` | fraction of rider weight | 0 | 1 | 0.5 | 0.5 |
 //! | 7 | `target_power_w` | W | 0 | 2000 | 200 | 100 |
 //! | 8 | `cadence_error_rpm` | rpm (target − cadence) | −300 | 300 | 0 | 10 |
-//! | 9 + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
+//! | 9 | `time_since_shift_s` (v2) | s | 0 | 10 | 5 | 5 |
+//! | 10 | `last_shift_direction` (v2) | +1 harder, −1 easier, 0 none yet | −1 | 1 | 0 | 1 |
+//! | 9 (+ 2) + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
+//!
+//! The two shift-history entries are there with
+//! [`super::EnvConfig::observe_shift_history`] (v2's default), and the
+//! grade look-ahead for each of `lookahead_m` (v2's default 10, 30, 60 and
+//! 120 m; none in v1). `time_since_shift_s` is the time since the last gear
+//! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
+//! also reads before the first shift: with it, v2's recency and reversal
+//! costs are functions of what the agent sees.
 //!
 //! `n` is the number of cogs. `cadence_rate_rpm_s` is the cadence through
 //! the filter `s/(τ s + 1)` (thesis eq 3-1). `cadence_error_rpm` is the
@@ -32,8 +42,9 @@ use serde::{Deserialize, Serialize};
 /// Number of observation entries before the grade look-ahead.
 pub const BASE_DIM: usize = 9;
 
-/// Largest observation: the base values and the most grade look-aheads.
-pub const MAX_DIM: usize = BASE_DIM + super::config::MAX_LOOKAHEAD;
+/// Largest observation: the base values, the shift history and the most
+/// grade look-aheads.
+pub const MAX_DIM: usize = BASE_DIM + SHIFT_HISTORY_DIM + super::config::MAX_LOOKAHEAD;
 /// Largest cassette the observation bounds allow.
 pub const MAX_GEARS: usize = 64;
 
@@ -55,8 +66,24 @@ pub const FORCE_FRACTION: usize = 6;
 pub const TARGET_POWER: usize = 7;
 /// Index of `cadence_error_rpm`.
 pub const CADENCE_ERROR: usize = 8;
-/// Index of the first `grade_ahead_k`.
+/// Index of the first `grade_ahead_k` without the shift history.
 pub const GRADE_AHEAD: usize = 9;
+
+/// Number of shift-history entries.
+pub const SHIFT_HISTORY_DIM: usize = 2;
+/// Names of the shift-history entries.
+pub const SHIFT_HISTORY_NAMES: [&str; SHIFT_HISTORY_DIM] = ["time_since_shift_s", "last_shift_direction"];
+/// Units of the shift-history entries.
+pub const SHIFT_HISTORY_UNITS: [&str; SHIFT_HISTORY_DIM] = ["s", "1"];
+/// Low bounds of the shift-history entries.
+pub const SHIFT_HISTORY_LOW: [f32; SHIFT_HISTORY_DIM] = [0.0, -1.0];
+/// High bounds of the shift-history entries.
+pub const SHIFT_HISTORY_HIGH: [f32; SHIFT_HISTORY_DIM] =
+    [super::shift_history::SHIFT_CLOCK_MAX_S as f32, 1.0];
+/// Normalization centers of the shift-history entries.
+pub const SHIFT_HISTORY_CENTER: [f32; SHIFT_HISTORY_DIM] = [5.0, 0.0];
+/// Normalization scales of the shift-history entries.
+pub const SHIFT_HISTORY_SCALE: [f32; SHIFT_HISTORY_DIM] = [5.0, 1.0];
 
 /// Names of the base entries, in order.
 pub const BASE_NAMES: [&str; BASE_DIM] = [
@@ -117,8 +144,9 @@ pub struct ObservationLayout {
 }
 
 impl ObservationLayout {
-    /// The layout for `gear_count` cogs and `lookahead` entries.
-    pub fn new(gear_count: usize, lookahead: usize, normalized: bool) -> Self {
+    /// The layout for `gear_count` cogs, the shift history if
+    /// `shift_history`, and `lookahead` entries.
+    pub fn new(gear_count: usize, shift_history: bool, lookahead: usize, normalized: bool) -> Self {
         let mut names: Vec<String> = BASE_NAMES.iter().map(|s| (*s).to_owned()).collect();
         let mut units: Vec<String> = BASE_UNITS.iter().map(|s| (*s).to_owned()).collect();
         let mut low = BASE_LOW.to_vec();
@@ -129,6 +157,14 @@ impl ObservationLayout {
         high[GEAR] = n;
         center[GEAR] = (n + 1.0) / 2.0;
         scale[GEAR] = (n - 1.0) / 2.0;
+        if shift_history {
+            names.extend(SHIFT_HISTORY_NAMES.iter().map(|s| (*s).to_owned()));
+            units.extend(SHIFT_HISTORY_UNITS.iter().map(|s| (*s).to_owned()));
+            low.extend(SHIFT_HISTORY_LOW);
+            high.extend(SHIFT_HISTORY_HIGH);
+            center.extend(SHIFT_HISTORY_CENTER);
+            scale.extend(SHIFT_HISTORY_SCALE);
+        }
         for k in 0..lookahead {
             names.push(format!("grade_ahead_{}", k + 1));
             units.push("1".to_owned());

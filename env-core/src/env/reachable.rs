@@ -20,6 +20,19 @@
 //! with `γ` on [−1, 1] (its derivative `m g (1 − C_r γ) / (1 + γ²)^{3/2}`
 //! is positive there), so each condition bounds `γ` on one side and the
 //! reachable grades form one interval, found by bisection.
+//!
+//! # Whether the target can be held at all
+//! [`target_holdable`] answers, for one moment of a ride, the question
+//! `velogym stress`'s feasible-time failures need: with the grade and the
+//! wind of that moment, can some gear hold the target cadence in steady
+//! state with a force between none and the force cap? In gear `G` holding
+//! `c*` means riding at `v* = c* 2π R_w / (60 G)`, which needs the
+//! propulsion `R(γ, w)` at `v*`; the rider can supply `[0, P(f_max)]`. So
+//! the target is holdable iff some allowed gear has `0 ≤ R ≤ P(f_max)`: on
+//! a climb too steep for the easiest gear at full force, or on a descent
+//! where even the hardest gear runs away from the target with no force,
+//! nobody can hold it (no reserve shares here: this is the physical limit,
+//! not a choice of courses).
 
 use std::f64::consts::FRAC_PI_4;
 
@@ -67,6 +80,34 @@ fn resistance(model: &Model, ratio: f64, v: f64, grade: f64, wind_mps: f64) -> f
     // resistances do not depend on the angle.
     let f = model.forces(v, FRAC_PI_4, &inputs);
     f.aero_n + f.slope_n + f.rolling_n
+}
+
+/// Whether the target cadence can be held in steady state in one of `gears`
+/// with a force fraction in `[0, force_cap]` on `grade` in wind `wind_mps`
+/// along the road (module docs). The grade's share of the resistance is the
+/// same for every gear and is computed once.
+pub fn target_holdable(
+    model: &Model,
+    drivetrain: &Drivetrain,
+    gears: std::ops::RangeInclusive<usize>,
+    target_cadence_rpm: f64,
+    force_cap: f64,
+    grade: f64,
+    wind_mps: f64,
+) -> bool {
+    let secant = (1.0 + grade * grade).sqrt();
+    let weight_n = model.total_mass_kg * crate::GRAVITY_MPS2;
+    let slope_n = weight_n * grade / secant;
+    let rolling_n = model.rolling_coefficient * weight_n / secant;
+    let full_per_ratio = model.propulsion_gain * 0.5 * force_cap * model.rider_weight_n;
+    gears.into_iter().any(|g| {
+        let ratio = drivetrain.ratio(g);
+        let v = target_cadence_rpm / model.cadence_rpm(1.0, ratio);
+        let air = v + wind_mps;
+        let rolling = if v > 0.0 { rolling_n } else { 0.0 };
+        let needed = model.drag_factor_kg_per_m * air * air.abs() + slope_n + rolling;
+        (0.0..=full_per_ratio * ratio).contains(&needed)
+    })
 }
 
 /// The largest grade in [−1, 1] with `resistance ≤ limit` (`None` if even
@@ -229,6 +270,33 @@ mod tests {
         assert!(w.contains(0.06) && w.contains(0.0), "gear {gear}: {w:?}");
         let (_, free) = reachable_gear(&model, &dt, 90.0, 1.0, &wind, None).unwrap();
         assert!(free.contains(0.0));
+    }
+
+    #[test]
+    fn holdable_agrees_with_the_forces_of_each_gear() {
+        let (model, dt) = setup(42);
+        let n = dt.gear_count();
+        for (grade, wind) in [(0.0, 0.0), (0.2, 3.0), (-0.15, -4.0), (0.06, 1.0), (-0.03, 0.0)] {
+            let any = (1..=n).any(|g| {
+                let ratio = dt.ratio(g);
+                let v = 90.0 / model.cadence_rpm(1.0, ratio);
+                let r = resistance(&model, ratio, v, grade, wind);
+                let full = model.propulsion_gain * ratio * 0.5 * model.rider_weight_n;
+                (0.0..=full).contains(&r)
+            });
+            assert_eq!(
+                target_holdable(&model, &dt, 1..=n, 90.0, 1.0, grade, wind),
+                any,
+                "{grade} {wind}"
+            );
+        }
+        // The flat is holdable; a 20 % climb into a headwind and a steep
+        // descent with a tailwind are not.
+        assert!(target_holdable(&model, &dt, 1..=n, 90.0, 1.0, 0.0, 0.0));
+        assert!(!target_holdable(&model, &dt, 1..=n, 90.0, 1.0, 0.25, 3.0));
+        assert!(!target_holdable(&model, &dt, 1..=n, 90.0, 1.0, -0.15, -4.0));
+        // One gear holds less than all of them.
+        assert!(!target_holdable(&model, &dt, n..=n, 90.0, 1.0, 0.08, 0.0));
     }
 
     #[test]
