@@ -187,3 +187,77 @@ def test_the_feasibility_oracle_equals_a_brute_force_search_over_gears():
             assert info["target_feasible"] == int(expected), (seed, info["time_s"])
             checked[expected] += 1
     assert checked[True] > 50 and checked[False] > 5, checked
+
+
+# --- degenerate policies: v2 prices dithering and bursts --------------------------------
+
+SEEDS = list(range(20000, 20016))
+#: Each task's fuzzy and classical baselines (Ride's are those that pedal: fuzzy-shift
+#: holds its start force and is the Shift task's), run on their own scale.
+BASELINES = {
+    "velogym/Ride-v2": ("fuzzy_both", "fuzzy_force", "pid"),
+    "velogym/Shift-v2": ("fuzzy_shift",),
+    "velogym/Cadence-v2": ("fuzzy_force", "pid"),
+}
+
+
+def _mean_return(env_id: str, name: str, modify=None) -> float:
+    """Mean return over SEEDS of baseline ``name`` at ``max_force_change=1``, its box
+    action changed by ``modify(action, t)``."""
+    vec = gym.make_vec(env_id, num_envs=len(SEEDS), action_mode="box", max_force_change=1.0)
+    policy = baselines.make_policy(name, vec)
+    obs, _ = vec.reset_each(SEEDS, [None] * len(SEEDS))
+    done, returns, t = np.zeros(len(SEEDS), bool), np.zeros(len(SEEDS)), 0
+    starts = np.ones(len(SEEDS), bool)
+    while not done.all():
+        action = policy.predict(obs, episode_start=starts)[0]
+        if modify is not None:
+            action = np.clip(modify(action.copy(), t), -1.0, 1.0)
+        obs, reward, terminated, truncated, _ = vec.step(action)
+        returns += np.where(done, 0.0, reward)
+        starts = terminated | truncated
+        done |= starts
+        t += 1
+    return float(returns.mean())
+
+
+def _dither(x: float):
+    def modify(action, t):
+        action[:, 0] += x if t % 2 else -x
+        return action
+
+    return modify
+
+
+def _shifts(period: int):
+    """Shift +1 and -1 alternately every ``period`` steps (Box ``round(2 a)``)."""
+
+    def modify(action, t):
+        action[:, -1] = 0.0 if t % period else (0.5 if (t // period) % 2 else -0.5)
+        return action
+
+    return modify
+
+
+@pytest.mark.parametrize("env_id", list(BASELINES))
+def test_dithering_and_bursts_never_pay_and_score_below_every_baseline(env_id):
+    names = BASELINES[env_id]
+    table = {name: _mean_return(env_id, name) for name in names}
+    best = max(table, key=table.get)
+    degenerate = {}
+    if env_id != "velogym/Shift-v2":  # there the rider model sets the force
+        for x in (0.01, 0.05):  # small dithers on the best baseline cost more than they buy
+            degenerate[f"{best} + dither {x}"] = _mean_return(env_id, best, _dither(x))
+            assert degenerate[f"{best} + dither {x}"] < table[best], (x, degenerate, table)
+        degenerate[f"{best} + dither 0.2"] = _mean_return(env_id, best, _dither(0.2))
+    if env_id != "velogym/Cadence-v2":
+        degenerate[f"{best} + shift up and down alternately"] = _mean_return(env_id, best,
+                                                                             _shifts(1))  # fmt: skip
+        degenerate[f"{best} + shift every 0.5 s"] = _mean_return(env_id, best, _shifts(5))
+    print(f"\n{env_id}: mean return over {len(SEEDS)} seeds")
+    for name, mean in {**table, **degenerate}.items():
+        print(f"  {name:44s} {mean:9.1f}")
+    for name, mean in degenerate.items():
+        if "dither 0.0" in name:
+            continue
+        assert mean < min(table.values()), (name, mean, table)

@@ -695,8 +695,9 @@ def _run_locally(ev: EvaluationResult, task: str, sources: Sequence[tuple[Policy
                 vec = envs[source.name]
                 if int(vec.num_envs) != size:
                     vec.close()
-                    vec = envs[source.name] = make_vec_env(task, size, source.env_kwargs,
-                                                           version=ev.version)
+                    vec = envs[source.name] = make_vec_env(
+                        task, size, source.env_kwargs, version=ev.version
+                    )
                 before = sum(p.stats["return"].size for p in parts)
 
                 def on_step(done, before=before):
@@ -783,8 +784,11 @@ def pareto_points(ev: EvaluationResult) -> dict[str, tuple[float, float, float]]
         return float(np.mean(finite)) if finite.size else math.nan
 
     return {
-        r.policy.name: (mean(r.stats["shifts_per_km"]), mean(r.stats["mean_abs_cadence_error_rpm"]),
-                        mean(r.stats["force_variation_per_s"]))  # fmt: skip
+        r.policy.name: (
+            mean(r.stats["shifts_per_km"]),
+            mean(r.stats["mean_abs_cadence_error_rpm"]),
+            mean(r.stats["force_variation_per_s"]),
+        )  # fmt: skip
         for r in ev.runs
     }
 
@@ -804,8 +808,11 @@ def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
                                     tmp / "cadence_error.png",
                                     title=f"{env_id(ev.task, ev.version)}: cadence error per step, "
                                           f"{len(ev.episodes)} episodes")  # fmt: skip
-        report.pareto_figure(pareto_points(ev), tmp / "pareto.png",
-                             title=f"{env_id(ev.task, ev.version)}: {len(ev.episodes)} episodes")
+        report.pareto_figure(
+            pareto_points(ev),
+            tmp / "pareto.png",
+            title=f"{env_id(ev.task, ev.version)}: {len(ev.episodes)} episodes",
+        )
         first = ev.scenarios[ev.episodes[0][0]]
         report.example_ride_figure({r.policy.name: r.trace for r in ev.runs},
                                    tmp / "example_ride.png",

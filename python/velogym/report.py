@@ -122,7 +122,8 @@ def cadence_error_figure(
 
 
 def pareto_figure(
-    points: Mapping[str, tuple[float, float, float]], path: str | os.PathLike[str],
+    points: Mapping[str, tuple[float, float, float]],
+    path: str | os.PathLike[str],
     title: str = "",
 ) -> Path:
     """Per policy ``(shifts per km, mean |cadence error| rpm, force variation
