@@ -12,7 +12,6 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-
 import velogym
 from velogym import baselines
 from velogym.numpy_ride import COGS, CRANK_M, EFFICIENCY, PRESETS, WHEEL_M
@@ -35,11 +34,11 @@ def test_v2_is_registered_beside_v1_with_the_shift_history_and_look_ahead():
 
 def test_v2_infos_carry_cost_blocked_shifts_and_feasibility():
     env = gym.make("velogym/Ride-v2", action_mode="multi_discrete", min_shift_interval_s=1.0)
-    obs, info = env.reset(seed=4)
+    _, info = env.reset(seed=4)
     assert info["action_mask"].dtype == np.int8 and info["action_mask"].shape == (26,)
-    obs, _, _, _, info = env.step(np.array([10, 3]))
+    _, _, _, _, info = env.step(np.array([10, 3]))
     assert info["shifted_gears"] == 1 and info["cost"] == 0.0
-    obs, _, _, _, info = env.step(np.array([10, 1]))
+    _, _, _, _, info = env.step(np.array([10, 1]))
     assert info["shifted_gears"] == 0 and info["shift_blocked"] == 1
     assert list(info["action_mask"][21:]) == [0, 0, 1, 0, 0]
     assert info["target_feasible"] in (0, 1)
@@ -77,7 +76,7 @@ def test_no_shift_lands_inside_the_dwell_for_random_actions_on_the_vector_env():
         masks = vec.action_masks()
         assert masks.shape == (n, 26)
         actions = np.stack([rng.integers(0, 21, n), rng.integers(0, 5, n)], axis=1)
-        _, _, term, trunc, info = vec.step(actions)
+        _, _, _, _, info = vec.step(actions)
         steps, shifted = info["steps"], info["shifted_gears"] != 0
         fresh = steps == 1
         gap = (steps - last) * 0.1
@@ -125,7 +124,7 @@ def _record(env_id: str, policy_cls, seed: int, **kwargs):
 
 
 def test_each_new_metric_equals_numpy_on_a_recorded_ride():
-    env, infos = _record("velogym/Ride-v2", baselines.FuzzyBothPolicy, seed=21,
+    _, infos = _record("velogym/Ride-v2", baselines.FuzzyBothPolicy, seed=21,
                          episode={"max_episode_steps": 3000})  # fmt: skip
     stats = infos[-1]["episode_stats"]
     steps = infos[1:]

@@ -788,7 +788,7 @@ def pareto_points(ev: EvaluationResult) -> dict[str, tuple[float, float, float]]
             mean(r.stats["shifts_per_km"]),
             mean(r.stats["mean_abs_cadence_error_rpm"]),
             mean(r.stats["force_variation_per_s"]),
-        )  # fmt: skip
+        )
         for r in ev.runs
     }
 
