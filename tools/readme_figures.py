@@ -6,6 +6,8 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | block | from |
 | --- | --- |
 | ``suite-table`` | a fresh ``velogym evaluate`` of every task's baselines |
+| ``suite-table-v2`` | the same on the v2 tasks, with the metrics v2 prices: shifts per km, reversals, chatter, force variation |
+| ``stress-v2`` | ``velogym stress`` of Ride-v2's controllers on 2000 harsh rides: failures over all time and over feasible time |
 | ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
 | ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
@@ -86,6 +88,87 @@ def table() -> str:
         "task's fuzzy baseline, from per-scenario mean returns."
     )
     return "\n".join([BEGIN, "", *rows, "", note, "", END])
+
+
+#: The v2 tasks' baselines, the task's fuzzy reference first (the shipped agents
+#: are v1's: their observations have no shift history).
+POLICIES_V2 = {
+    "cadence": ["fuzzy-force", "pid", "constant"],
+    "shift": ["fuzzy-shift", "constant"],
+    "ride": ["fuzzy-both", "pid-both", "fuzzy-force", "pid", "constant"],
+}
+
+
+def table_v2() -> str:
+    """The v2 block: one row per task and policy, with v2's metrics."""
+    begin, end = markers("suite-table-v2")
+    rows = [
+        "| task | policy | IQM return [95 % CI] | score | mean \\|cadence error\\| rpm [CI] "
+        "| shifts/km | reversals | chatter/h | force variation /s | stalls |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for task, policies in POLICIES_V2.items():
+        ev = evaluate(task, policies, quiet=True, version=2)
+        for name in policies:
+            p = ev.results["policies"][name]["suite"]
+            m = p["metrics"]
+
+            def mean(key: str, fmt: str, m=m) -> str:
+                return format(m[key]["mean"]["point"], fmt)
+
+            rows.append(
+                f"| {task.capitalize()}-v2 | {name} | {_ci(m['return']['iqm'])} "
+                f"| {p['normalized_score_iqm']:.0f} "
+                f"| {_ci(m['mean_abs_cadence_error_rpm']['mean'])} | {mean('shifts_per_km', '.2f')} "
+                f"| {mean('reversals', '.1f')} | {mean('chatter_per_hour', '.1f')} "
+                f"| {mean('force_variation_per_s', '.3f')} "
+                f"| {100 * m['stalled']['mean']['point']:.0f} % |"
+            )
+    note = (
+        "Suite `standard-v1`, 4 seeds per scenario; `velogym evaluate --task-version 2` with "
+        "`--seed 0`, 2000 resamples. Score: the IQM over the 9 scenarios of the per-scenario "
+        "normalized score (0 = constant, 100 = the task's fuzzy baseline). Reversals: shifts "
+        "undoing one made at most 2 s before, per episode; force variation: the total "
+        "variation of the force fraction per second."
+    )
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
+#: The controllers of the stress block and its rides.
+STRESS_V2 = ("fuzzy-both", "pid-both")
+STRESS_RIDES = 2000
+
+
+def stress_v2() -> str:
+    """The v2 stress block: each failure kind over all time and on feasible time."""
+    begin, end = markers("stress-v2")
+    reports = {name: stress("ride", name, STRESS_RIDES, quiet=True, version=2).report
+               for name in STRESS_V2}  # fmt: skip
+    rows = [
+        "| failure | " + " | ".join(f"{n}: all time | {n}: feasible time" for n in STRESS_V2) + " |",
+        "| --- | " + " | ".join("--- | ---" for _ in STRESS_V2) + " |",
+    ]
+
+    def rate(f: dict | None) -> str:
+        if f is None:
+            return "—"
+        return f"{100 * f['rate']:.1f} % [{100 * f['lo']:.1f}, {100 * f['hi']:.1f}]"
+
+    for kind in ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated", "any"):
+        cells = []
+        for name in STRESS_V2:
+            rep = reports[name]
+            cells += [rate(rep["failures"][kind]), rate(rep["failures_feasible"].get(kind))]
+        rows.append(f"| {kind} | " + " | ".join(cells) + " |")
+    infeasible = reports[STRESS_V2[0]]["percentiles"]["infeasible_fraction"]
+    note = (
+        f"`velogym stress --task ride --task-version 2 --profile harsh --rides {STRESS_RIDES}`, "
+        "95 % Wilson intervals. Feasible time: only the steps at which some gear could hold "
+        "the target at no more than full force at that grade and wind; on "
+        f"{100 * infeasible['mean']:.0f} % of the harsh rides' time (median ride "
+        f"{100 * infeasible['p50']:.0f} %) nobody could."
+    )
+    return "\n".join([begin, "", *rows, "", note, "", end])
 
 
 def _cell(text: str) -> str:
@@ -304,6 +387,8 @@ def training_table() -> str:
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
+    "suite-table-v2": table_v2,
+    "stress-v2": stress_v2,
     "thesis-table": thesis_table,
     "measured-figures": measured_figures,
     "agent-ride": agent_ride,

@@ -309,8 +309,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for run in ev.runs:
         print(f"{run.policy.name}: {run.steps} steps of {len(ev.episodes)} episodes in "
               f"{run.seconds:.2f} s")  # fmt: skip
-    print(f"total {ev.seconds:.2f} s; results.json, episodes.csv, cadence_error.png and "
-          f"example_ride.png in {out}")  # fmt: skip
+    print(f"total {ev.seconds:.2f} s; results.json, episodes.csv, cadence_error.png, "
+          f"example_ride.png and pareto.png in {out}")  # fmt: skip
     return 0
 
 
@@ -613,8 +613,9 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate",
         help="policies on a benchmark suite: metrics, bootstrap CIs, normalized score, plots",
         description="Evaluate a policy (and others to compare) on every episode of a benchmark "
-        "suite for a task. Writes results.json, episodes.csv, cadence_error.png and "
-        "example_ride.png into --out (replaced only when complete) and prints a table. "
+        "suite for a task. Writes results.json, episodes.csv, cadence_error.png, "
+        "example_ride.png and pareto.png into --out (replaced only when complete) and prints "
+        "a table (the score: the IQM over scenarios of the per-scenario normalized scores). "
         "The normalized score is 0 for the constant policy and 100 for the task's fuzzy "
         "baseline (cadence: fuzzy-force, shift: fuzzy-shift, ride: fuzzy-both); both are run "
         "when not asked for.",

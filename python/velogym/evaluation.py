@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -119,7 +120,12 @@ def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any],
     import velogym  # noqa: F401  (registers the tasks)
 
     try:
-        return gym.make_vec(env_id(task, version), num_envs=int(num_envs), **dict(env_kwargs))
+        with warnings.catch_warnings():
+            # Asked for by version: Gymnasium's notice that a newer one exists is not news.
+            warnings.filterwarnings(
+                "ignore", message=".*is out of date", category=DeprecationWarning
+            )
+            return gym.make_vec(env_id(task, version), num_envs=int(num_envs), **dict(env_kwargs))
     except (TypeError, ValueError) as err:  # an unknown or invalid env kwarg
         whose = "" if policy is None else f"policy {policy!r}: "
         raise EvaluationError(f"{whose}env kwargs {dict(env_kwargs)}: {err}") from None

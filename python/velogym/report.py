@@ -138,10 +138,12 @@ def pareto_figure(
     front = {n for n in names
              if not any(points[m][0] <= points[n][0] and points[m][1] <= points[n][1]
                         and points[m][:2] != points[n][:2] for m in names)}  # fmt: skip
-    for n in names:
+    for i, n in enumerate(names):
         x, y, _ = points[n]
         ax1.scatter([x], [y], s=60, marker="o" if n in front else "x", zorder=3)
-        ax1.annotate(n, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+        # Staggered labels: policies close together stay readable.
+        ax1.annotate(n, (x, y), textcoords="offset points", xytext=(6, 4 - 11 * (i % 3)),
+                     fontsize=8)  # fmt: skip
     ax1.set_xlabel("shifts per km")
     ax1.set_ylabel("mean |cadence error| (rpm)")
     ax1.set_xlim(left=0)
