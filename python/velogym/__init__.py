@@ -10,7 +10,7 @@ history of the tasks is in :mod:`velogym.envs`.
 
 import gymnasium
 
-from velogym import metrics, suites
+from velogym import suites
 from velogym._core import (
     DEFAULT_MAX_EPISODE_STEPS,
     EPISODE_STAT_KEYS,
@@ -21,9 +21,10 @@ from velogym._core import (
     StatsError,
     __version__,
 )
-from velogym.envs import CadenceEnv, RideEnv, ShiftEnv
-from velogym.simulation import power_curves, simulate
-from velogym.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, VectorEnv
+from velogym.envs.tasks import CadenceEnv, RideEnv, ShiftEnv
+from velogym.envs.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, VectorEnv
+from velogym.evaluation import metrics
+from velogym.sim.simulation import power_curves, simulate
 
 #: Control steps before truncation in the registered tasks (600 s at 0.1 s),
 #: the core's default horizon.

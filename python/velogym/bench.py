@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from velogym import fuzzy
+from velogym.sim import fuzzy
 
 #: Allowed ranges of the options of ``velogym bench``.
 MAX_SECONDS = 3600.0
@@ -210,7 +210,7 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
-    from velogym.numpy_ride import NumpyRideBatch
+    from velogym.sim.numpy_ride import NumpyRideBatch
 
     def cycling(stepper: Any, actions: np.ndarray) -> Callable[[], int]:
         steps = itertools.count()
@@ -282,8 +282,8 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
 def bench_suite(runs: int = 3, suite: str = "standard-v1") -> float:
     """Seconds to roll out ``fuzzy-both`` on every Ride-v1 episode of ``suite``
     (one native vector env, as ``velogym evaluate`` does), the best of ``runs``."""
-    from velogym import evaluation
-    from velogym.policies import load_policy
+    from velogym.evaluation import runner as evaluation
+    from velogym.policies.loading import load_policy
     from velogym.suites import load
 
     scenarios = load(suite).for_task("ride")
@@ -303,7 +303,7 @@ def bench_suite(runs: int = 3, suite: str = "standard-v1") -> float:
 def bench_stress(rides: int = 2048, batch: int = 512, runs: int = 3) -> float:
     """Ride-minutes simulated per second by ``velogym stress`` (fuzzy-both,
     Ride-v1, harsh profile), the best of ``runs``."""
-    from velogym import stress
+    from velogym.evaluation import stress
 
     best = 0.0
     for _ in range(max(1, runs)):
@@ -318,7 +318,8 @@ def bench_stress_ray(rides: int = 4096, batch: int = 512, runs: int = 3) -> dict
     profile) run locally and through Ray (a local runtime on the same cores,
     one task per ``batch`` rides), alternated in one run, the best of
     ``runs`` each. Needs the ``ray`` extra."""
-    from velogym import cluster, stress
+    from velogym import cluster
+    from velogym.evaluation import stress
 
     cluster.connect(None)
     best = {"local": 0.0, "ray": 0.0}

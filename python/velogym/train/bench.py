@@ -45,7 +45,7 @@ def bench_sb3(task: str, algo: str, envs: int, overrides: dict[str, Any], second
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from velogym.sb3 import make_sb3_vec_env
+    from velogym.train.sb3 import make_sb3_vec_env
 
     base = make_sb3_vec_env(
         env_id(task), num_envs=envs, action_mode=default_action_mode(task, algo)
@@ -119,7 +119,7 @@ def bench_sb3(task: str, algo: str, envs: int, overrides: dict[str, Any], second
 def _bench_rllib(task: str, envs: int, seconds: float, seed: int) -> dict[str, Any]:
     from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
 
-    from velogym import rllib
+    from velogym.train import rllib
 
     rllib.require_rllib()
     started = rllib.ensure_ray(2)

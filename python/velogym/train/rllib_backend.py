@@ -25,8 +25,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from velogym import rllib
 from velogym.cluster import ClusterError
+from velogym.train import rllib
 from velogym.train.checkpoints import Checkpoint
 from velogym.train.config import TrainConfig, TrainingError
 from velogym.train.files import copy_atomic

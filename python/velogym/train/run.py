@@ -41,7 +41,7 @@ def trainer_class(cfg: TrainConfig) -> type[Trainer]:
         if cfg.envs is not None:
             raise TrainingError(f"--envs {cfg.envs} --backend rllib: give the batch as "
                                 "--env-runners K --envs-per-runner M")  # fmt: skip
-        from velogym import rllib
+        from velogym.train import rllib
 
         rllib.require_rllib()
         from velogym.train.rllib_backend import RLlibTrainer
@@ -115,8 +115,8 @@ def train(cfg: TrainConfig, *, say: Callable[[str], None] = print) -> TrainResul
 def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> None:
     """The final files (the model, ``policy.npz``, ``velogym.json``) and, with
     ``evaluate``, the evaluation on the suite's test seeds (``evaluate/``)."""
-    from velogym import evaluation
-    from velogym.policies import REFERENCES
+    from velogym.evaluation import runner as evaluation
+    from velogym.policies.loading import REFERENCES
 
     out, cfg = trainer.out, trainer.cfg
     evaluated = trainer.final_files()

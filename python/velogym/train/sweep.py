@@ -188,8 +188,8 @@ def _interval(block: Mapping[str, Any]) -> dict[str, Any]:
 def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, Any]:
     """Copy the chosen checkpoint's ``policy.npz`` to ``selected/`` and evaluate
     it there on the suite's test seeds; its suite metrics with intervals."""
-    from velogym import evaluation
-    from velogym.policies import REFERENCES
+    from velogym.evaluation import runner as evaluation
+    from velogym.policies.loading import REFERENCES
 
     source = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
     if not source.is_file():
@@ -331,7 +331,7 @@ def sweep_curves(per_seed_rows: Mapping[int, Sequence[Mapping[str, float]]], pat
 
 def _reference(task: str) -> dict[str, Any]:
     """The fuzzy baseline's validation metrics (as every seed's log compares with)."""
-    from velogym.policies import REFERENCES
+    from velogym.policies.loading import REFERENCES
     from velogym.train.validation import Validation
 
     validation = Validation.build(task, {})

@@ -241,7 +241,7 @@ class Trainer(abc.ABC):
     # -- progress --------------------------------------------------------------
 
     def open_bar(self) -> None:
-        from velogym.evaluation import progress_enabled
+        from velogym.evaluation.runner import progress_enabled
 
         if not progress_enabled(self.cfg.quiet):
             return
@@ -320,7 +320,7 @@ class Trainer(abc.ABC):
                   f"{100 * row['val_stall_rate']:3.0f} %  ({row['wall_s']:.0f} s)")  # fmt: skip
 
     def plot(self) -> None:
-        from velogym.policies import REFERENCES
+        from velogym.policies.loading import REFERENCES
 
         self.last_plot = time.perf_counter()
         self.plotted_rows = len(self.rows)

@@ -47,7 +47,7 @@ class Validation:
     def _run(self, vec: Any, actor: Callable[[np.ndarray, np.ndarray], Any],
              should_stop: Callable[[], bool] | None = None) -> dict[str, np.ndarray] | None:  # fmt: skip
         """The first episode of every validation ride; None when ``should_stop`` ended it early."""
-        from velogym.evaluation import run_first_episodes
+        from velogym.evaluation.runner import run_first_episodes
 
         stats, finished, _ = run_first_episodes(vec, actor, self.seeds, self.options,
                                                 should_stop=should_stop)  # fmt: skip
@@ -73,8 +73,8 @@ class Validation:
 
     def run_references(self) -> None:
         """The fuzzy baseline and ``constant`` on the validation episodes."""
-        from velogym.evaluation import make_vec_env
-        from velogym.policies import REFERENCES, load_policy
+        from velogym.evaluation.runner import make_vec_env
+        from velogym.policies.loading import REFERENCES, load_policy
 
         for name in (REFERENCES[self.task], "constant"):
             source = load_policy(name, self.task)
@@ -85,7 +85,7 @@ class Validation:
             self.ref_returns[name] = self._per_scenario(np.asarray(stats["return"], np.float64))
 
     def score(self, returns: np.ndarray) -> float:
-        from velogym.policies import REFERENCES
+        from velogym.policies.loading import REFERENCES
 
         high = self.ref_returns[REFERENCES[self.task]]
         low = self.ref_returns["constant"]
@@ -99,7 +99,7 @@ class Validation:
                  should_stop: Callable[[], bool] | None = None) -> dict[str, float] | None:  # fmt: skip
         """The deterministic policy ``predict(raw_obs) -> actions`` on the split;
         None when ``should_stop()`` (polled every step) ended it before every ride finished."""
-        from velogym.evaluation import make_vec_env
+        from velogym.evaluation.runner import make_vec_env
 
         if self.vec is None:
             self.vec = make_vec_env(self.task, len(self.seeds), self.env_kwargs)

@@ -68,8 +68,8 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from velogym.envs import flatten_action
-from velogym.model_files import ModelOptions
+from velogym.envs.tasks import flatten_action
+from velogym.policies.model_files import ModelOptions
 
 __all__ = [
     "ALGORITHMS",
@@ -275,7 +275,7 @@ def load_policy(spec: str, task: str, options: ModelOptions | None = None) -> Po
 
 
 def _baseline(name: str, task: str) -> PolicySource:
-    from velogym import baselines
+    from velogym.policies import baselines
 
     kind = BASELINES[name]
     # Refuse a baseline that does not apply to the task before any env is built.
@@ -400,7 +400,7 @@ def _load_model(spec: str, path: Path, algorithms: tuple[str, ...]) -> tuple[Any
 
 
 def _sb3_model(spec: str, task: str, options: ModelOptions | None = None) -> PolicySource:
-    from velogym.model_files import ModelFilesError, find
+    from velogym.policies.model_files import ModelFilesError, find
 
     path = Path(spec)
     if not path.is_file():
@@ -487,7 +487,7 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
     velogym is installed)."""
     from gymnasium import spaces as gym_spaces
 
-    from velogym.mlp_policy import MlpPolicy, MlpPolicyError
+    from velogym.policies.mlp import MlpPolicy, MlpPolicyError
 
     try:
         policy = MlpPolicy.load(spec)

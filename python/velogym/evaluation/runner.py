@@ -47,8 +47,14 @@ from typing import Any
 
 import numpy as np
 
-from velogym.model_files import ModelOptions
-from velogym.policies import REFERENCES, PolicyError, PolicySource, PolicyStepError, load_policy
+from velogym.policies.loading import (
+    REFERENCES,
+    PolicyError,
+    PolicySource,
+    PolicyStepError,
+    load_policy,
+)
+from velogym.policies.model_files import ModelOptions
 
 __all__ = [
     "DEFAULT_SUITE",
@@ -262,7 +268,7 @@ def _aggregate(
 ) -> dict[str, Any]:
     """Point and stratified-bootstrap CI over the finite values of each
     stratum (without ``ci``, the point alone, ``lo`` and ``hi`` None)."""
-    from velogym import metrics
+    from velogym.evaluation import metrics
 
     strata = [s for s in (_finite(s) for s in strata) if s.size]
     n = int(sum(s.size for s in strata))
@@ -307,7 +313,7 @@ def _strata(run: EpisodeRun, key: str, episodes: list[tuple[int, int]], n_scen: 
 
 def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any]:
     """Every aggregate of ``results.json`` (without the configuration)."""
-    from velogym import metrics
+    from velogym.evaluation import metrics
 
     keys = stat_keys()
     n_scen = len(ev.scenarios)
@@ -757,7 +763,8 @@ def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
     folder next to ``out_dir`` renamed into place when complete
     (:func:`velogym.output.atomic_folder`: of a previous folder only
     :data:`OUTPUT_FILES` are deleted)."""
-    from velogym import output, report
+    from velogym import output
+    from velogym.evaluation import report
 
     with output.atomic_folder("--out", out_dir, OUTPUT_FILES) as tmp:
         report.write_json(tmp / "results.json", results_document(ev))

@@ -410,7 +410,7 @@ class VelogymEnv(gym.Env):
             raise ResetNeeded("call reset() before render()")
         if self.render_mode == "ansi":
             return status_line(self._last_info, self.scenario() or {})
-        from velogym.render import SideView
+        from velogym.sim.render import SideView
 
         if self._renderer is None:
             self._renderer = SideView()

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from velogym import _core, output
-from velogym.simulation import power_curves, run_writing_csv
+from velogym.sim.simulation import power_curves, run_writing_csv
 
 EXIT_BAD_INPUT = 2
 
@@ -133,7 +133,7 @@ def scenario_inputs(scenario: str) -> list[tuple[str, str]]:
 
 def policy_inputs(specs: list[str], task: str) -> Iterator[tuple[str, str]]:
     """Files a policy spec reads: a model and the files it was trained with, or a .py file."""
-    from velogym import model_files
+    from velogym.policies import model_files
 
     for spec in specs:
         spec = spec.strip()
@@ -169,7 +169,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     output.check_files([("--out", args.out), ("--plot", args.plot)],
                        scenario_inputs(args.scenario))  # fmt: skip
     if args.plot:
-        from velogym.plots import check_plot_path
+        from velogym.sim.plots import check_plot_path
 
         check_plot_path("--plot", args.plot)
     with output.OutputSet() as outs:
@@ -180,7 +180,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         except OSError as err:
             raise _user_paths(err, {str(csv_tmp): args.out}) from None
         if plot_tmp is not None:
-            from velogym.plots import save_figure, trace_figure
+            from velogym.sim.plots import save_figure, trace_figure
 
             try:
                 save_figure(trace_figure(trace, title=Path(args.scenario).stem), plot_tmp)
@@ -212,14 +212,14 @@ def cmd_power_curve(args: argparse.Namespace) -> int:
     speeds = curve_speeds(args.max_speed, args.step)
     output.check_files([("--plot", args.plot)])
     if args.plot:
-        from velogym.plots import check_plot_path
+        from velogym.sim.plots import check_plot_path
 
         check_plot_path("--plot", args.plot)
     with output.OutputSet() as outs:
         plot_tmp = outs.add("--plot", args.plot) if args.plot else None
         speeds, curves = output.run_in_worker(power_curves, speeds)
         if plot_tmp is not None:
-            from velogym.plots import power_curve_figure, save_figure
+            from velogym.sim.plots import power_curve_figure, save_figure
 
             try:
                 save_figure(power_curve_figure(speeds, curves), plot_tmp)
@@ -238,7 +238,7 @@ def cmd_power_curve(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from velogym.reproduce import reproduce
+    from velogym.sim.reproduce import reproduce
 
     metrics = reproduce(args.out)
     checks = metrics["checks"]
@@ -254,7 +254,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from velogym import evaluation
+    from velogym.evaluation import runner as evaluation
 
     check_int("--reps", args.reps, 1, MAX_REPS)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
@@ -307,7 +307,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def model_options(args: argparse.Namespace) -> Any:
     """``--vecnormalize`` and ``--env-kwargs`` of ``evaluate`` and ``stress``
     (None when neither is given)."""
-    from velogym.model_files import ModelOptions
+    from velogym.policies.model_files import ModelOptions
 
     env_kwargs = _json_object("--env-kwargs", args.env_kwargs)
     if args.vecnormalize is None and env_kwargs is None:
@@ -357,7 +357,7 @@ def _stress_started(text: str) -> None:
 
 
 def cmd_stress(args: argparse.Namespace) -> int:
-    from velogym import stress
+    from velogym.evaluation import stress
 
     check_int("--rides", args.rides, 1, MAX_RIDES)
     check_int("--batch", args.batch, 1, MAX_BATCH)
@@ -543,7 +543,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
               f"({rates['ray'] / rates['local']:.2f} of local)")  # fmt: skip
         import ray
 
-        from velogym import rllib
+        from velogym.train import rllib
 
         ray.shutdown()  # RLlib's runs start a runtime with a logical CPU per env runner and learner
         print("RLlib sampling on Ride-v1, 256 sub-envs per env runner (untrained PPO module):")
