@@ -7,9 +7,16 @@ model (:mod:`velogym.policies.model_files`). The shipped agents' data is in
 ``velogym.policies`` keeps every name the former module ``velogym/policies.py`` had.
 """
 
+from velogym.envs.tasks import flatten_action as flatten_action
+from velogym.policies.actor import Actor as Actor
+from velogym.policies.errors import PolicyError as PolicyError
+from velogym.policies.errors import PolicyLoadError as PolicyLoadError
+from velogym.policies.errors import PolicyStepError as PolicyStepError
 from velogym.policies.loading import *  # noqa: F403
 from velogym.policies.loading import BASELINE_ENV_KWARGS as BASELINE_ENV_KWARGS
-from velogym.policies.loading import ModelOptions as ModelOptions
 from velogym.policies.loading import __all__  # noqa: F401
-from velogym.policies.loading import flatten_action as flatten_action
 from velogym.policies.loading import known_policies_text as known_policies_text
+from velogym.policies.model_files import ModelOptions as ModelOptions
+from velogym.policies.source import POLICY_ENV_KWARGS as POLICY_ENV_KWARGS
+from velogym.policies.source import PolicySource as PolicySource
+from velogym.policies.source import split_policy_env_kwargs as split_policy_env_kwargs

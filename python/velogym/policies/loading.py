@@ -56,20 +56,23 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-import inspect
-import os
-import sys
-import threading
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
-from velogym.envs.tasks import flatten_action
+from velogym.policies.actor import Actor
+from velogym.policies.errors import (
+    PolicyError,
+    PolicyLoadError,
+    PolicyStepError,
+    _space_text,
+)
 from velogym.policies.model_files import ModelOptions
+from velogym.policies.source import POLICY_ENV_KWARGS, PolicySource, split_policy_env_kwargs
+from velogym.policies.user import _user_policy
 
 __all__ = [
     "ALGORITHMS",
@@ -129,56 +132,11 @@ _ALGORITHMS_BY_POLICY = {
     "TQCPolicy": ("TQC",),
 }
 
-#: The env kwargs a policy may choose: how it sees (observation options) and
-#: how it acts (the action mode and its scales). The task fixes all others.
-POLICY_ENV_KWARGS = ("action_mode", "force_levels", "max_force_change", "lookahead_m",
-                     "normalize")  # fmt: skip
-
-
-class PolicyError(ValueError):
-    """A policy that cannot be loaded or misbehaves (a ``ValueError``)."""
-
-
-class PolicyLoadError(PolicyError):
-    """A policy that cannot be loaded, or does not fit the task's spaces."""
-
-
-class PolicyStepError(PolicyError):
-    """A policy that raised or returned an invalid action during a rollout."""
-
 
 def _agent_names() -> list[str]:
     from velogym import agents
 
     return list(agents.AGENTS)
-
-
-def split_policy_env_kwargs(
-    name: str, env_kwargs: Any, where: str
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``(chosen, set_aside)``: the keys of ``env_kwargs`` a policy may set
-    (:data:`POLICY_ENV_KWARGS`, the evaluation contract, see the module
-    docs) and the others, which the task fixes; :class:`PolicyLoadError`
-    naming the policy and ``where`` they come from if it is not a dict."""
-    if not isinstance(env_kwargs, Mapping):
-        raise PolicyLoadError(f"policy {name!r}: the env kwargs {where} must be a dict, got "
-                              f"{type(env_kwargs).__name__}")  # fmt: skip
-    chosen = {k: v for k, v in env_kwargs.items() if k in POLICY_ENV_KWARGS}
-    set_aside = {str(k): v for k, v in env_kwargs.items() if k not in POLICY_ENV_KWARGS}
-    return chosen, set_aside
-
-
-def _user_code_error(err: BaseException) -> bool:
-    """Whether ``err``, raised inside a user's code, is that code's failure
-    (any exception, ``SystemExit`` included) rather than a stop of this
-    process (a Ctrl-C arriving in the main thread)."""
-    from velogym import output
-
-    if isinstance(err, output.Interrupted):
-        return False
-    return not (
-        isinstance(err, KeyboardInterrupt) and threading.current_thread() is threading.main_thread()
-    )
 
 
 def known_policies_text() -> str:
@@ -191,61 +149,6 @@ def known_policies_text() -> str:
 
 # ---------------------------------------------------------------------------
 # the policy source: what to build for a vector env, and its env kwargs
-
-
-@dataclass
-class PolicySource:
-    """A loaded policy: its name, the env kwargs it is evaluated with, and a
-    builder of :class:`Actor` objects for vector envs.
-
-    ``kind`` is ``"baseline"``, ``"sb3"``, ``"npz"`` or ``"user"``; ``details`` (JSON)
-    describes it in ``results.json``.
-    """
-
-    name: str
-    kind: str
-    env_kwargs: dict[str, Any]
-    details: dict[str, Any]
-    _build: Callable[[Any], tuple[Any, Callable[[np.ndarray], np.ndarray] | None]]
-    _check: Callable[[Any], None] | None = field(default=None)
-    #: Actions that need no checks (the baselines, computed in Rust for the env's spaces).
-    trusted: bool = False
-    #: Where the env kwargs come from (for messages).
-    env_kwargs_from: str = "it was given"
-    #: The env kwargs it came with that the task fixes (not applied).
-    set_aside: dict[str, Any] = field(default_factory=dict)
-    #: What a ``.zip`` model was loaded with (:class:`~velogym.model_files.ModelOptions`).
-    options: ModelOptions | None = None
-    #: Lines to print: what was found and used.
-    notes: list[str] = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        self.env_kwargs, self.set_aside = split_policy_env_kwargs(
-            self.name, self.env_kwargs, self.env_kwargs_from
-        )
-
-    def contract_note(self) -> str | None:
-        """A line saying which env kwargs were set aside (None if none were)."""
-        if not self.set_aside:
-            return None
-        return (f"policy {self.name}: the env kwargs {self.env_kwargs_from} set "
-                f"{', '.join(sorted(self.set_aside))}, which the task fixes: set aside (a policy "
-                f"chooses only {', '.join(POLICY_ENV_KWARGS)}; it is scored on the task's own "
-                "reward and episode rules)")  # fmt: skip
-
-    def actor(self, vec_env: Any) -> Actor:
-        """An :class:`Actor` for ``vec_env`` (a velogym vector env); a policy
-        that does not fit its spaces raises :class:`PolicyLoadError`."""
-        if self._check is not None:
-            self._check(vec_env)
-        predictor, transform = self._build(vec_env)
-        return Actor(self.name, predictor, vec_env, transform, trusted=self.trusted)
-
-    def describe(self) -> dict[str, Any]:
-        """Name, kind, env kwargs and details (JSON-ready)."""
-        set_aside = {"env_kwargs_set_aside": self.set_aside} if self.set_aside else {}
-        return {"name": self.name, "kind": self.kind, "env_kwargs": self.env_kwargs,
-                **set_aside, **self.details}  # fmt: skip
 
 
 def load_policy(spec: str, task: str, options: ModelOptions | None = None) -> PolicySource:
@@ -290,12 +193,6 @@ def _baseline(name: str, task: str) -> PolicySource:
 
 # ---------------------------------------------------------------------------
 # Stable-Baselines3 models
-
-
-def _space_text(space: Any) -> str:
-    if isinstance(space, spaces.Box):
-        return f"Box(shape={space.shape})"
-    return str(space)
 
 
 def _same_space(a: Any, b: Any) -> bool:
@@ -536,295 +433,3 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
 
 # ---------------------------------------------------------------------------
 # users' policies
-
-
-def _import_attr(spec: str) -> Any:
-    module_part, _, attr_path = spec.rpartition(":")
-    if not module_part or not attr_path:
-        raise PolicyLoadError(f"policy {spec!r}: expected module:attr or path/to/file.py:attr")
-    is_file = module_part.endswith(".py") or "/" in module_part or os.sep in module_part
-    try:
-        if is_file:
-            file = Path(module_part)
-            if not file.is_file():
-                raise PolicyLoadError(f"policy {spec!r}: file {module_part} does not exist")
-            mod_name = f"_velogym_user_policy_{abs(hash(str(file.resolve())))}"
-            loader_spec = importlib.util.spec_from_file_location(mod_name, file)
-            if loader_spec is None or loader_spec.loader is None:
-                raise PolicyLoadError(f"policy {spec!r}: cannot import {module_part}")
-            module = importlib.util.module_from_spec(loader_spec)
-            sys.modules[mod_name] = module
-            try:
-                loader_spec.loader.exec_module(module)
-            except BaseException:
-                sys.modules.pop(mod_name, None)
-                raise
-        else:
-            if os.getcwd() not in sys.path and "" not in sys.path:
-                sys.path.append(os.getcwd())
-            module = importlib.import_module(module_part)
-    except PolicyLoadError:
-        raise
-    except BaseException as err:
-        if not _user_code_error(err):
-            raise
-        raise PolicyLoadError(
-            f"policy {spec!r}: importing {module_part} failed: {type(err).__name__}: {err}"
-        ) from None
-    obj: Any = module
-    for part in attr_path.split("."):
-        try:
-            obj = getattr(obj, part)
-        except AttributeError:
-            raise PolicyLoadError(
-                f"policy {spec!r}: {module_part} has no attribute {attr_path!r}"
-            ) from None
-    return obj
-
-
-def _required_positional(fn: Any) -> int | None:
-    """Number of required positional parameters of ``fn`` (None: unknown)."""
-    try:
-        sig = inspect.signature(fn)
-    except (TypeError, ValueError):
-        return None
-    return sum(
-        1
-        for p in sig.parameters.values()
-        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is p.empty
-    )
-
-
-def _user_policy(spec: str) -> PolicySource:
-    obj = _import_attr(spec)
-    env_kwargs = getattr(obj, "env_kwargs", None)
-    if env_kwargs is None:
-        env_kwargs = {}
-    is_instance = not inspect.isclass(obj) and callable(getattr(obj, "predict", None))
-    if not is_instance and not callable(obj):
-        raise PolicyLoadError(
-            f"policy {spec!r} is neither an object with predict(obs, ...) nor a factory of one"
-        )
-
-    def build(vec_env: Any):
-        if is_instance:
-            policy = obj
-        else:
-            required = _required_positional(obj)
-            try:
-                if required == 0:
-                    policy = obj()
-                elif required == 1:
-                    policy = obj(vec_env)
-                elif required is None:
-                    try:
-                        policy = obj()
-                    except TypeError:
-                        policy = obj(vec_env)
-                else:
-                    raise PolicyLoadError(
-                        f"policy {spec!r}: a factory must take no argument or the vector env, "
-                        f"this one takes {required}"
-                    )
-            except PolicyLoadError:
-                raise
-            except BaseException as err:
-                if not _user_code_error(err):
-                    raise
-                raise PolicyLoadError(
-                    f"policy {spec!r}: building it failed: {type(err).__name__}: {err}"
-                ) from None
-        if not callable(getattr(policy, "predict", None)):
-            raise PolicyLoadError(
-                f"policy {spec!r}: the factory returned {type(policy).__name__}, "
-                "which has no predict(obs, ...) method"
-            )
-        return policy, None
-
-    details = {"object": type(obj).__name__ if is_instance else getattr(obj, "__name__", "")}
-    return PolicySource(spec, "user", env_kwargs, details, build,
-                        env_kwargs_from="of its env_kwargs attribute")  # fmt: skip
-
-
-# ---------------------------------------------------------------------------
-# the actor: a policy bound to a vector env, with its actions checked
-
-
-class Actor:
-    """``actor(obs, episode_start) -> actions`` for a vector env, batched or
-    one observation at a time, with each step's actions checked (shape,
-    NaN, the env's space). ``context`` is added to error messages."""
-
-    def __init__(
-        self,
-        name: str,
-        predictor: Any,
-        vec_env: Any,
-        transform: Callable[[np.ndarray], np.ndarray] | None = None,
-        *,
-        trusted: bool = False,
-    ):
-        self.name = name
-        self.trusted = trusted
-        self.predictor = predictor
-        self.space = vec_env.single_action_space
-        self.num_envs = int(vec_env.num_envs)
-        self.transform = transform
-        self.step = 0
-        self.context = ""
-        self.batched: bool | None = None
-        self._state: Any = None
-        self._states: list[Any] = [None] * self.num_envs
-
-    def _where(self) -> str:
-        return f"policy {self.name!r} at step {self.step}{self.context}"
-
-    def _call(self, obs: np.ndarray, state: Any, start: Any) -> tuple[Any, Any]:
-        """``predict``'s ``(actions, state)``; whatever it raises (``SystemExit``
-        included) comes out as :class:`_PolicyRaisedError`."""
-        try:
-            out = self.predictor.predict(obs, state=state, episode_start=start, deterministic=True)
-        except BaseException as err:
-            if not _user_code_error(err):
-                raise
-            raise _PolicyRaisedError(f"{type(err).__name__}: {err}") from None
-        if isinstance(out, tuple) and len(out) == 2:
-            return out
-        return out, None
-
-    def _check_batch(self, actions: Any) -> np.ndarray:
-        try:
-            flat = flatten_action(self.space, actions, batch=self.num_envs)
-        except (ValueError, TypeError) as err:
-            raise _ShapeError(
-                f"{self._where()} returned {_describe(actions)}; expected actions for "
-                f"{self.num_envs} envs of {_space_text(self.space)} ({err})"
-            ) from None
-        return flat
-
-    def _check_one(self, action: Any, i: int) -> np.ndarray:
-        try:
-            return flatten_action(self.space, action)
-        except (ValueError, TypeError) as err:
-            raise _ShapeError(
-                f"{self._where()} (sub-env {i}) returned {_describe(action)}; expected an "
-                f"action of {_space_text(self.space)} ({err})"
-            ) from None
-
-    def _finite(self, flat: np.ndarray) -> None:
-        bad = ~np.isfinite(np.asarray(flat, dtype=np.float64))
-        if bad.any():
-            row = int(np.flatnonzero(bad.reshape(self.num_envs, -1).any(axis=1))[0])
-            raise PolicyStepError(
-                f"{self._where()} returned a NaN or infinite action (sub-env {row})"
-            )
-
-    def __call__(self, obs: np.ndarray, episode_start: np.ndarray) -> Any:
-        self.step += 1
-        if self.trusted:
-            return self.predictor.predict(obs, episode_start=episode_start)[0]
-        x = obs if self.transform is None else self.transform(obs)
-        if self.batched is None:
-            return self._first(x, episode_start)
-        if self.batched:
-            try:
-                actions, self._state = self._call(x, self._state, episode_start)
-            except _PolicyRaisedError as err:
-                raise PolicyStepError(f"{self._where()} raised {err}") from None
-            try:
-                flat = self._check_batch(actions)
-            except _ShapeError as err:
-                raise PolicyStepError(str(err)) from None
-            self._finite(flat)
-            return actions
-        return self._rows(x, episode_start)
-
-    def _rows(self, x: np.ndarray, episode_start: np.ndarray, first: Any = None) -> Any:
-        """One call per sub-env; ``first``, the ``(action, state)`` the probe
-        of the first step got for sub-env 0, is used instead of calling again."""
-        flats = []
-        for i in range(self.num_envs):
-            if i == 0 and first is not None:
-                a, self._states[0] = first
-            else:
-                try:
-                    a, self._states[i] = self._call(x[i], self._states[i], bool(episode_start[i]))
-                except _PolicyRaisedError as err:
-                    raise PolicyStepError(f"{self._where()} (sub-env {i}) raised {err}") from None
-            try:
-                flats.append(self._check_one(a, i))
-            except _ShapeError as err:
-                raise PolicyStepError(str(err)) from None
-        flat = np.stack(flats)
-        self._finite(flat)
-        return _unflatten(self.space, flat)
-
-    def _first(self, x: np.ndarray, episode_start: np.ndarray) -> Any:
-        """The first step: batched if that works, else one observation at a time
-        (sub-env 0's probe call is its call of this step)."""
-        batch_error: str | None = None
-        try:
-            actions, state = self._call(x, None, episode_start)
-            flat = self._check_batch(actions)
-        except _ShapeError as err:
-            batch_error = str(err)
-        except _PolicyRaisedError as err:
-            batch_error = f"{self._where()} raised {err}"
-        else:
-            self._finite(flat)
-            self.batched, self._state = True, state
-            return actions
-        try:
-            probe = self._call(x[0], None, bool(episode_start[0]))
-            self._check_one(probe[0], 0)
-        except _ShapeError:
-            raise PolicyStepError(batch_error) from None
-        except _PolicyRaisedError as err:
-            if batch_error.endswith(str(err)):
-                raise PolicyStepError(batch_error) from None
-            raise PolicyStepError(
-                f"{batch_error} (with a batch of {self.num_envs} observations); with one "
-                f"observation it raised {err}"
-            ) from None
-        self.batched = False
-        return self._rows(x, episode_start, first=probe)
-
-
-class _ShapeError(Exception):
-    pass
-
-
-class _PolicyRaisedError(Exception):
-    """What a policy's ``predict`` raised, as ``"Type: message"``."""
-
-
-def _describe(value: Any) -> str:
-    if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{k!r}: {_describe(v)}" for k, v in value.items()) + "}"
-    try:
-        array = np.asarray(value)
-    except Exception:
-        return f"a {type(value).__name__}"
-    if array.dtype == object:
-        return f"a {type(value).__name__}"
-    return f"an array of shape {array.shape}" if array.ndim else f"the scalar {value!r}"
-
-
-def _unflatten(space: Any, flat: np.ndarray) -> Any:
-    """Per-row flat actions (N, k) back into the batched structure of ``space``."""
-    n = flat.shape[0]
-    if isinstance(space, spaces.Dict):
-        out, offset = {}, 0
-        for key, sub in space.spaces.items():
-            width = int(np.prod(sub.shape)) if sub.shape else 1
-            part = flat[:, offset : offset + width]
-            offset += width
-            if isinstance(sub, spaces.Box):
-                out[key] = part.reshape((n, *sub.shape)).astype(sub.dtype)
-            else:
-                out[key] = part.reshape((n, *sub.shape)).astype(np.int64)
-        return out
-    shape = (n, *(space.shape or ()))
-    if isinstance(space, spaces.Box):
-        return flat.reshape(shape).astype(space.dtype)
-    return flat.reshape(shape).astype(np.int64)
