@@ -14,7 +14,6 @@ from velogym.cli.commands import MAX_WORST as MAX_WORST
 from velogym.cli.commands import SEED_LIMIT as SEED_LIMIT
 from velogym.cli.commands import STEP_RANGE_MPS as STEP_RANGE_MPS
 from velogym.cli.commands import UsageError as UsageError
-from velogym.cli.commands import build_parser as build_parser
 from velogym.cli.commands import check_int as check_int
 from velogym.cli.commands import check_real as check_real
 from velogym.cli.commands import cmd_bench as cmd_bench
@@ -25,7 +24,6 @@ from velogym.cli.commands import cmd_simulate as cmd_simulate
 from velogym.cli.commands import cmd_stress as cmd_stress
 from velogym.cli.commands import cmd_train as cmd_train
 from velogym.cli.commands import curve_speeds as curve_speeds
-from velogym.cli.commands import main as main
 from velogym.cli.commands import model_option_inputs as model_option_inputs
 from velogym.cli.commands import model_options as model_options
 from velogym.cli.commands import policy_inputs as policy_inputs
@@ -33,3 +31,5 @@ from velogym.cli.commands import power_curves as power_curves
 from velogym.cli.commands import run_writing_csv as run_writing_csv
 from velogym.cli.commands import scenario_inputs as scenario_inputs
 from velogym.cli.commands import summarize as summarize
+from velogym.cli.parser import build_parser as build_parser
+from velogym.cli.parser import main as main

@@ -2,6 +2,6 @@
 
 import sys
 
-from velogym.cli.commands import main
+from velogym.cli.parser import main
 
 sys.exit(main())
