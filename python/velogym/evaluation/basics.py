@@ -1,0 +1,93 @@
+"""What an evaluation is made of: the tasks and their ids, the constants, the
+error, and the records of a run (:class:`EpisodeRun`, :class:`EvaluationResult`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from velogym.policies.loading import PolicySource
+
+TASKS = ("cadence", "shift", "ride")
+#: What ``evaluate`` writes in its folder (``velogym.output.check_folder``
+#: patterns): a folder holding anything else is not replaced.
+OUTPUT_FILES = ("results.json", "episodes.csv", "cadence_error.png", "example_ride.png")
+DEFAULT_SUITE = "standard-v1"
+#: Episodes per native batch (and per Ray task with ``--ray``).
+DEFAULT_BATCH = 64
+CONFIDENCE = 0.95
+
+#: Columns of the example-ride trace, from the step infos.
+TRACE_KEYS = ("time_s", "distance_m", "cadence_rpm", "cadence_error_rpm", "gear",
+              "force_fraction", "grade", "speed_mps", "rider_power_w")  # fmt: skip
+
+#: The terminal table's columns: (title, episode stat, scale).
+SUMMARY = (
+    ("|error| rpm", "mean_abs_cadence_error_rpm", 1.0),
+    ("±5 rpm %", "within_5rpm_fraction", 100.0),
+    ("shifts/min", "shifts_per_min", 1.0),
+    ("stall %", "stalled", 100.0),
+)
+
+
+class EvaluationError(ValueError):
+    """Bad input to an evaluation (task, suite, scenario, policies, options)."""
+
+
+def env_id(task: str) -> str:
+    """The Gymnasium id of a task: ``velogym/<Task>-v1``."""
+    if task not in TASKS:
+        raise EvaluationError(f"task = {task!r} is not one of {list(TASKS)}")
+    return f"velogym/{task.capitalize()}-v1"
+
+
+def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any],
+                 policy: str | None = None) -> Any:  # fmt: skip
+    """The native vector env of a task with a policy's env kwargs; an env
+    kwarg the env refuses is an :class:`EvaluationError` naming ``policy``."""
+    import gymnasium as gym
+
+    import velogym  # noqa: F401  (registers the tasks)
+
+    try:
+        return gym.make_vec(env_id(task), num_envs=int(num_envs), **dict(env_kwargs))
+    except (TypeError, ValueError) as err:  # an unknown or invalid env kwarg
+        whose = "" if policy is None else f"policy {policy!r}: "
+        raise EvaluationError(f"{whose}env kwargs {dict(env_kwargs)}: {err}") from None
+
+
+def stat_keys() -> tuple[str, ...]:
+    """``velogym.EPISODE_STAT_KEYS``: the float keys of ``episode_stats()``."""
+    import velogym
+
+    return tuple(velogym.EPISODE_STAT_KEYS)
+
+
+@dataclass
+class EpisodeRun:
+    """One policy's episodes of the suite."""
+
+    policy: PolicySource
+    role: str
+    stats: dict[str, np.ndarray]
+    cadence_errors: np.ndarray
+    trace: dict[str, np.ndarray]
+    steps: int
+    seconds: float
+
+
+@dataclass
+class EvaluationResult:
+    """What ``evaluate`` computed: the configuration, the runs, the numbers."""
+
+    task: str
+    config: dict[str, Any]
+    scenarios: list[Any]
+    episodes: list[tuple[int, int]]  # (scenario index, seed) per sub-env
+    runs: list[EpisodeRun]
+    results: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    seconds: float = 0.0
