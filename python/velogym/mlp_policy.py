@@ -1,9 +1,29 @@
-"""The former home of :mod:`velogym.policies.mlp`, which this path names: ``velogym.mlp_policy`` is
-that module itself (same object), so every name, patch and pickle works as before."""
+"""The former home of the ``.npz`` policy format, now :mod:`velogym.policies.mlp`
+(reading it, numpy only) and :mod:`velogym.policies.mlp_export` (writing it from an
+SB3 model); ``velogym.mlp_policy`` keeps every name it had."""
 
-import sys
+from velogym.policies.mlp import (  # noqa: F401  (and the other names it had)
+    ACTIVATIONS,
+    FORMAT,
+    MAX_ARRAY_BYTES,
+    MAX_ARRAYS,
+    MAX_HEADER_BYTES,
+    MAX_LAYERS,
+    MAX_WIDTH,
+    VERSION,
+    MlpPolicy,
+    MlpPolicyError,
+)
+from velogym.policies.mlp_export import (  # noqa: F401
+    _load_model,
+    _sequential,
+    actor_layers,
+    contents,
+    discrete_output,
+    export,
+    from_model,
+    write,
+)
 
-from velogym.policies import mlp as _moved
-from velogym.policies.mlp import *  # noqa: F403
-
-sys.modules[__name__] = _moved
+__all__ = ["ACTIVATIONS", "FORMAT", "MlpPolicy", "MlpPolicyError", "contents", "export", "from_model",
+           "write"]  # fmt: skip

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from velogym.policies import mlp as mlp_policy
+from velogym import mlp_policy
 from velogym.train.config import PPO_CLASSIC as SB3_PPO_DEFAULTS
 from velogym.train.config import TASKS, default_action_mode
 

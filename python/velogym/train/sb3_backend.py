@@ -130,7 +130,7 @@ class SB3Trainer(Trainer):
     def policy(self) -> Any:
         """The actor in numpy (``velogym.mlp_policy``, equal to SB3's
         ``predict`` to ~1e-7) with the VecNormalize statistics of now, frozen."""
-        from velogym.policies import mlp as mlp_policy
+        from velogym import mlp_policy
 
         return mlp_policy.from_model(self.model, self.venv, task=self.cfg.task,
                                      env_kwargs=self.env_kwargs)  # fmt: skip
@@ -177,7 +177,7 @@ class SB3Trainer(Trainer):
                              progress_bar=False)  # fmt: skip
 
     def export_policy(self, path: Path) -> None:
-        from velogym.policies import mlp as mlp_policy
+        from velogym import mlp_policy
 
         mlp_policy.export(self.model, self.venv, path, task=self.cfg.task,
                           env_kwargs=self.env_kwargs)  # fmt: skip

@@ -46,7 +46,7 @@ def actor_contents(model: Any, venv: Any, *, net_arch: list[int], activation: st
     from gymnasium import spaces
     from sbx import PPO, SAC
 
-    from velogym.policies import mlp as mlp_policy
+    from velogym import mlp_policy
 
     params = model.policy.actor_state.params["params"]
     dense = sorted((k for k in params if k.startswith("Dense_")), key=lambda k: int(k[6:]))
@@ -113,13 +113,13 @@ class SBXTrainer(SB3Trainer):
                               env_kwargs=self.env_kwargs)  # fmt: skip
 
     def policy(self) -> Any:
-        from velogym.policies import mlp as mlp_policy
+        from velogym import mlp_policy
 
         header, arrays = self.actor_contents()
         return mlp_policy.MlpPolicy(header, arrays)
 
     def export_policy(self, path: Path) -> None:
-        from velogym.policies import mlp as mlp_policy
+        from velogym import mlp_policy
 
         header, arrays = self.actor_contents()
         mlp_policy.write(header, arrays, path)
