@@ -5,7 +5,7 @@ compiled extension ``velogym._core``; this package adds the Python-facing
 API, the Gymnasium environments, the command line (``velogym``) and the
 plots. Importing it registers ``velogym/Cadence-v1``, ``velogym/Shift-v1``
 and ``velogym/Ride-v1`` (single envs and native vector envs); the version
-history of the tasks is in :mod:`velogym.envs`.
+history of the tasks is in :mod:`velogym.envs.tasks`.
 """
 
 import gymnasium
