@@ -282,7 +282,7 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
 def bench_suite(runs: int = 3, suite: str = "standard-v1") -> float:
     """Seconds to roll out ``fuzzy-both`` on every Ride-v1 episode of ``suite``
     (one native vector env, as ``velogym evaluate`` does), the best of ``runs``."""
-    from velogym.evaluation import runner as evaluation
+    from velogym import evaluation
     from velogym.policies.loading import load_policy
     from velogym.suites import load
 

@@ -224,7 +224,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from velogym.evaluation import runner as evaluation
+    from velogym import evaluation
 
     check_int("--reps", args.reps, 1, MAX_REPS)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)

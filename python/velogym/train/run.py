@@ -115,7 +115,7 @@ def train(cfg: TrainConfig, *, say: Callable[[str], None] = print) -> TrainResul
 def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> None:
     """The final files (the model, ``policy.npz``, ``velogym.json``) and, with
     ``evaluate``, the evaluation on the suite's test seeds (``evaluate/``)."""
-    from velogym.evaluation import runner as evaluation
+    from velogym import evaluation
     from velogym.policies.loading import REFERENCES
 
     out, cfg = trainer.out, trainer.cfg

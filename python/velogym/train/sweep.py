@@ -188,7 +188,7 @@ def _interval(block: Mapping[str, Any]) -> dict[str, Any]:
 def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, Any]:
     """Copy the chosen checkpoint's ``policy.npz`` to ``selected/`` and evaluate
     it there on the suite's test seeds; its suite metrics with intervals."""
-    from velogym.evaluation import runner as evaluation
+    from velogym import evaluation
     from velogym.policies.loading import REFERENCES
 
     source = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
