@@ -288,9 +288,10 @@ def test_bench_fuzzy_seconds_limit():
 
 # --- the last-resort handler ---------------------------------------------------
 
-BOOM = ("import sys; from velogym import cli\n"
+# The commands look their helpers up in velogym.cli.commands (velogym.cli re-exports them).
+BOOM = ("import sys; from velogym import cli; from velogym.cli import commands\n"
         "def boom(*a, **k):\n    raise RuntimeError('boom\\nsecond line')\n"
-        "cli.power_curves = boom\nsys.exit(cli.main(['power-curve']))\n")  # fmt: skip
+        "commands.power_curves = boom\nsys.exit(cli.main(['power-curve']))\n")  # fmt: skip
 
 
 def test_an_internal_error_is_one_line_and_exit_70():
