@@ -145,7 +145,9 @@ def stress_v2() -> str:
     reports = {name: stress("ride", name, STRESS_RIDES, quiet=True, version=2).report
                for name in STRESS_V2}  # fmt: skip
     rows = [
-        "| failure | " + " | ".join(f"{n}: all time | {n}: feasible time" for n in STRESS_V2) + " |",
+        "| failure | "
+        + " | ".join(f"{n}: all time | {n}: feasible time" for n in STRESS_V2)
+        + " |",
         "| --- | " + " | ".join("--- | ---" for _ in STRESS_V2) + " |",
     ]
 

@@ -5,12 +5,12 @@ compiled extension ``velogym._core``; this package adds the Python-facing
 API, the Gymnasium environments, the command line (``velogym``) and the
 plots. Importing it registers ``velogym/Cadence-v1``, ``velogym/Shift-v1``
 and ``velogym/Ride-v1``, and their ``-v2`` versions (single envs and native
-vector envs); the version history of the tasks is in :mod:`velogym.envs`.
+vector envs); the version history of the tasks is in :mod:`velogym.envs.tasks`.
 """
 
 import gymnasium
 
-from velogym import _core, metrics, suites
+from velogym import _core, suites
 from velogym._core import (
     DEFAULT_MAX_EPISODE_STEPS,
     EPISODE_STAT_KEYS,
@@ -21,9 +21,10 @@ from velogym._core import (
     StatsError,
     __version__,
 )
-from velogym.envs import CadenceEnv, RideEnv, ShiftEnv
-from velogym.simulation import power_curves, simulate
-from velogym.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, VectorEnv
+from velogym.envs.tasks import CadenceEnv, RideEnv, ShiftEnv
+from velogym.envs.vector import CadenceVectorEnv, RideVectorEnv, ShiftVectorEnv, VectorEnv
+from velogym.evaluation import metrics
+from velogym.sim.simulation import power_curves, simulate
 
 #: Control steps before truncation in the registered tasks (600 s at 0.1 s),
 #: the core's default horizon.

@@ -41,7 +41,7 @@ class SB3Trainer(Trainer):
         import torch
         from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-        from velogym.sb3 import make_sb3_vec_env
+        from velogym.train.sb3 import make_sb3_vec_env
 
         cfg = self.cfg
         torch.set_num_threads(int(cfg.torch_threads))
