@@ -2,14 +2,32 @@
 //! episode. All env logic (dynamics, rider model, reward, termination,
 //! random draws) is here; the Python classes only convert.
 //!
-//! Three tasks share one observation layout ([`Task`]); this is version 1
-//! of the tasks (Python ids `-v1`):
+//! Three tasks share one observation layout ([`Task`]), in two versions
+//! (Python ids `-v1` and `-v2`, [`EnvConfig::version`]):
 //!
-//! | task | Gymnasium id | agent controls | force from | gear |
+//! | task | Gymnasium ids | agent controls | force from | gear |
 //! | --- | --- | --- | --- | --- |
-//! | `cadence` | `velogym/Cadence-v1` | force change | agent | fixed for the episode, chosen so the target is reachable |
-//! | `shift` | `velogym/Shift-v1` | shift −2..=+2 | [`RiderModel`] | agent |
-//! | `ride` | `velogym/Ride-v1` | both | agent | agent |
+//! | `cadence` | `velogym/Cadence-v1`, `-v2` | force change | agent | fixed for the episode, chosen so the target is reachable |
+//! | `shift` | `velogym/Shift-v1`, `-v2` | shift −2..=+2 | [`RiderModel`] | agent |
+//! | `ride` | `velogym/Ride-v1`, `-v2` | both | agent | agent |
+//!
+//! A version is a set of defaults for the fields a configuration leaves
+//! out ([`EnvConfig::from_json`]); v1's are [`EnvConfig::default`], and v2
+//! changes these:
+//!
+//! | field | v1 | v2 |
+//! | --- | --- | --- |
+//! | `observe_shift_history` | false | true (`time_since_shift_s`, `last_shift_direction`) |
+//! | `lookahead_m` | none | 10, 30, 60, 120 m ([`config::V2_LOOKAHEAD_M`]) |
+//! | `reward.costs` | `quality_share` | `absolute` ([`reward`]) |
+//! | `reward.shift_cost`, `shift_recency_cost`, `reversal_cost`, `force_cost` | 0.05, 0, 0, 0.2 | 5, 2, 10, 1 |
+//! | `sim.integrator`, `sim.physics_step_s` | `rk4`, 0.01 s | `fitted_rk4`, 0.02 s |
+//!
+//! Both versions offer the minimum dwell ([`EnvConfig::min_shift_interval_s`],
+//! with [`Env::write_action_mask`]), the step's constrained-RL `cost`,
+//! `shift_blocked` and `target_feasible` ([`StepInfo`]), and every episode
+//! statistic. A v1 episode is what it was before v2 existed, bit for bit
+//! (`tests/v1_recorded.rs`).
 //!
 //! # Observation
 //! `f32`, clipped into finite bounds (see [`observation`] for the table with

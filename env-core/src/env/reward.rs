@@ -20,10 +20,11 @@
 //!
 //! - `quality_share` (v1): `k = q`, each cost is a share of the step's
 //!   quality, so the reward `q (1 − c)` lies in [0, 1]; validation requires
-//!   the largest share `2 shift_cost (1 + shift_recency_cost) + reversal_cost
-//!   + force_cost ≤ 1`. A shift costs at most one step's reward: 0.05 of a
-//!   0.1 s step, so v1 prices a shift, a burst of shifts and a reversal at
-//!   almost nothing, and a force sawtooth at about 1 % of the reward.
+//!   the largest share, `2 shift_cost (1 + shift_recency_cost) +
+//!   reversal_cost + force_cost`, to be at most 1. A shift costs at most one
+//!   step's reward: 0.05 of a 0.1 s step, so v1 prices a shift, a burst of
+//!   shifts and a reversal at almost nothing, and a force sawtooth at about
+//!   1 % of the reward.
 //! - `absolute` (v2): `k = 1`, each cost is charged in units of a step's
 //!   best reward. A shift costs 5 (half a second of riding: the time a
 //!   derailleur takes to move the chain and the rider to settle), twice
