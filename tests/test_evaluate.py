@@ -56,7 +56,8 @@ def test_evaluate_writes_every_documented_output_and_is_bit_identical(tmp_path, 
     assert "IQM return" in text and "pid" in text
     assert main([*args, "--out", str(tmp_path / "b")]) == 0
     a, b = tmp_path / "a", tmp_path / "b"
-    assert listing(a) == ["cadence_error.png", "episodes.csv", "example_ride.png", "results.json"]
+    assert listing(a) == ["cadence_error.png", "episodes.csv", "example_ride.png", "pareto.png",
+                          "results.json"]  # fmt: skip
     for name in ("results.json", "episodes.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
@@ -64,6 +65,7 @@ def test_evaluate_writes_every_documented_output_and_is_bit_identical(tmp_path, 
     doc = json.loads((a / "results.json").read_text())
     cfg = doc["config"]
     assert cfg["task"] == "ride" and cfg["env_id"] == "velogym/Ride-v1"
+    assert cfg["task_version"] == 1
     assert cfg["scenario_file"] == str(scenario) and cfg["suite"] is None
     assert cfg["scenarios"] == [{"name": "short-hill", "seeds": [11, 12, 13]}]
     assert cfg["velogym_version"] == velogym.__version__
@@ -327,3 +329,25 @@ def test_a_discrete_action_out_of_range_names_the_policy(tmp_path, scenario):
     )
     with pytest.raises(PolicyStepError, match=r"Shifty' at step 1: the env refused"):
         evaluation.evaluate("shift", [f"{path}:Shifty"], scenario_file=str(scenario), reps=10)
+
+
+def test_v2_evaluation_reports_v2_metrics_and_the_iqm_over_scenarios(tmp_path):
+    from velogym import evaluation, metrics
+
+    ev = evaluation.evaluate("ride", ["pid", "fuzzy-both"], version=2, reps=50)
+    assert ev.config["env_id"] == "velogym/Ride-v2" and ev.config["task_version"] == 2
+    for name, p in ev.results["policies"].items():
+        scores = [s["normalized_score"] for s in p["scenarios"].values()]
+        assert p["suite"]["normalized_score_iqm"] == pytest.approx(metrics.iqm(np.array(scores)))
+        assert p["suite"]["normalized_score"] == pytest.approx(np.mean(scores)), name
+    table = evaluation.summary_table(ev)
+    for column in ("shifts/km", "reversals", "chatter/h", "force var/s"):
+        assert column in table
+    points = evaluation.pareto_points(ev)
+    run = {r.policy.name: r for r in ev.runs}["fuzzy-both"]
+    assert points["fuzzy-both"][0] == pytest.approx(np.mean(run.stats["shifts_per_km"]))
+    assert points["pid"][0] == 0.0  # a fixed gear never shifts
+    evaluation.write_outputs(ev, tmp_path / "out")
+    assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
+    with pytest.raises(evaluation.EvaluationError, match="task version"):
+        evaluation.evaluate("ride", ["pid"], version=3)

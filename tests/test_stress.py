@@ -191,3 +191,23 @@ def test_core_rollout_equals_the_baseline_stepping_the_vector_env(task, kind, mo
             assert reasons[i] == stats["end_reason"][i]
         done |= start
     np.testing.assert_array_equal(values, want)
+
+
+def test_v2_stress_reports_failures_on_feasible_time(tmp_path):
+    from velogym import stress as st
+
+    result = st.stress("ride", "fuzzy-both", 256, version=2)
+    rep = result.report
+    assert rep["config"]["env_id"] == "velogym/Ride-v2"
+    feasible = rep["failures_feasible"]
+    assert set(feasible) == {"fail_cadence", "fail_chatter", "fail_force_saturated", "any"}
+    for kind, f in feasible.items():
+        assert f["count"] <= rep["failures"][kind]["count"], kind
+        assert f["count"] == int(np.sum(result.stats[f["stat"]][: result.rides] > 0))
+    # The harsh profile has time nobody could ride: most cadence failures are there.
+    assert feasible["fail_cadence"]["hi"] < rep["failures"]["fail_cadence"]["lo"]
+    assert 0.05 < rep["percentiles"]["infeasible_fraction"]["mean"] < 0.9
+    st.write_outputs(result, tmp_path / "out")
+    header = (tmp_path / "out" / "rides.csv").read_text().splitlines()[0].split(",")
+    assert "infeasible_fraction" in header and "fail_cadence_feasible" in header
+    assert "on feasible time" in st.summary(result)
