@@ -23,7 +23,8 @@
 //! - [`env`]: the RL environment (tasks, observations, actions, reward, episode end, random draws).
 //! - [`batch`]: many environments stepped in parallel (rayon), bit-identical to single ones.
 //! - [`rollout`]: whole episodes ridden by a baseline policy, in parallel (stress tests).
-//! - [`policy`]: baseline policies from observations (fuzzy force, fuzzy shift, both, PID, constant).
+//! - [`policy`]: baseline policies from observations (fuzzy force, fuzzy shift, both, PID,
+//!   PID with a threshold shifter, constant).
 //! - [`scenario`]: TOML/JSON scenario files.
 //! - [`stats`]: aggregate metrics over a suite (IQM, stratified bootstrap CIs, probability of improvement; rliable).
 

@@ -8,6 +8,7 @@
 //! | `fuzzy_shift` | Shift, Ride | 0 (hold the force) | the fuzzy shifter (thesis 3.3) |
 //! | `fuzzy_both` | Ride | the fuzzy force controller | the fuzzy shifter |
 //! | `pid` | Cadence, Ride | a PID controller of the cadence on the force | 0 |
+//! | `pid_both` | Ride | the `pid` controller with its own gains | a threshold shifter: hysteresis, persistence, minimum interval ([`pid_both`]) |
 //! | `constant` | all | `force_change` (default 0) | `shift` (default 0) |
 //!
 //! # Inputs
@@ -37,6 +38,13 @@
 //!   outside what the env can apply (`[0, 1]` and `f ± max_force_change`),
 //!   it is clipped and `I` is reset so that the unclipped `u` equals the
 //!   clipped one.
+//! - `pid_both`: the `pid` force law with [`PidBothParams`]' gains, and
+//!   the threshold shifter of [`pid_both`]: one gear easier when the cadence
+//!   has stayed more than `down_threshold_rpm` below the target for
+//!   `persistence_s`, one harder when more than `up_threshold_rpm` above it,
+//!   at least `min_interval_s` apart, saturated to the cassette as the env
+//!   does. Its defaults are tuned on training episodes
+//!   (`tools/tune_pid_both.py`).
 //! - `constant`: the same action every step; the floor to beat.
 //!
 //! # Actions
@@ -53,9 +61,10 @@
 //! # State
 //! A [`Policy`] holds one state slot per env (`num_envs`): the fuzzy
 //! controllers built for the env's observed target cadence, the shifter's
-//! time since its last shift (s), and the PID's integral term (force
-//! fraction). [`Policy::reset`] / [`Policy::reset_env`] clear it; call them
-//! at each episode start (the Python wrapper does so from SB3's
+//! time since its last shift (s), the threshold shifter's persistence
+//! timer and time since its last shift (s), and the PID's integral term
+//! (force fraction). [`Policy::reset`] / [`Policy::reset_env`] clear it;
+//! call them at each episode start (the Python wrapper does so from SB3's
 //! `episode_start`). A slot is also cleared automatically when the observed
 //! target cadence changes (a new episode with another target). `fuzzy_force`
 //! and `constant` keep no state between steps.
@@ -77,6 +86,10 @@ use crate::env::action::MAX_SHIFT;
 use crate::env::observation::{CADENCE, CADENCE_RATE, FORCE_FRACTION, GEAR, TARGET_CADENCE};
 use crate::env::{Action, ActionMode, EnvConfig, EnvError, ObservationLayout, Task};
 use crate::fuzzy::{thesis_force_controller, thesis_gear_shifter, FuzzySystem};
+
+pub mod pid_both;
+pub use pid_both::PidBothParams;
+use pid_both::ThresholdShifter;
 
 /// Default proportional gain of the PID policy, force fraction per rpm of
 /// cadence error.
@@ -145,6 +158,10 @@ pub enum PolicyConfig {
         #[serde(default = "default_kd")]
         kd: f64,
     },
+    /// The PID on the force and a threshold shifter; Ride. Parameters are
+    /// [`PidBothParams`]' fields at the top level:
+    /// `{"kind": "pid_both", "up_threshold_rpm": 7}`.
+    PidBoth(PidBothParams),
     /// The same action every step.
     Constant {
         /// Force-fraction change per step, in [−1, 1]; must be 0 in the
@@ -182,6 +199,11 @@ impl PolicyConfig {
         }
     }
 
+    /// The `pid_both` policy with the tuned defaults.
+    pub fn pid_both() -> Self {
+        PolicyConfig::PidBoth(PidBothParams::default())
+    }
+
     /// The `constant` policy holding the force and the gear.
     pub fn hold() -> Self {
         PolicyConfig::Constant {
@@ -190,13 +212,15 @@ impl PolicyConfig {
         }
     }
 
-    /// The snake-case kind (`fuzzy_force`, `fuzzy_shift`, `fuzzy_both`, `pid`, `constant`).
+    /// The snake-case kind (`fuzzy_force`, `fuzzy_shift`, `fuzzy_both`, `pid`,
+    /// `pid_both`, `constant`).
     pub fn kind(&self) -> &'static str {
         match self {
             PolicyConfig::FuzzyForce {} => "fuzzy_force",
             PolicyConfig::FuzzyShift { .. } => "fuzzy_shift",
             PolicyConfig::FuzzyBoth { .. } => "fuzzy_both",
             PolicyConfig::Pid { .. } => "pid",
+            PolicyConfig::PidBoth(_) => "pid_both",
             PolicyConfig::Constant { .. } => "constant",
         }
     }
@@ -206,7 +230,7 @@ impl PolicyConfig {
         match self {
             PolicyConfig::FuzzyForce {} | PolicyConfig::Pid { .. } => &[Task::Cadence, Task::Ride],
             PolicyConfig::FuzzyShift { .. } => &[Task::Shift, Task::Ride],
-            PolicyConfig::FuzzyBoth { .. } => &[Task::Ride],
+            PolicyConfig::FuzzyBoth { .. } | PolicyConfig::PidBoth(_) => &[Task::Ride],
             PolicyConfig::Constant { .. } => &[Task::Cadence, Task::Shift, Task::Ride],
         }
     }
@@ -251,6 +275,7 @@ impl PolicyConfig {
                 range("ki", ki, 0.0, MAX_PID_GAIN, "[0, 100] per rpm·s")?;
                 range("kd", kd, 0.0, MAX_PID_GAIN, "[0, 100] per rpm/s")?;
             }
+            PolicyConfig::PidBoth(ref p) => p.validate()?,
             PolicyConfig::Constant { force_change, shift } => {
                 range("force_change", force_change, -1.0, 1.0, "[-1, 1]")?;
                 if shift.abs() > MAX_SHIFT {
@@ -514,6 +539,8 @@ struct Slot {
     shifter: Option<FuzzyShifter>,
     /// PID integral term, force fraction; `None` until the episode's first step.
     integral: Option<f64>,
+    /// `pid_both`'s shifter timers.
+    threshold: ThresholdShifter,
 }
 
 impl Slot {
@@ -587,6 +614,12 @@ impl Slot {
                 (self.fuzzy_force(&s), shift)
             }
             PolicyConfig::Pid { kp, ki, kd } => (self.pid(sh, &s, kp, ki, kd), 0),
+            PolicyConfig::PidBoth(ref p) => {
+                let shift = self
+                    .threshold
+                    .shift(p, s.cadence_error_rpm(), s.gear, &sh.drivetrain, sh.dt_s);
+                (self.pid(sh, &s, p.kp, p.ki, p.kd), shift)
+            }
             PolicyConfig::Constant { force_change, shift } => (force_change, shift),
         };
         let task = sh.env.task;
@@ -635,7 +668,9 @@ impl Policy {
             PolicyConfig::FuzzyForce {} => (true, false),
             PolicyConfig::FuzzyShift { .. } => (false, true),
             PolicyConfig::FuzzyBoth { .. } => (true, true),
-            PolicyConfig::Pid { .. } | PolicyConfig::Constant { .. } => (false, false),
+            PolicyConfig::Pid { .. } | PolicyConfig::PidBoth(_) | PolicyConfig::Constant { .. } => {
+                (false, false)
+            }
         };
         let shared = Shared {
             config,
@@ -831,6 +866,7 @@ mod tests {
             PolicyConfig::fuzzy_shift(),
             PolicyConfig::fuzzy_both(),
             PolicyConfig::pid(),
+            PolicyConfig::pid_both(),
             PolicyConfig::hold(),
         ] {
             let json = serde_json::to_string(&c).unwrap();
@@ -842,6 +878,16 @@ mod tests {
         );
         let e = PolicyConfig::from_json(r#"{"kind": "fuzzy_force", "kp": 1}"#).unwrap_err();
         assert!(e.to_string().contains("kp"), "{e}");
+        let c = PolicyConfig::from_json(r#"{"kind": "pid_both", "persistence_s": 1.5}"#).unwrap();
+        assert_eq!(
+            c,
+            PolicyConfig::PidBoth(PidBothParams {
+                persistence_s: 1.5,
+                ..PidBothParams::default()
+            })
+        );
+        let e = PolicyConfig::from_json(r#"{"kind": "pid_both", "min_shift_interval_s": 1}"#).unwrap_err();
+        assert!(e.to_string().contains("min_shift_interval_s"), "{e}");
         let e = PolicyConfig::from_json(r#"{"kind": "bang_bang"}"#).unwrap_err();
         assert!(e.to_string().contains("bang_bang"), "{e}");
     }

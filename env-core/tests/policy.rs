@@ -13,6 +13,7 @@ fn all_policies() -> Vec<PolicyConfig> {
         PolicyConfig::fuzzy_shift(),
         PolicyConfig::fuzzy_both(),
         PolicyConfig::pid(),
+        PolicyConfig::pid_both(),
         PolicyConfig::hold(),
         PolicyConfig::Constant {
             force_change: 0.03,
@@ -33,7 +34,7 @@ fn applies(p: &PolicyConfig, task: Task) -> bool {
     match p {
         PolicyConfig::FuzzyForce {} | PolicyConfig::Pid { .. } => task.controls_force(),
         PolicyConfig::FuzzyShift { .. } => task.controls_gear(),
-        PolicyConfig::FuzzyBoth { .. } => task == Task::Ride,
+        PolicyConfig::FuzzyBoth { .. } | PolicyConfig::PidBoth(_) => task == Task::Ride,
         PolicyConfig::Constant { force_change, shift } => {
             (task.controls_force() || *force_change == 0.0) && (task.controls_gear() || *shift == 0)
         }
@@ -139,6 +140,11 @@ fn inapplicable_combinations_and_bad_parameters_are_errors_that_name_them() {
     let m = msg(PolicyConfig::pid(), Task::Shift);
     assert!(m.contains("pid") && m.contains("shift"), "{m}");
     for t in [Task::Cadence, Task::Shift] {
+        let m = msg(PolicyConfig::pid_both(), t);
+        assert!(
+            m.contains("pid_both") && m.contains(t.name()) && m.contains("ride"),
+            "{m}"
+        );
         let m = msg(PolicyConfig::fuzzy_both(), t);
         assert!(
             m.contains("fuzzy_both") && m.contains(t.name()) && m.contains("ride"),
@@ -185,6 +191,28 @@ fn inapplicable_combinations_and_bad_parameters_are_errors_that_name_them() {
         Task::Shift,
     );
     assert!(m.contains("fuzzy_shift.min_shift_interval_s"), "{m}");
+    for (json, field, range) in [
+        (
+            r#"{"kind": "pid_both", "up_threshold_rpm": -1}"#,
+            "pid_both.up_threshold_rpm = -1",
+            "[0, 100] rpm",
+        ),
+        (
+            r#"{"kind": "pid_both", "persistence_s": 90}"#,
+            "pid_both.persistence_s = 90",
+            "[0, 60] s",
+        ),
+        (
+            r#"{"kind": "pid_both", "min_interval_s": 1e20}"#,
+            "pid_both.min_interval_s = 1e20",
+            "[0, 600] s",
+        ),
+    ] {
+        let m = Policy::from_json(json, r#"{"task": "ride"}"#, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains(field) && m.contains(range), "{m}");
+    }
     let m = Policy::new(PolicyConfig::hold(), &EnvConfig::default(), 0)
         .unwrap_err()
         .to_string();
@@ -303,6 +331,7 @@ fn batched_equals_single_bit_for_bit_for_any_thread_count() {
     for (task, mode, p) in [
         (Task::Ride, ActionMode::Box, PolicyConfig::fuzzy_both()),
         (Task::Ride, ActionMode::MultiDiscrete, PolicyConfig::pid()),
+        (Task::Ride, ActionMode::Native, PolicyConfig::pid_both()),
         (Task::Shift, ActionMode::Native, PolicyConfig::fuzzy_shift()),
         (Task::Cadence, ActionMode::Native, PolicyConfig::FuzzyForce {}),
     ] {
@@ -323,6 +352,7 @@ fn batched_equals_single_bit_for_bit_for_any_thread_count() {
     // And the sequential path (small batches).
     let cfg = env_config(Task::Ride, ActionMode::Native);
     batched_vs_single(&cfg, &PolicyConfig::fuzzy_both(), 5, 300);
+    batched_vs_single(&cfg, &PolicyConfig::pid_both(), 5, 300);
 }
 
 #[test]
@@ -330,6 +360,7 @@ fn normalized_observations_give_the_same_decisions_as_raw_ones() {
     for p in [
         PolicyConfig::fuzzy_both(),
         PolicyConfig::pid(),
+        PolicyConfig::pid_both(),
         PolicyConfig::FuzzyForce {},
     ] {
         // max_force_change 1: the scale the fuzzy and PID baselines were
@@ -434,6 +465,59 @@ fn the_shifter_keeps_its_minimum_interval_and_reset_clears_the_state() {
     pol.reset_env(0).unwrap();
     assert_eq!(pol.predict(&obs).unwrap(), first);
     assert!(pol.reset_env(1).is_err());
+}
+
+#[test]
+fn pid_both_shifts_one_gear_at_a_time_apart_and_reset_clears_its_timers() {
+    let cfg = EnvConfig {
+        max_force_change: 1.0,
+        ..env_config(Task::Ride, ActionMode::MultiDiscrete)
+    };
+    let params = PidBothParams {
+        persistence_s: 0.3,
+        min_interval_s: 1.5,
+        ..PidBothParams::default()
+    };
+    let p = PolicyConfig::PidBoth(params);
+    let mut env = Env::new(cfg.clone()).unwrap();
+    let mut pol = Policy::new(p.clone(), &cfg, 1).unwrap();
+    // The hardest gear at a crawl: it must shift down, one gear at a time,
+    // after 0.3 s beyond the threshold and then at least 1.5 s apart.
+    let opts = ResetOptions {
+        gear: Some(8),
+        initial_speed_mps: Some(3.0),
+        ..ResetOptions::default()
+    };
+    env.reset(Some(2), &opts).unwrap();
+    let mut shift_steps = Vec::new();
+    let first_obs = env.observation().unwrap();
+    for k in 0..300 {
+        let obs = env.observation().unwrap();
+        let a = pol.predict(&obs).unwrap();
+        let shift = env.decode_action(&a).unwrap().shift;
+        assert!(shift.abs() <= 1, "{shift}");
+        if shift != 0 {
+            shift_steps.push(k);
+        }
+        if env.step(&a).unwrap().terminated {
+            break;
+        }
+    }
+    assert!(shift_steps.len() >= 2, "{shift_steps:?}");
+    assert_eq!(shift_steps[0], 3, "0.3 s beyond the threshold: the 4th step");
+    assert!(
+        shift_steps.windows(2).all(|w| w[1] - w[0] >= 15),
+        "{shift_steps:?}"
+    );
+    // A reset policy acts as a fresh one on the episode's first observation.
+    let mut fresh = Policy::new(p, &cfg, 1).unwrap();
+    pol.reset();
+    for _ in 0..5 {
+        assert_eq!(
+            pol.predict(&first_obs).unwrap(),
+            fresh.predict(&first_obs).unwrap()
+        );
+    }
 }
 
 #[test]
