@@ -1,4 +1,5 @@
-"""Baseline policies: the thesis's fuzzy controllers, a PID and a constant.
+"""Baseline policies: the thesis's fuzzy controllers, a PID (alone and with a
+threshold shifter) and a constant.
 
 Every policy acts from the observation only (raw or normalized, as the env
 is configured) and runs in Rust (``velogym_core::policy``); batches of
@@ -12,12 +13,14 @@ released. ``predict`` follows Stable-Baselines3's signature and returns
 | :class:`FuzzyShiftPolicy` | Shift, Ride | none (holds the force) | thesis 3.3 fuzzy shifter |
 | :class:`FuzzyBothPolicy` | Ride | fuzzy force controller | fuzzy shifter |
 | :class:`PidPolicy` | Cadence, Ride | PID on the cadence error | none |
+| :class:`PidBothPolicy` | Ride | PID on the cadence error (own gains) | thresholds with hysteresis, persistence and a minimum interval |
 | :class:`ConstantPolicy` | all | fixed (default 0: hold) | fixed (default 0) |
 
 The cadence error is ``target - cadence`` (rpm) with the target cadence
 read from the observation; the fuzzy force controller also reads the
 filtered cadence rate (rpm/s). A policy keeps per-env state (the shifter's
-time since its last shift, the PID's integral); ``predict(...,
+time since its last shift, the threshold shifter's persistence timer, the
+PID's integral); ``predict(...,
 episode_start=...)`` or :meth:`BaselinePolicy.reset` clears it, and it is
 cleared automatically when the observed target cadence changes.
 
@@ -48,6 +51,7 @@ __all__ = [
     "FuzzyBothPolicy",
     "FuzzyForcePolicy",
     "FuzzyShiftPolicy",
+    "PidBothPolicy",
     "PidPolicy",
     "PolicyError",
     "make_policy",
@@ -297,6 +301,49 @@ class PidPolicy(BaselinePolicy):
         super().__init__(env, kp=kp, ki=ki, kd=kd, **kwargs)
 
 
+class PidBothPolicy(BaselinePolicy):
+    """The PID on the force fraction plus a shifter as production shifters are
+    built (Ride-v1; the core's ``velogym_core::policy::pid_both``). With the
+    cadence error ``e = target - cadence`` (rpm): one gear easier when ``e``
+    has stayed above ``down_threshold_rpm`` (rpm, in [0, 100]) for
+    ``persistence_s`` (s, in [0, 60]; the first step beyond counts as 0 s),
+    one gear harder when ``-e`` has stayed above ``up_threshold_rpm`` (rpm,
+    in [0, 100]) as long; never inside the band between them (hysteresis),
+    and at least ``min_interval_s`` (s, in [0, 600]) after the previous
+    shift; saturated to the cassette as the env does. ``kp`` (per rpm),
+    ``ki`` (per rpm·s) and ``kd`` (per rpm/s) as :class:`PidPolicy`, each in
+    [0, 100]. The defaults were tuned on training episodes, never on the
+    suite (``tools/tune_pid_both.py``, ``docs/baselines/pid-both-tuning.json``);
+    :attr:`BaselinePolicy.config` shows them."""
+
+    kind = "pid_both"
+
+    def __init__(
+        self,
+        env: Any = None,
+        *,
+        kp: float | None = None,
+        ki: float | None = None,
+        kd: float | None = None,
+        down_threshold_rpm: float | None = None,
+        up_threshold_rpm: float | None = None,
+        persistence_s: float | None = None,
+        min_interval_s: float | None = None,
+        **kwargs: Any,
+    ):
+        super().__init__(
+            env,
+            kp=kp,
+            ki=ki,
+            kd=kd,
+            down_threshold_rpm=down_threshold_rpm,
+            up_threshold_rpm=up_threshold_rpm,
+            persistence_s=persistence_s,
+            min_interval_s=min_interval_s,
+            **kwargs,
+        )
+
+
 class ConstantPolicy(BaselinePolicy):
     """The same action every step: ``force_change`` (fraction of the rider's
     weight per step, in [-1, 1], default 0 = hold the force; must be 0 in
@@ -319,13 +366,20 @@ class ConstantPolicy(BaselinePolicy):
 #: Policy classes by kind.
 POLICIES: dict[str, type[BaselinePolicy]] = {
     cls.kind: cls
-    for cls in (FuzzyForcePolicy, FuzzyShiftPolicy, FuzzyBothPolicy, PidPolicy, ConstantPolicy)
+    for cls in (
+        FuzzyForcePolicy,
+        FuzzyShiftPolicy,
+        FuzzyBothPolicy,
+        PidPolicy,
+        PidBothPolicy,
+        ConstantPolicy,
+    )
 }
 
 
 def make_policy(kind: str, env: Any = None, **kwargs: Any) -> BaselinePolicy:
     """A baseline policy by kind (``fuzzy_force``, ``fuzzy_shift``,
-    ``fuzzy_both``, ``pid``, ``constant``)."""
+    ``fuzzy_both``, ``pid``, ``pid_both``, ``constant``)."""
     try:
         cls = POLICIES[kind]
     except KeyError:

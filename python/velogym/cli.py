@@ -608,8 +608,8 @@ def build_parser() -> argparse.ArgumentParser:
         "baseline (cadence: fuzzy-force, shift: fuzzy-shift, ride: fuzzy-both); both are run "
         "when not asked for.",
     )
-    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, constant; a Stable-Baselines3 or "
-                   "sb3-contrib model path/model.zip (what it was trained with is found in "
+    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, pid-both, constant; a "
+                   "Stable-Baselines3 or sb3-contrib model path/model.zip (what it was trained with is found in "
                    "velogym train's and RL Zoo's folders: --vecnormalize, --env-kwargs); "
                    "or a policy of your own as module:attr or path/to/file.py:attr")  # fmt: skip
     ev.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")

@@ -3,7 +3,7 @@ Stable-Baselines3 models and users' own policies, from one command-line word.
 
 | ``--policy`` | what it loads | env kwargs it is evaluated with |
 | --- | --- | --- |
-| ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``constant`` | :mod:`velogym.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
+| ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``pid-both``, ``constant`` | :mod:`velogym.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
 | ``path/model.zip`` | a Stable-Baselines3 or sb3-contrib model (:data:`ALGORITHMS`: PPO, A2C, SAC, TD3, DDPG, DQN; ARS, CrossQ, MaskablePPO, QRDQN, RecurrentPPO, TQC, TRPO), loaded with its own class; the ``VecNormalize`` statistics it was trained with, found as :mod:`velogym.model_files` says (``velogym train``'s folder, RL Zoo's ``<env>/vecnormalize.pkl``, ``vecnormalize.pkl`` beside it) or named by ``--vecnormalize`` | ``velogym.json`` beside it or RL Zoo's ``config.yml`` / ``args.yml``, with ``--env-kwargs`` over them; ``action_mode`` from the model's action space if they do not set it |
 | ``path/policy.npz`` | an exported MLP (:mod:`velogym.mlp_policy`, numpy only: no PyTorch), e.g. ``policy.npz`` of ``velogym train`` | the env kwargs in its header |
 | ``module:attr``, ``path/to/file.py:attr`` | an object with SB3-style ``predict``, a zero-argument factory or class returning one, or a factory taking the vector env | the attribute's ``env_kwargs`` dict if it has one, else the task's defaults |
@@ -91,6 +91,7 @@ BASELINES = {
     "fuzzy-shift": "fuzzy_shift",
     "fuzzy-both": "fuzzy_both",
     "pid": "pid",
+    "pid-both": "pid_both",
     "constant": "constant",
 }
 
