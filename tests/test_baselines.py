@@ -1,5 +1,11 @@
 """Baseline policies (velogym.baselines): valid actions for every task and
-mode, batched == single, SB3-style predict, errors, and closed-loop numbers."""
+mode, batched == single, SB3-style predict, errors, closed-loop numbers, and
+pid-both's tuning record."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -11,6 +17,7 @@ from velogym.baselines import (
     FuzzyBothPolicy,
     FuzzyForcePolicy,
     FuzzyShiftPolicy,
+    PidBothPolicy,
     PidPolicy,
     PolicyError,
     make_policy,
@@ -26,6 +33,7 @@ APPLIES = {
     "fuzzy_shift": {"shift", "ride"},
     "fuzzy_both": {"ride"},
     "pid": {"cadence", "ride"},
+    "pid_both": {"ride"},
     "constant": {"cadence", "shift", "ride"},
 }
 
@@ -74,12 +82,13 @@ def test_every_policy_gives_actions_in_the_action_space(task, mode, kind):
 
 
 @pytest.mark.parametrize("mode", MODES)
-def test_batched_vector_env_actions_equal_single_policies(mode):
+@pytest.mark.parametrize("cls", [FuzzyBothPolicy, PidBothPolicy])
+def test_batched_vector_env_actions_equal_single_policies(mode, cls):
     n = 6
     venv = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode=mode)
-    batch = FuzzyBothPolicy(venv)
+    batch = cls(venv)
     assert batch.num_envs == n
-    singles = [FuzzyBothPolicy(env_config=venv.unwrapped.config_json) for _ in range(n)]
+    singles = [cls(env_config=venv.unwrapped.config_json) for _ in range(n)]
     obs, _ = venv.reset(seed=10)
     starts = np.ones(n, dtype=bool)
     for _ in range(200):
@@ -96,10 +105,11 @@ def test_batched_vector_env_actions_equal_single_policies(mode):
         starts = terminated | truncated
 
 
-def test_normalized_observations_are_mapped_back_to_raw_units():
+@pytest.mark.parametrize("cls", [FuzzyBothPolicy, PidBothPolicy])
+def test_normalized_observations_are_mapped_back_to_raw_units(cls):
     raw = gym.make("velogym/Ride-v1", action_mode="box")
     norm = gym.make("velogym/Ride-v1", action_mode="box", normalize=True)
-    p_raw, p_norm = FuzzyBothPolicy(raw), FuzzyBothPolicy(norm)
+    p_raw, p_norm = cls(raw), cls(norm)
     o_raw, _ = raw.reset(seed=4)
     o_norm, _ = norm.reset(seed=4)
     center, scale = np.array(CENTER), np.array(SCALE)
@@ -218,3 +228,93 @@ def test_policies_work_on_gymnasium_sync_vector_envs_and_the_sb3_adapter():
         actions, _ = policy.predict(obs, episode_start=starts)
         assert actions.shape == (4, 2) and actions.dtype == np.int64
         obs, _, starts, _ = venv.step(actions)
+
+
+ROOT = Path(__file__).resolve().parent.parent
+TUNE = ROOT / "tools" / "tune_pid_both.py"
+#: Training episodes of the comparison: reset seeds below 2**62 (the suite's
+#: are 2**63 + ...), and apart from the tuning episodes (2**40 + 0..127).
+COMPARISON_SEEDS = [2**41 + i for i in range(8)]
+
+
+def test_pid_both_parameters_their_errors_and_the_threshold_shifter():
+    p = PidBothPolicy(env_config={"task": "ride"}, down_threshold_rpm=5, up_threshold_rpm=5,
+                      persistence_s=0.2, min_interval_s=2)  # fmt: skip
+    config = p.config
+    assert config["kind"] == "pid_both"
+    assert (config["down_threshold_rpm"], config["persistence_s"]) == (5, 0.2)
+    assert set(config) == {"kind", "kp", "ki", "kd", "down_threshold_rpm", "up_threshold_rpm",
+                           "persistence_s", "min_interval_s"}  # fmt: skip
+    # 20 rpm too slow in gear 5: the 3rd step beyond the threshold shifts one gear down.
+    slow = np.array([70, 0, 5, 0, 90, 5, 0.4, 200, 20], dtype=np.float32)
+    shifts = [p(slow)["shift"] - 2 for _ in range(4)]
+    assert shifts == [0, 0, -1, 0]
+    p.reset()
+    assert [p.predict(slow)[0]["shift"] - 2 for _ in range(3)] == [0, 0, -1]
+    # Inside the band (4 rpm too slow, 4 too fast) it never shifts.
+    p.reset()
+    band = slow.copy()
+    for cadence in [86, 94] * 50:
+        band[[0, 8]] = cadence, 90 - cadence
+        assert p(band)["shift"] == 2
+    for field, value, allowed in [("kp", -1, r"\[0, 100\]"),
+                                  ("up_threshold_rpm", 101, r"\[0, 100\] rpm"),
+                                  ("persistence_s", 61, r"\[0, 60\] s"),
+                                  ("min_interval_s", 601, r"\[0, 600\] s")]:  # fmt: skip
+        with pytest.raises(PolicyError, match=rf"pid_both\.{field} = .*{allowed}"):
+            PidBothPolicy(env_config={"task": "ride"}, **{field: value})
+    with pytest.raises(PolicyError, match=r"pid_both.*cadence"):
+        PidBothPolicy(env_config={"task": "cadence"})
+    with pytest.raises(PolicyError, match=r"min_shift_interval_s"):
+        make_policy("pid_both", env_config={"task": "ride"}, min_shift_interval_s=1)
+
+
+def _mean_return(kind, seeds, **params):
+    """Mean return of baseline ``kind`` on Ride-v1 training episodes ``seeds``,
+    with the env kwargs the baselines are evaluated with."""
+    from velogym.evaluation import run_first_episodes
+    from velogym.policies import BASELINE_ENV_KWARGS
+
+    vec = gym.make_vec("velogym/Ride-v1", num_envs=len(seeds), **BASELINE_ENV_KWARGS)
+    policy = make_policy(kind, vec, **params)
+
+    def actor(obs, starts):
+        return policy.predict(obs, episode_start=starts)[0]
+
+    stats, finished, _ = run_first_episodes(vec, actor, seeds, [None] * len(seeds))
+    assert finished.all()
+    return float(np.mean(stats["return"]))
+
+
+def test_pid_both_beats_fuzzy_both_on_training_episodes():
+    fuzzy = _mean_return("fuzzy_both", COMPARISON_SEEDS)
+    tuned = _mean_return("pid_both", COMPARISON_SEEDS)
+    assert tuned > fuzzy, (tuned, fuzzy)
+    # The comparison can fail: the same controller with a shifter that never
+    # shifts (thresholds at their maximum) loses to fuzzy-both.
+    never_shifts = _mean_return("pid_both", COMPARISON_SEEDS, down_threshold_rpm=100,
+                                up_threshold_rpm=100)  # fmt: skip
+    assert never_shifts < fuzzy, (never_shifts, fuzzy)
+
+
+def test_the_cores_pid_both_defaults_are_the_tuning_record():
+    record = json.loads((ROOT / "docs" / "baselines" / "pid-both-tuning.json").read_text())
+    assert set(record["seeds"]) >= {"start", "count"}
+    assert record["seeds"]["start"] + record["seeds"]["count"] <= 2**62  # never the suite's seeds
+    result = subprocess.run([sys.executable, str(TUNE), "--check"], capture_output=True,
+                            text=True, check=False)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert PidBothPolicy(env_config={"task": "ride"}).config == {"kind": "pid_both",
+                                                                 **record["result"]}  # fmt: skip
+
+
+def test_the_tuning_check_fails_when_the_record_differs(tmp_path):
+    record = json.loads((ROOT / "docs" / "baselines" / "pid-both-tuning.json").read_text())
+    record["result"]["up_threshold_rpm"] += 1
+    path = tmp_path / "record.json"
+    path.write_text(json.dumps(record))
+    result = subprocess.run([sys.executable, str(TUNE), "--check", "--out", str(path)],
+                            capture_output=True, text=True, check=False)  # fmt: skip
+    assert result.returncode == 1
+    assert "pid_both.up_threshold_rpm" in result.stderr
+    assert "DEFAULT_UP_THRESHOLD_RPM" in result.stderr
