@@ -44,7 +44,7 @@ demo: develop-core ## The main job on built-in defaults: thesis reproduction, ex
 	$(VENV)/bin/velogym reproduce --out $(OUT)/reproduce
 	$(VENV)/bin/velogym simulate examples/hilly_ride.toml --out $(OUT)/hilly_ride.csv --plot $(OUT)/hilly_ride.png
 	$(VENV)/bin/velogym power-curve --plot $(OUT)/power_curves.png
-	$(VENV)/bin/velogym evaluate --task ride --policy agent-ride --compare fuzzy-both fuzzy-force pid fuzzy-shift constant --out $(OUT)/evaluate/ride
+	$(VENV)/bin/velogym evaluate --task ride --policy agent-ride --compare fuzzy-both pid-both fuzzy-force pid fuzzy-shift constant --out $(OUT)/evaluate/ride
 	$(VENV)/bin/velogym evaluate --task shift --policy agent-shift --compare fuzzy-shift constant --out $(OUT)/evaluate/shift
 	$(VENV)/bin/velogym evaluate --task cadence --policy fuzzy-force --compare pid constant --out $(OUT)/evaluate/cadence
 	$(VENV)/bin/velogym stress --task ride --policy fuzzy-both --rides 2000 --out $(OUT)/stress

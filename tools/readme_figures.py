@@ -47,7 +47,15 @@ BEGIN, END = markers("suite-table")
 POLICIES = {
     "cadence": ["fuzzy-force", "pid", "constant"],
     "shift": ["fuzzy-shift", "agent-shift", "constant"],
-    "ride": ["fuzzy-both", "agent-ride", "fuzzy-force", "pid", "fuzzy-shift", "constant"],
+    "ride": [
+        "fuzzy-both",
+        "pid-both",
+        "agent-ride",
+        "fuzzy-force",
+        "pid",
+        "fuzzy-shift",
+        "constant",
+    ],
 }
 
 
