@@ -232,6 +232,7 @@ def test_policies_work_on_gymnasium_sync_vector_envs_and_the_sb3_adapter():
 
 ROOT = Path(__file__).resolve().parent.parent
 TUNE = ROOT / "tools" / "tune_pid_both.py"
+RECORD = ROOT / "docs" / "baselines" / "pid-both-tuning.json"
 #: Training episodes of the comparison: reset seeds below 2**62 (the suite's
 #: are 2**63 + ...), and apart from the tuning episodes (2**40 + 0..127).
 COMPARISON_SEEDS = [2**41 + i for i in range(8)]
@@ -270,12 +271,14 @@ def test_pid_both_parameters_their_errors_and_the_threshold_shifter():
 
 
 def _mean_return(kind, seeds, **params):
-    """Mean return of baseline ``kind`` on Ride-v1 training episodes ``seeds``,
-    with the env kwargs the baselines are evaluated with."""
+    """Mean return of baseline ``kind`` on training episodes ``seeds`` of the
+    task pid-both was tuned on, with the env kwargs the baselines are
+    evaluated with."""
     from velogym.evaluation import run_first_episodes
     from velogym.policies import BASELINE_ENV_KWARGS
 
-    vec = gym.make_vec("velogym/Ride-v1", num_envs=len(seeds), **BASELINE_ENV_KWARGS)
+    env_id = json.loads(RECORD.read_text())["env_id"]
+    vec = gym.make_vec(env_id, num_envs=len(seeds), **BASELINE_ENV_KWARGS)
     policy = make_policy(kind, vec, **params)
 
     def actor(obs, starts):
@@ -298,7 +301,7 @@ def test_pid_both_beats_fuzzy_both_on_training_episodes():
 
 
 def test_the_cores_pid_both_defaults_are_the_tuning_record():
-    record = json.loads((ROOT / "docs" / "baselines" / "pid-both-tuning.json").read_text())
+    record = json.loads(RECORD.read_text())
     assert set(record["seeds"]) >= {"start", "count"}
     assert record["seeds"]["start"] + record["seeds"]["count"] <= 2**62  # never the suite's seeds
     result = subprocess.run([sys.executable, str(TUNE), "--check"], capture_output=True,
@@ -309,7 +312,7 @@ def test_the_cores_pid_both_defaults_are_the_tuning_record():
 
 
 def test_the_tuning_check_fails_when_the_record_differs(tmp_path):
-    record = json.loads((ROOT / "docs" / "baselines" / "pid-both-tuning.json").read_text())
+    record = json.loads(RECORD.read_text())
     record["result"]["up_threshold_rpm"] += 1
     path = tmp_path / "record.json"
     path.write_text(json.dumps(record))

@@ -41,7 +41,7 @@ def trainer_class(cfg: TrainConfig) -> type[Trainer]:
         if cfg.envs is not None:
             raise TrainingError(f"--envs {cfg.envs} --backend rllib: give the batch as "
                                 "--env-runners K --envs-per-runner M")  # fmt: skip
-        from velogym import rllib
+        from velogym.train import rllib
 
         rllib.require_rllib()
         from velogym.train.rllib_backend import RLlibTrainer
@@ -116,7 +116,7 @@ def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> N
     """The final files (the model, ``policy.npz``, ``velogym.json``) and, with
     ``evaluate``, the evaluation on the suite's test seeds (``evaluate/``)."""
     from velogym import evaluation
-    from velogym.policies import REFERENCES
+    from velogym.policies.loading import REFERENCES
 
     out, cfg = trainer.out, trainer.cfg
     evaluated = trainer.final_files()
