@@ -36,18 +36,21 @@ use crate::drivetrain::Drivetrain;
 use super::MAX_PID_GAIN;
 
 /// Tuned proportional gain of `pid_both`, force fraction per rpm of cadence
-/// error (`tools/tune_pid_both.py`, `docs/baselines/pid-both-tuning.json`).
-pub const DEFAULT_PID_BOTH_KP: f64 = 0.0112;
+/// error. All the defaults below were tuned on random `velogym/Ride-v2`
+/// training episodes at `max_force_change = 1` (`tools/tune_pid_both.py`,
+/// recorded in `docs/baselines/pid-both-tuning.json`; its `--check` fails
+/// while they differ).
+pub const DEFAULT_PID_BOTH_KP: f64 = 0.015;
 /// Tuned integral gain of `pid_both`, force fraction per rpm·s.
-pub const DEFAULT_PID_BOTH_KI: f64 = 0.00711;
+pub const DEFAULT_PID_BOTH_KI: f64 = 0.005;
 /// Tuned derivative gain of `pid_both`, force fraction per rpm/s.
-pub const DEFAULT_PID_BOTH_KD: f64 = 0.008;
+pub const DEFAULT_PID_BOTH_KD: f64 = 0.000444;
 /// Tuned down-shift threshold of `pid_both`, rpm below the target.
-pub const DEFAULT_DOWN_THRESHOLD_RPM: f64 = 5.0;
+pub const DEFAULT_DOWN_THRESHOLD_RPM: f64 = 6.0;
 /// Tuned up-shift threshold of `pid_both`, rpm above the target.
-pub const DEFAULT_UP_THRESHOLD_RPM: f64 = 6.5;
+pub const DEFAULT_UP_THRESHOLD_RPM: f64 = 9.0;
 /// Tuned persistence time of `pid_both`, s.
-pub const DEFAULT_PERSISTENCE_S: f64 = 0.1;
+pub const DEFAULT_PERSISTENCE_S: f64 = 0.5;
 /// Tuned minimum interval between two shifts of `pid_both`, s.
 pub const DEFAULT_MIN_INTERVAL_S: f64 = 1.0;
 
@@ -78,9 +81,7 @@ pub struct PidBothParams {
     /// fraction per rpm/s, in [0, 100]. Default [`DEFAULT_PID_BOTH_KD`].
     pub kd: f64,
     /// Shift to an easier gear when the cadence is below the target by more
-    /// than this, rpm, in [0, 100]. The thesis's shifter starts shifting
-    /// down at about 5 rpm of error (`gearshift.fis`, 3.3). Default
-    /// [`DEFAULT_DOWN_THRESHOLD_RPM`].
+    /// than this, rpm, in [0, 100]. Default [`DEFAULT_DOWN_THRESHOLD_RPM`].
     pub down_threshold_rpm: f64,
     /// Shift to a harder gear when the cadence is above the target by more
     /// than this, rpm, in [0, 100]. Default [`DEFAULT_UP_THRESHOLD_RPM`].
