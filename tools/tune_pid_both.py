@@ -62,6 +62,8 @@ START = {
     "persistence_s": 0.5,
     "min_interval_s": 2.0,
 }
+#: The shortest minimum interval searched, s.
+MIN_INTERVAL_LOW_S = 1.1
 #: Each parameter's move: ``("factor", f)`` multiplies or divides by ``f``,
 #: ``("add", d)`` adds or subtracts ``d``; the bounds it stays in; the smallest
 #: move still tried (steps halve towards it).
@@ -72,7 +74,10 @@ SPACE: dict[str, dict[str, Any]] = {
     "down_threshold_rpm": {"move": "add", "step": 2.0, "floor": 0.25, "low": 0.5, "high": 30.0},
     "up_threshold_rpm": {"move": "add", "step": 2.0, "floor": 0.25, "low": 0.5, "high": 30.0},
     "persistence_s": {"move": "add", "step": 0.4, "floor": 0.05, "low": 0.0, "high": 10.0},
-    "min_interval_s": {"move": "add", "step": 1.0, "floor": 0.1, "low": 0.0, "high": 20.0},
+    # Above 1 s, as a production shifter's: three shifts within 2 s are the stress
+    # tests' chatter failure, and a shift within 1 s of another is chatter.
+    "min_interval_s": {"move": "add", "step": 1.0, "floor": 0.1, "low": MIN_INTERVAL_LOW_S,
+                       "high": 20.0},  # fmt: skip
 }
 #: The policies compared on the tuning episodes.
 COMPARED = ("pid-both", "fuzzy-both", "pid")
@@ -253,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--env-id", default="velogym/Ride-v1", help="the Ride task to tune on")
+    parser.add_argument("--env-id", default="velogym/Ride-v2", help="the Ride task to tune on")
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
                         help="training episodes per evaluation (one vector env)")  # fmt: skip
     parser.add_argument("--seed-start", type=int, default=TUNING_SEED_START,

@@ -44,15 +44,18 @@ pub const DEFAULT_PID_BOTH_KP: f64 = 0.015;
 /// Tuned integral gain of `pid_both`, force fraction per rpm·s.
 pub const DEFAULT_PID_BOTH_KI: f64 = 0.005;
 /// Tuned derivative gain of `pid_both`, force fraction per rpm/s.
-pub const DEFAULT_PID_BOTH_KD: f64 = 0.000444;
+pub const DEFAULT_PID_BOTH_KD: f64 = 0.00113;
 /// Tuned down-shift threshold of `pid_both`, rpm below the target.
 pub const DEFAULT_DOWN_THRESHOLD_RPM: f64 = 6.0;
 /// Tuned up-shift threshold of `pid_both`, rpm above the target.
-pub const DEFAULT_UP_THRESHOLD_RPM: f64 = 9.0;
+pub const DEFAULT_UP_THRESHOLD_RPM: f64 = 8.0;
 /// Tuned persistence time of `pid_both`, s.
 pub const DEFAULT_PERSISTENCE_S: f64 = 0.5;
-/// Tuned minimum interval between two shifts of `pid_both`, s.
-pub const DEFAULT_MIN_INTERVAL_S: f64 = 1.0;
+/// Tuned minimum interval between two shifts of `pid_both`, s, searched
+/// above 1 s as a production shifter's: at 1 s the return-tuned shifter
+/// made three shifts within 2 s (the stress tests' chatter failure) in 82 %
+/// of harsh rides.
+pub const DEFAULT_MIN_INTERVAL_S: f64 = 1.1;
 
 /// Largest allowed shift threshold, rpm (each of up and down).
 pub const MAX_THRESHOLD_RPM: f64 = 100.0;
