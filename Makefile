@@ -22,21 +22,23 @@ CARGO  ?= cargo
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  make %-12s %s\n", $$1, $$2}'
 
+# uv installs the extras (PyTorch, JAX, Ray: some 7 GB) in a fraction of pip's
+# time, in parallel and from its cache; maturin's --uv uses the one in .venv.
 $(VENV)/.created:
 	python3 -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip "maturin>=1.8,<2"
+	$(PY) -m pip install --quiet "maturin>=1.8,<2" "uv>=0.9"
 	touch $@
 
 # VIRTUAL_ENV names maturin's target: it would otherwise install into
 # whatever environment the caller has activated.
 .PHONY: develop
 develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, train, zoo, sbx and ray extras
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,train,zoo,sbx,ray
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --uv --quiet --release --extras test,train,zoo,sbx,ray
 
 # The main job needs only the package's own dependencies (no PyTorch).
 .PHONY: develop-core
 develop-core: $(VENV)/.created ## Build the Rust extension into .venv (release) with the core dependencies only
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --uv --quiet --release
 
 .PHONY: demo
 demo: develop-core ## The main job on built-in defaults: thesis reproduction, example ride, power curves, baselines on the suite
@@ -68,15 +70,14 @@ test-python: develop ## Python tests (pytest), Ray's on a local runtime, on the 
 
 $(LATEST)/.created:
 	python3 -m venv $(LATEST)
-	$(LATEST)/bin/pip install --quiet --upgrade pip
 	touch $@
 
 .PHONY: test-latest
 test-latest: develop $(LATEST)/.created ## The gymnasium-facing tests on the newest gymnasium, without PyTorch or Ray
 	rm -rf $(WHEELS)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin build --quiet --release -i $(PY) -o $(WHEELS)
-	$(LATEST)/bin/pip install --quiet --upgrade "$$(ls $(WHEELS)/velogym-*.whl)[test]" gymnasium
-	$(LATEST)/bin/pip install --quiet --force-reinstall --no-deps $(WHEELS)/velogym-*.whl
+	VIRTUAL_ENV=$(abspath $(LATEST)) $(VENV)/bin/uv pip install --quiet --upgrade "$$(ls $(WHEELS)/velogym-*.whl)[test]" gymnasium
+	VIRTUAL_ENV=$(abspath $(LATEST)) $(VENV)/bin/uv pip install --quiet --reinstall --no-deps $(WHEELS)/velogym-*.whl
 	$(LATEST)/bin/python -c "import gymnasium; print('gymnasium', gymnasium.__version__)"
 	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider $(LATEST_TESTS)
 
