@@ -54,14 +54,17 @@ demo: develop-core ## The main job on built-in defaults: thesis reproduction, ex
 .PHONY: lint
 lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff, stubtest of the .pyi stubs
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --release --all-targets --quiet -- -D warnings
+	$(CARGO) clippy --profile test-release --all-targets --quiet -- -D warnings
 	$(VENV)/bin/ruff check python tests examples tools
 	$(VENV)/bin/ruff format --check python tests examples tools
 	$(PY) -m mypy.stubtest velogym._core
 
+# The test-release profile (Cargo.toml): release optimizations without LTO,
+# shared with clippy's build scripts and proc macros. velogym-py has no Rust
+# tests (the Python tests cover it); clippy checks it, maturin builds it.
 .PHONY: test-rust
 test-rust: ## Rust unit, integration and property tests
-	$(CARGO) test --workspace --release --quiet
+	$(CARGO) test --workspace --exclude velogym-py --profile test-release --quiet
 
 .PHONY: test-python
 test-python: develop ## Python tests (pytest), Ray's on a local runtime, on the lowest supported gymnasium
