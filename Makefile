@@ -69,7 +69,7 @@ test-rust: ## Rust unit, integration and property tests
 .PHONY: test-python
 test-python: develop ## Python tests (pytest), Ray's on a local runtime, on the lowest supported gymnasium
 	$(PY) -c "import gymnasium, ray; print('gymnasium', gymnasium.__version__, '/ ray', ray.__version__)"
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 $(LATEST)/.created:
 	python3 -m venv $(LATEST)
@@ -82,7 +82,7 @@ test-latest: develop $(LATEST)/.created ## The gymnasium-facing tests on the new
 	VIRTUAL_ENV=$(abspath $(LATEST)) $(VENV)/bin/uv pip install --quiet --upgrade "$$(ls $(WHEELS)/velogym-*.whl)[test]" gymnasium
 	VIRTUAL_ENV=$(abspath $(LATEST)) $(VENV)/bin/uv pip install --quiet --reinstall --no-deps $(WHEELS)/velogym-*.whl
 	$(LATEST)/bin/python -c "import gymnasium; print('gymnasium', gymnasium.__version__)"
-	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider $(LATEST_TESTS)
+	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider -n 2 $(LATEST_TESTS)
 
 .PHONY: test
 test: lint test-rust test-python test-latest ## Every test: lint, Rust, Python (lowest and newest gymnasium)

@@ -20,3 +20,17 @@ def ray_runtime():
                  object_store_memory=256 * 1024**2, _node_ip_address="127.0.0.1")  # fmt: skip
     yield ray
     ray.shutdown()
+
+
+#: The files whose tests share the session's Ray runtime (or start Ray themselves).
+RAY_FILES = {"test_ray.py", "test_rllib.py"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``make test-python`` runs ``-n 2 --dist loadgroup``), every
+    test on the session's Ray runtime runs in one worker: one runtime, not one a worker."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        if "ray_runtime" in getattr(item, "fixturenames", ()) or item.path.name in RAY_FILES:
+            item.add_marker(pytest.mark.xdist_group("ray"))
