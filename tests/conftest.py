@@ -7,6 +7,12 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 import pytest
 
+# One intra-op thread for PyTorch (read when torch is first imported; the CLI
+# subprocesses inherit it): the tests' networks are tiny, and more threads only
+# contend. On the busy 2-core machine one call of a 64x64 MLP on 64
+# observations took 13 ms with two threads, 0.5 ms with one.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 
 @pytest.fixture(scope="session")
 def ray_runtime():
