@@ -18,13 +18,20 @@ integrals, which the Python trace does not carry; it is written as fixed
 text, and checked by the Rust test ``energy_balances_over_a_hilly_windy_ride``
 (``env-core/tests/sim.rs``) against its bar, not against the README.
 
-    python tools/readme_figures.py          # rewrite the blocks in README.md
-    python tools/readme_figures.py --check  # exit 1 if README.md differs
+Each block is written in whichever file holds its markers: README.md or a
+page of the documentation (``docs/**/*.md``), and in each of them if more
+than one does (the suite tables are in the README and on the evaluation
+page); a block whose markers are in no file fails.
+
+    python tools/readme_figures.py          # rewrite the blocks in README.md and docs/
+    python tools/readme_figures.py --check  # exit 1 if a file differs
+    python tools/readme_figures.py --readme FILE  # only FILE
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import sys
 from collections.abc import Callable
@@ -35,7 +42,14 @@ from velogym.evaluation import evaluate
 from velogym.reproduce import compute
 from velogym.stress import stress
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+DOCS = ROOT / "docs"
+
+
+def files() -> list[Path]:
+    """The files that may hold blocks: README.md and the documentation's pages."""
+    return [README, *sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)]
 
 
 def markers(name: str) -> tuple[str, str]:
@@ -398,6 +412,12 @@ BLOCKS: dict[str, Callable[[], str]] = {
 }
 
 
+@functools.cache
+def _block(name: str) -> str:
+    """Block ``name``, computed once however many files hold it."""
+    return BLOCKS[name]()
+
+
 def render(text: str, names: list[str]) -> tuple[str, list[str]]:
     """``text`` with blocks ``names`` rewritten, and the names of the blocks
     whose markers are missing."""
@@ -408,16 +428,38 @@ def render(text: str, names: list[str]) -> tuple[str, list[str]]:
             missing.append(name)
             continue
         start, stop = text.index(begin), text.index(end) + len(end)
-        text = text[:start] + BLOCKS[name]() + text[stop:]
+        text = text[:start] + _block(name) + text[stop:]
     return text, missing
+
+
+def locate(paths: list[Path], names: list[str]) -> tuple[dict[Path, list[str]], list[str]]:
+    """Which of ``paths`` hold each block of ``names`` (file -> its blocks), and
+    the problems: blocks in no file."""
+    where: dict[Path, list[str]] = {}
+    problems = []
+    texts = {path: path.read_text(encoding="utf-8") for path in paths}
+    for name in names:
+        begin, end = markers(name)
+        holders = [path for path, text in texts.items() if begin in text or end in text]
+        if not holders:
+            shown = ", ".join(path.name for path in paths)
+            problems.append(f"{shown} has no {name} block (markers {' ... '.join(markers(name))})")
+        for path in holders:
+            where.setdefault(path, []).append(name)
+    return where, problems
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--check", action="store_true", help="fail if README.md differs")
-    parser.add_argument("--readme", type=Path, default=README, help="the file (default README.md)")
+    parser.add_argument("--check", action="store_true", help="fail if a file differs")
+    parser.add_argument(
+        "--readme",
+        type=Path,
+        action="append",
+        help="only this file (repeatable; default README.md and docs/**/*.md)",
+    )
     parser.add_argument(
         "--block",
         action="append",
@@ -430,22 +472,28 @@ def main() -> int:
     if args.print:
         print("\n\n".join(BLOCKS[name]() for name in names))
         return 0
-    text = args.readme.read_text(encoding="utf-8")
-    new, missing = render(text, names)
-    for name in missing:
-        print(f"{args.readme.name} has no {name} block (markers {' ... '.join(markers(name))})",
-              file=sys.stderr)  # fmt: skip
-    if args.check:
-        if new != text or missing:
-            old_lines, new_lines = text.splitlines(), new.splitlines()
-            diff = [f"  README: {a}\n  code:   {b}" for a, b in zip(old_lines, new_lines, strict=False)
-                    if a != b][:5]  # fmt: skip
-            print(f"{args.readme.name}'s measured tables differ from the code; run "
-                  "python tools/readme_figures.py", *diff, sep="\n", file=sys.stderr)  # fmt: skip
-            return 1
-        return 0
-    args.readme.write_text(new, encoding="utf-8")
-    return 1 if missing else 0
+    where, problems = locate(args.readme or files(), names)
+    for problem in problems:
+        print(problem, file=sys.stderr)
+    failed = bool(problems)
+    for path, blocks in where.items():
+        text = path.read_text(encoding="utf-8")
+        new, missing = render(text, blocks)
+        for name in missing:
+            print(f"{path.name}'s {name} block lacks a marker (markers "
+                  f"{' ... '.join(markers(name))})", file=sys.stderr)  # fmt: skip
+            failed = True
+        if args.check:
+            if new != text:
+                old_lines, new_lines = text.splitlines(), new.splitlines()
+                diff = [f"  {path.name}: {a}\n  code:   {b}"
+                        for a, b in zip(old_lines, new_lines, strict=False) if a != b][:5]  # fmt: skip
+                print(f"{path.name}'s measured tables differ from the code; run "
+                      "python tools/readme_figures.py", *diff, sep="\n", file=sys.stderr)  # fmt: skip
+                failed = True
+        elif new != text:
+            path.write_text(new, encoding="utf-8")
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
