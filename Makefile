@@ -30,8 +30,8 @@ $(VENV)/.created:
 # VIRTUAL_ENV names maturin's target: it would otherwise install into
 # whatever environment the caller has activated.
 .PHONY: develop
-develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, train, zoo, sbx and ray extras
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,train,zoo,sbx,ray
+develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, train, zoo, sbx, ray and docs extras
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --release --extras test,train,zoo,sbx,ray,docs
 
 # The main job needs only the package's own dependencies (no PyTorch).
 .PHONY: develop-core
@@ -53,8 +53,8 @@ demo: develop-core ## The main job on built-in defaults: thesis reproduction, ex
 lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff, stubtest of the .pyi stubs
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --release --all-targets --quiet -- -D warnings
-	$(VENV)/bin/ruff check python tests examples tools
-	$(VENV)/bin/ruff format --check python tests examples tools
+	$(VENV)/bin/ruff check python tests examples tools docs
+	$(VENV)/bin/ruff format --check python tests examples tools docs
 	$(PY) -m mypy.stubtest velogym._core
 
 .PHONY: test-rust
@@ -80,8 +80,22 @@ test-latest: develop $(LATEST)/.created ## The gymnasium-facing tests on the new
 	$(LATEST)/bin/python -c "import gymnasium; print('gymnasium', gymnasium.__version__)"
 	$(LATEST)/bin/python -m pytest -q -p no:cacheprovider $(LATEST_TESTS)
 
+# The documentation: Sphinx with warnings as errors (-n: every reference,
+# internal link and toctree entry must resolve). make test builds it in
+# tests/test_docs.py (part of test-python) and runs every code block of the
+# README and of docs/ (test-docs, pytest-markdown-docs).
+DOCS_BUILD ?= docs/_build
+
+.PHONY: docs
+docs: develop ## Build the documentation into docs/_build/html, warnings as errors
+	$(VENV)/bin/sphinx-build -E -W --keep-going -n -q -b html docs $(DOCS_BUILD)/html
+
+.PHONY: test-docs
+test-docs: develop ## Run every code block of README.md and docs/ as a test
+	$(PY) -m pytest -q -p no:cacheprovider --markdown-docs -m markdown-docs README.md docs
+
 .PHONY: test
-test: lint test-rust test-python test-latest ## Every test: lint, Rust, Python (lowest and newest gymnasium)
+test: lint test-rust test-python test-latest test-docs ## Every test: lint, Rust, Python (lowest and newest gymnasium), docs
 
 .PHONY: bench
 bench: develop ## Criterion benchmarks of the core
@@ -90,9 +104,9 @@ bench: develop ## Criterion benchmarks of the core
 .PHONY: fmt
 fmt: $(VENV)/.created ## Format Rust and Python sources
 	$(CARGO) fmt --all
-	$(VENV)/bin/ruff format python tests examples tools
-	$(VENV)/bin/ruff check --fix python tests examples tools
+	$(VENV)/bin/ruff format python tests examples tools docs
+	$(VENV)/bin/ruff check --fix python tests examples tools docs
 
 .PHONY: clean
 clean: ## Remove build outputs and the virtual environment
-	rm -rf target $(VENV) $(LATEST) $(OUT)
+	rm -rf target $(VENV) $(LATEST) $(OUT) $(DOCS_BUILD)
