@@ -87,7 +87,7 @@ def cadence_error_figure(
 ) -> Path:
     """The per-step cadence error (target - cadence, rpm) of each policy:
     density (errors beyond ±30 rpm in the end bins) and the share of steps
-    with |error| ≤ x."""
+    with ``|error|`` ≤ x."""
     import matplotlib.pyplot as plt
 
     from velogym.sim.plots import save_atomically

@@ -229,7 +229,7 @@ def summary_table(ev: EvaluationResult) -> str:
 
 
 def pareto_points(ev: EvaluationResult) -> dict[str, tuple[float, float, float]]:
-    """Per policy: (shifts per km, mean |cadence error| rpm, force variation
+    """Per policy: (shifts per km, mean ``|cadence error|`` rpm, force variation
     per s), means over the suite's episodes (NaN where none is finite)."""
 
     def mean(values: Any) -> float:

@@ -15,7 +15,7 @@ size. Each ride is its sub-env's first episode.
 | ``worst/ride-<k>.json`` | the ``--worst`` rides of lowest return (ties: lower ``k``) as scenario files: the reset options that fix the ride (``VectorEnv.replay_options`` at the step it ended), ``seeds = [S + k]``, ``tasks = [task]`` and its stats as ``expected`` |
 
 Failure kinds (share of rides, each a 0/1 episode stat): ``stalled``,
-``fail_cadence`` (|error| > 15 rpm for more than 10 s in a row),
+``fail_cadence`` (``|error|`` > 15 rpm for more than 10 s in a row),
 ``fail_chatter`` (three shifts within 2 s), ``fail_force_saturated`` (full
 force for more than 30 s in a row) and ``any`` of them.
 

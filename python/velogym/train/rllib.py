@@ -1,5 +1,5 @@
 """RLlib (Ray) on velogym's native vector env: a PPO config ready to build,
-the trained policy as a numpy file, and the sampling throughput.
+the trained policy as a numpy file, and the sampling throughput::
 
     import ray
     from velogym.train import rllib
