@@ -37,3 +37,25 @@ autodoc_default_options = {"members": True, "show-inheritance": False}
 # reference, documenting each object once where it is defined, does not all
 # hold: those are not checked.
 nitpick_ignore_regex = [(r"py:.*", r".*")]
+
+
+def _figures(app):
+    """Figures drawn by the build, never pasted: the example ride of
+    ``examples/hilly_ride.toml`` (``velogym simulate``) and the thesis's power
+    curves (``velogym power-curve``), into docs/_generated/ (not committed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import velogym
+    from velogym.sim.plots import power_curve_figure, save_figure, trace_figure
+
+    out = Path(app.srcdir) / "_generated"
+    out.mkdir(exist_ok=True)
+    root = Path(app.srcdir).parent
+    trace = velogym.simulate(str(root / "examples" / "hilly_ride.toml"))
+    save_figure(trace_figure(trace, "examples/hilly_ride.toml"), out / "hilly_ride.png")
+    save_figure(power_curve_figure(*velogym.power_curves()), out / "power_curves.png")
+
+
+def setup(app):
+    app.connect("builder-inited", _figures)

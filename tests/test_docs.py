@@ -85,7 +85,8 @@ def test_the_readme_is_short():
     assert README.stat().st_size <= 12 * 1024
 
 
-def test_relative_links_of_the_readme_and_the_pages_resolve():
+def test_relative_links_of_the_readme_and_the_pages_resolve(site):
+    # after the build (site), which draws the figures in docs/_generated/
     link = re.compile(r"\]\(([^)\s]+)\)")
     for page in PAGES:
         text = FENCE.sub("", page.read_text(encoding="utf-8"))
@@ -137,3 +138,34 @@ def test_toml_and_json_blocks_parse():
             tomllib.loads(body)
         elif language == "json":
             json.loads(body)
+
+
+#: How the README's quickstart commands are shortened to run in the tests:
+#: fewer stress rides, a tiny training run (4 envs, 32-step rollouts, one
+#: epoch, 150-step episodes) and fewer bootstrap resamples; every other
+#: argument is the README's.
+SHORTEN = {
+    "evaluate": ["--reps", "200"],
+    "stress": [],
+    "train": ["--envs", "4", "--set", "n_steps=32", "--set", "n_epochs=1", "--eval-every", "256",
+              "--env-kwargs", '{"max_episode_steps": 150}', "--quiet"],
+}  # fmt: skip
+SHORT_VALUES = {"--rides": "20", "--steps": "512"}
+
+
+def test_the_readme_quickstart_commands_run_shortened(tmp_path, monkeypatch, capsys):
+    from velogym.cli import main
+
+    text = README.read_text(encoding="utf-8")
+    quickstart = text[text.index("## Quickstart") : text.index("## Tasks")]
+    sh = [body for info, body in FENCE.findall(quickstart) if info.strip() == "sh"]
+    assert len(sh) == 1
+    commands = _commands(sh[0])
+    assert [c[0] for c in commands] == ["evaluate", "stress", "train", "evaluate"]
+    monkeypatch.chdir(tmp_path)  # the README's out/ paths, in a fresh folder
+    for args in commands:
+        args = [SHORT_VALUES.get(prev, a) for prev, a in zip(["", *args], args, strict=False)]
+        assert main([*args, *SHORTEN[args[0]]]) == 0, args
+    capsys.readouterr()
+    assert (tmp_path / "out" / "train" / "ride-ppo" / "policy.npz").is_file()
+    assert (tmp_path / "out" / "stress" / "report.json").is_file()
