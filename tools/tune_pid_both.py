@@ -76,8 +76,13 @@ SPACE: dict[str, dict[str, Any]] = {
     "persistence_s": {"move": "add", "step": 0.4, "floor": 0.05, "low": 0.0, "high": 10.0},
     # Above 1 s, as a production shifter's: three shifts within 2 s are the stress
     # tests' chatter failure, and a shift within 1 s of another is chatter.
-    "min_interval_s": {"move": "add", "step": 1.0, "floor": 0.1, "low": MIN_INTERVAL_LOW_S,
-                       "high": 20.0},  # fmt: skip
+    "min_interval_s": {
+        "move": "add",
+        "step": 1.0,
+        "floor": 0.1,
+        "low": MIN_INTERVAL_LOW_S,
+        "high": 20.0,
+    },
 }
 #: The policies compared on the tuning episodes.
 COMPARED = ("pid-both", "fuzzy-both", "pid")
