@@ -194,7 +194,7 @@ SEEDS = list(range(20000, 20016))
 #: Each task's fuzzy and classical baselines (Ride's are those that pedal: fuzzy-shift
 #: holds its start force and is the Shift task's), run on their own scale.
 BASELINES = {
-    "velogym/Ride-v2": ("fuzzy_both", "fuzzy_force", "pid"),
+    "velogym/Ride-v2": ("fuzzy_both", "pid_both", "fuzzy_force", "pid"),
     "velogym/Shift-v2": ("fuzzy_shift",),
     "velogym/Cadence-v2": ("fuzzy_force", "pid"),
 }
