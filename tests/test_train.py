@@ -157,6 +157,7 @@ def test_train_writes_its_files_and_resume_continues(tmp_path, capsys):
         "cadence_error.png",
         "episodes.csv",
         "example_ride.png",
+        "pareto.png",
         "results.json",
     ]
     results = json.loads((out / "evaluate" / "results.json").read_text())

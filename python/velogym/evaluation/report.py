@@ -121,6 +121,14 @@ def cadence_error_figure(
     return _readable(save_atomically(fig, path))
 
 
+#: Longest policy label in the Pareto plot (longer names keep their end).
+LABEL_CHARS = 28
+
+
+def _short_label(name: str) -> str:
+    return name if len(name) <= LABEL_CHARS else "…" + name[-(LABEL_CHARS - 1) :]
+
+
 def pareto_figure(
     points: Mapping[str, tuple[float, float, float]],
     path: str | os.PathLike[str],
@@ -134,7 +142,9 @@ def pareto_figure(
     from velogym.plots import save_atomically
 
     names = [n for n, p in points.items() if all(math.isfinite(v) for v in p[:2])]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8), width_ratios=[3, 2])
+    # Constrained layout fits any label; long names (model paths) are shortened.
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8), width_ratios=[3, 2],
+                                   layout="constrained")  # fmt: skip
     front = {n for n in names
              if not any(points[m][0] <= points[n][0] and points[m][1] <= points[n][1]
                         and points[m][:2] != points[n][:2] for m in names)}  # fmt: skip
@@ -142,7 +152,8 @@ def pareto_figure(
         x, y, _ = points[n]
         ax1.scatter([x], [y], s=60, marker="o" if n in front else "x", zorder=3)
         # Staggered labels: policies close together stay readable.
-        ax1.annotate(n, (x, y), textcoords="offset points", xytext=(6, 4 - 11 * (i % 3)),
+        ax1.annotate(_short_label(n), (x, y), textcoords="offset points",
+                     xytext=(6, 4 - 11 * (i % 3)),
                      fontsize=8)  # fmt: skip
     ax1.set_xlabel("shifts per km")
     ax1.set_ylabel("mean |cadence error| (rpm)")
@@ -151,13 +162,12 @@ def pareto_figure(
     ax1.grid(alpha=0.3)
     ax1.set_title("error against shifting (o: on the front, x: beaten on both)", fontsize=9)
     variation = [points[n][2] for n in points]
-    ax2.barh(list(points), [v if math.isfinite(v) else 0.0 for v in variation])
+    ax2.barh([_short_label(n) for n in points], [v if math.isfinite(v) else 0.0 for v in variation])
     ax2.invert_yaxis()
     ax2.set_xlabel("force variation (force fraction per s)")
     ax2.grid(alpha=0.3, axis="x")
     ax2.tick_params(axis="y", labelsize=8)
     fig.suptitle(title or "Cadence error, shifting and force variation")
-    fig.tight_layout()
     return _readable(save_atomically(fig, path))
 
 
