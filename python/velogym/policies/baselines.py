@@ -303,7 +303,7 @@ class PidPolicy(BaselinePolicy):
 
 class PidBothPolicy(BaselinePolicy):
     """The PID on the force fraction plus a shifter as production shifters are
-    built (Ride-v1; the core's ``velogym_core::policy::pid_both``). With the
+    built (Ride-v1 and -v2; the core's ``velogym_core::policy::pid_both``). With the
     cadence error ``e = target - cadence`` (rpm): one gear easier when ``e``
     has stayed above ``down_threshold_rpm`` (rpm, in [0, 100]) for
     ``persistence_s`` (s, in [0, 60]; the first step beyond counts as 0 s),
