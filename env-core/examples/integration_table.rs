@@ -5,9 +5,7 @@
 //!
 //! Run: `cargo run --release -p velogym-core --example integration_table`
 
-use velogym_core::integration_error::{
-    candidates, candidates_markdown, episode_cases, fitted_sim, markdown, physics_cases, rows,
-};
+use velogym_core::integration_error::{candidates, candidates_markdown, fitted_sim, groups, markdown, rows};
 
 /// `doc` with the text between the `name` markers replaced by `table`.
 fn replaced(doc: &str, name: &str, table: &str) -> String {
@@ -18,10 +16,7 @@ fn replaced(doc: &str, name: &str, table: &str) -> String {
 }
 
 fn main() {
-    let groups = [
-        ("the physics scenarios", physics_cases()),
-        ("8 random episodes", episode_cases(8)),
-    ];
+    let groups = groups();
     let summary = candidates_markdown(&groups, &candidates());
     let all: Vec<_> = groups.into_iter().flat_map(|(_, cases)| cases).collect();
     let table = markdown(&rows(&all, fitted_sim()));

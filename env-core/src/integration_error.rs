@@ -7,8 +7,10 @@
 //! gear per control period), so no decision can branch on the integration
 //! error. The physics test scenarios run as scenarios whose fuzzy commands
 //! are replaced by the schedule they produced at v1's step; random Ride-v1
-//! episodes (Box actions, the env's own randomization) replay the same
-//! seeded actions, which set the controls independently of the state.
+//! and Ride-v2 episodes (Box actions, the env's own randomization) replay
+//! the same seeded actions, which set the controls independently of the
+//! state (a v2 episode's minimum dwell, off by default, would block shifts
+//! by the clock alone, not by the state).
 //!
 //! The error of a quantity is the largest difference over the trace (one
 //! sample per control period) relative to the largest magnitude of the
@@ -99,8 +101,11 @@ impl Errors {
 pub enum Case {
     /// A scenario with scheduled (recorded) controls.
     Scenario(Box<Scenario>),
-    /// A random Ride-v1 episode: reset seed, number of steps, action seed.
+    /// A random Ride episode of a task version (its configuration with the
+    /// physics step replaced): reset seed, number of steps, action seed.
     Episode {
+        /// The task version, 1 or 2 ([`EnvConfig::for_version`]).
+        version: u32,
         /// The reset seed.
         seed: u64,
         /// Control steps.
@@ -124,15 +129,15 @@ impl Case {
                 }
             }
             Case::Episode {
+                version,
                 seed,
                 steps,
                 action_seed,
             } => {
                 let mut env = Env::new(EnvConfig {
-                    task: Task::Ride,
                     action_mode: ActionMode::Box,
                     sim,
-                    ..EnvConfig::default()
+                    ..EnvConfig::for_version(Task::Ride, *version)
                 })
                 .expect("a valid config");
                 env.reset(Some(*seed), &ResetOptions::default()).expect("resets");
@@ -255,14 +260,16 @@ pub fn physics_cases() -> Vec<(String, Case)> {
     .collect()
 }
 
-/// `n` random Ride-v1 episodes (default randomization, uniform random Box
-/// actions) of up to 1200 control steps (120 s).
-pub fn episode_cases(n: u64) -> Vec<(String, Case)> {
-    (0..n)
+/// Random Ride episodes of task `version` (its default randomization,
+/// uniform random Box actions), one per reset seed of `seeds`, of up to
+/// 1200 control steps (120 s).
+pub fn episode_cases(version: u32, seeds: std::ops::Range<u64>) -> Vec<(String, Case)> {
+    seeds
         .map(|seed| {
             (
-                format!("random Ride-v1 episode, seed {seed}"),
+                format!("random Ride-v{version} episode, seed {seed}"),
                 Case::Episode {
+                    version,
                     seed,
                     steps: 1200,
                     action_seed: 1000 + seed,
@@ -270,6 +277,18 @@ pub fn episode_cases(n: u64) -> Vec<(String, Case)> {
             )
         })
         .collect()
+}
+
+/// The groups of cases of `docs/integration.md`, each with its name: the
+/// physics test scenarios, 8 random Ride-v1 episodes (seeds 0..8) and 8
+/// other random Ride-v2 episodes (seeds 100..108: the two versions draw the
+/// same ride from the same seed).
+pub fn groups() -> Vec<(&'static str, Vec<(String, Case)>)> {
+    vec![
+        ("the physics scenarios", physics_cases()),
+        ("8 random v1 episodes", episode_cases(1, 0..8)),
+        ("8 random v2 episodes", episode_cases(2, 100..108)),
+    ]
 }
 
 /// One row of the table: a case's errors at v1's step and with the candidate.

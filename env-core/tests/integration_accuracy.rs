@@ -1,11 +1,14 @@
 //! The accuracy bound of the fitted physics step (#19), open loop against
-//! the fine reference: on the physics test scenarios and on random Ride
-//! episodes, the largest error of `FittedRk4` at 0.02 s is at most 1.5 times
-//! v1's (classical RK4 at 0.01 s, twice the stages). And
-//! `docs/integration.md` holds the table these numbers make.
+//! the fine reference: on the physics test scenarios and on random Ride-v1
+//! and Ride-v2 episodes, the largest error of `FittedRk4` at 0.02 s (the v2
+//! tasks' physics step) is at most 1.5 times v1's (classical RK4 at 0.01 s,
+//! twice the stages). And `docs/integration.md` holds the table these
+//! numbers make.
 
+use velogym_core::env::{EnvConfig, Task};
 use velogym_core::integration_error::{
-    candidates, candidates_markdown, episode_cases, fitted_sim, markdown, physics_cases, rows, Row,
+    candidates, candidates_markdown, episode_cases, fitted_sim, groups, markdown, physics_cases, rows,
+    v1_sim, Row,
 };
 use velogym_core::sim::SimConfig;
 
@@ -31,8 +34,26 @@ fn fitted_step_is_within_the_bound_on_the_physics_scenarios() {
 }
 
 #[test]
-fn fitted_step_is_within_the_bound_on_random_episodes() {
-    assert_bound("random episodes", &rows(&episode_cases(8), fitted_sim()));
+fn fitted_step_is_within_the_bound_on_random_v1_episodes() {
+    assert_bound("random v1 episodes", &rows(&episode_cases(1, 0..8), fitted_sim()));
+}
+
+#[test]
+fn fitted_step_is_within_the_bound_on_random_v2_episodes() {
+    // v2's own episodes (its observation, reward and costs do not move the
+    // ride, but its configuration is what the v2 tasks run).
+    assert_bound(
+        "random v2 episodes",
+        &rows(&episode_cases(2, 100..108), fitted_sim()),
+    );
+}
+
+#[test]
+fn the_bound_is_on_the_steps_the_tasks_take() {
+    for task in [Task::Cadence, Task::Shift, Task::Ride] {
+        assert_eq!(EnvConfig::for_version(task, 1).sim, v1_sim());
+        assert_eq!(EnvConfig::for_version(task, 2).sim, fitted_sim());
+    }
 }
 
 #[test]
@@ -52,10 +73,7 @@ fn classical_rk4_at_the_fitted_step_breaks_the_bound() {
 
 #[test]
 fn the_docs_hold_the_tables() {
-    let groups = [
-        ("the physics scenarios", physics_cases()),
-        ("8 random episodes", episode_cases(8)),
-    ];
+    let groups = groups();
     let summary = candidates_markdown(&groups, &candidates());
     let all: Vec<_> = groups.into_iter().flat_map(|(_, cases)| cases).collect();
     let table = markdown(&rows(&all, fitted_sim()));
