@@ -264,6 +264,31 @@ impl Env {
         ))
     }
 
+    /// [`Env::step`] without the info dict, the lean step: (observation,
+    /// reward, terminated, truncated); `info()` builds the dict when asked.
+    fn step_lean<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool)> {
+        let result = self.inner.step(&read_actions(action, 1)?).map_err(env_error)?;
+        let mut buffer = [0.0f32; observation::MAX_DIM];
+        let obs = &mut buffer[..self.inner.observation_dim()];
+        self.inner.write_observation(obs).map_err(env_error)?;
+        Ok((
+            PyArray1::from_slice(py, obs),
+            result.reward,
+            result.terminated,
+            result.truncated,
+        ))
+    }
+
+    /// The info dict of the last step (or of the reset), as `step` returns
+    /// it; None before the first reset.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.inner.info().map(|info| info_dict(py, info)).transpose()
+    }
+
     /// The mask of the next step's actions (int8, 1 = allowed): the choices
     /// of each discrete action component in order (see
     /// `velogym_core::env::Env::write_action_mask`).
@@ -536,6 +561,19 @@ impl Batch {
         Bound<'py, PyArray2<f32>>,
         Bound<'py, PyDict>,
     )> {
+        let (mask, obs) = self.final_observations(py)?;
+        let cols = py.detach(|| self.inner.final_info_columns());
+        let info = batch_info_dict(py, cols, mask.to_vec()?)?;
+        Ok((mask, obs, info))
+    }
+
+    /// [`Batch::finals`] without the final infos: (mask, final observations
+    /// (N, dim)), zero rows where no episode ended.
+    #[allow(clippy::type_complexity)]
+    fn final_observations<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyArray1<bool>>, Bound<'py, PyArray2<f32>>)> {
         let (n, dim) = (self.inner.num_envs(), self.inner.observation_dim());
         let mask: Vec<bool> = (0..n).map(|i| self.inner.has_final(i)).collect();
         let mut obs = vec![0.0f32; n * dim];
@@ -546,9 +584,7 @@ impl Batch {
         }
         let obs =
             Array2::from_shape_vec((n, dim), obs).map_err(|e| errors::EnvError::new_err(e.to_string()))?;
-        let cols = py.detach(|| self.inner.final_info_columns());
-        let info = batch_info_dict(py, cols, mask.clone())?;
-        Ok((Array1::from(mask).into_pyarray(py), obs.into_pyarray(py), info))
+        Ok((Array1::from(mask).into_pyarray(py), obs.into_pyarray(py)))
     }
 }
 

@@ -85,7 +85,8 @@ pub struct Batch {
     config: EnvConfig,
     slots: Vec<Slot>,
     phases: Vec<Phase>,
-    /// Every env's last info, column by column ([`Batch::info_columns`]).
+    /// The infos of the last [`Batch::step_with_infos`], column by column,
+    /// written by the stepping threads ([`Batch::step`] leaves it be).
     infos: InfoTable,
     /// Whether a reset succeeded: then every env has an episode, for good.
     started: bool,
@@ -267,18 +268,24 @@ impl Batch {
     }
 
     /// Every env's last info (of its reset, after an autoreset) column by
-    /// column (all zero before the first reset).
+    /// column (all zero before the first reset), gathered from the envs when
+    /// asked for: a [`Batch::step`] writes no info columns.
     pub fn info_columns(&self) -> InfoColumns {
-        self.pool.install(|| self.infos.columns())
+        self.columns_of(|slot| slot.env.info())
     }
 
     /// The final infos of the envs that ended in the last step (`SameStep`
     /// only), column by column (zero for the others).
     pub fn final_info_columns(&self) -> InfoColumns {
+        self.columns_of(|slot| slot.has_final.then_some(&slot.final_info))
+    }
+
+    /// The columns of one info per slot (`None`: zeros, no end reason).
+    fn columns_of<'a>(&'a self, info: impl Fn(&'a Slot) -> Option<&'a StepInfo>) -> InfoColumns {
         let mut table = InfoTable::new(self.slots.len());
         let mut rows = table.rows();
         for (i, slot) in self.slots.iter().enumerate() {
-            rows.set(i, slot.has_final.then_some(&slot.final_info));
+            rows.set(i, info(slot));
         }
         self.pool.install(|| table.columns())
     }
@@ -366,7 +373,6 @@ impl Batch {
                     Ok(())
                 })
         })?;
-        let mut infos = self.infos.rows();
         let rows = self.slots.iter_mut().zip(&mut self.phases).zip(fresh);
         for (i, ((slot, phase), env)) in rows.enumerate() {
             slot.env = env;
@@ -374,7 +380,6 @@ impl Batch {
             slot.has_final = false;
             slot.options = Arc::clone(&options[i]);
             *phase = Phase::of(slot);
-            infos.set(i, slot.env.info());
         }
         self.started = true;
         Ok(())
@@ -467,7 +472,8 @@ impl Batch {
     /// `terminated` and `truncated` (`N` each) receive the results (module
     /// docs for autoresets). Every action is decoded before any env moves,
     /// so a bad action (named with its env) changes nothing; actions of envs
-    /// being autoreset are ignored unread.
+    /// being autoreset are ignored unread. The lean step: no info columns
+    /// are written ([`Batch::info_columns`] gathers them when asked for).
     pub fn step(
         &mut self,
         actions: &[f64],
@@ -476,12 +482,20 @@ impl Batch {
         terminated: &mut [bool],
         truncated: &mut [bool],
     ) -> Result<(), EnvError> {
-        self.step_then(actions, obs_out, rewards, terminated, truncated, |_| ())
+        self.step_then(
+            actions,
+            obs_out,
+            rewards,
+            terminated,
+            truncated,
+            None::<fn(&InfoTable)>,
+        )?;
+        Ok(())
     }
 
     /// [`Batch::step`], also returning the step's infos column by column
-    /// (what [`Batch::info_columns`] would then give), copied out by the
-    /// pool's threads.
+    /// (what [`Batch::info_columns`] would then give), written by the
+    /// stepping threads while each env is in cache and copied out by them.
     pub fn step_with_infos(
         &mut self,
         actions: &[f64],
@@ -490,17 +504,19 @@ impl Batch {
         terminated: &mut [bool],
         truncated: &mut [bool],
     ) -> Result<InfoColumns, EnvError> {
-        self.step_then(
+        let columns = self.step_then(
             actions,
             obs_out,
             rewards,
             terminated,
             truncated,
-            InfoTable::columns,
-        )
+            Some(InfoTable::columns),
+        )?;
+        Ok(columns.unwrap_or_default())
     }
 
-    /// The step, then `after` on the infos, in one visit of the pool.
+    /// The step, then (if given) `after` on the infos the step wrote, in one
+    /// visit of the pool; without `after` no infos are written.
     fn step_then<T: Send>(
         &mut self,
         actions: &[f64],
@@ -508,8 +524,8 @@ impl Batch {
         rewards: &mut [f64],
         terminated: &mut [bool],
         truncated: &mut [bool],
-        after: impl FnOnce(&InfoTable) -> T + Send,
-    ) -> Result<T, EnvError> {
+        after: Option<impl FnOnce(&InfoTable) -> T + Send>,
+    ) -> Result<Option<T>, EnvError> {
         let n = self.slots.len();
         let (od, ad) = (self.obs_dim, self.act_dim);
         check_len("actions", actions.len(), n * ad)?;
@@ -553,7 +569,10 @@ impl Batch {
             if let Some((i, e)) = first_bad {
                 return Err(in_env(i)(e));
             }
-            let info_rows = infos.rows().split(chunk);
+            let info_rows: Vec<Option<InfoRows<'_>>> = match after {
+                Some(_) => infos.rows().split(chunk).into_iter().map(Some).collect(),
+                None => (0..n.div_ceil(chunk)).map(|_| None).collect(),
+            };
             slots
                 .par_chunks_mut(chunk)
                 .zip(phases.par_chunks_mut(chunk))
@@ -580,7 +599,7 @@ impl Batch {
                         step_chunk(slots, acts, mode, outs).map_err(|(j, e)| in_env(c * chunk + j)(e))
                     },
                 )?;
-            Ok(after(infos))
+            Ok(after.map(|after| after(infos)))
         })
     }
 }
@@ -604,7 +623,8 @@ const GROUP: usize = 16;
 /// The output rows of a chunk of envs.
 struct Outputs<'a> {
     phases: &'a mut [Phase],
-    infos: InfoRows<'a>,
+    /// The info rows to write, for [`Batch::step_with_infos`].
+    infos: Option<InfoRows<'a>>,
     obs: &'a mut [f32],
     final_obs: &'a mut [f32],
     rewards: &'a mut [f64],
@@ -683,7 +703,9 @@ fn step_chunk(
         // them, and their infos.
         for (k, slot) in group.iter().enumerate() {
             out.phases[base + k] = Phase::of(slot);
-            out.infos.set(base + k, slot.env.info());
+            if let Some(infos) = &mut out.infos {
+                infos.set(base + k, slot.env.info());
+            }
         }
         if first_err.is_some() {
             break;

@@ -130,6 +130,16 @@ _COMMON_DOC = """
     shifts, chatter, time at full force, power, energy, completion time and
     failure flags (``velogym.EPISODE_STAT_KEYS``).
 
+    ## Lean infos
+
+    With ``infos="lean"`` a step that does not end the episode returns an
+    empty info (``action_mask`` only, with a dwell on): no dict of 25
+    numbers built per step. The step that ends an episode returns the full
+    info and its ``episode_stats``, exactly as ``infos="full"`` (the
+    default) does, and ``env.unwrapped.info()`` builds the last step's full
+    info when asked for. Observations, rewards, flags and statistics are
+    the same bit for bit in both modes.
+
     ## Arguments
 
     | argument | default | meaning |
@@ -144,6 +154,8 @@ _COMMON_DOC = """
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
     | ``reward``, ``episode``, ``stats``, ``randomization``, ``rider_model``, ``drivetrain``, ``sim`` | core defaults | dicts overriding the core's config sections (see README) |
     | ``max_episode_steps`` | 6000 | truncation inside the core, and the horizon of the course-end credit |
+    | ``infos`` | ``"full"`` | ``"full"``: every step's info; ``"lean"``: only at an episode's end (above) |
+    | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
 
     ``gym.make(id, max_episode_steps=N)`` only adds Gymnasium's TimeLimit
     wrapper, which the env cannot see: to change the horizon of the
@@ -151,7 +163,6 @@ _COMMON_DOC = """
     ``episode={"max_episode_steps": N}``, which wins over a top-level
     ``max_episode_steps`` (``gym.make_vec`` passes its own, the registered
     6000, to the core).
-    | ``render_mode`` | None | ``"ansi"`` (a status line) or ``"rgb_array"`` (a side view) |
 
     Box actions outside their bounds are clipped; NaN or infinite actions,
     discrete values outside the space, values that are not real numbers
@@ -306,6 +317,20 @@ def check_seed(seed: Any, name: str = "seed", count: int = 1) -> int:
     return value
 
 
+#: The info modes of the envs and vector envs: every step's info, or only an episode end's.
+INFO_MODES = ("full", "lean")
+
+
+def check_infos(value: Any) -> bool:
+    """Whether the info mode ``value`` (one of :data:`INFO_MODES`) is lean, or
+    :class:`velogym.EnvError`."""
+    if not isinstance(value, str) or value not in INFO_MODES:
+        raise _core.EnvError(
+            f"infos = {_short(value)} is not one of {', '.join(map(repr, INFO_MODES))}"
+        )
+    return value == "lean"
+
+
 def check_count(value: Any, name: str) -> int:
     """``value`` as a Python int (an int or numpy integer, not a bool or a
     float), or :class:`velogym.EnvError`; the core checks the range."""
@@ -380,11 +405,13 @@ class VelogymEnv(gym.Env):
         drivetrain: Mapping[str, Any] | None = None,
         sim: Mapping[str, Any] | None = None,
         max_episode_steps: int | None = None,
+        infos: str = "full",
         render_mode: str | None = None,
     ):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode = {render_mode!r} is not one of {RENDER_MODES} or None")
         self.render_mode = render_mode
+        self._lean = check_infos(infos)
         config = build_config(
             self.task, version=version, action_mode=action_mode, normalize=normalize,
             lookahead_m=lookahead_m, observe_shift_history=observe_shift_history,
@@ -397,8 +424,7 @@ class VelogymEnv(gym.Env):
         self.observation_names, self.observation_space, self.action_space = core_spaces(self._core)
         self.observation_units = list(self._core.observation_layout()[1])
         self._masks_in_info = masks_in_info(self._core.config_json)
-        self._last_obs: np.ndarray | None = None
-        self._last_info: dict[str, Any] = {}
+        self._started = False
         self._stream_started = False
         self._renderer = None
 
@@ -424,6 +450,12 @@ class VelogymEnv(gym.Env):
         text = self._core.replay_options_json()
         return None if text is None else json.loads(text)
 
+    def info(self) -> dict[str, Any] | None:
+        """The full info of the last step (or of the reset), built now, with
+        neither ``episode_stats`` nor ``action_mask``; None before the first
+        reset. In ``infos="lean"`` mode, the info a step did not build."""
+        return self._core.info()
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
             seed = check_seed(seed)
@@ -436,7 +468,7 @@ class VelogymEnv(gym.Env):
         obs, info = self._core.reset(seed, options_text)
         if self._masks_in_info:
             info["action_mask"] = self._core.action_mask()
-        self._last_obs, self._last_info = obs, info
+        self._started = True
         return obs, info
 
     def action_masks(self) -> np.ndarray:
@@ -446,36 +478,40 @@ class VelogymEnv(gym.Env):
         then the 5 shifts). Inside the minimum dwell
         (``min_shift_interval_s``) only "no shift" is allowed. A task without
         shifts or a ``box`` action mode raises :class:`velogym.EnvError`."""
-        if self._last_obs is None:
+        if not self._started:
             raise ResetNeeded("call reset() before action_masks()")
         return self._core.action_mask()
 
     def step(self, action):
         flat = flatten_action(self.action_space, action)
         try:
-            obs, reward, terminated, truncated, info = self._core.step(flat)
+            if self._lean:
+                obs, reward, terminated, truncated = self._core.step_lean(flat)
+                info = self._core.info() if terminated or truncated else {}
+            else:
+                obs, reward, terminated, truncated, info = self._core.step(flat)
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
         if terminated or truncated:
             info["episode_stats"] = self.episode_stats()
         elif self._masks_in_info:
             info["action_mask"] = self._core.action_mask()
-        self._last_obs, self._last_info = obs, info
         return obs, reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode (choose 'ansi' or 'rgb_array')")
             return None
-        if self._last_obs is None:
+        if not self._started:
             raise ResetNeeded("call reset() before render()")
+        info = self._core.info()
         if self.render_mode == "ansi":
-            return status_line(self._last_info, self.scenario() or {})
+            return status_line(info, self.scenario() or {})
         from velogym.sim.render import SideView
 
         if self._renderer is None:
             self._renderer = SideView()
-        return self._renderer.draw(self._core, self._last_info)
+        return self._renderer.draw(self._core, info)
 
     def close(self):
         if self._renderer is not None:

@@ -24,6 +24,7 @@ from velogym.envs.tasks import (
     _short,
     build_config,
     check_count,
+    check_infos,
     check_seed,
     core_spaces,
     flatten_action,
@@ -50,12 +51,24 @@ class VectorEnv(gym.vector.VectorEnv):
     | ``threads`` | 0 | rayon threads (0 = one per CPU); results do not depend on it |
     | ``autoreset_mode`` | ``NEXT_STEP`` | or ``SAME_STEP`` (final obs/info in ``info["final_obs"]``, ``info["final_info"]``) |
     | ``max_episode_steps`` | 6000 | truncation and the horizon of the course-end credit |
+    | ``infos`` | ``"full"`` | ``"full"``: each step's infos hold every info key; ``"lean"``: only what an episode's end needs (below) |
 
     Observations are written by Rust straight into the numpy arrays
     returned, with the GIL released. Where an episode ended, the step's
     infos hold ``infos["episode_stats"]`` (a dict of arrays over sub-envs,
     keys ``velogym.EPISODE_STAT_KEYS`` and ``end_reason``) with the mask
-    ``infos["_episode_stats"]``. For evaluation, :meth:`reset_each` starts
+    ``infos["_episode_stats"]``.
+
+    ``infos="lean"``, which velogym's RLlib path uses, is the same step
+    without the info columns: a step's infos hold only ``episode_stats``
+    where an episode ended, ``final_obs`` and ``final_info`` in
+    ``SAME_STEP`` mode, and ``action_mask`` with a dwell on, each exactly as
+    in ``"full"`` mode; the core writes no info columns and Python builds
+    none of the 50 arrays (nor, behind Gymnasium's ``DictInfoToList``,
+    the per-sub-env dicts of them). :meth:`infos` builds the last step's
+    columns when asked for. Observations, rewards, flags and statistics are
+    the same bit for bit in both modes; reset returns the full infos in
+    both. For evaluation, :meth:`reset_each` starts
     each sub-env on its own scenario and :meth:`episode_stats` reads every
     sub-env's statistics.
     """
@@ -73,9 +86,11 @@ class VectorEnv(gym.vector.VectorEnv):
         threads: int = 0,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
+        infos: str = "full",
         render_mode: str | None = None,
         **kwargs: Any,
     ):
+        self._lean = check_infos(infos)
         mode = AutoresetMode(autoreset_mode)
         if mode not in _MODES:
             raise ValueError(
@@ -217,18 +232,30 @@ class VectorEnv(gym.vector.VectorEnv):
         self._check_started(f"replay_options({int(index)})")
         return json.loads(self._batch.replay_options_json(int(index)))
 
+    def infos(self) -> dict[str, Any]:
+        """The infos of the last step (or reset) as ``infos="full"`` steps
+        return them, without ``episode_stats``, the finals and
+        ``action_mask``: built now, e.g. after a lean step."""
+        self._check_started("infos()")
+        return self._batch.infos()
+
     def step(self, actions):
         flat = flatten_action(self.single_action_space, actions, batch=self.num_envs)
         try:
-            (obs, rewards, terminated, truncated), infos = self._batch.step_with_infos(flat)
+            if self._lean:
+                obs, rewards, terminated, truncated = self._batch.step(flat)
+                infos: dict[str, Any] = {}
+            else:
+                (obs, rewards, terminated, truncated), infos = self._batch.step_with_infos(flat)
         except _core.ResetNeeded as err:
             raise ResetNeeded(str(err)) from err
         ended = terminated | truncated
-        if ended.any():
-            infos["episode_stats"] = self._stats(self._batch.episode_stats(ended))
-            infos["_episode_stats"] = ended
+        if not ended.any():
+            return obs, rewards, terminated, truncated, self._with_masks(infos)
+        infos["episode_stats"] = self._stats(self._batch.episode_stats(ended))
+        infos["_episode_stats"] = ended
         # Same-step autoresets happen exactly where an episode ended.
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated | truncated).any():
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
             mask, final_obs, final_info = self._batch.finals()
             if mask.any():
                 objects = np.full(self.num_envs, None, dtype=object)

@@ -17,7 +17,7 @@ trains with it. What it does:
 | part | how | why |
 | --- | --- | --- |
 | the env | ``"velogym:velogym/<Task>-v1"`` with ``gym_env_vectorize_mode="vector_entry_point"``: each env runner steps one native :class:`velogym.VectorEnv` of ``envs_per_runner`` rides in Rust (``threads`` rayon threads, default 1: Ray reserves one CPU per env runner) | the module prefix makes ``gym.make_vec`` import velogym in the env-runner processes, which never import it otherwise (a bare id fails there with ``NamespaceNotFound``, reported by the driver as an ``IndexError``); the native batch samples ~1.5x faster than RLlib's default ``"sync"`` mode (a Python loop over single envs). RLlib's sampling loop assumes ``NEXT_STEP`` autoreset, velogym's default |
-| env kwargs | ``env_config`` (RLlib passes it to ``gym.make_vec`` as keyword arguments); defaults ``action_mode`` as ``velogym train`` (Ride ``multi_discrete``, Shift its native ``Discrete(5)``, Cadence ``box``) and ``normalize=True`` | normalized observations need no ``MeanStdFilter`` connector, so the exported policy needs no filter statistics |
+| env kwargs | ``env_config`` (RLlib passes it to ``gym.make_vec`` as keyword arguments); defaults ``action_mode`` as ``velogym train`` (Ride ``multi_discrete``, Shift its native ``Discrete(5)``, Cadence ``box``), ``normalize=True`` and ``infos="lean"`` | normalized observations need no ``MeanStdFilter`` connector, so the exported policy needs no filter statistics; lean infos (:class:`velogym.VectorEnv`) carry only the episode ends' statistics (PPO reads no info), where full infos would be unbatched into a dict of 25 entries per sub-env and step |
 | the horizon | ``max_episode_steps=N`` or ``episode={"max_episode_steps": N}`` are both passed as both | a vector entry point reads either (``episode``'s wins over the registered 6000 that ``gym.make_vec`` passes); a single env (``"sync"``) sees only ``episode`` (there the kwarg is Gymnasium's TimeLimit) |
 | seeds | sub-env ``i`` of env runner ``w`` (0 = the local one) starts from ``seed + w * envs_per_runner + i`` | RLlib seeds runner ``w`` with ``seed + w``, and a vector env's sub-env ``i`` with that ``+ i``: the runners' streams would overlap |
 | PPO | :data:`PPO_DEFAULTS`: the values of :data:`velogym.train.PPO_CLASSIC` under RLlib's names (:data:`SB3_NAMES`), no KL penalty and no value-loss clipping (SB3 has neither), a 64-64 tanh MLP for the actor and another for the critic | the same algorithm as ``velogym train --backend sb3``, except that RLlib does not normalize rewards (the critic learns the raw return scale) |
@@ -202,7 +202,7 @@ def _env_config(
     env_kwargs: Mapping[str, Any], mode: str, threads: int
 ) -> dict[str, Any]:  # fmt: skip
     """The env kwargs as RLlib passes them to ``gym.make_vec`` (the horizon in both forms)."""
-    config = dict(env_kwargs)
+    config = {"infos": "lean", **env_kwargs}
     horizon = config.get("max_episode_steps")
     episode = config.get("episode")
     inner = episode.get("max_episode_steps") if isinstance(episode, Mapping) else None

@@ -144,7 +144,7 @@ class VelogymSB3VecEnv(VecEnv):
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if dones.any():
-            _, final_obs, _ = self._batch.finals()
+            _, final_obs = self._batch.final_observations()
             values, codes = self._batch.episode_stats(dones)
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = final_obs[i]
