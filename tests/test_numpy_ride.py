@@ -1,5 +1,5 @@
 """The numpy comparator of ``velogym bench env`` (velogym/numpy_ride.py)
-computes what the native Ride-v1 vector env computes.
+computes what the native Ride-v1 and Ride-v2 vector envs compute.
 
 Both ride the same fixed scenarios (constant grades, a profile with climbs
 and descents, a short course that ends, a climb too steep to hold, a start
@@ -7,8 +7,13 @@ at rest, steady head- and tailwinds, no gusts: gusts are random streams that
 cannot match) and random courses of the env's own randomization with the
 gusts turned off, with the same actions (zero, constant, random, and shifts
 on the rounding ties). With numpy's cosine every compared quantity agrees to
-1e-9 relative (measured: about 1e-10, from the cosine alone); with the
+1e-9 relative (of magnitudes at least 1e-3; measured: about 1e-10, from the
+cosine alone); with the
 core's cosine algorithm (FreeBSD's, ported below) the two are bit-identical.
+Ride-v2 adds its observation (shift history, look-ahead), its reward terms,
+``cost`` and ``target_feasible`` to the comparison; its fitted step's
+weights take a sine and a cosine, the core's (ported below) for the
+bit-identical run.
 """
 
 import gymnasium as gym
@@ -21,6 +26,10 @@ FLOAT_KEYS = ("speed_mps", "distance_m", "cadence_rpm", "cadence_rate_rpm_s", "g
               "force_fraction", "force_change", "rider_power_w", "wind_mps", "time_s",
               "reward_cadence", "reward_power", "reward_shift", "reward_force", "reward_finish")  # fmt: skip
 INT_KEYS = ("gear", "shifted_gears", "steps")
+#: What v2 adds to the comparison.
+FLOAT_KEYS_V2 = ("reward_shift_recency", "reward_reversal", "cost")
+INT_KEYS_V2 = ("shift_blocked", "target_feasible")
+VERSIONS = (1, 2)
 HILLS = {"kind": "profile", "points": [[0, 0], [300, 12], [500, 2], [900, 40], [1000, 41],
                                         [1400, 5], [2000, 30]]}  # fmt: skip
 
@@ -71,8 +80,8 @@ def actions_for(kind: str, n: int, steps: int) -> np.ndarray:
     return np.random.default_rng(1).uniform(-1.2, 1.2, (steps, n, 2)).astype(np.float32)
 
 
-def core_cos(x, out):
-    """velogym_core::trig::cos (FreeBSD's cos, written branch-free), in numpy."""
+def _core_reduced(x):
+    """velogym_core::trig's reduction: (quadrant, sin r, cos r) with x = n pi/2 + r."""
     shifted = x * (2 / np.pi) + 6755399441055744.0
     n = shifted - 6755399441055744.0
     quadrant = shifted.view(np.uint64) & np.uint64(3)
@@ -88,57 +97,84 @@ def core_cos(x, out):
     spoly = (8.33333333332248946124e-3 + z * (-1.98412698298579493134e-4 + z * 2.75573137070700676789e-6)
              + z * w * (-2.50507602534068634195e-8 + z * 1.58969099521155010221e-10))  # fmt: skip
     sin_r = r + z * r * (-1.66666666666666324348e-1 + z * spoly)
+    return quadrant, sin_r, cos_r
+
+
+def core_cos(x, out):
+    """velogym_core::trig::cos (FreeBSD's cos, written branch-free), in numpy."""
+    quadrant, sin_r, cos_r = _core_reduced(x)
     value = np.where((quadrant & np.uint64(1)) != 0, sin_r, cos_r)
     out[...] = np.where(((quadrant + np.uint64(1)) & np.uint64(2)) != 0, -value, value)
     return out
 
 
-def ride_both(scenarios, actions, cos=np.cos):
-    """Steps the native vector env and the numpy batch; the largest relative
-    difference of each compared quantity, and the step count."""
+def core_sin(x, out):
+    """The sine of velogym_core::trig::sin_cos_in_range, in numpy."""
+    quadrant, sin_r, cos_r = _core_reduced(x)
+    value = np.where((quadrant & np.uint64(1)) != 0, cos_r, sin_r)
+    out[...] = np.where((quadrant & np.uint64(2)) != 0, -value, value)
+    return out
+
+
+def ride_both(scenarios, actions, cos=np.cos, sin=np.sin, version=1):
+    """Steps the native vector env and the numpy batch of task ``version``;
+    the largest relative difference of each compared quantity (the
+    observation's too), and the step count."""
     n = len(scenarios)
-    vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box")
-    vec.reset_each([0] * n, scenarios)
-    batch = NumpyRideBatch(scenarios, cos=cos)
-    batch.reset()
-    worst = dict.fromkeys((*FLOAT_KEYS, "reward"), 0.0)
+    vec = gym.make_vec(f"velogym/Ride-v{version}", num_envs=n, action_mode="box")
+    obs, _ = vec.reset_each([0] * n, scenarios)
+    batch = NumpyRideBatch(scenarios, version=version, cos=cos, sin=sin)
+    obs2, _ = batch.reset()
+    np.testing.assert_array_equal(obs, obs2)
+    floats = FLOAT_KEYS + (FLOAT_KEYS_V2 if version == 2 else ())
+    ints = INT_KEYS + (INT_KEYS_V2 if version == 2 else ())
+    worst = dict.fromkeys((*floats, "reward", "observation"), 0.0)
     ended = 0
     for a in actions:
         obs, reward, terminated, truncated, info = vec.step(a)
         obs2, reward2, terminated2, truncated2, info2 = batch.step(a)
         np.testing.assert_array_equal(terminated, terminated2)
         np.testing.assert_array_equal(truncated, truncated2)
-        for key in INT_KEYS:
+        for key in ints:
             np.testing.assert_array_equal(info[key], info2[key], err_msg=key)
-        pairs = [(info[k], info2[k], k) for k in FLOAT_KEYS] + [(reward, reward2, "reward")]
+        pairs = [(info[k], info2[k], k) for k in floats] + [(reward, reward2, "reward")]
+        pairs.append((obs.astype(np.float64), obs2.astype(np.float64), "observation"))
         for x, y, key in pairs:
             gap = np.abs(x - y)
-            scale = np.maximum(np.abs(x), np.abs(y))
-            rel = np.where(gap == 0, 0.0, gap / np.where(scale > 0, scale, 1.0))
+            # Relative, of magnitudes at least 1e-3: the cadence rate, a
+            # difference of two cadences, passes through 0.
+            rel = gap / np.maximum(np.maximum(np.abs(x), np.abs(y)), 1e-3)
             worst[key] = max(worst[key], float(rel.max()))
         # float32 observations: equal unless a value sits on a float32 rounding edge
         np.testing.assert_allclose(obs, obs2, rtol=1e-6, atol=1e-6)
         ended += int((terminated | truncated).sum())
+    if version == 2:  # every info column (the comparator leaves out the end reasons)
+        assert set(info2) == {k for k in info if not k.startswith("_")} - {"end_reason"}
     vec.close()
     return worst, ended
 
 
+@pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("kind", ["zero", "constant", "ties", "random"])
-def test_fixed_scenarios_match_the_native_env(kind):
-    worst, ended = ride_both(FIXED, actions_for(kind, len(FIXED), 700))
+def test_fixed_scenarios_match_the_native_env(kind, version):
+    worst, ended = ride_both(FIXED, actions_for(kind, len(FIXED), 700), version=version)
+    worst.pop("observation")  # float32: compared to 1e-6 above
     assert max(worst.values()) <= 1e-9, worst
     if kind == "zero":
         assert ended >= 2  # the short course ends, the steep climb stalls
 
 
-def test_with_the_cores_cosine_the_batch_is_bit_identical():
-    worst, _ = ride_both(FIXED, actions_for("random", len(FIXED), 400), cos=core_cos)
+@pytest.mark.parametrize("version", VERSIONS)
+def test_with_the_cores_cosine_the_batch_is_bit_identical(version):
+    actions = actions_for("random", len(FIXED), 400)
+    worst, _ = ride_both(FIXED, actions, cos=core_cos, sin=core_sin, version=version)
     assert max(worst.values()) == 0.0, worst
 
 
-def test_random_courses_of_the_env_match_with_gusts_off():
+@pytest.mark.parametrize("version", VERSIONS)
+def test_random_courses_of_the_env_match_with_gusts_off(version):
     n = 24
-    vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box")
+    vec = gym.make_vec(f"velogym/Ride-v{version}", num_envs=n, action_mode="box")
     vec.reset(seed=7)
     scenarios = []
     for i in range(n):
@@ -146,7 +182,8 @@ def test_random_courses_of_the_env_match_with_gusts_off():
         s["wind"] = {**s["wind"], "gust_sigma_mps": 0.0, "drift_sigma_mps": 0.0}
         scenarios.append(s)
     vec.close()
-    worst, _ = ride_both(scenarios, actions_for("random", n, 400))
+    worst, _ = ride_both(scenarios, actions_for("random", n, 400), version=version)
+    worst.pop("observation")
     assert max(worst.values()) <= 1e-9, worst
 
 
@@ -158,3 +195,17 @@ def test_the_comparator_honours_the_v1_defaults():
     assert 0.0 <= reward[0] <= 1.0
     np.testing.assert_array_equal(round_half_away(np.array([0.5, -0.5, 1.5, -1.5, 0.49, 2.0])),
                                   [1, -1, 2, -2, 0, 2])  # fmt: skip
+
+
+def test_the_comparator_honours_the_v2_defaults():
+    batch = NumpyRideBatch([scenario({"kind": "constant", "grade": 0.0})], version=2)
+    obs, _ = batch.reset()
+    assert obs.shape == (1, 15) and batch.dt == 0.02 and batch.substeps == 5
+    assert obs[0, 9] == 10.0 and obs[0, 10] == 0.0  # no shift yet
+    obs, _, *_, info = batch.step(np.array([[1.0, 0.5]], np.float32))  # +0.1 force, +1 gear
+    assert info["reward_shift"][0] == -5.0 and info["reward_force"][0] == pytest.approx(-0.1)
+    assert obs[0, 9] == 0.0 and obs[0, 10] == 1.0
+    _, _, *_, info = batch.step(np.array([[0.0, -0.5]], np.float32))  # back at once
+    assert info["reward_reversal"][0] == -10.0 and info["cost"][0] == 2.0  # chatter, reversal
+    with pytest.raises(ValueError, match="version = 3 is not one of"):
+        NumpyRideBatch([scenario({"kind": "constant", "grade": 0.0})], version=3)

@@ -1,25 +1,34 @@
-"""An independent numpy implementation of a batch of ``velogym/Ride-v1`` envs.
+"""An independent numpy implementation of a batch of ``velogym/Ride-v1`` or
+``velogym/Ride-v2`` envs.
 
 Kept for ``velogym bench env`` as the plain-numpy comparator of the native
 vector env, and cross-checked against it step by step by
-``tests/test_numpy_ride.py`` (same scenarios and actions, gusts off: speed,
-distance, cadence, gear, reward and observation agree to 1e-9 relative).
-It is written from the model's equations (README "The model"), not from the
-Rust code, and the environments never use it.
+``tests/test_numpy_ride.py`` for both versions (same scenarios and actions,
+gusts off: speed, distance, cadence, gear, reward and observation agree to
+1e-9 relative). It is written from the model's equations (docs "The model"
+and "The physics step"), not from the Rust code, and the environments never
+use it.
 
 What one :meth:`NumpyRideBatch.step` computes, for every ride at once (numpy
 array operations only: no Python loop over rides, buffers preallocated,
-``out=`` everywhere on the hot path):
+``out=`` on the hot path of the integration):
 
-- Ride-v1's Box actions ``[a, s]``: clipped to [-1, 1], force change
+- Ride's Box actions ``[a, s]``: clipped to [-1, 1], force change
   ``max_force_change * a`` (default 0.1) added to the force fraction and
   saturated to [0, 1], shift ``round(2 s)`` (halves away from zero) added to
   the gear and saturated to the cassette;
-- ten RK4 steps of 0.01 s per 0.1 s control period (thesis eqs 2-7..2-26 and
-  the cadence-rate filter of eq 3-1): crank force ``1/2 (1 + cos 2 theta)``,
-  drag on the air speed, slope and rolling forces from the grade at every
-  RK4 stage (rolling only while moving), speed clamped at 0 after each step,
-  the work done by each force integrated alongside;
+- v1: ten classical RK4 steps of 0.01 s per 0.1 s control period (thesis
+  eqs 2-7..2-26 and the cadence-rate filter of eq 3-1): crank force
+  ``1/2 (1 + cos 2 theta)``, drag on the air speed, slope and rolling forces
+  from the grade at every RK4 stage (rolling only while moving), speed
+  clamped at 0 after each step, the work done by each force integrated
+  alongside;
+- v2: five fitted RK4 steps of 0.02 s (``docs/integration.md``): the same
+  stages with the weights that integrate the crank ripple exactly at the
+  crank rate of the control period's start, the slope and rolling forces
+  of a ride about to cross a profile point averaged over the road the step
+  covers, and at rest the rolling resistance that holds the bicycle up to
+  its moving value;
 - the grade of each ride from a per-ride span of road over which it holds
   (a concatenated segment table, each ride's segment index moved forward or
   back only when a stage's distance leaves its span, which one vector
@@ -27,21 +36,33 @@ array operations only: no Python loop over rides, buffers preallocated,
 - the wind held for 0.1 s, then exact Ornstein-Uhlenbeck updates of the gusts
   and the drifting mean (its own numpy random stream: with gusts or drift
   the wind cannot match the core's, which draws from xoshiro256++);
-- the v1 observation (9 float32 values clipped into their bounds), the v1
+- v1: the observation (9 float32 values clipped into their bounds) and the
   reward (cadence and power quality in [0, 1] less the shift and force
-  costs, the course-end credit), termination (course end, stall) and
-  truncation (6000 steps), the info columns of ``VectorEnv.step`` and
-  next-step autoreset.
+  costs as shares of it); v2: the observation with the time since the last
+  shift, its direction and the grade 10, 30, 60 and 120 m ahead (15
+  values), the reward with absolute costs (shift 5 a gear, twice that again
+  decaying with 2 s after the previous shift, a reversal within 2 s 10
+  more, the force change 1), the step's constrained-RL ``cost`` (chatter
+  within 1 s, reversal) and ``target_feasible`` (some gear holds the target
+  cadence at that grade and wind with at most full force);
+- the course-end credit, termination (course end, stall) and truncation
+  (6000 steps), the info columns of ``VectorEnv.step`` and next-step
+  autoreset.
 
 Left out, compared with the native env's step: the episode statistics other
-than the return (cadence-error sums, chatter, failure flags), the ``_key``
-masks and end reasons of the info dict, input validation, and new random
-episodes at an autoreset (a ride restarts its own scenario).
+than the return (cadence-error sums, chatter counts, failure flags), the
+``_key`` masks and end reasons of the info dict, input validation, the
+minimum dwell (off in both versions' defaults), and new random episodes at
+an autoreset (a ride restarts its own scenario). v1 leaves out v2's info
+columns (``reward_shift_recency``, ``reward_reversal``, ``cost``,
+``shift_blocked``, ``target_feasible``), as it did before v2 existed.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -68,6 +89,55 @@ FLOAT_INFO = ("reward_cadence", "reward_power", "reward_shift", "reward_force", 
               "speed_mps", "grade", "rider_power_w", "wind_mps", "distance_m", "time_s",
               "force_fraction", "force_change")  # fmt: skip
 INT_INFO = ("steps", "gear", "shifted_gears")
+#: The info columns v2 adds (v1's env reports them too; its comparator leaves them out).
+FLOAT_INFO_V2 = ("reward_shift_recency", "reward_reversal", "cost")
+INT_INFO_V2 = ("shift_blocked", "target_feasible")
+#: v2's shift-history bounds (time since the last shift, s; its direction) and
+#: the look-ahead grades' bounds.
+SHIFT_LOW = np.array([0, -1], dtype=np.float32)
+SHIFT_HIGH = np.array([10, 1], dtype=np.float32)
+SHIFT_CLOCK_MAX_S = 10.0
+AHEAD_LOW, AHEAD_HIGH = np.float32(-0.5), np.float32(0.5)
+#: Slack of the comparisons of times counted in control periods, s.
+TIME_EPS_S = 1e-9
+
+
+@dataclass(frozen=True)
+class Version:
+    """What a task version sets: the physics step, the observation and the reward."""
+
+    #: Physics step, s.
+    physics_step_s: float
+    #: Fitted RK4 (v2) rather than classical RK4 (v1).
+    fitted: bool
+    #: Distances ahead at which the grade is observed, m.
+    lookahead_m: tuple[float, ...]
+    #: Observe the time since the last shift and its direction.
+    shift_history: bool
+    #: Costs in step-rewards (v2) rather than as shares of the step's quality (v1).
+    absolute_costs: bool
+    #: Cost per gear shifted.
+    shift_cost: float
+    #: Extra share of the shift cost right after another shift, and its decay time, s.
+    shift_recency_cost: float
+    #: Cost of a reversal within ``reversal_window_s``.
+    reversal_cost: float
+    #: Cost per unit of force change.
+    force_cost: float
+    shift_recency_time_s: float = 2.0
+    reversal_window_s: float = 2.0
+    #: A shift this soon after the previous one is chatter (the step's ``cost``), s.
+    chatter_window_s: float = 1.0
+
+
+#: The defaults of the Ride tasks' versions (``velogym_core::env`` table).
+VERSIONS = {
+    1: Version(0.01, False, (), False, False, 0.05, 0.0, 0.0, 0.2),
+    2: Version(0.02, True, (10.0, 30.0, 60.0, 120.0), True, True, 5.0, 2.0, 10.0, 1.0),
+}
+#: Largest half phase advance of the crank ripple over a step that the fitted
+#: weights are fitted to, rad, and below which they come from their series.
+FITTED_PHASE_LIMIT, FITTED_SERIES_BELOW = math.pi, 1e-2
 
 
 def round_half_away(x: np.ndarray) -> np.ndarray:
@@ -85,23 +155,32 @@ def _profile_grades(points: Sequence[Sequence[float]]) -> tuple[np.ndarray, np.n
 
 
 class NumpyRideBatch:
-    """N Ride-v1 envs stepped together; ``step(actions)`` returns
-    ``(obs, reward, terminated, truncated, info)`` as ``VectorEnv.step``.
+    """N Ride envs of task ``version`` (1 or 2) stepped together;
+    ``step(actions)`` returns ``(obs, reward, terminated, truncated, info)``
+    as ``VectorEnv.step``.
 
     ``scenarios`` are complete reset options, one per ride, in the form
     ``VectorEnv.replay_options`` gives them (a ``profile`` or ``constant``
     course, the wind, rider mass, targets, preset, chainring, start speed,
     gear and force fraction). ``seed`` seeds the wind's random stream.
+    ``physics_step_s`` (None: the version's) replaces the step; ``cos`` and
+    ``sin`` are the elementwise functions used (``cos(x, out=...)`` for the
+    crank force; both on the fitted weights' phase advances).
     """
 
-    def __init__(self, scenarios: Sequence[Mapping[str, Any]], *, seed: int = 0,
-                 max_force_change: float = 0.1, max_episode_steps: int = 6000,
-                 control_period_s: float = 0.1, physics_step_s: float = 0.01,
+    def __init__(self, scenarios: Sequence[Mapping[str, Any]], *, version: int = 1,
+                 seed: int = 0, max_force_change: float = 0.1, max_episode_steps: int = 6000,
+                 control_period_s: float = 0.1, physics_step_s: float | None = None,
                  wind_step_s: float = 0.1, cadence_filter_tau_s: float = 1.0,
-                 cos=np.cos):  # fmt: skip
+                 cos=np.cos, sin=np.sin):  # fmt: skip
+        if version not in VERSIONS:
+            raise ValueError(f"version = {version!r} is not one of {sorted(VERSIONS)}")
+        v = self.version = VERSIONS[version]
         n = self.n = len(scenarios)
         self.rng = np.random.default_rng(seed)
-        self.cos = cos
+        self.cos, self.sin = cos, sin
+        if physics_step_s is None:
+            physics_step_s = v.physics_step_s
         self.dt = physics_step_s
         self.substeps = round(control_period_s / physics_step_s)
         self.wind_substeps = round(wind_step_s / physics_step_s)
@@ -109,7 +188,12 @@ class NumpyRideBatch:
         self.max_force_change, self.max_episode_steps = max_force_change, max_episode_steps
         self.stall_speed_mps, self.stall_time_s = 0.5, 5.0
         self.cadence_scale, self.w_power, self.power_scale = 20.0, 0.5, 1.0
-        self.shift_cost, self.force_cost = 0.05, 0.2
+        self.shift_cost, self.force_cost = v.shift_cost, v.force_cost
+        # exp(-t / shift_recency_time_s) at every time t = k control periods
+        # an episode can hold, from the C library's exp (the core's).
+        self.recency_decay = np.array([math.exp(-(float(k) * control_period_s)
+                                                / v.shift_recency_time_s)
+                                       for k in range(max_episode_steps + 1)])  # fmt: skip
 
         col = {k: np.array([float(s[k]) for s in scenarios]) for k in (
             "rider_mass_kg", "target_cadence_rpm", "target_power_w", "initial_speed_mps",
@@ -171,6 +255,10 @@ class NumpyRideBatch:
         self.y = np.zeros((8, n))
         self.stage, self.next, self.scaled = np.zeros((8, n)), np.zeros((8, n)), np.zeros((8, n))
         self.k = np.zeros((8, n))
+        # The stage weights of k1 and k4 (end) and of k2 and k3 (mid), s: per
+        # ride for the fitted step (set at each control period's start).
+        self.w_end: float | np.ndarray = physics_step_s / 6.0
+        self.w_mid: float | np.ndarray = physics_step_s / 3.0
         # Forces: propulsion, drag, slope (the span's), rolling.
         self.forces = np.zeros((4, n))
         self.span_from, self.span_to = np.full(n, np.inf), np.full(n, -np.inf)
@@ -194,6 +282,26 @@ class NumpyRideBatch:
         self.to_wind = np.zeros(n, np.int64)
         self.return_sum = np.zeros(n)
         self.needs_reset = np.zeros(n, bool)
+        # v2's shift history: the step of the last shift (-1: none), its
+        # direction and its time, s (NaN: none; for chatter).
+        self.last_shift_step = np.full(n, -1, np.int64)
+        self.last_shift_dir = np.zeros(n, np.int64)
+        self.last_shift_time = np.full(n, np.nan)
+        self.obs_dim = 9 + 2 * v.shift_history + len(v.lookahead_m)
+        lows, highs = [OBS_LOW], [OBS_HIGH]
+        if v.shift_history:
+            lows.append(SHIFT_LOW)
+            highs.append(SHIFT_HIGH)
+        lows.append(np.full(len(v.lookahead_m), AHEAD_LOW))
+        highs.append(np.full(len(v.lookahead_m), AHEAD_HIGH))
+        self.obs_low, self.obs_high = np.concatenate(lows), np.concatenate(highs)
+        # Every gear's ratio and the speed at which it holds the target
+        # cadence, per ride (the feasibility oracle's), and the full-force
+        # propulsion per unit ratio, N.
+        self.all_ratios = COGS[:, None] / self.front
+        self.target_speeds = self.target_cadence / (60.0 / (2 * np.pi) * 1.0 * self.all_ratios
+                                                    / WHEEL_M)  # fmt: skip
+        self.full_per_ratio = self.gain * 0.5 * 1.0 * self.rider_weight
         self._restart(np.arange(n))
 
     # -- episodes ---------------------------------------------------------
@@ -209,6 +317,8 @@ class NumpyRideBatch:
         self.steps[rides] = self.stall_steps[rides] = self.physics_steps[rides] = 0
         self.to_wind[rides] = self.wind_substeps
         self.return_sum[rides] = 0.0
+        self.last_shift_step[rides], self.last_shift_dir[rides] = -1, 0
+        self.last_shift_time[rides] = np.nan
         k = len(rides)
         self.gust[rides] = self.gust_sigma[rides] * self.rng.standard_normal(k)
         self.drift[rides] = self.drift_sigma[rides] * self.rng.standard_normal(k)
@@ -246,21 +356,89 @@ class NumpyRideBatch:
         self.m1 &= self.m2
         if self.m1.all():
             return
-        rides = np.flatnonzero(~self.m1)
-        dist, seg = d[rides], self.segment[rides]
-        while True:  # a few segments at most per stage
+        self._look_up(np.flatnonzero(~self.m1), d)
+
+    def _segments(self, dist: np.ndarray, seg: np.ndarray) -> np.ndarray:
+        """The segments holding distances ``dist``, searched from ``seg``
+        (changed in place: a few segments at most per stage)."""
+        while True:
             ahead, behind = dist >= self.seg_to[seg], dist < self.seg_from[seg]
             if not (ahead.any() or behind.any()):
-                break
+                return seg
             seg += ahead
             seg -= behind
+
+    def _look_up(self, rides: np.ndarray, d: np.ndarray) -> None:
+        """Sets the span, slope and rolling force of rides ``rides`` to their
+        segment's at distances ``d[rides]``."""
+        seg = self._segments(d[rides], self.segment[rides])
         self.segment[rides] = seg
         self.span_from[rides], self.span_to[rides] = self.seg_from[seg], self.seg_to[seg]
         self.forces[2, rides] = self.seg_slope[seg]
         self.rolling_moving[rides] = self.seg_rolling[seg]
 
+    def _average_spans(self) -> np.ndarray | None:
+        """Before a fitted step: the slope and rolling forces of the rides that
+        will cross into another segment within the step (by the estimate
+        ``d + v dt``) averaged over the road the step covers, each segment's
+        weighted by its length there, and their spans made to hold for the
+        step; returns those rides (None if none). The others look their
+        segment up as at any stage."""
+        d, t = self.y[0], self.t1
+        np.maximum(self.y[1], 0.0, out=t)
+        t *= self.dt
+        t += d  # where the step ends, about
+        np.greater_equal(d, self.span_from, out=self.m1)
+        np.less(t, self.span_to, out=self.m2)
+        self.m1 &= self.m2
+        if self.m1.all():
+            return None
+        rides = np.flatnonzero(~self.m1)
+        self._look_up(rides, d)
+        crossing = t[rides] >= self.span_to[rides]
+        if not crossing.any():
+            return None
+        rides = rides[crossing]
+        start, end = d[rides], t[rides]
+        seg = self.segment[rides].copy()
+        at, slope, rolling = start.copy(), np.zeros(len(rides)), np.zeros(len(rides))
+        live = np.arange(len(rides))
+        while live.size:
+            s = seg[live]
+            upto = np.minimum(self.seg_to[s], end[live])
+            length = upto - at[live]
+            slope[live] += length * self.seg_slope[s]
+            rolling[live] += length * self.seg_rolling[s]
+            at[live] = upto
+            live = live[upto < end[live]]
+            seg[live] = self._segments(at[live], seg[live])
+        covered = at - start
+        self.forces[2, rides] = slope / covered
+        self.rolling_moving[rides] = rolling / covered
+        self.span_from[rides], self.span_to[rides] = -np.inf, np.inf
+        return rides
+
+    def _fit_weights(self) -> None:
+        """The fitted step's stage weights of every ride at its crank rate now
+        (the control period's start): those with which the nodes 0, dt/2, dt
+        integrate 1, cos 2 theta and sin 2 theta exactly when 2 theta turns
+        at a steady rate, ``end = dt (x - sin x) / (2 x (1 - cos x))`` with
+        ``x`` half the advance of 2 theta over a step (capped at pi; its
+        series ``(1 + x^2/30) / 6`` below 0.01) and ``mid = dt / 2 - end``."""
+        dt = self.dt
+        x = np.minimum(self.crank_rate * np.maximum(self.y[1], 0.0) * dt, FITTED_PHASE_LIMIT)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sin_x = self.sin(x, out=np.empty_like(x))
+            exact = (x - sin_x) / (2.0 * x * (1.0 - self.cos(x, out=np.empty_like(x))))
+        series = (1.0 + x * x / 30.0) / 6.0
+        self.w_end = dt * np.where(x < FITTED_SERIES_BELOW, series, exact)
+        self.w_mid = 0.5 * (dt - 2.0 * self.w_end)
+
     def _derivative(self, s: np.ndarray, out: np.ndarray) -> None:
-        """Time derivative of the state ``s`` into ``out`` (grade already set)."""
+        """Time derivative of the state ``s`` into ``out`` (grade already set).
+        At rest the rolling resistance is 0 (v1), or (fitted, v2) the force
+        that holds the bicycle up to its moving value, ``clamp(F_p - F_a -
+        F_s, 0, F_r)``."""
         v, f, t1, t2 = out[0], self.forces, self.t1, self.t2
         np.maximum(s[1], 0.0, out=v)
         np.multiply(s[2], 2.0, out=t1)
@@ -272,10 +450,16 @@ class NumpyRideBatch:
         np.multiply(self.drag, t1, out=f[1])
         f[1] *= t2
         np.copyto(f[3], self.rolling_moving)
-        np.less_equal(v, 0.0, out=self.m1)  # no rolling resistance at rest
-        np.copyto(f[3], 0.0, where=self.m1)
+        np.less_equal(v, 0.0, out=self.m1)
         np.subtract(f[0], f[1], out=t1)
         t1 -= f[2]
+        if self.m1.any():
+            if self.version.fitted:  # static friction at rest
+                np.maximum(t1, 0.0, out=t2)
+                np.minimum(t2, self.rolling_moving, out=t2)
+                np.copyto(f[3], t2, where=self.m1)
+            else:  # no rolling resistance at rest
+                np.copyto(f[3], 0.0, where=self.m1)
         t1 -= f[3]
         np.multiply(t1, self.inv_mass, out=out[1])
         np.multiply(v, self.crank_rate, out=out[2])
@@ -285,20 +469,25 @@ class NumpyRideBatch:
         np.multiply(f, v, out=out[4:])
 
     def _rk4_step(self) -> None:
-        """One classical RK4 step of every ride (stages in the core's order of
-        operations); the work rows are not needed at the stages."""
+        """One RK4 step of every ride, classical (v1) or fitted (v2), stages
+        in the core's order of operations; the work rows are not needed at
+        the stages."""
         y, stage, nxt, k, sc, dt = self.y, self.stage, self.next, self.k, self.scaled, self.dt
+        averaged = self._average_spans() if self.version.fitted else None
         self._update_spans(y[0])
         self._derivative(y, k)
-        np.multiply(k, dt / 6.0, out=sc)
+        end, mid = self.w_end, self.w_mid
+        np.multiply(k, end, out=sc)
         np.add(y, sc, out=nxt)
-        for h_stage, h_next in ((0.5 * dt, dt / 3.0), (0.5 * dt, dt / 3.0), (dt, dt / 6.0)):
+        for h_stage, h_next in ((0.5 * dt, mid), (0.5 * dt, mid), (dt, end)):
             np.multiply(k[:4], h_stage, out=sc[:4])
             np.add(y[:4], sc[:4], out=stage[:4])
             self._update_spans(stage[0])
             self._derivative(stage, k)
             np.multiply(k, h_next, out=sc)
             nxt += sc
+        if averaged is not None:  # looked up afresh at the next step
+            self.span_from[averaged], self.span_to[averaged] = np.inf, -np.inf
         np.maximum(nxt[1], 0.0, out=nxt[1])
         np.abs(nxt[3], out=self.t1)
         np.less(self.t1, 1e-200, out=self.m1)
@@ -334,6 +523,8 @@ class NumpyRideBatch:
         np.clip(old_gear + round_half_away(2.0 * a[:, 1]), 1, len(COGS), out=self.gear)
         np.clip(old_f + self.max_force_change * a[:, 0], 0.0, 1.0, out=self.force)
         self._set_controls()
+        if self.version.fitted:
+            self._fit_weights()
         for _ in range(self.substeps):
             self._rk4_step()
             self._advance_wind()
@@ -359,7 +550,8 @@ class NumpyRideBatch:
     def _observe(self, shifted: np.ndarray, df: np.ndarray, ended: bool):
         """Observation, reward, flags and info of the current state; with
         ``ended``, the step's episode bookkeeping (stall, course end, time
-        limit, course-end credit) too."""
+        limit, course-end credit, v2's shift history) too."""
+        ver = self.version
         v, d, lag, f = self.y[1].copy(), self.y[0].copy(), self.y[3], self.force.copy()
         n = self.n
         self._update_spans(d)
@@ -377,10 +569,27 @@ class NumpyRideBatch:
         quality = cadence_share + power_share
         shift_cost = self.shift_cost * np.abs(shifted)
         force_cost = self.force_cost * np.minimum(np.abs(df), 1.0)
-        reward = quality * (1.0 - shift_cost - force_cost)
         zeros = np.zeros(n)
+        time_s = self.physics_steps * self.dt
+        if ver.absolute_costs:
+            # The shift against the previous one (the history before this step).
+            previous = (shifted != 0) & (self.last_shift_step >= 0)
+            since = np.where(previous, self.steps - self.last_shift_step, 0)
+            recency = np.where(previous, ver.shift_recency_cost * self.recency_decay[since], 0.0)
+            reversal = (previous & (self.last_shift_dir * shifted < 0)
+                        & (since * self.control_period_s
+                           <= ver.reversal_window_s + TIME_EPS_S))  # fmt: skip
+            recency_cost = shift_cost * recency
+            reversal_cost = np.where(reversal, ver.reversal_cost, 0.0)
+            reward = quality - shift_cost - recency_cost - reversal_cost - force_cost
+            terms = [cadence_share, power_share, 0.0 - shift_cost, 0.0 - force_cost,
+                     0.0 - recency_cost, 0.0 - reversal_cost]  # fmt: skip
+            chatter = (shifted != 0) & (time_s - self.last_shift_time < ver.chatter_window_s)
+            cost = chatter.astype(float) + reversal
+        else:
+            reward = quality * (1.0 - shift_cost - force_cost)
+            terms = [cadence_share, power_share, -quality * shift_cost, -quality * force_cost]
         finish = zeros.copy()
-        terms = [cadence_share, power_share, -quality * shift_cost, -quality * force_cost]
         if ended:
             slow = (v < self.stall_speed_mps) & (grade > 0.0)
             self.stall_steps = np.where(slow, self.stall_steps + 1, 0)
@@ -394,21 +603,61 @@ class NumpyRideBatch:
             finish = np.where(course_end, credit, 0.0)
             reward = reward + finish
             self.return_sum += finish
+            if ver.shift_history:
+                moved = shifted != 0
+                self.last_shift_step[moved] = self.steps[moved]
+                self.last_shift_dir[moved] = np.sign(shifted[moved])
+                self.last_shift_time[moved] = time_s[moved]
         else:  # a reset: no reward
             reward, terms = zeros.copy(), [zeros.copy() for _ in terms]
             terminated, truncated = np.zeros(n, bool), np.zeros(n, bool)
-        obs = np.empty((n, 9), np.float32)
+            if ver.absolute_costs:
+                cost = zeros.copy()
+        obs = np.empty((n, self.obs_dim), np.float32)
         for j, x in enumerate((cadence, rate, v, grade, self.target_cadence, self.gear, f,
                                self.target_power, error)):  # fmt: skip
             obs[:, j] = x
-        np.clip(obs, OBS_LOW, OBS_HIGH, out=obs)
+        column = 9
+        if ver.shift_history:
+            has = self.last_shift_step >= 0
+            since_s = (self.steps - np.where(has, self.last_shift_step, 0)) * self.control_period_s
+            obs[:, 9] = np.where(has, np.minimum(since_s, SHIFT_CLOCK_MAX_S), SHIFT_CLOCK_MAX_S)
+            obs[:, 10] = self.last_shift_dir
+            column = 11
+        seg = self.segment.copy()
+        for ahead in ver.lookahead_m:  # nearest first: each search starts where the last ended
+            at = d + ahead
+            seg = self._segments(at, seg)
+            obs[:, column] = self.seg_grade[seg]
+            column += 1
+        np.clip(obs, self.obs_low, self.obs_high, out=obs)
         info = {
             "reward_cadence": terms[0], "reward_power": terms[1],
-            "reward_shift": terms[2], "reward_force": terms[3], "reward_stall": zeros, "reward_finish": finish, "cadence_rpm": cadence,
+            "reward_shift": terms[2], "reward_force": terms[3], "reward_stall": zeros,
+            "reward_finish": finish, "cadence_rpm": cadence,
             "cadence_rate_rpm_s": rate, "cadence_error_rpm": error, "speed_mps": v,
             "grade": grade, "rider_power_w": power, "wind_mps": self.wind.copy(),
-            "distance_m": d, "time_s": self.physics_steps * self.dt, "force_fraction": f,
+            "distance_m": d, "time_s": time_s, "force_fraction": f,
             "force_change": df, "steps": self.steps.copy(),
             "gear": self.gear.astype(np.int64), "shifted_gears": shifted,
         }  # fmt: skip
+        if ver.absolute_costs:
+            info["reward_shift_recency"], info["reward_reversal"] = terms[4], terms[5]
+            info["cost"] = cost
+            info["shift_blocked"] = np.zeros(n, np.int64)
+            info["target_feasible"] = self._feasible(grade).astype(np.int64)
         return obs, reward, terminated, truncated, info
+
+    def _feasible(self, grade: np.ndarray) -> np.ndarray:
+        """Whether some gear holds each ride's target cadence in steady state
+        on ``grade`` in its wind with a force fraction in [0, 1]: the
+        resistance at the speed of the target in that gear lies between no
+        propulsion and full force's."""
+        secant = np.sqrt(1.0 + grade * grade)
+        slope = self.weight * grade / secant
+        rolling = self.c_r * self.weight / secant
+        v = self.target_speeds
+        air = v + self.wind
+        needed = self.drag * air * np.abs(air) + slope + np.where(v > 0.0, rolling, 0.0)
+        holds = (needed >= 0.0) & (needed <= self.full_per_ratio * self.all_ratios)
+        return holds.any(axis=0)
