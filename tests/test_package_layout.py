@@ -22,7 +22,7 @@ PUBLIC = {
     "velogym": "CadenceEnv CadenceVectorEnv DEFAULT_MAX_EPISODE_STEPS EPISODE_STAT_KEYS EnvError MAX_EPISODE_STEPS PRESETS RideEnv RideVectorEnv ScenarioError ShiftEnv ShiftVectorEnv StatsError TRACE_COLUMNS VectorEnv __version__ metrics power_curves simulate suites",
     "velogym.agents": "AGENTS SELECTED_AT log_path path",
     "velogym.baselines": "BaselinePolicy ConstantPolicy FuzzyBothPolicy FuzzyForcePolicy FuzzyShiftPolicy POLICIES PidPolicy PolicyError dumps make_policy",
-    "velogym.bench": "ACTIONS BenchArgumentError EnvResults FITTED FITTED_SIM MAX_BATCH MAX_RIDES MAX_RUNS MAX_SECONDS NATIVE NUMPY RANDOM_ACTION_STEPS bench_env bench_fuzzy bench_stress bench_stress_ray bench_suite bench_train check_args env_key print_env_table print_table",
+    "velogym.bench": "ACTIONS BenchArgumentError EnvResults MAX_BATCH MAX_RIDES MAX_RUNS MAX_SECONDS NATIVE NUMPY RANDOM_ACTION_STEPS bench_env bench_fuzzy bench_stress bench_stress_ray bench_suite bench_train check_args env_key print_env_table print_table",
     "velogym.cli": "EXIT_BAD_INPUT EXIT_INTERNAL MAX_BATCH MAX_CURVE_POINTS MAX_REPS MAX_RIDES MAX_SPEED_RANGE_MPS MAX_WORST SEED_LIMIT STEP_RANGE_MPS UsageError build_parser check_int check_real cmd_bench cmd_evaluate cmd_power_curve cmd_reproduce cmd_simulate cmd_stress cmd_train curve_speeds main model_option_inputs model_options policy_inputs power_curves run_writing_csv scenario_inputs summarize",
     "velogym.cluster": "CONNECT_TIMEOUT_S ClusterError INIT_TIMEOUT_S MAX_RETRIES POLL_S connect map_chunks portable_spec",
     "velogym.envs": "CadenceEnv RENDER_MODES RideEnv ShiftEnv VelogymEnv build_config check_count check_seed core_spaces dumps flatten_action options_json stats_dict status_line",

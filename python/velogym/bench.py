@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -137,40 +138,107 @@ def print_table(title: str, results: dict[str, float], baseline: str | None, uni
 
 
 ACTIONS = ("zero actions", "random actions")
-NATIVE, NUMPY = "velogym native VectorEnv", "numpy Ride batch (numpy_ride.py)"
-#: The native vector env with the fitted physics step that the v2 tasks are to
-#: use (``docs/integration.md``); the numpy comparator does v1's arithmetic.
-FITTED = "fitted_rk4 0.02 s native VectorEnv"
-#: The ``sim`` config section of :data:`FITTED`.
-FITTED_SIM = {"physics_step_s": 0.02, "integrator": "fitted_rk4"}
+#: The task versions measured side by side.
+VERSIONS = (1, 2)
+#: The batch harnesses: the core's step through its binding (``_core.Batch.step``,
+#: which writes no info columns), the vector env of ``make_vec`` with its
+#: default (full) infos and with lean ones, and the numpy comparator of the
+#: same version.
+CORE = "core Batch.step (raw)"
+NATIVE = "make_vec VectorEnv.step"
+LEAN = "make_vec VectorEnv.step, infos=lean"
+NUMPY = "numpy comparator (numpy_ride.py)"
+BATCH_HARNESSES = (CORE, NATIVE, LEAN, NUMPY)
+CARTPOLE = "CartPole-v1 single gym.make env"
+#: Rides of the stress rows (``velogym stress`` of fuzzy-both on the harsh profile).
+STRESS_RIDES = 2048
 
 
-def env_key(harness: str, n: int, actions: str) -> str:
-    """The :func:`bench_env` row of ``harness`` at ``n`` envs with ``actions``."""
-    return f"{harness} N={n}, {actions}"
+def env_key(harness: str, version: int, n: int, actions: str) -> str:
+    """The :func:`bench_env` row of batch ``harness`` of Ride-v``version`` at
+    ``n`` envs with ``actions``."""
+    return f"{harness} v{version} N={n}, {actions}"
+
+
+def single_key(version: int, lean: bool = False) -> str:
+    """The :func:`bench_env` row of one ``gym.make`` Ride-v``version`` env."""
+    return f"single gym.make env v{version}" + (", infos=lean" if lean else "")
+
+
+def sync_key(version: int, n: int = 16) -> str:
+    """The :func:`bench_env` row of a ``SyncVectorEnv`` of ``n`` Ride-v``version`` envs."""
+    return f"SyncVectorEnv of {n} velogym envs v{version}"
+
+
+def stress_key(version: int) -> str:
+    """The :func:`bench_env` row of ``velogym stress`` of fuzzy-both on Ride-v``version``."""
+    return f"stress fuzzy-both v{version}, ride-minutes/s"
+
+
+def env_goals(results: EnvResults) -> list[dict[str, Any]]:
+    """Issue 19's goals against ``results`` (random actions; the vector env
+    with its default, full infos): each a dict of ``goal`` (text), ``value``,
+    ``bound``, ``at_most`` (the value must not exceed the bound, else not
+    fall below it) and ``met``. Goals whose rows were not measured are left
+    out."""
+    kind = ACTIONS[1]
+    goals = []
+
+    def add(text: str, value: float, bound: float, at_most: bool) -> None:
+        met = value <= bound if at_most else value >= bound
+        goals.append({"goal": text, "value": value, "bound": bound, "at_most": at_most,
+                      "met": bool(met)})  # fmt: skip
+
+    for n in results.sizes:
+        v1, v2 = (results.get(env_key(CORE, v, n, kind)) for v in VERSIONS)
+        if v1 and v2:
+            add(f"v2 core cost per env-step / v1's, N={n}", v1 / v2, 0.5, True)
+    for n, bound in ((4096, 8.0), (1024, 6.0)):
+        native, numpy = (results.get(env_key(h, 2, n, kind)) for h in (NATIVE, NUMPY))
+        if native and numpy:
+            add(f"make_vec v2 / numpy comparator v2, N={n}", native / numpy, bound, False)
+    single, cartpole = results.get(single_key(2)), results.get(CARTPOLE)
+    if single and cartpole:
+        add("single v2 env step time / CartPole-v1's", cartpole / single, 0.35, True)
+    if stress := results.get(stress_key(2)):
+        add("stress fuzzy-both v2, ride-minutes/s", stress, 3000.0, False)
+    return goals
 
 
 def print_env_table(results: EnvResults) -> None:
-    """Native batch (v1 and fitted physics step) and numpy comparator with
-    zero and random actions side by side, their ratios, then the single-env
-    harnesses."""
-    print("Ride-v1 env-steps per second (best of the runs; runs of the native and numpy "
-          "batches interleaved):")  # fmt: skip
-    print(f"  {'':<44} {ACTIONS[0]:>14} {ACTIONS[1]:>15}")
-    harnesses = (NATIVE, FITTED, NUMPY)
+    """The batch harnesses of v1 and v2 with zero and random actions side by
+    side, the core's time per env-step and the ratio to the numpy
+    comparator; then the single envs, the stress rows and the goals."""
+    print("Ride env-steps per second, v1 and v2 side by side (best of the runs; the runs "
+          "of every harness interleaved):")  # fmt: skip
+    columns = [f"v{v} {a.split()[0]}" for v in VERSIONS for a in ACTIONS]
+    print(f"  {'':<46}" + "".join(f"{c:>13}" for c in columns))
     for n in results.sizes:
-        rates = {h: [results[env_key(h, n, a)] for a in ACTIONS] for h in harnesses}
-        for h in harnesses:
-            print(f"  {h + f' N={n}':<44} {rates[h][0]:14,.0f} {rates[h][1]:15,.0f}")
-        for label, top, bottom in [
-            ("native / numpy", NATIVE, NUMPY),
-            ("fitted / native", FITTED, NATIVE),
-        ]:
-            ratios = [f"{x / y:.2f}x" for x, y in zip(rates[top], rates[bottom], strict=True)]
-            print(f"  {'  ' + label:<44} {ratios[0]:>14} {ratios[1]:>15}")
+        rates = {h: [results[env_key(h, v, n, a)] for v in VERSIONS for a in ACTIONS]
+                 for h in BATCH_HARNESSES}  # fmt: skip
+        for h in BATCH_HARNESSES:
+            print(f"  {h + f' N={n}':<46}" + "".join(f"{r:13,.0f}" for r in rates[h]))
+        ns = [f"{1e9 / r:.0f} ns" for r in rates[CORE]]
+        print(f"  {'    core time per env-step':<46}" + "".join(f"{x:>13}" for x in ns))
+        for h in (NATIVE, LEAN):
+            ratios = [f"{x / y:.2f}x" for x, y in zip(rates[h], rates[NUMPY], strict=True)]
+            label = "    make_vec / numpy" + (", lean" if h == LEAN else "")
+            print(f"  {label:<46}" + "".join(f"{x:>13}" for x in ratios))
+    cartpole = results.get(CARTPOLE)
     for name, rate in results.items():
-        if not name.startswith(harnesses):
-            print(f"  {name:<44} {rate:14,.0f}")
+        if name.startswith(BATCH_HARNESSES):
+            continue
+        share = ""
+        if cartpole and name.startswith("single"):
+            share = f"  (step time {cartpole / rate:.2f} of CartPole-v1's)"
+        print(f"  {name:<46}{rate:13,.0f}{share}")
+    goals = env_goals(results)
+    if goals:
+        print("Goals (issue 19; random actions, make_vec with full infos):")
+    for g in goals:
+        sign = "<=" if g["at_most"] else ">="
+        print(f"  {g['goal']:<46}{g['value']:13,.2f}  goal {sign} {g['bound']:g}: "
+              f"{'met' if g['met'] else 'NOT met'}")  # fmt: skip
 
 
 def _rates(
@@ -191,32 +259,45 @@ def _rates(
     return best
 
 
-#: Steps of random actions drawn before timing, cycled through by both batches.
+#: Steps of random actions drawn before timing, cycled through by every harness.
 RANDOM_ACTION_STEPS = 64
 
 
-def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> EnvResults:
-    """Env-steps per second of Ride-v1 in several harnesses, and CartPole-v1.
+def bench_env(
+    seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096), stress_rides: int = STRESS_RIDES
+) -> EnvResults:
+    """Env-steps per second of Ride-v1 and Ride-v2 side by side in several
+    harnesses (:data:`BATCH_HARNESSES`, the single env with full and lean
+    infos, a ``SyncVectorEnv``), CartPole-v1's single env, and (unless
+    ``stress_rides`` is 0) ``velogym stress`` of fuzzy-both in ride-minutes
+    per second (:func:`bench_stress`, ``stress_rides`` rides).
 
-    The native vector env and the numpy comparator (:mod:`velogym.numpy_ride`)
-    step the same episodes (the numpy batch is built from the native env's
-    replay options after ``reset(seed=0)``; its gusts come from its own
-    stream) with all-zero actions and with uniform random Box actions: the
-    same ``RANDOM_ACTION_STEPS`` steps of actions for both, drawn before the
-    timing from ``numpy.random.default_rng(0)`` and cycled through. The
-    native vector env also runs with :data:`FITTED_SIM` (:data:`FITTED`), its
-    runs interleaved with the others'. All batches are reset before each
-    run."""
+    At each size, every batch harness of both versions steps the same
+    episodes (the numpy comparators are built from their version's vector
+    env's replay options after ``reset(seed=0)``; their gusts come from
+    their own stream) with all-zero actions and with uniform random Box
+    actions: the same ``RANDOM_ACTION_STEPS`` steps of actions for all,
+    drawn before the timing from ``numpy.random.default_rng(0)`` and cycled
+    through. Their runs are interleaved, and every batch is reset before
+    each run. The single envs' runs are interleaved with CartPole's, and the
+    stress runs of the two versions alternate."""
+    with warnings.catch_warnings():  # Ride-v1 is measured on purpose, not out of date
+        warnings.filterwarnings("ignore", message=".*out of date", category=DeprecationWarning)
+        return _bench_env(seconds, sizes, stress_rides)
+
+
+def _bench_env(seconds: float, sizes: tuple[int, ...], stress_rides: int) -> EnvResults:
     import gymnasium as gym
 
     import velogym  # noqa: F401  (registers the tasks)
+    from velogym import _core
     from velogym.sim.numpy_ride import NumpyRideBatch
 
-    def cycling(stepper: Any, actions: np.ndarray) -> Callable[[], int]:
+    def cycling(step: Callable[[np.ndarray], Any], actions: np.ndarray) -> Callable[[], int]:
         steps = itertools.count()
 
         def run() -> int:
-            stepper.step(actions[next(steps) % len(actions)])
+            step(actions[next(steps) % len(actions)])
             return actions.shape[1]
 
         return run
@@ -224,48 +305,56 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
     results = EnvResults()
     results.sizes = tuple(sizes)
     for n in sizes:
-        vec = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box")
-        vec.reset(seed=0)
-        fitted = gym.make_vec("velogym/Ride-v1", num_envs=n, action_mode="box", sim=FITTED_SIM)
-        fitted.reset(seed=0)
-        comparator = NumpyRideBatch([vec.replay_options(i) for i in range(n)], seed=0)
+        resets: list[Callable[[], Any]] = []
+        steppers: dict[tuple[str, int], Callable[[np.ndarray], Any]] = {}
+        closing = []
+        for v in VERSIONS:
+            env_id = f"velogym/Ride-v{v}"
+            full = gym.make_vec(env_id, num_envs=n, action_mode="box")
+            lean = gym.make_vec(env_id, num_envs=n, action_mode="box", infos="lean")
+            core = _core.Batch(full.unwrapped.config_json, n)
+            full.reset(seed=0)
+            comparator = NumpyRideBatch([full.unwrapped.replay_options(i) for i in range(n)],
+                                        version=v, seed=0)  # fmt: skip
+            resets += [lambda e=full: e.reset(seed=0), lambda e=lean: e.reset(seed=0),
+                       lambda c=core: c.reset(0), comparator.reset]  # fmt: skip
+            steppers[CORE, v] = core.step
+            steppers[NATIVE, v], steppers[LEAN, v] = full.step, lean.step
+            steppers[NUMPY, v] = comparator.step
+            closing += [full, lean]
         pools = {
             ACTIONS[0]: np.zeros((1, n, 2), np.float32),
             ACTIONS[1]: np.random.default_rng(0).uniform(-1.0, 1.0, (RANDOM_ACTION_STEPS, n, 2))
             .astype(np.float32),
         }  # fmt: skip
 
-        def reset_all(
-            vec: Any = vec, fitted: Any = fitted, comparator: NumpyRideBatch = comparator
-        ) -> None:
-            vec.reset(seed=0)
-            fitted.reset(seed=0)
-            comparator.reset()
+        def reset_all(resets: list[Callable[[], Any]] = resets) -> None:
+            for reset in resets:
+                reset()
 
         for kind, pool in pools.items():
-            fns = {env_key(NATIVE, n, kind): cycling(vec, pool),
-                   env_key(FITTED, n, kind): cycling(fitted, pool),
-                   env_key(NUMPY, n, kind): cycling(comparator, pool)}  # fmt: skip
+            fns = {env_key(h, v, n, kind): cycling(steppers[h, v], pool)
+                   for h in BATCH_HARNESSES for v in VERSIONS}  # fmt: skip
             results.update(_rates(fns, seconds, before_run=reset_all))
-        vec.close()
-        fitted.close()
+        for env in closing:
+            env.close()
     sync_n = 16
-    sync = gym.vector.SyncVectorEnv(
-        [lambda: gym.make("velogym/Ride-v1", action_mode="box") for _ in range(sync_n)]
-    )
-    sync.reset(seed=0)
     sync_actions = np.zeros((sync_n, 2), np.float32)
-    results[f"SyncVectorEnv of {sync_n} velogym envs"] = _rate(
-        lambda: (sync.step(sync_actions), sync_n)[1], seconds
-    )
-    singles: list[tuple[str, str, Any, dict[str, Any]]] = [
-        ("velogym single gym.make env", "velogym/Ride-v1", np.zeros(2, np.float32),
-         {"action_mode": "box"}),
-        ("fitted_rk4 0.02 s single gym.make env", "velogym/Ride-v1", np.zeros(2, np.float32),
-         {"action_mode": "box", "sim": FITTED_SIM}),
-        ("CartPole-v1 single gym.make env", "CartPole-v1", 0, {}),
-    ]  # fmt: skip
-    for name, env_id, action, kwargs in singles:
+    for v in VERSIONS:
+        sync = gym.vector.SyncVectorEnv([lambda v=v: gym.make(f"velogym/Ride-v{v}", action_mode="box")
+                                         for _ in range(sync_n)])  # fmt: skip
+        sync.reset(seed=0)
+        results[sync_key(v, sync_n)] = _rate(lambda s=sync: (s.step(sync_actions), sync_n)[1],
+                                             seconds)  # fmt: skip
+        sync.close()
+    singles: dict[str, tuple[str, Any, dict[str, Any]]] = {
+        single_key(v, lean): (f"velogym/Ride-v{v}", np.zeros(2, np.float32),
+                              {"action_mode": "box", "infos": "lean" if lean else "full"})
+        for v in VERSIONS for lean in (False, True)
+    }  # fmt: skip
+    singles[CARTPOLE] = ("CartPole-v1", 0, {})
+    fns = {}
+    for name, (env_id, action, kwargs) in singles.items():
         env = gym.make(env_id, **kwargs)
         env.reset(seed=0)
 
@@ -275,7 +364,10 @@ def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> En
                 e.reset()
             return 1
 
-        results[name] = _rate(one_step, seconds)
+        fns[name] = one_step
+    results.update(_rates(fns, seconds))
+    if stress_rides:
+        results.update(bench_stress_versions(rides=stress_rides))
     return results
 
 
@@ -300,16 +392,25 @@ def bench_suite(runs: int = 3, suite: str = "standard-v1") -> float:
     return best
 
 
-def bench_stress(rides: int = 2048, batch: int = 512, runs: int = 3) -> float:
+def bench_stress(rides: int = 2048, batch: int = 512, runs: int = 3, version: int = 1) -> float:
     """Ride-minutes simulated per second by ``velogym stress`` (fuzzy-both,
-    Ride-v1, harsh profile), the best of ``runs``."""
+    Ride-v``version``, harsh profile), the best of ``runs``."""
+    return bench_stress_versions(rides, batch, runs, (version,))[stress_key(version)]
+
+
+def bench_stress_versions(
+    rides: int = STRESS_RIDES, batch: int = 512, runs: int = 3, versions: tuple[int, ...] = VERSIONS
+) -> dict[str, float]:
+    """:func:`bench_stress` of each of ``versions``, their runs alternating,
+    by :func:`stress_key`."""
     from velogym.evaluation import stress
 
-    best = 0.0
+    best = dict.fromkeys(map(stress_key, versions), 0.0)
     for _ in range(max(1, runs)):
-        result = stress.stress("ride", "fuzzy-both", rides, batch=batch, worst=5)
-        minutes = float(np.nansum(result.stats["duration_s"][: result.rides])) / 60.0
-        best = max(best, minutes / result.seconds)
+        for v in versions:
+            result = stress.stress("ride", "fuzzy-both", rides, batch=batch, worst=5, version=v)
+            minutes = float(np.nansum(result.stats["duration_s"][: result.rides])) / 60.0
+            best[stress_key(v)] = max(best[stress_key(v)], minutes / result.seconds)
     return best
 
 

@@ -130,15 +130,10 @@ _COMMON_DOC = """
     shifts, chatter, time at full force, power, energy, completion time and
     failure flags (``velogym.EPISODE_STAT_KEYS``).
 
-    ## Lean infos
-
     With ``infos="lean"`` a step that does not end the episode returns an
-    empty info (``action_mask`` only, with a dwell on): no dict of 25
-    numbers built per step. The step that ends an episode returns the full
-    info and its ``episode_stats``, exactly as ``infos="full"`` (the
-    default) does, and ``env.unwrapped.info()`` builds the last step's full
-    info when asked for. Observations, rewards, flags and statistics are
-    the same bit for bit in both modes.
+    empty info (``action_mask`` only, with a dwell on); the step that ends it
+    returns what ``"full"`` (the default) does, and ``env.unwrapped.info()``
+    builds the last info when asked. Episodes are the same bit for bit.
 
     ## Arguments
 
@@ -325,9 +320,7 @@ def check_infos(value: Any) -> bool:
     """Whether the info mode ``value`` (one of :data:`INFO_MODES`) is lean, or
     :class:`velogym.EnvError`."""
     if not isinstance(value, str) or value not in INFO_MODES:
-        raise _core.EnvError(
-            f"infos = {_short(value)} is not one of {', '.join(map(repr, INFO_MODES))}"
-        )
+        raise _core.EnvError(f"infos = {_short(value)} is not one of 'full', 'lean'")
     return value == "lean"
 
 
@@ -451,9 +444,8 @@ class VelogymEnv(gym.Env):
         return None if text is None else json.loads(text)
 
     def info(self) -> dict[str, Any] | None:
-        """The full info of the last step (or of the reset), built now, with
-        neither ``episode_stats`` nor ``action_mask``; None before the first
-        reset. In ``infos="lean"`` mode, the info a step did not build."""
+        """The last step's (or reset's) full info, built now, without
+        ``episode_stats`` and ``action_mask``; None before the first reset."""
         return self._core.info()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
