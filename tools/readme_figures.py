@@ -12,6 +12,8 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
 | ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
+| ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
+| ``bench-goals`` | the same measurement's issue-19 goals, for the README |
 
 The energy-balance row of the measured figures needs the core's work
 integrals, which the Python trace does not carry; it is written as fixed
@@ -32,12 +34,15 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
+import re
 import statistics
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import velogym
+from velogym import bench
 from velogym.evaluation import evaluate
 from velogym.reproduce import compute
 from velogym.stress import stress
@@ -408,6 +413,132 @@ def training_table() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
+BENCH_JSON = DOCS / "benchmarks" / "bench-env.json"
+BENCH_FORMAT = 1
+INTEGRATION = DOCS / "integration.md"
+
+
+def _bench_measurement() -> dict | None:
+    """The measurement of ``tools/bench_table.py``, if one was taken."""
+    if not BENCH_JSON.exists():
+        return None
+    doc = json.loads(BENCH_JSON.read_text(encoding="utf-8"))
+    if doc.get("format") != BENCH_FORMAT:
+        raise SystemExit(f"{BENCH_JSON}: format {doc.get('format')!r}, expected {BENCH_FORMAT}")
+    return doc
+
+
+def _not_measured(name: str) -> str:
+    begin, end = markers(name)
+    text = ("Not measured yet on this version: on a quiet machine, run `python "
+            "tools/bench_table.py`, then `python tools/readme_figures.py --block bench-env "
+            "--block bench-goals`.")  # fmt: skip
+    return "\n".join([begin, "", text, "", end])
+
+
+def _accuracy() -> str:
+    """The sentence on v2's physics step from docs/integration.md's
+    candidates table (the fitted step's worst error over v1's, per group)."""
+    text = INTEGRATION.read_text(encoding="utf-8")
+    table = text.split("<!-- integration-candidates begin -->", 1)[1].split("<!--", 1)[0]
+    header, _, *rows = [line for line in table.splitlines() if line.startswith("|")]
+    groups = re.findall(r"worst on ([^|]+?) \|", header)
+    row = next(r for r in rows if r.startswith("| fitted_rk4 0.02 s |"))
+    ratios = [c.strip() for c in row.strip("|").split("|")][3::2]
+    parts = ", ".join(f"{r} of v1's on {g}" for r, g in zip(ratios, groups, strict=True))
+    return (f"Accuracy of v2's physics step (fitted RK4 at 0.02 s, [the physics step](integration.md), "
+            f"open loop against a 10⁻⁴ s reference): its worst error is {parts} (bound: 1.5).")  # fmt: skip
+
+
+def _mega(rate: float) -> str:
+    return f"{rate / 1e6:.2f} M"
+
+
+def _machine(doc: dict) -> str:
+    m = doc["machine"]
+    load = m["load_average_before"][0]
+    return (f"Measured {doc['date']} at commit {doc['commit']} on {m['cpu']} ({m['cores']} "
+            f"cores; the core's lane code runs its {m['simd']} build), load average {load:.1f} "
+            f"at the start: `{doc['command']}`, the best of {doc['runs']} runs of "
+            f"{doc['seconds']:g} s of each harness, the runs of all harnesses interleaved; "
+            "uniform random Box actions (64 steps drawn from `default_rng(0)`, cycled), the "
+            "same episodes for every harness of a version.")  # fmt: skip
+
+
+def bench_env_table() -> str:
+    """The benchmark block of docs/benchmarks.md: v1 and v2 side by side."""
+    doc = _bench_measurement()
+    if doc is None:
+        return _not_measured("bench-env")
+    r, kind = doc["results"], bench.ACTIONS[1]
+    rows = ["| what | v1 | v2 | v2 / v1 |", "| --- | --- | --- | --- |"]
+
+    def row(label: str, v1: float, v2: float, cell, ratio: float) -> None:
+        rows.append(f"| {label} | {cell(v1)} | {cell(v2)} | {ratio:.2f} |")
+
+    for n in doc["sizes"]:
+        rate = {h: [r[bench.env_key(h, v, n, kind)] for v in bench.VERSIONS]
+                for h in bench.BATCH_HARNESSES}  # fmt: skip
+        core = rate[bench.CORE]
+        row(f"core `Batch.step` (raw), N = {n}: ns per env-step", *(1e9 / x for x in core),
+            lambda x: f"{x:.0f}", core[0] / core[1])  # fmt: skip
+        for h, label in ((bench.NATIVE, "`make_vec` `VectorEnv.step`"),
+                         (bench.LEAN, '`make_vec` `VectorEnv.step`, `infos="lean"`'),
+                         (bench.NUMPY, "numpy comparator (`numpy_ride.py`)")):  # fmt: skip
+            row(f"{label}, N = {n}: env-steps/s", *rate[h], _mega, rate[h][1] / rate[h][0])
+        for h, label in ((bench.NATIVE, "`make_vec` / numpy"),
+                         (bench.LEAN, '`make_vec` (`infos="lean"`) / numpy')):  # fmt: skip
+            over = [x / y for x, y in zip(rate[h], rate[bench.NUMPY], strict=True)]
+            row(
+                f"{label}, N = {n}",
+                *over,
+                lambda x: f"{x:.1f}\N{MULTIPLICATION SIGN}",
+                over[1] / over[0],
+            )
+    cartpole = r[bench.CARTPOLE]
+    for lean, label in (
+        (False, "one `gym.make` env"),
+        (True, 'one `gym.make` env, `infos="lean"`'),
+    ):
+        single = [r[bench.single_key(v, lean)] for v in bench.VERSIONS]
+        row(f"{label}: µs per step", *(1e6 / x for x in single), lambda x: f"{x:.2f}",
+            single[0] / single[1])  # fmt: skip
+        row(f"{label}: step time / CartPole-v1's ({1e6 / cartpole:.2f} µs)",
+            *(cartpole / x for x in single), lambda x: f"{x:.2f}", single[0] / single[1])  # fmt: skip
+    sync = [r[bench.sync_key(v)] for v in bench.VERSIONS]
+    row("`SyncVectorEnv` of 16 envs: env-steps/s", *sync, lambda x: f"{x / 1e3:.0f} k",
+        sync[1] / sync[0])  # fmt: skip
+    if bench.stress_key(1) in r:
+        stress = [r[bench.stress_key(v)] for v in bench.VERSIONS]
+        row(f"`velogym stress` of fuzzy-both, {doc['stress_rides']} harsh rides: ride-minutes/s",
+            *stress,
+            lambda x: f"{x:,.0f}", stress[1] / stress[0])  # fmt: skip
+    note = (
+        f"{_machine(doc)} v2 / v1: of the time per step for the rows in ns or µs and the "
+        "step-time shares, of the rates elsewhere. " + _accuracy()
+    )
+    begin, end = markers("bench-env")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
+def bench_goals() -> str:
+    """The README's block: issue 19's goals against the measurement."""
+    doc = _bench_measurement()
+    if doc is None:
+        return _not_measured("bench-goals")
+    rows = ["| goal | measured | target |", "| --- | --- | --- |"]
+    for g in doc["goals"]:
+        sign = "≤" if g["at_most"] else "≥"
+        mark = "" if g["met"] else " (not met)"
+        rows.append(f"| {g['goal']} | {g['value']:,.2f}{mark} | {sign} {g['bound']:g} |")
+    note = (f"{doc['machine']['cpu']} ({doc['machine']['simd']}), {doc['date']}, "
+            f"`{doc['command']}`; random actions, `make_vec` with its default (full) infos; "
+            "the whole table is in [benchmarks](docs/benchmarks.md). " + _accuracy()
+            .replace("](integration.md)", "](docs/integration.md)"))  # fmt: skip
+    begin, end = markers("bench-goals")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
@@ -417,6 +548,8 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "measured-figures": measured_figures,
     "agent-ride": agent_ride,
     "training-table": training_table,
+    "bench-env": bench_env_table,
+    "bench-goals": bench_goals,
 }
 
 
