@@ -567,7 +567,7 @@ impl Ride {
             winds[l] = r.wind.speed_mps();
         }
         let mut rates = LaneRates::new(std::array::from_fn(|l| &rides[l].model), inputs);
-        let mut scratch = LaneStates::default();
+        let mut scratch = [LaneStates::default(); 2];
         for _ in 0..substeps {
             rates.set_winds(&winds);
             lanes::rk4(
@@ -649,6 +649,20 @@ impl Ride {
         self.course
             .grade_span(self.state.distance_m, self.time_s, &mut hint)
             .grade
+    }
+
+    /// The grades `ahead_m[k]` metres beyond the ride's distance now, each
+    /// [`Course::grade`] at that distance and the ride's time: each lookup
+    /// walks on from the segment of the one before (the first from the
+    /// ride's, [`Course::grade_from`]), so a few look-aheads cost O(1) where
+    /// each was a binary search.
+    #[inline]
+    pub fn grades_ahead<'a>(&'a self, ahead_m: &'a [f64]) -> impl Iterator<Item = f64> + 'a {
+        let mut hint = self.segment_hint;
+        let (d, t) = (self.state.distance_m, self.time_s);
+        ahead_m
+            .iter()
+            .map(move |ahead| self.course.grade_from(d + ahead, t, &mut hint))
     }
 
     /// The integrated state (distance, speed, crank angle, work done).

@@ -473,3 +473,27 @@ fn json_round_trip_is_bit_exact() {
     let json = serde_json::to_string(&course).unwrap();
     assert_eq!(serde_json::from_str::<Course>(&json).unwrap(), course);
 }
+
+proptest! {
+    /// The walking look-up of the observation's look-ahead gives the grade
+    /// of the binary search, from any hint, before, on and beyond the points.
+    #[test]
+    fn grade_from_any_hint_is_the_grade(
+        steps in prop::collection::vec((0.5f64..80.0, -0.2f64..0.2), 1..40),
+        probes in prop::collection::vec(-50.0f64..2000.0, 1..30),
+        hint in 0usize..50,
+    ) {
+        let mut points = vec![[0.0, 0.0]];
+        for (run, rise) in steps {
+            let [d, h] = points[points.len() - 1];
+            points.push([d + run, h + rise * run]);
+        }
+        let on_points: Vec<f64> = points.iter().map(|p| p[0]).collect();
+        let course = CourseSpec::Profile { points }.build(None).unwrap();
+        let mut walking = hint;
+        for d in probes.into_iter().chain(on_points).chain([f64::NAN, f64::INFINITY]) {
+            let (want, got) = (course.grade(d, 0.0), course.grade_from(d, 0.0, &mut walking));
+            prop_assert!(want.to_bits() == got.to_bits(), "at {d}: {got} vs {want}");
+        }
+    }
+}

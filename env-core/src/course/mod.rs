@@ -352,6 +352,18 @@ impl Course {
         }
     }
 
+    /// [`Course::grade`] at `distance_m` and `time_s`; for profiles the
+    /// segment is found walking forward from segment `*hint` (any value),
+    /// which becomes the segment found: O(1) for distances a few segments
+    /// beyond the hint's, as the observation's look-ahead grades are.
+    #[inline]
+    pub fn grade_from(&self, distance_m: f64, time_s: f64, hint: &mut usize) -> f64 {
+        match &self.kind {
+            Kind::Profile(profile) => profile.grade_walking(distance_m, hint),
+            _ => self.grade(distance_m, time_s),
+        }
+    }
+
     /// [`Course::grade`] at `distance_m` and `time_s`, with the distances
     /// over which that grade holds at any time: the whole road for a
     /// constant course, the profile segment (or the flat road before or

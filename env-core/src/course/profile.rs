@@ -14,6 +14,9 @@ pub(super) struct Profile {
     grade: Vec<f64>,
 }
 
+/// Segments [`Profile::grade_walking`] walks before it searches.
+const WALK_SEGMENTS: usize = 8;
+
 impl Profile {
     /// Validates and builds a profile; `field(i)` names point `i` in errors
     /// (e.g. `course.points[3]`).
@@ -96,6 +99,39 @@ impl Profile {
             return 0.0;
         }
         self.grade[self.segment(d)]
+    }
+
+    /// [`Profile::grade`] at `d`, the segment found by walking forward from
+    /// segment `*hint` (at most [`WALK_SEGMENTS`] segments; a binary search
+    /// beyond, or when `d` lies before the hint's segment); `*hint` becomes
+    /// the segment found. The grade is the same for any `hint`; look-aheads
+    /// a few segments beyond the rider cost a few comparisons.
+    #[inline]
+    pub(super) fn grade_walking(&self, d: f64, hint: &mut usize) -> f64 {
+        if d.is_nan() {
+            return f64::NAN;
+        }
+        if d < 0.0 || d >= self.length_m() {
+            return 0.0;
+        }
+        let dist = &self.distance_m;
+        // d < the last distance, so a walk from a segment i with dist[i] <= d
+        // stops at the last segment at the latest.
+        let mut i = *hint;
+        if i + 1 < dist.len() && dist[i] <= d {
+            let mut walked = 0;
+            while d >= dist[i + 1] && walked < WALK_SEGMENTS {
+                i += 1;
+                walked += 1;
+            }
+            if d >= dist[i + 1] {
+                i = self.segment(d);
+            }
+        } else {
+            i = self.segment(d);
+        }
+        *hint = i;
+        self.grade[i]
     }
 
     /// The grade at road distance `d` (m) as [`Profile::grade`] gives it, with

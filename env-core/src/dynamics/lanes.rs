@@ -364,15 +364,15 @@ impl<const L: usize> LaneRates<L> {
 /// lane `l` advances by `dts[l]` from time `times[l]`, its controls and
 /// wind held (`rates`), its grade taken from `span_at(l, distance_m,
 /// time_s)` (asked only when the lane leaves the span of the last one);
-/// `scratch` holds the stages (any content: a caller keeps one across
-/// steps). The speed is clamped at zero after the step and a cadence-filter
+/// `scratch` holds the stages and the step's result before it is copied
+/// into `states` (any content: a caller keeps one across steps). The speed is clamped at zero after the step and a cadence-filter
 /// state below [`FLUSH_BELOW`] set to 0.
 #[inline(always)]
 pub(crate) fn rk4<const L: usize>(
     integrator: Integrator,
     rates: &mut LaneRates<L>,
     states: &mut LaneStates<L>,
-    scratch: &mut LaneStates<L>,
+    scratch: &mut [LaneStates<L>; 2],
     times: &[f64; L],
     dts: &[f64; L],
     mut span_at: impl FnMut(usize, f64, f64) -> GradeSpan,
@@ -473,23 +473,27 @@ impl<const L: usize> StageWeights<L> {
 /// [`weighted_rk4_with`] with the branch-free cosine; if any lane's `2θ`
 /// turns out beyond its range (a crank turned for many hours, or NaN), the
 /// step is redone with [`trig::cos`] itself, which gives the same bits for
-/// the other lanes and libm's for that one.
+/// the other lanes and libm's for that one. The step is written into
+/// `scratch[1]` and copied into `states` once (a state of 8 lanes is 512
+/// bytes: returning it by value cost four copies a step).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn weighted_rk4<const L: usize>(
     rates: &mut LaneRates<L>,
     states: &mut LaneStates<L>,
-    scratch: &mut LaneStates<L>,
+    scratch: &mut [LaneStates<L>; 2],
     times: &[f64; L],
     dts: &[f64; L],
     span_at: &mut impl FnMut(usize, f64, f64) -> GradeSpan,
     static_friction: bool,
     weights: &StageWeights<L>,
 ) {
-    let fast = weighted_rk4_with(
+    let [stage, next] = scratch;
+    let in_range = weighted_rk4_with(
         rates,
         states,
-        scratch,
+        next,
+        stage,
         times,
         dts,
         span_at,
@@ -497,34 +501,33 @@ fn weighted_rk4<const L: usize>(
         weights,
         trig::cos_in_range,
     );
-    *states = match fast {
-        (next, true) => next,
-        (_, false) => {
-            weighted_rk4_with(
-                rates,
-                states,
-                scratch,
-                times,
-                dts,
-                span_at,
-                static_friction,
-                weights,
-                trig::cos,
-            )
-            .0
-        }
-    };
+    if !in_range {
+        weighted_rk4_with(
+            rates,
+            states,
+            next,
+            stage,
+            times,
+            dts,
+            span_at,
+            static_friction,
+            weights,
+            trig::cos,
+        );
+    }
+    *states = *next;
 }
 
 /// One step of the four classical RK4 stages combined with `weights`, the
 /// rolling resistance at rest by `static_friction` ([`LaneRates::derivative`])
-/// and the cosine `cos`; also tells whether every cosine argument was
-/// [`trig::in_range`].
+/// and the cosine `cos`, from `states` into `next`; tells whether every
+/// cosine argument was [`trig::in_range`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn weighted_rk4_with<const L: usize>(
     rates: &mut LaneRates<L>,
     states: &LaneStates<L>,
+    next: &mut LaneStates<L>,
     stage: &mut LaneStates<L>,
     times: &[f64; L],
     dts: &[f64; L],
@@ -532,7 +535,7 @@ fn weighted_rk4_with<const L: usize>(
     static_friction: bool,
     weights: &StageWeights<L>,
     cos: impl Fn(f64) -> f64,
-) -> (LaneStates<L>, bool) {
+) -> bool {
     // Lanes with an argument out of range (an integer, so the loops vectorize).
     let mut out_of_range = 0u64;
     let mut stage_derivative = |rates: &LaneRates<L>, l: usize, s: &State| {
@@ -540,17 +543,15 @@ fn weighted_rk4_with<const L: usize>(
         out_of_range |= u64::from(!trig::in_range(two_theta));
         rates.derivative(l, s, cos(two_theta), static_friction)
     };
-    let mut next = *states;
-    // k1 at the start; stage 2 at start + dt/2 k1.
+    // k1 at the start; stage 2 at start + dt/2 k1; the step's sum starts
+    // at start + end k1.
     rates.update_grades(&states.distance_m, |l, d| span_at(l, d, times[l]));
     for l in 0..L {
         let s = states.lane(l);
         let k = stage_derivative(rates, l, &s);
         let dt = dts[l];
         stage.set_lane(l, &s.add_scaled(&k, 0.5 * dt));
-        let mut n = next.lane(l);
-        n.accumulate(&k, weights.end[l]);
-        next.set_lane(l, &n);
+        next.set_lane(l, &s.add_scaled(&k, weights.end[l]));
     }
     // k2 at stage 2, then stage 3 at start + dt/2 k2; k3 at stage 3, then
     // stage 4 at start + dt k3 (`1.0 * dt` is exactly `dt`).
@@ -574,7 +575,7 @@ fn weighted_rk4_with<const L: usize>(
         n.finish_step();
         next.set_lane(l, &n);
     }
-    (next, out_of_range == 0)
+    out_of_range == 0
 }
 
 #[cfg(test)]

@@ -115,7 +115,7 @@ impl Model {
             Integrator::Rk4,
             &mut rates,
             &mut lanes,
-            &mut LaneStates::default(),
+            &mut [LaneStates::default(); 2],
             &[time_s],
             &[dt_s],
             |_, d, t| GradeSpan::at_one_point(grade_at(d, t)),

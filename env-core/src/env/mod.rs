@@ -783,10 +783,10 @@ impl Env {
             shift_blocked,
         } = pending;
         let cfg = &self.config;
-        let ep = self
-            .episode
-            .as_mut()
-            .ok_or(EnvError::NeedsReset("has not started"))?;
+        // Not `ok_or`: its error is built and dropped at every step.
+        let Some(ep) = &mut self.episode else {
+            return Err(EnvError::NeedsReset("has not started"));
+        };
         let steps = ep.info.steps + 1;
         let shifted = new_gear as i64 - old_gear as i64;
         let df = new_f - old_f;
@@ -904,10 +904,10 @@ impl Env {
                 got: out.len(),
             });
         }
-        let ep = self
-            .episode
-            .as_ref()
-            .ok_or(EnvError::NeedsReset("has not started"))?;
+        // Not `ok_or`: its error is built and dropped at every step.
+        let Some(ep) = &self.episode else {
+            return Err(EnvError::NeedsReset("has not started"));
+        };
         let info = &ep.info;
         let norm = self.config.normalize;
         let gears = ep.ride.drivetrain().gear_count().max(1) as f32;
@@ -955,10 +955,11 @@ impl Env {
         }
         let [lo, hi] = observation::GRADE_AHEAD_BOUNDS;
         let scale = observation::GRADE_AHEAD_SCALE;
-        let course = ep.ride.course();
-        let t = ep.ride.time_s();
-        for (o, ahead) in out[next..].iter_mut().zip(&self.config.lookahead_m) {
-            *o = encode(course.grade(info.distance_m + ahead, t), lo, hi, 0.0, scale, norm);
+        for (o, grade) in out[next..]
+            .iter_mut()
+            .zip(ep.ride.grades_ahead(&self.config.lookahead_m))
+        {
+            *o = encode(grade, lo, hi, 0.0, scale, norm);
         }
         Ok(())
     }
@@ -985,10 +986,10 @@ impl Env {
                 got: out.len(),
             });
         }
-        let ep = self
-            .episode
-            .as_ref()
-            .ok_or(EnvError::NeedsReset("has not started"))?;
+        // Not `ok_or`: its error is built and dropped at every step.
+        let Some(ep) = &self.episode else {
+            return Err(EnvError::NeedsReset("has not started"));
+        };
         let cfg = &self.config;
         let blocked = ep.shifts.blocks(
             ep.info.steps + 1,
