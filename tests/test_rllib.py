@@ -76,7 +76,8 @@ def test_ppo_config_takes_the_three_spellings_of_a_task_and_refuses_others():
         config = rllib.ppo_config(task, env_runners=2, envs_per_runner=8)
         assert config.env == "velogym:velogym/Shift-v1"
         assert config.gym_env_vectorize_mode == "vector_entry_point"
-        assert config.env_config == {"action_mode": "native", "normalize": True, "threads": 1}
+        assert config.env_config == {"infos": "lean", "action_mode": "native", "normalize": True,
+                                     "threads": 1}  # fmt: skip
     allowed = "ride, velogym/Ride-v1, velogym:velogym/Ride-v1"
     for bad in ("Ride-v1", "velogym/Ride-v2", "velogym:Ride-v1", "unicycle", None):
         with pytest.raises(rllib.RLlibError, match=allowed):
@@ -94,8 +95,9 @@ def test_ppo_config_takes_the_three_spellings_of_a_task_and_refuses_others():
     assert rllib.ppo_config("cadence").env_config["action_mode"] == "box"
     # The horizon in both forms, "sync" without the native batch's threads.
     sync = rllib.ppo_config("ride", vectorize_mode="sync", env_kwargs={"max_episode_steps": 80})
-    assert sync.env_config == {"action_mode": "multi_discrete", "normalize": True,
-                               "max_episode_steps": 80, "episode": {"max_episode_steps": 80}}  # fmt: skip
+    assert sync.env_config == {"infos": "lean", "action_mode": "multi_discrete",
+                               "normalize": True, "max_episode_steps": 80,
+                               "episode": {"max_episode_steps": 80}}  # fmt: skip
     with pytest.raises(rllib.RLlibError, match="disagree"):
         rllib.ppo_config("ride", env_kwargs={"max_episode_steps": 80,
                                              "episode": {"max_episode_steps": 90}})  # fmt: skip

@@ -246,8 +246,10 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
             # Fast path: a float array of exactly the space's shape (the core
             # copies what it reads, as float64, from float64 or float32).
             flat = action if action.dtype in _CORE_FLOATS else action.astype(np.float64)
-            # C order and aligned (a transposed, strided or unaligned view is copied).
-            flat = np.require(flat, requirements=("C", "A"))
+            # C order and aligned, else copied (flags first: np.require costs 1 us).
+            flags = flat.flags
+            if not (flags.c_contiguous and flags.aligned):
+                flat = np.require(flat, requirements=("C", "A"))
             if len(shape) == 1:
                 return flat
             return flat.reshape((*lead, -1) if lead else (-1,))
@@ -317,8 +319,7 @@ INFO_MODES = ("full", "lean")
 
 
 def check_infos(value: Any) -> bool:
-    """Whether the info mode ``value`` (one of :data:`INFO_MODES`) is lean, or
-    :class:`velogym.EnvError`."""
+    """Whether info mode ``value`` (:data:`INFO_MODES`) is lean; else :class:`velogym.EnvError`."""
     if not isinstance(value, str) or value not in INFO_MODES:
         raise _core.EnvError(f"infos = {_short(value)} is not one of 'full', 'lean'")
     return value == "lean"
