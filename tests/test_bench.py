@@ -34,5 +34,6 @@ def test_bench_env_reports_every_harness():
     goals = {g["goal"]: g for g in bench.env_goals(results)}
     assert set(goals) == {"v2 core cost per env-step / v1's, N=8",
                           "single v2 env step time / CartPole-v1's",
+                          "single v2 env step time, infos=lean / CartPole-v1's",
                           "stress fuzzy-both v2, ride-minutes/s"}  # fmt: skip
     assert all(isinstance(g["met"], bool) and g["value"] > 0 for g in goals.values())

@@ -197,9 +197,11 @@ def env_goals(results: EnvResults) -> list[dict[str, Any]]:
         native, numpy = (results.get(env_key(h, 2, n, kind)) for h in (NATIVE, NUMPY))
         if native and numpy:
             add(f"make_vec v2 / numpy comparator v2, N={n}", native / numpy, bound, False)
-    single, cartpole = results.get(single_key(2)), results.get(CARTPOLE)
-    if single and cartpole:
-        add("single v2 env step time / CartPole-v1's", cartpole / single, 0.35, True)
+    cartpole = results.get(CARTPOLE)
+    for lean, text in ((False, ""), (True, ", infos=lean")):
+        single = results.get(single_key(2, lean))
+        if single and cartpole:
+            add(f"single v2 env step time{text} / CartPole-v1's", cartpole / single, 0.35, True)
     if stress := results.get(stress_key(2)):
         add("stress fuzzy-both v2, ride-minutes/s", stress, 3000.0, False)
     return goals
