@@ -512,6 +512,7 @@ impl Batch {
             truncated,
             Some(InfoTable::columns),
         )?;
+        // Some: an `after` was given.
         Ok(columns.unwrap_or_default())
     }
 
