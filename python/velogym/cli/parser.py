@@ -53,13 +53,12 @@ from velogym.cli.commands import (
 )
 
 
-def _add_task_version(parser: argparse.ArgumentParser) -> None:
+def _add_task_version(parser: argparse.ArgumentParser, default: str) -> None:
     from velogym import evaluation
 
-    parser.add_argument("--task-version", type=int, default=evaluation.DEFAULT_VERSION,
-                        choices=evaluation.VERSIONS,
-                        help=f"the task version (default {evaluation.DEFAULT_VERSION}; "
-                        "v2 prices bursts, reversals and force dithering)")  # fmt: skip
+    parser.add_argument("--task-version", type=int, default=None, choices=evaluation.VERSIONS,
+                        help=f"the task version (default: {default}; v2 prices bursts, "
+                        "reversals and force dithering)")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -105,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "or a policy of your own as module:attr or path/to/file.py:attr")  # fmt: skip
     ev.add_argument("--task", required=True, choices=tasks,
                     help="the task (velogym/<Task>-v<--task-version>)")  # fmt: skip
-    _add_task_version(ev)
+    _add_task_version(ev, "the version the trained policies were trained on, else 1")
     ev.add_argument("--policy", required=True, help=f"the policy to evaluate: {policy_help}")
     ev.add_argument("--compare", nargs="+", action="extend", default=[], metavar="POLICY",
                     help="more policies to compare with it (same forms)")  # fmt: skip
@@ -140,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     st.add_argument("--task", required=True, choices=tasks,
                     help="the task (velogym/<Task>-v<--task-version>)")  # fmt: skip
-    _add_task_version(st)
+    _add_task_version(st, "the version the policy was trained on, else 1")
     st.add_argument("--policy", required=True, help=f"the policy: {policy_help}")
     st.add_argument("--rides", type=int, required=True, help="number of rides")
     st.add_argument("--profile", default="harsh",
@@ -171,7 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(--env-runners, --envs-per-runner), the same folder without model.zip and "
         "vecnormalize.pkl (the checkpoints hold RLlib's state); needs pip install 'velogym[ray]'.",
     )
-    tr.add_argument("--task", required=True, choices=tasks, help="the task (velogym/<Task>-v1)")
+    tr.add_argument("--task", required=True, choices=tasks,
+                    help="the task (velogym/<Task>-v<--task-version>)")  # fmt: skip
+    _add_task_version(tr, f"{train_config.DEFAULT_TASK_VERSION}; on --resume the checkpoint's")
     tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm")
     tr.add_argument("--steps", type=int, default=1_000_000,
                     help="total env-steps, counting those of a resumed run (default 1000000)")  # fmt: skip
@@ -180,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "rllib: RLlib PPO on Ray (the ray extra); default "
                     f"{train_config.DEFAULT_BACKEND} (see velogym.train)")  # fmt: skip
     tr.add_argument("--envs", type=int, default=None,
-                    help="rides in the batch (default 256 for PPO, 16 for SAC; --backend sb3)")  # fmt: skip
+                    help=f"rides in the batch (default {train_config.DEFAULT_ENVS['ppo']} for PPO, "
+                    f"{train_config.DEFAULT_ENVS['sac']} for SAC; --backend sb3 or sbx)")  # fmt: skip
     tr.add_argument("--env-runners", type=int, default=None, metavar="K",
                     help="RLlib env runners, each a Ray actor (default 1; 0: sampling in this "
                     "process; --backend rllib)")  # fmt: skip

@@ -4,7 +4,7 @@ error, and the records of a run (:class:`EpisodeRun`, :class:`EvaluationResult`)
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,6 +56,29 @@ def env_id(task: str, version: int = DEFAULT_VERSION) -> str:
     if isinstance(version, bool) or version not in VERSIONS:
         raise EvaluationError(f"task version = {version!r} is not one of {list(VERSIONS)}")
     return f"velogym/{task.capitalize()}-v{version}"
+
+
+def resolve_version(version: int | None, sources: Sequence[PolicySource]) -> int:
+    """The task version to ride: ``version`` if given, else the one the trained policies
+    among ``sources`` record (``task_version`` of a ``policy.npz`` or ``velogym.json``),
+    else :data:`DEFAULT_VERSION`. :class:`EvaluationError` when trained policies disagree
+    with each other or with ``version``: a policy observes what its version's env gives."""
+    recorded = {src.name: int(src.task_version) for src in sources
+                if src.task_version is not None}  # fmt: skip
+    if version is not None:
+        wrong = {name: v for name, v in recorded.items() if v != version}
+        if wrong:
+            shown = ", ".join(f"{name} on v{v}" for name, v in wrong.items())
+            raise EvaluationError(f"--task-version {version}: the policies were trained on "
+                                  f"another version ({shown}); give --task-version "
+                                  f"{next(iter(wrong.values()))} or leave it out")  # fmt: skip
+        return int(version)
+    versions = sorted(set(recorded.values()))
+    if len(versions) > 1:
+        shown = ", ".join(f"{name} on v{v}" for name, v in recorded.items())
+        raise EvaluationError(f"the policies were trained on different task versions ({shown}): "
+                              "compare policies of one version")  # fmt: skip
+    return versions[0] if versions else DEFAULT_VERSION
 
 
 def make_vec_env(task: str, num_envs: int, env_kwargs: Mapping[str, Any],

@@ -58,6 +58,7 @@ from velogym.evaluation.basics import (
     EvaluationResult,
     env_id,
     make_vec_env,
+    resolve_version,
     stat_keys,
 )
 from velogym.evaluation.results import (
@@ -226,11 +227,12 @@ def prepare(
     seed: int = 0,
     reps: int = 2000,
     options: ModelOptions | None = None,
-    version: int = DEFAULT_VERSION,
+    version: int | None = None,
 ) -> tuple[EvaluationResult, list[tuple[PolicySource, str]]]:
     """Check every input and load the policies (nothing is run or written);
-    ``options`` are for ``policies[0]`` (a ``.zip`` model)."""
-    env_id(task, version)
+    ``options`` are for ``policies[0]`` (a ``.zip`` model). ``version``: the task
+    version, None for the one the trained policies record (:func:`resolve_version`)."""
+    env_id(task) if version is None else env_id(task, version)
     if not policies:
         raise EvaluationError("give at least one policy")
     if int(reps) < 1:
@@ -254,6 +256,7 @@ def prepare(
             sources.append((load_policy(ref, task), "reference"))
             seen.add(ref)
             notes.append(ref)
+    version = resolve_version(version, [src for src, _ in sources])
     episodes = [(j, int(s)) for j, scen in enumerate(scenarios) for s in scen.seeds]
     import velogym
 
@@ -399,7 +402,7 @@ def evaluate(
     batch: int = DEFAULT_BATCH,
     ray: bool = False,
     options: ModelOptions | None = None,
-    version: int = DEFAULT_VERSION,
+    version: int | None = None,
 ) -> EvaluationResult:
     """Run every policy on the suite's episodes of ``task`` and compute the
     aggregates (see the module docs). ``policies[0]`` is the one evaluated,
@@ -408,8 +411,9 @@ def evaluate(
     Episodes run ``batch`` at a time in a
     native vector env; with ``ray`` (a runtime connected by
     :func:`velogym.cluster.connect`) every batch is one Ray task. Neither
-    changes a number. Raises a ``ValueError`` subclass on bad input, before
-    anything is run."""
+    changes a number. ``version``: the task version (None: the one the trained
+    policies record, else 1; :func:`~velogym.evaluation.basics.resolve_version`).
+    Raises a ``ValueError`` subclass on bad input, before anything is run."""
     start = time.perf_counter()
     if int(batch) < 1:
         raise EvaluationError(f"--batch = {batch} must be at least 1")

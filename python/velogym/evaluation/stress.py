@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from velogym.evaluation.basics import DEFAULT_VERSION
+from velogym.evaluation.basics import DEFAULT_VERSION, resolve_version
 from velogym.evaluation.runner import (
     EvaluationError,
     _Progress,
@@ -319,11 +319,10 @@ class StressRun:
                  seed: int = 0, worst: int = DEFAULT_WORST, batch: int = DEFAULT_BATCH,
                  quiet: bool = True, env_kwargs: dict[str, Any] | None = None,
                  ray: bool = False, options: ModelOptions | None = None,
-                 version: int = DEFAULT_VERSION) -> None:  # fmt: skip
+                 version: int | None = None) -> None:  # fmt: skip
         from velogym import _core
 
-        env_id(task, version)
-        self.version = int(version)
+        env_id(task) if version is None else env_id(task, version)
         rides, batch, worst = int(rides), int(batch), int(worst)
         if rides < 1:
             raise EvaluationError(f"--rides = {rides} must be at least 1")
@@ -336,6 +335,7 @@ class StressRun:
         self.task, self.policy, self.rides, self.worst = task, policy, rides, worst
         self.profile, self.seed, self.ray = profile, int(seed), ray
         self.source = load_policy(policy, task, options)
+        self.version = resolve_version(version, [self.source])
         try:
             randomization = _core.randomization_profile(profile)
         except (ValueError, KeyError) as err:
@@ -469,14 +469,15 @@ def stress(
     on_start: Callable[[str], None] | None = None,
     ray: bool = False,
     options: ModelOptions | None = None,
-    version: int = DEFAULT_VERSION,
+    version: int | None = None,
 ) -> StressResult:
     """Ride ``rides`` rides of ``task`` with ``policy`` (see the module docs).
 
     ``should_stop()`` is polled every step; when it turns true the run ends
     with the finished rides (``partial``). ``env_kwargs`` (tests) are added
     to the policy's; ``options`` name what a ``.zip`` model was trained with
-    (``--vecnormalize``, ``--env-kwargs``). Bad input raises a ``ValueError`` subclass before
+    (``--vecnormalize``, ``--env-kwargs``); ``version``: the task version (None: the
+    policy's recorded one, else 1). Bad input raises a ``ValueError`` subclass before
     anything runs. ``on_start(text)`` is called once the inputs are checked,
     just before the first ride. With ``ray`` (a runtime connected by
     :func:`velogym.cluster.connect`) every ``batch`` of rides is one Ray

@@ -196,6 +196,12 @@ def _baseline(name: str, task: str) -> PolicySource:
 # Stable-Baselines3 models
 
 
+def _env_name(vec_env: Any, task: str) -> str:
+    """The id of ``vec_env`` for messages (``velogym/Ride-v2``)."""
+    spec = getattr(vec_env, "spec", None)
+    return getattr(spec, "id", None) or f"velogym/{task.capitalize()}"
+
+
 def _same_space(a: Any, b: Any) -> bool:
     if type(a) is not type(b):
         return False
@@ -325,7 +331,7 @@ def _sb3_model(spec: str, task: str, options: ModelOptions | None = None) -> Pol
 
     def check(vec_env: Any) -> None:
         env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
-        where = f"velogym/{task.capitalize()}-v1 with env kwargs {source.env_kwargs}"
+        where = f"{_env_name(vec_env, task)} with env kwargs {source.env_kwargs}"
         hint = (
             f" (check the env kwargs {files.env_kwargs_from})"
             if files.layout != "sb3"
@@ -370,7 +376,7 @@ def _sb3_model(spec: str, task: str, options: ModelOptions | None = None) -> Pol
     # ``check`` names the env kwargs the source keeps (the contract's).
     source = PolicySource(spec, "sb3", env_kwargs, details, build, check,
                           env_kwargs_from=files.env_kwargs_from,
-                          options=options)  # fmt: skip
+                          options=options, task_version=files.task_version)  # fmt: skip
     source.notes.append(files.note(spec, source.env_kwargs))
     return source
 
@@ -398,7 +404,7 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
 
     def check(vec_env: Any) -> None:
         env_obs, env_act = vec_env.single_observation_space, vec_env.single_action_space
-        where = f"velogym/{task.capitalize()}-v1 with env kwargs {source.env_kwargs}"
+        where = f"{_env_name(vec_env, task)} with env kwargs {source.env_kwargs}"
         if policy.observation_shape != env_obs.shape:
             raise PolicyLoadError(f"policy {spec} expects observations of shape "
                                   f"{policy.observation_shape}, but {where} gives observations "
@@ -428,7 +434,8 @@ def _npz_policy(spec: str, task: str, name: str | None = None) -> PolicySource:
     # ``check`` names the env kwargs the source keeps (the contract's).
     source = PolicySource(name or spec, "npz", env_kwargs, details,
                           lambda vec_env: (policy, None), check,
-                          env_kwargs_from="in its header")  # fmt: skip
+                          env_kwargs_from="in its header",
+                          task_version=policy.task_version)  # fmt: skip
     return source
 
 

@@ -62,6 +62,7 @@ from typing import Any
 
 import numpy as np
 
+from velogym import _core
 from velogym._jsonsafe import _short_repr
 
 __all__ = ["ACTIVATIONS", "FORMAT", "MlpPolicy", "MlpPolicyError"]
@@ -108,6 +109,7 @@ ACTIVATIONS = {
 
 _OUTPUTS = ("gaussian_mean_clip", "tanh_squash", "argmax", "multi_argmax")
 _TASKS = ("cadence", "shift", "ride")
+TASK_VERSIONS = tuple(int(v) for v in _core.TASK_VERSIONS)
 
 
 # ---------------------------------------------------------------------------
@@ -254,6 +256,13 @@ class MlpPolicy:
         self.header = dict(header)
         task = header.get("task")
         self.task: str | None = None if task is None else _choice(task, "task", _TASKS)
+        version = header.get("task_version", 1 if task is not None else None)
+        if version is not None and (isinstance(version, bool) or version not in TASK_VERSIONS):
+            raise MlpPolicyError(f"task_version = {_short_repr(version)} must be one of "
+                                 f"{list(TASK_VERSIONS)}")  # fmt: skip
+        #: The task version it was trained on (``velogym/<Task>-v<N>``; a file without
+        #: ``task_version`` but with a task is v1's; None: neither recorded).
+        self.task_version: int | None = version
         algorithm = header.get("algorithm")
         if algorithm is not None and not isinstance(algorithm, str):
             raise MlpPolicyError(f"algorithm = {_short_repr(algorithm)} must be a string")

@@ -172,12 +172,15 @@ def contents(
     task: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     num_timesteps: int = 0,
+    task_version: int | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The header and the arrays of a policy file: the actor's linear layers
     (``W`` of shape ``[out, in]``, the last one the action head), their
     activation, the ``output`` rule (one of ``gaussian_mean_clip``,
     ``tanh_squash``, ``argmax``, ``multi_argmax``) and, for normalized
-    observations, ``obs_stats = (mean, var, clip, epsilon)`` (see the module docs)."""
+    observations, ``obs_stats = (mean, var, clip, epsilon)`` (see the module docs).
+    ``task_version``: the task version trained on (``velogym/<Task>-v<N>``), recorded
+    when given; a file without it is v1's."""
     if len(observation_space.shape) != 1:
         raise MlpPolicyError(
             f"observations of shape {observation_space.shape} are not supported (1-D only)"
@@ -212,11 +215,17 @@ def contents(
         "obs_normalization": norm,
         "num_timesteps": int(num_timesteps),
     }
+    if task_version is not None:
+        header["task_version"] = int(task_version)
     return header, arrays
 
 
 def _contents(
-    model: Any, vecnorm: Any, task: str | None, env_kwargs: Mapping[str, Any] | None
+    model: Any,
+    vecnorm: Any,
+    task: str | None,
+    env_kwargs: Mapping[str, Any] | None,
+    task_version: int | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The header and the arrays of a policy file for a loaded SB3 model."""
     algo, layers, activation, output = actor_layers(model)
@@ -229,7 +238,8 @@ def _contents(
     return contents(algorithm=algo, layers=layers, activation=activation, output=output,
                     observation_space=model.observation_space, action_space=model.action_space,
                     obs_stats=stats, task=task, env_kwargs=env_kwargs,
-                    num_timesteps=int(getattr(model, "num_timesteps", 0)))  # fmt: skip
+                    num_timesteps=int(getattr(model, "num_timesteps", 0)),
+                    task_version=task_version)  # fmt: skip
 
 
 def write(header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
@@ -250,10 +260,11 @@ def from_model(
     *,
     task: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
+    task_version: int | None = None,
 ) -> MlpPolicy:
     """The :class:`MlpPolicy` of a loaded SB3 model and its ``VecNormalize``
     (what :func:`export` would write, without a file)."""
-    header, arrays = _contents(model, vecnormalize, task, env_kwargs)
+    header, arrays = _contents(model, vecnormalize, task, env_kwargs, task_version)
     return MlpPolicy(json.loads(json.dumps(header)), arrays)
 
 
@@ -265,14 +276,15 @@ def export(
     task: str | None = None,
     algorithm: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
+    task_version: int | None = None,
 ) -> Path:
     """Write the actor of an SB3 PPO / SAC ``MlpPolicy`` and the observation
     statistics of its ``VecNormalize`` to ``out_npz`` (see the module docs).
 
     ``model_zip`` is a saved model (or a loaded one), ``vecnormalize_pkl`` a
     saved ``VecNormalize`` (or the object, or None for a model trained
-    without one). ``task``, ``algorithm`` and ``env_kwargs`` default to the
-    ``velogym.json`` beside ``model_zip`` when there is one."""
+    without one). ``task``, ``algorithm``, ``env_kwargs`` and ``task_version`` default
+    to the ``velogym.json`` beside ``model_zip`` when there is one."""
     meta: dict[str, Any] = {}
     model: Any
     if isinstance(model_zip, (str, os.PathLike)):
@@ -293,6 +305,8 @@ def export(
     task = task if task is not None else meta.get("task")
     if env_kwargs is None:
         env_kwargs = meta.get("env_kwargs", {})
+    if task_version is None:
+        task_version = meta.get("task_version")
     if algorithm is not None and algorithm.upper() != actor_layers(model)[0]:
         raise MlpPolicyError(
             f"the model is a {actor_layers(model)[0]} model, not {algorithm.upper()}"
@@ -308,5 +322,5 @@ def export(
         except Exception as err:
             raise MlpPolicyError(f"{os.fspath(vecnormalize_pkl)} is not a readable VecNormalize "
                                  f"file: {type(err).__name__}: {err}") from None  # fmt: skip
-    header, arrays = _contents(model, vecnorm, task, env_kwargs)
+    header, arrays = _contents(model, vecnorm, task, env_kwargs, task_version)
     return write(header, arrays, out_npz)

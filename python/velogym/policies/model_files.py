@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from velogym import _core
+
 __all__ = ["LAYOUTS", "ModelFiles", "ModelFilesError", "ModelOptions", "find", "inputs",
            "zoo_env_name"]  # fmt: skip
 
@@ -43,7 +45,8 @@ VELOGYM_META = ("velogym.json", "checkpoint.json")
 VECNORMALIZE = "vecnormalize.pkl"
 #: RL Zoo hyperparameters that change what a model observes (refused).
 _ZOO_WRAPPERS = ("frame_stack", "env_wrapper", "vec_env_wrapper")
-_META_KEYS = ("task", "algorithm", "env_id")
+_META_KEYS = ("task", "algorithm", "env_id", "task_version")
+TASK_VERSIONS = tuple(int(v) for v in _core.TASK_VERSIONS)
 
 
 class ModelFilesError(ValueError):
@@ -82,6 +85,8 @@ class ModelFiles:
     algorithm_from: str = ""
     #: The metadata file of the ``velogym`` layout (its hints name it).
     meta_path: Path | None = None
+    #: The task version it was trained on (``velogym.json``'s ``task_version``; None: not recorded).
+    task_version: int | None = None
 
     @property
     def details(self) -> dict[str, Any]:
@@ -248,9 +253,14 @@ def _velogym(model: Path, task: str) -> tuple[ModelFiles, bool] | None:
     else:
         env_kwargs = {k: v for k, v in meta.items() if k not in _META_KEYS}
     algo = meta.get("algorithm")
+    version = meta.get("task_version", 1 if "task" in meta else None)
+    if version is not None and (isinstance(version, bool) or version not in TASK_VERSIONS):
+        raise ModelFilesError(f"{meta_path}: task_version = {version!r} is not one of "
+                              f"{list(TASK_VERSIONS)}")  # fmt: skip
     files = ModelFiles(model, "velogym", None, "", env_kwargs, f"in {meta_path}",
                        algorithm=None if algo is None else str(algo),
-                       algorithm_from=f"in {meta_path}", meta_path=meta_path)  # fmt: skip
+                       algorithm_from=f"in {meta_path}", meta_path=meta_path,
+                       task_version=version)  # fmt: skip
     return files, VECNORMALIZE in CHECKPOINT_FILES.get(str(meta.get("backend")), ())
 
 

@@ -59,6 +59,9 @@ class PolicySource:
     options: ModelOptions | None = None
     #: Lines to print: what was found and used.
     notes: list[str] = field(default_factory=list)
+    #: The task version it was trained on, when its files record one (a trained model or
+    #: ``policy.npz``); None for the baselines and users' policies, which ride any version.
+    task_version: int | None = None
 
     def __post_init__(self) -> None:
         self.env_kwargs, self.set_aside = split_policy_env_kwargs(

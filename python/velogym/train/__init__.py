@@ -29,6 +29,7 @@ What a run does:
 
 | step | how |
 | --- | --- |
+| ``--task-version`` | the task version trained on (``velogym/<Task>-v<N>``, default :data:`DEFAULT_TASK_VERSION`): the training envs, validation and its references, the exported policy (its header records ``task_version``, so ``velogym evaluate`` rides it on that version) and the final evaluation; a resumed run keeps its checkpoint's |
 | the env | ``velogym.sb3.make_sb3_vec_env`` (the Rust batch, ``--envs`` rides) in SB3's ``VecMonitor`` (raw episode returns) and ``VecNormalize`` (running observation normalization; the reward too for PPO, not for SAC); sub-env ``i`` of a run seeded ``S`` (``--seed``) resets with ``S x 2^34 + n + i`` after ``n`` env-steps (:func:`~velogym.train.config.env_seed`): no two seeds' episodes coincide, nor a run's before and after a resume, and all stay below 2^62, far from the suite's seeds in [2^63, 2^64) |
 | action mode | Ride: ``multi_discrete`` for PPO (a categorical shift cannot saturate as a Box shift ``round(2a)`` does once a Gaussian's mean leaves [-1, 1]), ``box`` for SAC (which needs a Box); Shift: the native ``Discrete(5)`` for PPO, ``box`` for SAC; Cadence: ``box`` |
 | validation | every ``--eval-every`` env-steps (and at step 0 and at the end) on a held-out split: the scenarios of ``standard-v1`` for the task with the seeds ``2^63 + 1000 + k``, k = 0..3 (:data:`VALIDATION_SEEDS`), never the suite's test seeds ``2^63 + 0..3``; the deterministic policy as shipped (the actor in numpy, :mod:`velogym.mlp_policy`, equal to SB3's ``predict`` to ~1e-7), the VecNormalize statistics frozen; the fuzzy baseline and ``constant`` are run once on the same episodes for the normalized score |
@@ -76,6 +77,7 @@ from velogym.train.config import (
     DEFAULT_BACKEND,
     DEFAULT_ENVS,
     DEFAULT_EVAL_EVERY,
+    DEFAULT_TASK_VERSION,
     INSTALL_HINT,
     LOG_COLUMNS,
     MAX_ENVS,
@@ -107,6 +109,7 @@ __all__ = [
     "DEFAULT_BACKEND",
     "DEFAULT_ENVS",
     "DEFAULT_EVAL_EVERY",
+    "DEFAULT_TASK_VERSION",
     "INSTALL_HINT",
     "LOG_COLUMNS",
     "MAX_ENVS",

@@ -123,6 +123,9 @@ def check_dir(cfg: TrainConfig, default_env_kwargs: dict[str, Any]) -> Checkpoin
         raise TrainingError(f"--resume: {out} holds a training with --backend {backend}, not "
                             f"{cfg.backend}; give --backend {backend}, or another --out")  # fmt: skip
     changed = []
+    if cfg.task_version is not None and cfg.task_version != int(meta.get("task_version", 1)):
+        changed.append(f"--task-version {cfg.task_version} (the checkpoint: "
+                       f"{int(meta.get('task_version', 1))})")  # fmt: skip
     for option, value, key in (("--envs", cfg.envs, "envs"), ("--seed", cfg.seed, "seed"),
                                ("--env-runners", cfg.env_runners, "env_runners"),
                                ("--envs-per-runner", cfg.envs_per_runner, "envs_per_runner")):  # fmt: skip

@@ -20,6 +20,7 @@ __all__ = [
     "DEFAULT_BACKEND",
     "DEFAULT_ENVS",
     "DEFAULT_EVAL_EVERY",
+    "DEFAULT_TASK_VERSION",
     "INSTALL_HINT",
     "LOG_COLUMNS",
     "PPO_CLASSIC",
@@ -30,6 +31,7 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "TrainingError",
+    "check_task_version",
     "default_action_mode",
     "env_id",
     "hyperparameters",
@@ -38,6 +40,9 @@ __all__ = [
 ]
 
 TASKS = ("cadence", "shift", "ride")
+#: The task version (``velogym/<Task>-v<N>``) a new run trains on without ``--task-version``;
+#: a checkpoint written before versions were recorded is v1's.
+DEFAULT_TASK_VERSION = 1
 ALGORITHMS = ("ppo", "sac")
 #: ``--backend``: Stable-Baselines3 (PyTorch) or SBX (JAX, :mod:`velogym.train.sbx_backend`) in
 #: this process, or RLlib on Ray (:mod:`velogym.train.rllib_backend`).
@@ -187,8 +192,20 @@ def env_seed(seed: int, steps: int) -> int:
     return int(seed) * SEED_STRIDE + int(steps)
 
 
-def env_id(task: str) -> str:
-    return f"velogym/{task.capitalize()}-v1"
+def env_id(task: str, version: int = DEFAULT_TASK_VERSION) -> str:
+    """The Gymnasium id a run trains on: ``velogym/<Task>-v<version>``."""
+    return f"velogym/{task.capitalize()}-v{int(version)}"
+
+
+def check_task_version(version: Any) -> int:
+    """``--task-version``: one of the registered task versions, else :class:`TrainingError`."""
+    from velogym import _core
+
+    versions = tuple(_core.TASK_VERSIONS)
+    if isinstance(version, bool) or version not in versions:
+        raise TrainingError(f"--task-version {version!r} is not one of "
+                            f"{', '.join(map(str, versions))}")  # fmt: skip
+    return int(version)
 
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
@@ -324,6 +341,10 @@ class TrainConfig:
     algo: str
     out: Path
     steps: int = 1_000_000
+    #: ``velogym/<Task>-v<task_version>``; None: :data:`DEFAULT_TASK_VERSION` for a new run,
+    #: the checkpoint's on ``--resume``. Validation, the references, the exported policy and
+    #: the final evaluation all use this version.
+    task_version: int | None = None
     envs: int | None = None
     seed: int | None = None
     eval_every: int | None = None

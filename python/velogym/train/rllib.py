@@ -61,12 +61,15 @@ __all__ = [
     "ppo_hyperparameters",
     "require_rllib",
     "resolve_task",
+    "task_id",
     "to_mlp_policy",
 ]
 
 INSTALL_HINT = "install the Ray extra: pip install 'velogym[ray]'"
-#: The env id RLlib is given per task: with the module prefix (see the module docs).
+#: The env id RLlib is given per task (v1's; :func:`task_id` for any version): with the
+#: module prefix (see the module docs).
 TASK_IDS = {task: f"velogym:velogym/{task.capitalize()}-v1" for task in TASKS}
+
 #: ``gym_env_vectorize_mode`` values: velogym's native batch, or Gymnasium's loop over single envs.
 VECTORIZE_MODES = ("vector_entry_point", "sync")
 DEFAULT_ENV_RUNNERS = 1
@@ -113,6 +116,31 @@ class RLlibError(ValueError):
     kwargs), or Ray missing (exit status 2 on the command line)."""
 
 
+def task_id(task: str, version: int = 1) -> str:
+    """The env id RLlib is given for ``task`` (a name) at ``version``: ``velogym:velogym/<Task>-v<N>``."""
+    return f"velogym:velogym/{task.capitalize()}-v{int(version)}"
+
+
+def _task_ids() -> dict[tuple[str, int], str]:
+    from velogym import _core
+
+    return {(t, int(v)): task_id(t, v) for t in TASKS for v in _core.TASK_VERSIONS}
+
+
+def _parse_task(task: Any) -> tuple[str, int | None]:
+    """``(name, version)`` of ``"ride"`` (version None), ``"velogym/Ride-v2"`` or
+    ``"velogym:velogym/Ride-v2"``; :class:`RLlibError` listing the allowed values."""
+    ids = _task_ids()
+    if isinstance(task, str):
+        if task in TASKS:
+            return task, None
+        for (name, version), full in ids.items():
+            if task in (full, full.partition(":")[2]):
+                return name, version
+    allowed = [*TASKS, *(v for full in ids.values() for v in (full.partition(":")[2], full))]
+    raise RLlibError(f"task {task!r} is not one of {', '.join(allowed)}")
+
+
 def require_rllib() -> None:
     """Raise :class:`RLlibError` with the install hint when Ray RLlib or PyTorch is missing."""
     try:
@@ -124,13 +152,9 @@ def require_rllib() -> None:
 
 
 def resolve_task(task: str) -> str:
-    """The task name (``ride``) of ``"ride"``, ``"velogym/Ride-v1"`` or ``"velogym:velogym/Ride-v1"``."""
-    if isinstance(task, str):
-        for name, full in TASK_IDS.items():
-            if task in (name, full, full.partition(":")[2]):
-                return name
-    allowed = [v for name, full in TASK_IDS.items() for v in (name, full.partition(":")[2], full)]
-    raise RLlibError(f"task {task!r} is not one of {', '.join(allowed)}")
+    """The task name (``ride``) of ``"ride"``, ``"velogym/Ride-v1"`` or ``"velogym:velogym/Ride-v1"``
+    (any task version)."""
+    return _parse_task(task)[0]
 
 
 def _check_int(name: str, value: Any, lo: int, hi: int) -> int:
@@ -219,13 +243,13 @@ def _env_config(
     return config
 
 
-def _check_env(task: str, config: Mapping[str, Any], mode: str) -> None:
-    """Build one env of the config here, so that bad env kwargs are refused
-    with the env's own message, not as a dead env-runner process."""
+def _check_env(env_name: str, config: Mapping[str, Any], mode: str) -> None:
+    """Build one env ``env_name`` (an id) of the config here, so that bad env kwargs are
+    refused with the env's own message, not as a dead env-runner process."""
     import gymnasium as gym
 
     try:
-        env = gym.make_vec(TASK_IDS[task], num_envs=1, vectorization_mode=mode, **dict(config))
+        env = gym.make_vec(env_name, num_envs=1, vectorization_mode=mode, **dict(config))
     except (TypeError, ValueError) as err:
         raise RLlibError(f"env kwargs {dict(config)}: {err}") from None
     env.close()
@@ -255,6 +279,7 @@ def _log_episode_return(
 def ppo_config(
     task: str,
     *,
+    version: int | None = None,
     env_runners: int = DEFAULT_ENV_RUNNERS,
     envs_per_runner: int = DEFAULT_ENVS_PER_RUNNER,
     env_kwargs: Mapping[str, Any] | None = None,
@@ -268,12 +293,20 @@ def ppo_config(
     the driver) of ``envs_per_runner`` sub-envs each, ``env_kwargs`` over
     velogym's defaults, ``hyperparameters`` over :data:`PPO_DEFAULTS`, seeded
     with ``seed``. ``task``: ``"ride"``, ``"velogym/Ride-v1"`` or
-    ``"velogym:velogym/Ride-v1"`` (likewise Cadence, Shift)."""
+    ``"velogym:velogym/Ride-v1"`` (likewise Cadence, Shift, any version); ``version``:
+    the task version (default: the id's, else 1), which an id's must agree with."""
     require_rllib()
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
-    name = resolve_task(task)
+    name, named_version = _parse_task(task)
+    if version is None:
+        version = 1 if named_version is None else named_version
+    if named_version is not None and named_version != version:
+        raise RLlibError(f"task {task!r} is version {named_version}, version = {version}: give one")
+    env = task_id(name, version)
+    if env not in _task_ids().values():
+        raise RLlibError(f"version = {version!r} is not a task version of velogym")
     env_runners = _check_int("env_runners", env_runners, 0, MAX_ENV_RUNNERS)
     envs_per_runner = _check_int("envs_per_runner", envs_per_runner, 1, MAX_ENVS_PER_RUNNER)
     seed = _check_int("seed", seed, 0, 2**32 - 1)
@@ -287,10 +320,10 @@ def ppo_config(
     kwargs = {"action_mode": default_action_mode(name, "ppo"), "normalize": True,
               **dict(env_kwargs or {})}  # fmt: skip
     env_config = _env_config(kwargs, vectorize_mode, threads)
-    _check_env(name, env_config, vectorize_mode)
+    _check_env(env, env_config, vectorize_mode)
     model = DefaultModelConfig(fcnet_hiddens=list(hp["fcnet_hiddens"]),
                                fcnet_activation=hp["fcnet_activation"], vf_share_layers=False)  # fmt: skip
-    config = PPOConfig().environment(env=TASK_IDS[name], env_config=env_config)
+    config = PPOConfig().environment(env=env, env_config=env_config)
     config.env_runners(num_env_runners=env_runners, num_envs_per_env_runner=envs_per_runner,
                        gym_env_vectorize_mode=vectorize_mode,
                        rollout_fragment_length=hp["rollout_fragment_length"])  # fmt: skip
@@ -414,14 +447,19 @@ def _actor(module: Any) -> tuple[list[tuple[np.ndarray, np.ndarray]], str, str]:
 
 
 def _contents(
-    module: Any, task: str | None, env_kwargs: Mapping[str, Any] | None, num_timesteps: int
+    module: Any,
+    task: str | None,
+    env_kwargs: Mapping[str, Any] | None,
+    num_timesteps: int,
+    task_version: int | None = None,
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The policy file's header and arrays, checked against the module's outputs."""
     layers, activation, output = _actor(module)
     header, arrays = mlp_policy.contents(algorithm="PPO", layers=layers, activation=activation,
                                          output=output, observation_space=module.observation_space,
                                          action_space=module.action_space, task=task,
-                                         env_kwargs=env_kwargs, num_timesteps=num_timesteps)  # fmt: skip
+                                         env_kwargs=env_kwargs, num_timesteps=num_timesteps,
+                                         task_version=task_version)  # fmt: skip
     header["trainer"] = "rllib"
     policy = mlp_policy.MlpPolicy(header, arrays)
     space = module.observation_space
@@ -455,12 +493,14 @@ def to_mlp_policy(
     task: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     num_timesteps: int = 0,
+    task_version: int | None = None,
 ) -> mlp_policy.MlpPolicy:
     """The :class:`~velogym.mlp_policy.MlpPolicy` of a trained RLModule (or an
     Algorithm's): what :func:`export` would write, without a file (the same arguments)."""
     import json
 
-    header, arrays = _contents(_module(module_or_algo), *_named(task, env_kwargs), num_timesteps)
+    header, arrays = _contents(_module(module_or_algo), *_named(task, env_kwargs), num_timesteps,
+                               task_version)  # fmt: skip
     return mlp_policy.MlpPolicy(json.loads(json.dumps(header)), arrays)
 
 
@@ -471,12 +511,15 @@ def export(
     task: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     num_timesteps: int = 0,
+    task_version: int | None = None,
 ) -> Path:
     """Write the actor of a trained RLModule (or an Algorithm's) to ``out_npz``
     in velogym's numpy policy format (:mod:`velogym.mlp_policy`).
     ``env_kwargs``: those it trained with (``velogym evaluate`` builds its envs
-    with them); by default velogym's RLlib defaults for ``task``."""
-    header, arrays = _contents(_module(module_or_algo), *_named(task, env_kwargs), num_timesteps)
+    with them); by default velogym's RLlib defaults for ``task``. ``task_version``: the
+    task version it trained on, recorded in the header."""
+    header, arrays = _contents(_module(module_or_algo), *_named(task, env_kwargs), num_timesteps,
+                               task_version)  # fmt: skip
     return mlp_policy.write(header, arrays, out_npz)
 
 

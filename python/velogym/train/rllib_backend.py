@@ -71,7 +71,8 @@ class RLlibTrainer(Trainer):
         self.algo: Any = None
         try:
             # Fresh episodes after a resume, not a replay of the first ones.
-            config = rllib.ppo_config(cfg.task, env_runners=self.env_runners,
+            config = rllib.ppo_config(cfg.task, version=self.task_version,
+                                      env_runners=self.env_runners,
                                       envs_per_runner=self.envs_per_runner,
                                       env_kwargs=self.train_env_kwargs(),
                                       seed=self.seed + self.done, hyperparameters=self.hp)  # fmt: skip
@@ -110,7 +111,8 @@ class RLlibTrainer(Trainer):
         """The actor in numpy (:func:`velogym.rllib.to_mlp_policy`): the env
         runners' module, which holds the learner's weights after each update."""
         return rllib.to_mlp_policy(self.algo, task=self.cfg.task, env_kwargs=self.env_kwargs,
-                                   num_timesteps=self._steps)  # fmt: skip
+                                   num_timesteps=self._steps,
+                                   task_version=self.task_version)  # fmt: skip
 
     def save_into(self, folder: Path) -> None:
         self.algo.save_to_path(str((folder / "rllib").resolve()))
@@ -131,7 +133,7 @@ class RLlibTrainer(Trainer):
 
     def export_policy(self, path: Path) -> None:
         rllib.export(self.algo, path, task=self.cfg.task, env_kwargs=self.env_kwargs,
-                     num_timesteps=self._steps)  # fmt: skip
+                     num_timesteps=self._steps, task_version=self.task_version)  # fmt: skip
 
     def final_files(self) -> str:
         path = self.out / "policy.npz"

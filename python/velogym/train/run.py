@@ -120,7 +120,7 @@ def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> N
 
     out, cfg = trainer.out, trainer.cfg
     evaluated = trainer.final_files()
-    meta = {"task": cfg.task, "algorithm": cfg.algo.upper(), "backend": trainer.backend,
+    meta = {"task": cfg.task, "task_version": trainer.task_version, "algorithm": cfg.algo.upper(), "backend": trainer.backend,
             "env_kwargs": trainer.env_kwargs, "train_reward": trainer.train_reward,
             "train_profile": trainer.train_profile,
             "steps": result.steps, "seed": trainer.seed, **trainer.run_info(),
@@ -130,6 +130,7 @@ def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> N
     write_json(out / "velogym.json", meta)
     if not evaluate:
         return
-    ev = evaluation.evaluate(cfg.task, [evaluated, REFERENCES[cfg.task]], quiet=cfg.quiet)
+    ev = evaluation.evaluate(cfg.task, [evaluated, REFERENCES[cfg.task]], quiet=cfg.quiet,
+                             version=trainer.task_version)  # fmt: skip
     evaluation.write_outputs(ev, out / "evaluate")
     result.table = evaluation.summary_table(ev)

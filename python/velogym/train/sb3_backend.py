@@ -13,7 +13,6 @@ from velogym.train.checkpoints import Checkpoint, checkpoint_dirs
 from velogym.train.config import (
     DEFAULT_ENVS,
     TrainingError,
-    env_id,
     env_seed,
     hyperparameters,
     model_kwargs,
@@ -47,7 +46,7 @@ class SB3Trainer(Trainer):
         torch.set_num_threads(int(cfg.torch_threads))
         self.algo_cls = self.algorithm_class()
         try:
-            base = make_sb3_vec_env(env_id(cfg.task), num_envs=self.envs, threads=cfg.threads,
+            base = make_sb3_vec_env(self.env_id(), num_envs=self.envs, threads=cfg.threads,
                                     **self.train_env_kwargs())  # fmt: skip
         except TypeError as err:
             raise TrainingError(f"--env-kwargs {json.dumps(cfg.env_kwargs)}: {err}") from None
@@ -133,7 +132,8 @@ class SB3Trainer(Trainer):
         from velogym import mlp_policy
 
         return mlp_policy.from_model(self.model, self.venv, task=self.cfg.task,
-                                     env_kwargs=self.env_kwargs)  # fmt: skip
+                                     env_kwargs=self.env_kwargs,
+                                     task_version=self.task_version)  # fmt: skip
 
     def save_into(self, folder: Path) -> None:
         self.model.save(folder / "model.zip")
@@ -180,7 +180,7 @@ class SB3Trainer(Trainer):
         from velogym import mlp_policy
 
         mlp_policy.export(self.model, self.venv, path, task=self.cfg.task,
-                          env_kwargs=self.env_kwargs)  # fmt: skip
+                          env_kwargs=self.env_kwargs, task_version=self.task_version)  # fmt: skip
 
     def final_files(self) -> str:
         copy_atomic(self.latest / "model.zip", self.out / "model.zip")

@@ -39,7 +39,8 @@ def _flax_activation(name: str) -> Any:
 
 
 def actor_contents(model: Any, venv: Any, *, net_arch: list[int], activation: str, task: str,
-                   env_kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:  # fmt: skip
+                   env_kwargs: dict[str, Any], task_version: int | None = None,
+                   ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:  # fmt: skip
     """The :mod:`velogym.mlp_policy` header and arrays of an SBX PPO / SAC
     model's deterministic actor (built with ``net_arch`` and ``activation``)
     and ``venv``'s observation statistics."""
@@ -70,7 +71,8 @@ def actor_contents(model: Any, venv: Any, *, net_arch: list[int], activation: st
     return mlp_policy.contents(algorithm=algorithm, layers=layers, activation=activation,
                                output=output, observation_space=model.observation_space,
                                action_space=space, obs_stats=stats, task=task,
-                               env_kwargs=env_kwargs, num_timesteps=int(model.num_timesteps))  # fmt: skip
+                               env_kwargs=env_kwargs, num_timesteps=int(model.num_timesteps),
+                               task_version=task_version)  # fmt: skip
 
 
 def sbx_model_kwargs(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
@@ -110,7 +112,7 @@ class SBXTrainer(SB3Trainer):
     def actor_contents(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         return actor_contents(self.model, self.venv, net_arch=list(self.hp["net_arch"]),
                               activation=str(self.hp["activation"]).lower(), task=self.cfg.task,
-                              env_kwargs=self.env_kwargs)  # fmt: skip
+                              env_kwargs=self.env_kwargs, task_version=self.task_version)  # fmt: skip
 
     def policy(self) -> Any:
         from velogym import mlp_policy

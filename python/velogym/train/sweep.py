@@ -37,7 +37,15 @@ from typing import Any
 import numpy as np
 
 from velogym.train.checkpoints import checkpoint_dirs, checkpoint_name
-from velogym.train.config import LOG_COLUMNS, SUITE, TrainConfig, TrainingError
+from velogym.train.config import (
+    DEFAULT_TASK_VERSION,
+    LOG_COLUMNS,
+    SUITE,
+    TrainConfig,
+    TrainingError,
+    check_task_version,
+    env_id,
+)
 from velogym.train.files import atomic_file, copy_atomic, write_json
 
 __all__ = ["MAX_SEEDS", "SelectionRule", "SweepResult", "train_seeds"]
@@ -115,7 +123,8 @@ def seed_folder(out: Path, seed: int) -> Path:
 
 def sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
                     ray: bool) -> dict[str, Any]:  # fmt: skip
-    return {"format": SWEEP_FORMAT, "version": 1, "task": cfg.task, "algorithm": cfg.algo.upper(),
+    return {"format": SWEEP_FORMAT, "version": 1, "task": cfg.task,
+            "task_version": cfg.task_version, "algorithm": cfg.algo.upper(),
             "backend": cfg.backend, "seeds": list(seeds), "steps": cfg.steps,
             "envs": cfg.envs, "eval_every": cfg.eval_every, "overrides": cfg.overrides or {},
             "env_kwargs": cfg.env_kwargs, "reward": cfg.reward, "profile": cfg.profile,
@@ -143,6 +152,7 @@ def _check_sweep_dir(cfg: TrainConfig, doc: Mapping[str, Any]) -> None:
         raise TrainingError(f"--resume: {path} is not valid JSON ({err})") from None
     mine = {k: v for k, v in doc.items() if k != "ray"}
     theirs = {k: v for k, v in old.items() if k != "ray"} if isinstance(old, dict) else {}
+    theirs.setdefault("task_version", DEFAULT_TASK_VERSION)  # a sweep from before task versions
     changed = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k) != theirs.get(k))
     if changed:
         shown = "; ".join(f"{k}: {json.dumps(theirs.get(k))} in the folder, "
@@ -198,7 +208,7 @@ def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, A
     selected = folder / "selected"
     copy_atomic(source, selected / "policy.npz")
     ev = evaluation.evaluate(cfg.task, [str(selected / "policy.npz"), REFERENCES[cfg.task],
-                                        "constant"], quiet=True)  # fmt: skip
+                                        "constant"], quiet=True, version=cfg.task_version)  # fmt: skip
     evaluation.write_outputs(ev, selected / "evaluate")
     mine = ev.results["policies"][str(selected / "policy.npz")]
     ref = ev.results["policies"][REFERENCES[cfg.task]]
@@ -262,7 +272,8 @@ def _fmt(x: float | None, spec: str = ".2f") -> str:
 def summary_table(summary: Mapping[str, Any]) -> str:
     """``summary.md``: a line per seed, then the median [min, max] over seeds."""
     ref = summary["reference"]
-    lines = [f"Sweep of {summary['task']} {summary['algorithm']} ({summary['backend']}), "
+    lines = [f"Sweep of {summary.get('env_id', summary['task'])} {summary['algorithm']} "
+             f"({summary['backend']}), "
              f"{len(summary['per_seed'])} seeds; selection: {summary['selection']['text']}.", "",
              "| seed | env-steps/s | s to fuzzy's val. error | chosen step | met rule | val. "
              "score | test |error| rpm [95% CI] | test shifts/min | test score |",
@@ -329,12 +340,12 @@ def sweep_curves(per_seed_rows: Mapping[int, Sequence[Mapping[str, float]]], pat
     plt.close(fig)
 
 
-def _reference(task: str) -> dict[str, Any]:
+def _reference(task: str, version: int) -> dict[str, Any]:
     """The fuzzy baseline's validation metrics (as every seed's log compares with)."""
     from velogym.policies.loading import REFERENCES
     from velogym.train.validation import Validation
 
-    validation = Validation.build(task, {})
+    validation = Validation.build(task, {}, version)
     validation.run_references()
     name = REFERENCES[task]
     return {"name": name, **validation.reference[name]}
@@ -443,6 +454,8 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
     trainer_class(
         cfg
     )  # the task, algorithm, backend and extras, checked before anything is written
+    version = DEFAULT_TASK_VERSION if cfg.task_version is None else cfg.task_version
+    cfg = dataclasses.replace(cfg, task_version=check_task_version(version))
     doc = sweep_document(cfg, seeds, rule, ray)
     _check_sweep_dir(cfg, doc)
     cfg.out.mkdir(parents=True, exist_ok=True)
@@ -470,9 +483,10 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
             if run.stopped_by is not None:
                 result.stopped_by, result.stopped_seed = run.stopped_by, c.seed
                 return result
-    reference = _reference(cfg.task)
+    reference = _reference(cfg.task, cfg.task_version)
     per_seed = [summarize_seed(cfg, seed_folder(cfg.out, s), rule, reference) for s in seeds]
-    summary = {"format": SWEEP_FORMAT, "task": cfg.task, "algorithm": cfg.algo.upper(),
+    summary = {"format": SWEEP_FORMAT, "task": cfg.task, "task_version": cfg.task_version,
+               "env_id": env_id(cfg.task, cfg.task_version), "algorithm": cfg.algo.upper(),
                "backend": cfg.backend, "suite": SUITE, "selection": rule.to_json(),
                "reference": reference, "per_seed": per_seed, "over_seeds": over_seeds(per_seed),
                "sweep_wall_s": time.perf_counter() - start}  # fmt: skip
@@ -483,6 +497,6 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
         tmp.write_text(result.table, encoding="utf-8")
     sweep_curves({s: read_log(seed_folder(cfg.out, s)) for s in seeds},
                  cfg.out / "learning_curves.png", reference=reference,
-                 title=f"{cfg.task} {cfg.algo.upper()} ({cfg.backend}): validation, "
+                 title=f"{env_id(cfg.task, cfg.task_version)} {cfg.algo.upper()} ({cfg.backend}): validation, "
                        f"{len(seeds)} seeds")  # fmt: skip
     return result

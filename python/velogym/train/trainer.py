@@ -24,12 +24,14 @@ from velogym.train.config import (
     DEFAULT_EVAL_EVERY,
     DEFAULT_PROFILE,
     DEFAULT_SEED,
+    DEFAULT_TASK_VERSION,
     LOG_COLUMNS,
     PLOT_EVERY_S,
     SUITE,
     VALIDATION_SEEDS,
     TrainConfig,
     TrainingError,
+    check_task_version,
     default_action_mode,
     env_id,
     randomization,
@@ -162,6 +164,9 @@ class Trainer(abc.ABC):
         cfg = self.cfg
         if ckpt is None:
             self.seed = DEFAULT_SEED if cfg.seed is None else cfg.seed
+            self.task_version = check_task_version(
+                DEFAULT_TASK_VERSION if cfg.task_version is None else cfg.task_version
+            )
             self.env_kwargs = {**self.default_env_kwargs(cfg), **(cfg.env_kwargs or {})}
             self.train_reward = dict(cfg.reward or {})
             self.train_profile = cfg.profile or DEFAULT_PROFILE
@@ -172,6 +177,7 @@ class Trainer(abc.ABC):
         else:
             m = ckpt.meta
             self.seed = int(m["seed"])
+            self.task_version = int(m.get("task_version", 1))
             self.env_kwargs = dict(m["env_kwargs"])
             self.train_reward = dict(m.get("train_reward", {}))
             self.train_profile = str(m.get("train_profile", DEFAULT_PROFILE))
@@ -195,7 +201,11 @@ class Trainer(abc.ABC):
                                 "policy's env kwargs")  # fmt: skip
         self.train_randomization = randomization(self.train_profile)
         self.build(ckpt)
-        self.validation = Validation.build(cfg.task, self.env_kwargs)
+        self.validation = Validation.build(cfg.task, self.env_kwargs, self.task_version)
+
+    def env_id(self) -> str:
+        """The Gymnasium id trained on: ``velogym/<Task>-v<task version>``."""
+        return env_id(self.cfg.task, self.task_version)
 
     def train_env_kwargs(self) -> dict[str, Any]:
         """The env kwargs of the training env: ``env_kwargs`` with ``--reward``
@@ -329,7 +339,7 @@ class Trainer(abc.ABC):
         name = REFERENCES[self.cfg.task]
         shown = {f"{name} (validation)": ref[name]} if name in ref else {}
         learning_curve(self.rows, self.out / "learning_curve.png", reference=shown,
-                       title=f"{env_id(self.cfg.task)}, {self.describe()}, seed {self.seed}: "
+                       title=f"{self.env_id()}, {self.describe()}, seed {self.seed}: "
                              f"validation split of {SUITE}")  # fmt: skip
 
     def metadata(self, steps: int) -> dict[str, Any]:
@@ -337,6 +347,7 @@ class Trainer(abc.ABC):
             "format": CHECKPOINT_FORMAT,
             "version": 1,
             "task": self.cfg.task,
+            "task_version": self.task_version,
             "algorithm": self.cfg.algo.upper(),
             "backend": self.backend,
             "env_kwargs": self.env_kwargs,

@@ -19,6 +19,7 @@ from velogym.train.config import SUITE, VALIDATION_SEEDS, TrainingError
 class Validation:
     task: str
     env_kwargs: dict[str, Any]
+    version: int
     seeds: list[int]
     options: list[Any]
     scenario_index: np.ndarray
@@ -28,7 +29,8 @@ class Validation:
     vec: Any = None
 
     @classmethod
-    def build(cls, task: str, env_kwargs: Mapping[str, Any]) -> Validation:
+    def build(cls, task: str, env_kwargs: Mapping[str, Any], version: int = 1) -> Validation:
+        """The split of ``task`` on ``velogym/<Task>-v<version>`` for a policy of ``env_kwargs``."""
         from velogym import suites
 
         scenarios = suites.load(SUITE).for_task(task)
@@ -42,7 +44,8 @@ class Validation:
                 seeds.append(int(s))
                 options.append(scen.options)
                 index.append(j)
-        return cls(task, dict(env_kwargs), seeds, options, np.array(index), len(scenarios))
+        return cls(task, dict(env_kwargs), int(version), seeds, options, np.array(index),
+                   len(scenarios))  # fmt: skip
 
     def _run(self, vec: Any, actor: Callable[[np.ndarray, np.ndarray], Any],
              should_stop: Callable[[], bool] | None = None) -> dict[str, np.ndarray] | None:  # fmt: skip
@@ -78,7 +81,8 @@ class Validation:
 
         for name in (REFERENCES[self.task], "constant"):
             source = load_policy(name, self.task)
-            vec = make_vec_env(self.task, len(self.seeds), source.env_kwargs)
+            vec = make_vec_env(self.task, len(self.seeds), source.env_kwargs,
+                               version=self.version)  # fmt: skip
             stats = self._run(vec, source.actor(vec))
             vec.close()
             self.reference[name] = self._summary(stats)
@@ -102,7 +106,8 @@ class Validation:
         from velogym.evaluation.runner import make_vec_env
 
         if self.vec is None:
-            self.vec = make_vec_env(self.task, len(self.seeds), self.env_kwargs)
+            self.vec = make_vec_env(self.task, len(self.seeds), self.env_kwargs,
+                                    version=self.version)  # fmt: skip
         stats = self._run(self.vec, lambda obs, _starts: predict(obs), should_stop)
         if stats is None:
             return None
