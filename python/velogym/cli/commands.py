@@ -443,7 +443,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                             backend=args.backend, env_runners=args.env_runners,
                             envs_per_runner=args.envs_per_runner,
                             ray_address=ray_address, profile=args.profile,
-                            task_version=args.task_version)  # fmt: skip
+                            task_version=args.task_version, warm_start=args.warm_start,
+                            warm_start_steps=args.warm_start_steps)  # fmt: skip
     if seeds is not None:
         return _train_sweep(args, cfg, seeds, sweep_ray)
     if args.select_shift_ratio is not None or args.select_stall_rate is not None:

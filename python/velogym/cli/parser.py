@@ -225,6 +225,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="randomization profile of the training envs (default: default; also "
                     "harsh, the distributions of velogym stress); validation and the final "
                     "evaluation ride the suite either way")  # fmt: skip
+    tr.add_argument("--warm-start", default=None, metavar="BASELINE",
+                    help="fit the new PPO model to a baseline's rides (pid-both, fuzzy-both, "
+                    "...) before its first update (see velogym.train.warm_start)")  # fmt: skip
+    tr.add_argument("--warm-start-steps", type=int, default=None, metavar="N",
+                    help="env-steps the --warm-start baseline rides (default 262144)")  # fmt: skip
     tr.add_argument("--torch-threads", type=int, default=1,
                     help="PyTorch threads (default 1: small networks gain little from more)")  # fmt: skip
     tr.add_argument("--quiet", action="store_true", help="no progress bar or validation lines")

@@ -142,6 +142,9 @@ def check_dir(cfg: TrainConfig, default_env_kwargs: dict[str, Any]) -> Checkpoin
     if cfg.profile is not None and cfg.profile != meta.get("train_profile", DEFAULT_PROFILE):
         changed.append(f"--profile {cfg.profile} (the checkpoint: "
                        f"{meta.get('train_profile', DEFAULT_PROFILE)})")  # fmt: skip
+    teacher = (meta.get("warm_start") or {}).get("teacher")
+    if cfg.warm_start is not None and cfg.warm_start != teacher:
+        changed.append(f"--warm-start {cfg.warm_start} (the checkpoint: {teacher})")
     if cfg.overrides:
         hp = meta["hyperparameters"]
         diff = {k: v for k, v in cfg.overrides.items() if hp.get(k, object()) != v}

@@ -94,6 +94,8 @@ PPO_DEFAULTS: dict[str, Any] = {
     "net_arch": [64, 64],
     "activation": "tanh",
 }
+#: Hyperparameters that build the policy network rather than go to the library's constructor.
+OWN_HYPERPARAMETERS = ("net_arch", "activation")
 #: The defaults before the throughput settings (16 envs of 256 steps, minibatches of 1024,
 #: 10 epochs: SB3's own style), kept for comparison (``--envs 16 --set n_steps=256 --set
 #: batch_size=1024 --set n_epochs=10``) and as the RLlib backend's defaults.
@@ -372,6 +374,11 @@ class TrainConfig:
     #: PyTorch's intra-op threads: 1, since a second thread on small MLPs mostly
     #: contends with the env's threads (SAC's update went from 6 to 37 ms on 2 busy cores).
     torch_threads: int = 1
+    #: ``--warm-start``: a baseline (``pid-both``, ...) whose rides the new PPO model is fitted
+    #: to before its first update (:mod:`velogym.train.warm_start`); None: a uniform start.
+    warm_start: str | None = None
+    #: ``--warm-start-steps``: the teacher's env-steps (None: ``warm_start.DEFAULT_STEPS``).
+    warm_start_steps: int | None = None
     #: Final evaluation on the suite's test seeds at the end (a sweep evaluates the selected
     #: checkpoint instead and turns this off for its seeds).
     final_evaluation: bool = True
@@ -410,7 +417,7 @@ def schedule(value: Any) -> Any:
 
 def model_kwargs(algo: str, hp: Mapping[str, Any]) -> dict[str, Any]:
     """SB3's constructor arguments for the hyperparameters ``hp``."""
-    kwargs = {k: v for k, v in hp.items() if k not in ("net_arch", "activation")}
+    kwargs = {k: v for k, v in hp.items() if k not in OWN_HYPERPARAMETERS}
     kwargs["learning_rate"] = schedule(hp["learning_rate"])
     kwargs["policy_kwargs"] = {"net_arch": list(hp["net_arch"]),
                                "activation_fn": activation_fn(str(hp["activation"]).lower())}  # fmt: skip

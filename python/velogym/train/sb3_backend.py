@@ -73,6 +73,25 @@ class SB3Trainer(Trainer):
         # After SB3's own seeding (which seeds sub-env i with seed + i): streams that no
         # other seed's run and no resume of this one can overlap (config.env_seed).
         self.venv.seed(env_seed(self.seed, self.done))
+        if ckpt is None and self.warm_start is not None:
+            self.fit_teacher()
+
+    def fit_teacher(self) -> None:
+        """``--warm-start``: the new model fitted to the teacher's rides
+        (:mod:`velogym.train.warm_start`) before PPO's first update."""
+        from velogym.policies.baselines import PolicyError
+        from velogym.train import warm_start
+
+        settings = self.warm_start
+        try:
+            data = warm_start.collect(self.venv, self.base, settings["teacher"],
+                                      int(settings["steps"]))  # fmt: skip
+        except PolicyError as err:
+            raise TrainingError(f"--warm-start {settings['teacher']}: {err}") from None
+        losses = warm_start.fit(self.model, self.venv, data, epochs=int(settings["epochs"]),
+                                seed=self.seed)  # fmt: skip
+        self.note(f"warm start: {settings['teacher']} rode {data.rewards.size:,} env-steps; "
+                  f"fitted (actor loss {losses['actor']:.3f}, critic {losses['critic']:.3f})")  # fmt: skip
 
     def algorithm_class(self) -> Any:
         """The library's class of ``--algo``."""

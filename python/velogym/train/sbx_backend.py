@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from velogym.train.config import TrainingError, schedule
+from velogym.train.config import OWN_HYPERPARAMETERS, TrainingError, schedule
 from velogym.train.sb3_backend import SB3Trainer
 
 __all__ = ["INSTALL_HINT", "SBXTrainer", "actor_contents", "require_sbx", "sbx_model_kwargs"]
@@ -77,7 +77,7 @@ def actor_contents(model: Any, venv: Any, *, net_arch: list[int], activation: st
 
 def sbx_model_kwargs(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
     """SBX's constructor arguments for the hyperparameters ``hp`` (as SB3's, with flax's activation)."""
-    kwargs = {k: v for k, v in hp.items() if k not in ("net_arch", "activation")}
+    kwargs = {k: v for k, v in hp.items() if k not in OWN_HYPERPARAMETERS}
     kwargs["learning_rate"] = schedule(hp["learning_rate"])
     kwargs["policy_kwargs"] = {"net_arch": list(hp["net_arch"]),
                                "activation_fn": _flax_activation(str(hp["activation"]).lower())}  # fmt: skip

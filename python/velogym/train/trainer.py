@@ -41,6 +41,30 @@ from velogym.train.files import atomic_file, csv_line, readable, umask
 from velogym.train.validation import Validation
 
 
+def warm_start_settings(cfg: TrainConfig) -> dict[str, Any] | None:
+    """``--warm-start`` / ``--warm-start-steps`` checked, as recorded in the metadata."""
+    from velogym.policies.loading import BASELINES
+    from velogym.train import warm_start
+
+    if cfg.warm_start is None:
+        if cfg.warm_start_steps is not None:
+            raise TrainingError(f"--warm-start-steps {cfg.warm_start_steps}: give the teacher "
+                                "too, --warm-start pid-both (or another baseline)")  # fmt: skip
+        return None
+    if cfg.backend != "sb3" or cfg.algo != "ppo":
+        raise TrainingError(f"--warm-start {cfg.warm_start}: fits SB3 PPO's categorical or "
+                            f"Gaussian head; give --algo ppo --backend sb3, not --algo "
+                            f"{cfg.algo} --backend {cfg.backend}")  # fmt: skip
+    teachers = [b for b in BASELINES if b != "constant"]
+    if cfg.warm_start not in teachers:
+        raise TrainingError(f"--warm-start {cfg.warm_start!r} is not one of "
+                            f"{', '.join(teachers)}")  # fmt: skip
+    steps = warm_start.DEFAULT_STEPS if cfg.warm_start_steps is None else cfg.warm_start_steps
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**8:
+        raise TrainingError(f"--warm-start-steps {steps}: expected an integer in [1, 1e8]")
+    return {"teacher": cfg.warm_start, "steps": steps, "epochs": warm_start.DEFAULT_EPOCHS}
+
+
 class Stop:
     """SIGINT / SIGTERM: the first asks training to stop at the next step
     (a checkpoint is written); a second one interrupts at once."""
@@ -170,6 +194,7 @@ class Trainer(abc.ABC):
             self.env_kwargs = {**self.default_env_kwargs(cfg), **(cfg.env_kwargs or {})}
             self.train_reward = dict(cfg.reward or {})
             self.train_profile = cfg.profile or DEFAULT_PROFILE
+            self.warm_start = warm_start_settings(cfg)
             self.done = 0
             self.wall_base = 0.0
             self.log_rows = 0
@@ -181,6 +206,7 @@ class Trainer(abc.ABC):
             self.env_kwargs = dict(m["env_kwargs"])
             self.train_reward = dict(m.get("train_reward", {}))
             self.train_profile = str(m.get("train_profile", DEFAULT_PROFILE))
+            self.warm_start = m.get("warm_start")
             self.done, self.wall_base = int(m["steps"]), float(m["wall_s"])
             self.log_rows = int(m["log_rows"])
             self.resumes = int(m.get("resumes", 0)) + 1
@@ -353,6 +379,7 @@ class Trainer(abc.ABC):
             "env_kwargs": self.env_kwargs,
             "train_reward": self.train_reward,
             "train_profile": self.train_profile,
+            "warm_start": self.warm_start,
             "hyperparameters": self.hp,
             **self.run_info(),
             "seed": self.seed,
