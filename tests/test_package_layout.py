@@ -51,7 +51,7 @@ PUBLIC = {
     "velogym.train.files": "atomic_file copy_atomic csv_line readable umask write_json",
     "velogym.train.rllib_backend": "Checkpoint ClusterError RLlibTrainer Stop TrainConfig Trainer TrainingError copy_atomic",
     "velogym.train.run": "ALGORITHMS BACKENDS SUITE Stop TASKS TrainConfig TrainResult Trainer TrainingError VALIDATION_SEEDS check_dir finish require_sb3 route_signals train trainer_class write_json",
-    "velogym.train.sb3_backend": "Checkpoint DEFAULT_ENVS SB3Trainer Stop Trainer TrainingError checkpoint_dirs copy_atomic env_id env_seed hyperparameters model_kwargs",
+    "velogym.train.sb3_backend": "Checkpoint DEFAULT_ENVS SB3Trainer Stop Trainer TrainingError checkpoint_dirs copy_atomic env_seed hyperparameters model_kwargs",
     "velogym.train.sbx_backend": "INSTALL_HINT SB3Trainer SBXTrainer TrainingError actor_contents require_sbx sbx_model_kwargs schedule",
     "velogym.train.sweep": "LOG_COLUMNS MAX_SEEDS SUITE SWEEP_FORMAT SelectionRule SweepResult TEST_METRICS TrainConfig TrainingError atomic_file checkpoint_dirs checkpoint_name copy_atomic over_seeds read_log seed_folder summarize_seed summary_table sweep_curves sweep_document train_seed_remote train_seeds write_json",
     "velogym.train.trainer": "CHECKPOINT_FORMAT Checkpoint DEFAULT_EVAL_EVERY DEFAULT_PROFILE DEFAULT_SEED LOG_COLUMNS PLOT_EVERY_S SUITE Stop TrainConfig Trainer TrainingError VALIDATION_SEEDS Validation atomic_file checkpoint_name csv_line default_action_mode env_id learning_curve randomization readable route_signals umask",

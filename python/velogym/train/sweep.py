@@ -53,7 +53,11 @@ __all__ = ["MAX_SEEDS", "SelectionRule", "SweepResult", "train_seeds"]
 SWEEP_FORMAT = "velogym-train-sweep"
 MAX_SEEDS = 64
 #: The metrics of a seed's test-seed evaluation in ``summary.json`` (key in ``results.json``).
-TEST_METRICS = ("mean_abs_cadence_error_rpm", "shifts_per_min", "stalled", "return")
+TEST_METRICS = ("mean_abs_cadence_error_rpm", "shifts_per_min", "stalled", "return",
+                "shifts_per_km", "reversals", "chatter_per_hour", "force_variation_per_s")  # fmt: skip
+#: Baselines evaluated beside the task's fuzzy one on the test seeds (the strongest
+#: classical controller of each task that has one besides the thesis's).
+COMPARED = {"cadence": ("pid",), "shift": (), "ride": ("pid-both",)}
 
 
 @dataclass(frozen=True)
@@ -207,14 +211,16 @@ def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, A
                             "has no policy (written by a velogym without sweeps?)")  # fmt: skip
     selected = folder / "selected"
     copy_atomic(source, selected / "policy.npz")
-    ev = evaluation.evaluate(cfg.task, [str(selected / "policy.npz"), REFERENCES[cfg.task],
-                                        "constant"], quiet=True, version=cfg.task_version)  # fmt: skip
+    baselines = [REFERENCES[cfg.task], *COMPARED[cfg.task]]
+    ev = evaluation.evaluate(cfg.task, [str(selected / "policy.npz"), *baselines, "constant"],
+                             quiet=True, version=cfg.task_version)  # fmt: skip
     evaluation.write_outputs(ev, selected / "evaluate")
     mine = ev.results["policies"][str(selected / "policy.npz")]
-    ref = ev.results["policies"][REFERENCES[cfg.task]]
-    out = {"normalized_score": mine["suite"]["normalized_score"],
-           REFERENCES[cfg.task]: {k: _interval(ref["suite"]["metrics"][k]["mean"])
-                                  for k in TEST_METRICS}}  # fmt: skip
+    out: dict[str, Any] = {"normalized_score": mine["suite"]["normalized_score"]}
+    for name in baselines:
+        ref = ev.results["policies"][name]["suite"]
+        out[name] = {"normalized_score": ref["normalized_score"],
+                     **{k: _interval(ref["metrics"][k]["mean"]) for k in TEST_METRICS}}  # fmt: skip
     for k in TEST_METRICS:
         out[k] = _interval(mine["suite"]["metrics"][k]["mean"])
     return out
@@ -269,35 +275,52 @@ def _fmt(x: float | None, spec: str = ".2f") -> str:
     return "n/a" if x is None else format(x, spec)
 
 
+#: The test-seed columns of ``summary.md`` after the cadence error: (title, metric, format).
+TABLE_METRICS = (("shifts/min", "shifts_per_min", ".2f"), ("shifts/km", "shifts_per_km", ".2f"),
+                 ("reversals", "reversals", ".1f"), ("chatter/h", "chatter_per_hour", ".1f"),
+                 ("force var/s", "force_variation_per_s", ".3f"), ("stall", "stalled", ".2f"))  # fmt: skip
+
+
 def summary_table(summary: Mapping[str, Any]) -> str:
-    """``summary.md``: a line per seed, then the median [min, max] over seeds."""
+    """``summary.md``: a line per seed, then the median [min, max] over seeds,
+    then the baselines on the same test episodes."""
     ref = summary["reference"]
+    titles = " | ".join(f"test {t}" for t, _, _ in TABLE_METRICS)
     lines = [f"Sweep of {summary.get('env_id', summary['task'])} {summary['algorithm']} "
              f"({summary['backend']}), "
              f"{len(summary['per_seed'])} seeds; selection: {summary['selection']['text']}.", "",
              "| seed | env-steps/s | s to fuzzy's val. error | chosen step | met rule | val. "
-             "score | test |error| rpm [95% CI] | test shifts/min | test score |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+             f"score | test |error| rpm [95% CI] | {titles} | test score |",
+             "| --- " * (8 + len(TABLE_METRICS)) + "|"]  # fmt: skip
     for s in summary["per_seed"]:
         err, t = s["test"]["mean_abs_cadence_error_rpm"], s["test"]
+        cells = " | ".join(_fmt(t[k]["point"], f) if k in t else "n/a" for _, k, f in TABLE_METRICS)
         lines.append(f"| {s['seed']} | {_fmt(s['steps_per_s'], ',.0f')} | "
                      f"{_fmt(s['wall_s_to_reference_error'], '.0f')} | {s['selected_step']:,} | "
                      f"{'yes' if s['selected_met_rule'] else 'no'} | "
                      f"{_fmt(s['selected_validation']['val_score'], '.1f')} | "
                      f"{_fmt(err['point'])} [{_fmt(err['lo'])}, {_fmt(err['hi'])}] | "
-                     f"{_fmt(t['shifts_per_min']['point'])} | "
-                     f"{_fmt(t['normalized_score'], '.1f')} |")  # fmt: skip
+                     f"{cells} | {_fmt(t['normalized_score'], '.1f')} |")  # fmt: skip
     o = summary["over_seeds"]
 
     def spread(key: str, spec: str = ".2f") -> str:
-        v = o[key]
+        v = o.get(key, {"median": None, "min": None, "max": None})
         return f"{_fmt(v['median'], spec)} [{_fmt(v['min'], spec)}, {_fmt(v['max'], spec)}]"
 
+    cells = " | ".join(spread(f"test_{k}", f) for _, k, f in TABLE_METRICS)
     lines.append(f"| median [min, max] | {spread('steps_per_s', ',.0f')} | "
                  f"{spread('wall_s_to_reference_error', '.0f')} | | | "
                  f"{spread('selected_val_score', '.1f')} | "
-                 f"{spread('test_mean_abs_cadence_error_rpm')} | {spread('test_shifts_per_min')} | "
+                 f"{spread('test_mean_abs_cadence_error_rpm')} | {cells} | "
                  f"{spread('test_normalized_score', '.1f')} |")  # fmt: skip
+    first = summary["per_seed"][0]["test"] if summary["per_seed"] else {}
+    for name in (n for n, v in first.items() if isinstance(v, Mapping) and "return" in v):
+        b = first[name]
+        err = b["mean_abs_cadence_error_rpm"]
+        cells = " | ".join(_fmt(b[k]["point"], f) if k in b else "n/a" for _, k, f in TABLE_METRICS)
+        score = b.get("normalized_score")
+        lines.append(f"| {name} (baseline) | | | | | | {_fmt(err['point'])} [{_fmt(err['lo'])}, "
+                     f"{_fmt(err['hi'])}] | {cells} | {_fmt(score, '.1f')} |")  # fmt: skip
     lines += ["", f"Fuzzy baseline ({ref['name']}) on the validation split: |error| "
               f"{ref['val_mean_abs_cadence_error_rpm']:.2f} rpm, "
               f"{ref['val_shifts_per_min']:.2f} shifts/min."]  # fmt: skip
