@@ -11,6 +11,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
 | ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
+| ``training-v2`` | ``docs/training/sweeps-v2.json``, finished ``velogym train --seeds`` sweeps on the v2 tasks recorded by ``tools/record_sweeps.py``: every seed's selected checkpoint on the test seeds beside the baselines on the same episodes |
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
 
 The energy-balance row of the measured figures needs the core's work
@@ -408,6 +409,54 @@ def training_table() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
+SWEEPS_V2 = README.parent / "docs" / "training" / "sweeps-v2.json"
+#: The columns of the v2 sweeps' table: (title, test metric, format).
+SWEEP_V2_COLUMNS = (("\\|error\\| rpm", "mean_abs_cadence_error_rpm", ".2f"),
+                    ("shifts/km", "shifts_per_km", ".2f"), ("reversals", "reversals", ".1f"),
+                    ("chatter/h", "chatter_per_hour", ".1f"),
+                    ("force var/s", "force_variation_per_s", ".3f"), ("stall %", "stalled", ".0%"))  # fmt: skip
+
+
+def _with_interval(block: dict, fmt: str) -> str:
+    if fmt.endswith("%"):
+        return f"{block['point']:{fmt}}"
+    return f"{block['point']:{fmt}} [{block['lo']:{fmt}}, {block['hi']:{fmt}}]"
+
+
+def training_v2() -> str:
+    """Each recorded v2 sweep's seeds, their selected checkpoints on the test seeds
+    beside the baselines on the same episodes (``docs/training/sweeps-v2.json``)."""
+    import json
+
+    doc = json.loads(SWEEPS_V2.read_text(encoding="utf-8"))
+    head = " | ".join(t for t, _, _ in SWEEP_V2_COLUMNS)
+    rows = [f"| run | seed | env-steps | wall-clock s | chosen step | score | {head} |",
+            "| --- " * (6 + len(SWEEP_V2_COLUMNS)) + "|"]  # fmt: skip
+    for entry in doc["sweeps"]:
+        summary = entry["summary"]
+        for s in summary["per_seed"]:
+            t = s["test"]
+            cells = " | ".join(_with_interval(t[k], f) for _, k, f in SWEEP_V2_COLUMNS)
+            rows.append(f"| {entry['name']} | {s['seed']} | {s['steps_trained']:,} | "
+                        f"{s['wall_s']:.0f} | {s['selected_step']:,} | "
+                        f"{t['normalized_score']:.1f} | {cells} |")  # fmt: skip
+    first = doc["sweeps"][0]["summary"]["per_seed"][0]["test"]
+    for name in (n for n, v in first.items() if isinstance(v, dict) and "return" in v):
+        b = first[name]
+        cells = " | ".join(_with_interval(b[k], f) for _, k, f in SWEEP_V2_COLUMNS)
+        rows.append(f"| {name} (baseline) | | | | | {b['normalized_score']:.1f} | {cells} |")
+    m = doc["machine"]
+    rule = doc["sweeps"][0]["summary"]["selection"]["text"]
+    note = (f"The test seeds of `{doc['sweeps'][0]['summary']['suite']}` on "
+            f"`{doc['sweeps'][0]['summary']['env_id']}`, 95 % intervals (stratified bootstrap); "
+            f"score: the mean over scenarios of the normalized score (0 = constant, 100 = "
+            f"fuzzy-both). Each seed's checkpoint chosen by the rule {rule!r}, fixed before "
+            f"training. Trained on {m['cpu']} ({m['instruction_set']}, {m['cores']} cores), "
+            "recorded with `python tools/record_sweeps.py`.")  # fmt: skip
+    begin, end = markers("training-v2")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
@@ -417,6 +466,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "measured-figures": measured_figures,
     "agent-ride": agent_ride,
     "training-table": training_table,
+    "training-v2": training_v2,
 }
 
 

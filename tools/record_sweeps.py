@@ -1,0 +1,54 @@
+"""Records finished ``velogym train --seeds`` sweeps for the docs: each sweep's
+``sweep.json`` (what was asked for) and ``summary.json`` (every seed, its
+selected checkpoint's test-seed results with intervals, the baselines on the
+same episodes) into ``docs/training/sweeps-v2.json``, from which
+``tools/readme_figures.py`` renders the ``training-v2`` block of
+``docs/training.md``. Training is minutes a seed, so the docs render the
+record rather than retrain.
+
+    python tools/record_sweeps.py NAME=OUT [NAME=OUT ...]
+
+``NAME`` is the row's label, ``OUT`` the sweep's ``--out`` folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from train_table import cpu_model, instruction_set  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+JSON = ROOT / "docs" / "training" / "sweeps-v2.json"
+
+
+def record(name: str, out: Path) -> dict:
+    sweep = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    return {"name": name, "sweep": sweep, "summary": summary}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("sweeps", nargs="+", metavar="NAME=OUT")
+    parser.add_argument("--json", type=Path, default=JSON)
+    args = parser.parse_args(argv)
+    rows = []
+    for item in args.sweeps:
+        name, sep, out = item.partition("=")
+        if not sep or not (Path(out) / "summary.json").is_file():
+            parser.error(f"{item!r}: expected NAME=OUT with OUT a finished sweep's folder")
+        rows.append(record(name, Path(out)))
+    doc = {"machine": {"cpu": cpu_model(), "instruction_set": instruction_set(), "cores": os.cpu_count()},
+           "sweeps": rows}  # fmt: skip
+    args.json.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
