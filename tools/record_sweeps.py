@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from train_table import cpu_model, instruction_set  # noqa: E402
+from train_table import cpu_model, instruction_set
 
 ROOT = Path(__file__).resolve().parent.parent
 JSON = ROOT / "docs" / "training" / "sweeps-v2.json"
