@@ -89,7 +89,7 @@ class SB3Trainer(Trainer):
         except PolicyError as err:
             raise TrainingError(f"--warm-start {settings['teacher']}: {err}") from None
         losses = warm_start.fit(self.model, self.venv, data, epochs=int(settings["epochs"]),
-                                seed=self.seed)  # fmt: skip
+                                seed=self.seed, task_shifts=self.cfg.task != "cadence")  # fmt: skip
         self.note(f"warm start: {settings['teacher']} rode {data.rewards.size:,} env-steps; "
                   f"fitted (actor loss {losses['actor']:.3f}, critic {losses['critic']:.3f})")  # fmt: skip
 

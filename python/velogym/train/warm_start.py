@@ -34,6 +34,11 @@ DEFAULT_STEPS = 262_144
 #: samples) the cloned policy's validation score rose to ~100 by 20 passes of 1024.
 DEFAULT_EPOCHS = 20
 MINIBATCH = 1024
+#: How much more each of the teacher's shifts counts in the actor's loss than a step it
+#: held the gear. A teacher shifts about once in 400 steps, in states that look much like
+#: its neighbours (its persistence timer is not observed): cloned unweighted, no state's
+#: most likely action is a shift, and the deterministic clone never shifts.
+SHIFT_WEIGHT = 10.0
 #: The critic learns only from steps whose return is seen this far ahead (steps),
 #: so that a return cut by the end of the collection does not bias it (0.995^600 = 5 %).
 RETURN_HORIZON = 600
@@ -84,10 +89,12 @@ def discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> 
     return out
 
 
-def fit(model: Any, venv: Any, data: WarmStart, *, epochs: int, seed: int) -> dict[str, float]:
-    """Fit ``model``'s actor to the teacher's actions and its critic to the
-    returns (:func:`discounted_returns` with the model's gamma), in minibatches
-    of :data:`MINIBATCH`; the last epoch's mean losses."""
+def fit(model: Any, venv: Any, data: WarmStart, *, epochs: int, seed: int,
+        task_shifts: bool = True) -> dict[str, float]:  # fmt: skip
+    """Fit ``model``'s actor to the teacher's actions (its shifts weighted by
+    :data:`SHIFT_WEIGHT` when ``task_shifts``) and its critic to the returns
+    (:func:`discounted_returns` with the model's gamma), in minibatches of
+    :data:`MINIBATCH`; the last epoch's weighted mean losses."""
     import torch
 
     policy = model.policy
@@ -97,10 +104,13 @@ def fit(model: Any, venv: Any, data: WarmStart, *, epochs: int, seed: int) -> di
     if actions.shape[1] == 1:
         actions = actions[:, 0]
     returns = discounted_returns(data.rewards, data.dones, float(model.gamma)).reshape(-1)
+    shift = data.actions.reshape(t_len * n, -1)[:, -1]  # the shift index, 2 = hold
+    weights = np.where(shift != 2, SHIFT_WEIGHT, 1.0) if task_shifts else np.ones(len(shift))
     seen = np.zeros((t_len, n), dtype=bool)
     seen[: max(t_len - RETURN_HORIZON, 1)] = True
     seen = seen.reshape(-1)
     obs_t = torch.as_tensor(obs)
+    weight_t = torch.as_tensor(weights, dtype=torch.float32)
     act_t = torch.as_tensor(actions)
     ret_t = torch.as_tensor(returns, dtype=torch.float32)
     seen_t = torch.as_tensor(seen)
@@ -115,7 +125,8 @@ def fit(model: Any, venv: Any, data: WarmStart, *, epochs: int, seed: int) -> di
         for start in range(0, len(order), batch):
             idx = torch.as_tensor(order[start : start + batch])
             values, log_prob, _ = policy.evaluate_actions(obs_t[idx], act_t[idx])
-            actor = -log_prob.mean()
+            w = weight_t[idx]
+            actor = -(w * log_prob).sum() / w.sum()
             mask = seen_t[idx]
             critic = (
                 ((values.flatten() - ret_t[idx]) ** 2)[mask].mean() if mask.any() else 0 * actor
