@@ -20,6 +20,7 @@ __all__ = [
     "DEFAULT_BACKEND",
     "DEFAULT_ENVS",
     "DEFAULT_EVAL_EVERY",
+    "DEFAULT_TASK_VERSION",
     "INSTALL_HINT",
     "LOG_COLUMNS",
     "PPO_CLASSIC",
@@ -30,6 +31,7 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "TrainingError",
+    "check_task_version",
     "default_action_mode",
     "env_id",
     "hyperparameters",
@@ -38,6 +40,9 @@ __all__ = [
 ]
 
 TASKS = ("cadence", "shift", "ride")
+#: The task version (``velogym/<Task>-v<N>``) a new run trains on without ``--task-version``;
+#: a checkpoint written before versions were recorded is v1's.
+DEFAULT_TASK_VERSION = 1
 ALGORITHMS = ("ppo", "sac")
 #: ``--backend``: Stable-Baselines3 (PyTorch) or SBX (JAX, :mod:`velogym.train.sbx_backend`) in
 #: this process, or RLlib on Ray (:mod:`velogym.train.rllib_backend`).
@@ -89,6 +94,8 @@ PPO_DEFAULTS: dict[str, Any] = {
     "net_arch": [64, 64],
     "activation": "tanh",
 }
+#: Hyperparameters that build the policy network rather than go to the library's constructor.
+OWN_HYPERPARAMETERS = ("net_arch", "activation")
 #: The defaults before the throughput settings (16 envs of 256 steps, minibatches of 1024,
 #: 10 epochs: SB3's own style), kept for comparison (``--envs 16 --set n_steps=256 --set
 #: batch_size=1024 --set n_epochs=10``) and as the RLlib backend's defaults.
@@ -187,8 +194,20 @@ def env_seed(seed: int, steps: int) -> int:
     return int(seed) * SEED_STRIDE + int(steps)
 
 
-def env_id(task: str) -> str:
-    return f"velogym/{task.capitalize()}-v1"
+def env_id(task: str, version: int = DEFAULT_TASK_VERSION) -> str:
+    """The Gymnasium id a run trains on: ``velogym/<Task>-v<version>``."""
+    return f"velogym/{task.capitalize()}-v{int(version)}"
+
+
+def check_task_version(version: Any) -> int:
+    """``--task-version``: one of the registered task versions, else :class:`TrainingError`."""
+    from velogym import _core
+
+    versions = tuple(_core.TASK_VERSIONS)
+    if isinstance(version, bool) or version not in versions:
+        raise TrainingError(f"--task-version {version!r} is not one of "
+                            f"{', '.join(map(str, versions))}")  # fmt: skip
+    return int(version)
 
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
@@ -324,6 +343,10 @@ class TrainConfig:
     algo: str
     out: Path
     steps: int = 1_000_000
+    #: ``velogym/<Task>-v<task_version>``; None: :data:`DEFAULT_TASK_VERSION` for a new run,
+    #: the checkpoint's on ``--resume``. Validation, the references, the exported policy and
+    #: the final evaluation all use this version.
+    task_version: int | None = None
     envs: int | None = None
     seed: int | None = None
     eval_every: int | None = None
@@ -351,6 +374,11 @@ class TrainConfig:
     #: PyTorch's intra-op threads: 1, since a second thread on small MLPs mostly
     #: contends with the env's threads (SAC's update went from 6 to 37 ms on 2 busy cores).
     torch_threads: int = 1
+    #: ``--warm-start``: a baseline (``pid-both``, ...) whose rides the new PPO model is fitted
+    #: to before its first update (:mod:`velogym.train.warm_start`); None: a uniform start.
+    warm_start: str | None = None
+    #: ``--warm-start-steps``: the teacher's env-steps (None: ``warm_start.DEFAULT_STEPS``).
+    warm_start_steps: int | None = None
     #: Final evaluation on the suite's test seeds at the end (a sweep evaluates the selected
     #: checkpoint instead and turns this off for its seeds).
     final_evaluation: bool = True
@@ -389,7 +417,7 @@ def schedule(value: Any) -> Any:
 
 def model_kwargs(algo: str, hp: Mapping[str, Any]) -> dict[str, Any]:
     """SB3's constructor arguments for the hyperparameters ``hp``."""
-    kwargs = {k: v for k, v in hp.items() if k not in ("net_arch", "activation")}
+    kwargs = {k: v for k, v in hp.items() if k not in OWN_HYPERPARAMETERS}
     kwargs["learning_rate"] = schedule(hp["learning_rate"])
     kwargs["policy_kwargs"] = {"net_arch": list(hp["net_arch"]),
                                "activation_fn": activation_fn(str(hp["activation"]).lower())}  # fmt: skip

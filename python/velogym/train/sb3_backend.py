@@ -13,7 +13,6 @@ from velogym.train.checkpoints import Checkpoint, checkpoint_dirs
 from velogym.train.config import (
     DEFAULT_ENVS,
     TrainingError,
-    env_id,
     env_seed,
     hyperparameters,
     model_kwargs,
@@ -47,7 +46,7 @@ class SB3Trainer(Trainer):
         torch.set_num_threads(int(cfg.torch_threads))
         self.algo_cls = self.algorithm_class()
         try:
-            base = make_sb3_vec_env(env_id(cfg.task), num_envs=self.envs, threads=cfg.threads,
+            base = make_sb3_vec_env(self.env_id(), num_envs=self.envs, threads=cfg.threads,
                                     **self.train_env_kwargs())  # fmt: skip
         except TypeError as err:
             raise TrainingError(f"--env-kwargs {json.dumps(cfg.env_kwargs)}: {err}") from None
@@ -74,6 +73,25 @@ class SB3Trainer(Trainer):
         # After SB3's own seeding (which seeds sub-env i with seed + i): streams that no
         # other seed's run and no resume of this one can overlap (config.env_seed).
         self.venv.seed(env_seed(self.seed, self.done))
+        if ckpt is None and self.warm_start is not None:
+            self.fit_teacher()
+
+    def fit_teacher(self) -> None:
+        """``--warm-start``: the new model fitted to the teacher's rides
+        (:mod:`velogym.train.warm_start`) before PPO's first update."""
+        from velogym.policies.baselines import PolicyError
+        from velogym.train import warm_start
+
+        settings = self.warm_start
+        try:
+            data = warm_start.collect(self.venv, self.base, settings["teacher"],
+                                      int(settings["steps"]))  # fmt: skip
+        except PolicyError as err:
+            raise TrainingError(f"--warm-start {settings['teacher']}: {err}") from None
+        losses = warm_start.fit(self.model, self.venv, data, epochs=int(settings["epochs"]),
+                                seed=self.seed, task_shifts=self.cfg.task != "cadence")  # fmt: skip
+        self.note(f"warm start: {settings['teacher']} rode {data.rewards.size:,} env-steps; "
+                  f"fitted (actor loss {losses['actor']:.3f}, critic {losses['critic']:.3f})")  # fmt: skip
 
     def algorithm_class(self) -> Any:
         """The library's class of ``--algo``."""
@@ -133,7 +151,8 @@ class SB3Trainer(Trainer):
         from velogym import mlp_policy
 
         return mlp_policy.from_model(self.model, self.venv, task=self.cfg.task,
-                                     env_kwargs=self.env_kwargs)  # fmt: skip
+                                     env_kwargs=self.env_kwargs,
+                                     task_version=self.task_version)  # fmt: skip
 
     def save_into(self, folder: Path) -> None:
         self.model.save(folder / "model.zip")
@@ -180,7 +199,7 @@ class SB3Trainer(Trainer):
         from velogym import mlp_policy
 
         mlp_policy.export(self.model, self.venv, path, task=self.cfg.task,
-                          env_kwargs=self.env_kwargs)  # fmt: skip
+                          env_kwargs=self.env_kwargs, task_version=self.task_version)  # fmt: skip
 
     def final_files(self) -> str:
         copy_atomic(self.latest / "model.zip", self.out / "model.zip")

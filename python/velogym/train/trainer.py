@@ -24,12 +24,14 @@ from velogym.train.config import (
     DEFAULT_EVAL_EVERY,
     DEFAULT_PROFILE,
     DEFAULT_SEED,
+    DEFAULT_TASK_VERSION,
     LOG_COLUMNS,
     PLOT_EVERY_S,
     SUITE,
     VALIDATION_SEEDS,
     TrainConfig,
     TrainingError,
+    check_task_version,
     default_action_mode,
     env_id,
     randomization,
@@ -37,6 +39,30 @@ from velogym.train.config import (
 from velogym.train.curves import learning_curve
 from velogym.train.files import atomic_file, csv_line, readable, umask
 from velogym.train.validation import Validation
+
+
+def warm_start_settings(cfg: TrainConfig) -> dict[str, Any] | None:
+    """``--warm-start`` / ``--warm-start-steps`` checked, as recorded in the metadata."""
+    from velogym.policies.loading import BASELINES
+    from velogym.train import warm_start
+
+    if cfg.warm_start is None:
+        if cfg.warm_start_steps is not None:
+            raise TrainingError(f"--warm-start-steps {cfg.warm_start_steps}: give the teacher "
+                                "too, --warm-start pid-both (or another baseline)")  # fmt: skip
+        return None
+    if cfg.backend != "sb3" or cfg.algo != "ppo":
+        raise TrainingError(f"--warm-start {cfg.warm_start}: fits SB3 PPO's categorical or "
+                            f"Gaussian head; give --algo ppo --backend sb3, not --algo "
+                            f"{cfg.algo} --backend {cfg.backend}")  # fmt: skip
+    teachers = [b for b in BASELINES if b != "constant"]
+    if cfg.warm_start not in teachers:
+        raise TrainingError(f"--warm-start {cfg.warm_start!r} is not one of "
+                            f"{', '.join(teachers)}")  # fmt: skip
+    steps = warm_start.DEFAULT_STEPS if cfg.warm_start_steps is None else cfg.warm_start_steps
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= 10**8:
+        raise TrainingError(f"--warm-start-steps {steps}: expected an integer in [1, 1e8]")
+    return {"teacher": cfg.warm_start, "steps": steps, "epochs": warm_start.DEFAULT_EPOCHS}
 
 
 class Stop:
@@ -162,9 +188,13 @@ class Trainer(abc.ABC):
         cfg = self.cfg
         if ckpt is None:
             self.seed = DEFAULT_SEED if cfg.seed is None else cfg.seed
+            self.task_version = check_task_version(
+                DEFAULT_TASK_VERSION if cfg.task_version is None else cfg.task_version
+            )
             self.env_kwargs = {**self.default_env_kwargs(cfg), **(cfg.env_kwargs or {})}
             self.train_reward = dict(cfg.reward or {})
             self.train_profile = cfg.profile or DEFAULT_PROFILE
+            self.warm_start = warm_start_settings(cfg)
             self.done = 0
             self.wall_base = 0.0
             self.log_rows = 0
@@ -172,9 +202,11 @@ class Trainer(abc.ABC):
         else:
             m = ckpt.meta
             self.seed = int(m["seed"])
+            self.task_version = int(m.get("task_version", 1))
             self.env_kwargs = dict(m["env_kwargs"])
             self.train_reward = dict(m.get("train_reward", {}))
             self.train_profile = str(m.get("train_profile", DEFAULT_PROFILE))
+            self.warm_start = m.get("warm_start")
             self.done, self.wall_base = int(m["steps"]), float(m["wall_s"])
             self.log_rows = int(m["log_rows"])
             self.resumes = int(m.get("resumes", 0)) + 1
@@ -195,7 +227,11 @@ class Trainer(abc.ABC):
                                 "policy's env kwargs")  # fmt: skip
         self.train_randomization = randomization(self.train_profile)
         self.build(ckpt)
-        self.validation = Validation.build(cfg.task, self.env_kwargs)
+        self.validation = Validation.build(cfg.task, self.env_kwargs, self.task_version)
+
+    def env_id(self) -> str:
+        """The Gymnasium id trained on: ``velogym/<Task>-v<task version>``."""
+        return env_id(self.cfg.task, self.task_version)
 
     def train_env_kwargs(self) -> dict[str, Any]:
         """The env kwargs of the training env: ``env_kwargs`` with ``--reward``
@@ -329,7 +365,7 @@ class Trainer(abc.ABC):
         name = REFERENCES[self.cfg.task]
         shown = {f"{name} (validation)": ref[name]} if name in ref else {}
         learning_curve(self.rows, self.out / "learning_curve.png", reference=shown,
-                       title=f"{env_id(self.cfg.task)}, {self.describe()}, seed {self.seed}: "
+                       title=f"{self.env_id()}, {self.describe()}, seed {self.seed}: "
                              f"validation split of {SUITE}")  # fmt: skip
 
     def metadata(self, steps: int) -> dict[str, Any]:
@@ -337,11 +373,13 @@ class Trainer(abc.ABC):
             "format": CHECKPOINT_FORMAT,
             "version": 1,
             "task": self.cfg.task,
+            "task_version": self.task_version,
             "algorithm": self.cfg.algo.upper(),
             "backend": self.backend,
             "env_kwargs": self.env_kwargs,
             "train_reward": self.train_reward,
             "train_profile": self.train_profile,
+            "warm_start": self.warm_start,
             "hyperparameters": self.hp,
             **self.run_info(),
             "seed": self.seed,
