@@ -136,8 +136,8 @@ impl Batch {
     /// Estimated bytes of `num_envs` envs of `config` once reset: the slots
     /// (each env with its episode), the step phases and decoded actions, the
     /// final observations, the info table, one observation per env for the
-    /// caller, and the largest random course the configuration can draw
-    /// (three `f64` per profile point).
+    /// caller, the feasibility oracle's gear targets, and the largest random
+    /// course the configuration can draw (three `f64` per profile point).
     pub fn estimated_bytes(config: &EnvConfig, num_envs: usize) -> u64 {
         let obs = (4 * config.observation_dim()) as u64;
         let c = &config.randomization.course;
@@ -149,6 +149,8 @@ impl Batch {
             + std::mem::size_of::<Option<crate::env::EndReason>>()
             + 8 * (StepInfo::FLOAT_KEYS.len() + StepInfo::INT_KEYS.len())) as u64
             + 2 * obs
+            + (std::mem::size_of::<crate::env::reachable::GearTarget>() * config.drivetrain.cassette.len())
+                as u64
             + 24 * points;
         per_env.saturating_mul(num_envs as u64)
     }

@@ -370,6 +370,11 @@ struct Episode {
     /// episode is over and needs a reset.
     #[serde(default)]
     diverged: bool,
+    /// The gears' targets of the feasibility oracle, fixed for the episode
+    /// ([`target_feasible`]): filled at its first use, rebuilt after a serde
+    /// round trip.
+    #[serde(skip)]
+    gear_targets: Vec<reachable::GearTarget>,
 }
 
 /// One environment: a validated configuration, its random stream and the
@@ -679,10 +684,11 @@ impl Env {
             stats: EpisodeStats::default(),
             shifts: ShiftHistory::default(),
             diverged: false,
+            gear_targets: Vec::new(),
         };
         episode.info = read_info(&episode, RewardTerms::default(), 0, 0, 0.0, None);
-        episode.info.target_feasible =
-            target_feasible(cfg, &episode, episode.info.grade, episode.info.wind_mps);
+        let (grade, wind_mps) = (episode.info.grade, episode.info.wind_mps);
+        episode.info.target_feasible = target_feasible(cfg, &mut episode, grade, wind_mps);
         self.episode = Some(episode);
         Ok(())
     }
@@ -1111,30 +1117,27 @@ pub(crate) fn action_mask_len(config: &EnvConfig) -> Result<usize, EnvError> {
 /// Whether the target cadence can be held on `grade` in wind `wind_mps`
 /// (m/s along the road) in a gear the agent may use ([`reachable::target_holdable`]): any gear in
 /// the tasks where it shifts, the current one in Cadence; up to full force
-/// where it sets the force, the rider model's cap in Shift.
-fn target_feasible(cfg: &EnvConfig, ep: &Episode, grade: f64, wind_mps: f64) -> bool {
+/// where it sets the force, the rider model's cap in Shift. The gears'
+/// targets are the episode's, computed at the first call (in Cadence the
+/// current gear's, each time).
+fn target_feasible(cfg: &EnvConfig, ep: &mut Episode, grade: f64, wind_mps: f64) -> bool {
     let ride = &ep.ride;
     let drivetrain = ride.drivetrain();
-    let gear = ride.gear();
-    let gears = if cfg.task.controls_gear() {
-        1..=drivetrain.gear_count()
-    } else {
-        gear..=gear
-    };
     let cap = if cfg.task.controls_force() {
         1.0
     } else {
         cfg.rider_model.force_cap()
     };
-    reachable::target_holdable(
-        ride.model(),
-        drivetrain,
-        gears,
-        ep.scenario.target_cadence_rpm,
-        cap,
-        grade,
-        wind_mps,
-    )
+    let target = ep.scenario.target_cadence_rpm;
+    if !cfg.task.controls_gear() {
+        let one = reachable::gear_target(ride.model(), drivetrain, ride.gear(), target, cap);
+        return reachable::holdable_in(ride.model(), std::slice::from_ref(&one), grade, wind_mps);
+    }
+    if ep.gear_targets.is_empty() {
+        let gears = 1..=drivetrain.gear_count();
+        ep.gear_targets = reachable::gear_targets(ride.model(), drivetrain, gears, target, cap);
+    }
+    reachable::holdable_in(ep.ride.model(), &ep.gear_targets, grade, wind_mps)
 }
 
 /// The info of `ep`'s current state, with the given step bookkeeping.

@@ -82,10 +82,69 @@ fn resistance(model: &Model, ratio: f64, v: f64, grade: f64, wind_mps: f64) -> f
     f.aero_n + f.slope_n + f.rolling_n
 }
 
+/// What [`target_holdable`] needs of one gear, fixed for an episode: the
+/// speed at which the gear holds the target cadence, m/s, and the largest
+/// cycle-averaged propulsion there with the force cap, N.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GearTarget {
+    /// `v* = c* 2π R_w / (60 G)`, m/s.
+    pub speed_mps: f64,
+    /// `P(f_max)` at the gear's ratio, N.
+    pub max_propulsion_n: f64,
+}
+
+/// The [`GearTarget`] of `gear` for `target_cadence_rpm` with a force
+/// fraction of at most `force_cap`.
+pub fn gear_target(
+    model: &Model,
+    drivetrain: &Drivetrain,
+    gear: usize,
+    target_cadence_rpm: f64,
+    force_cap: f64,
+) -> GearTarget {
+    let full_per_ratio = model.propulsion_gain * 0.5 * force_cap * model.rider_weight_n;
+    let ratio = drivetrain.ratio(gear);
+    GearTarget {
+        speed_mps: target_cadence_rpm / model.cadence_rpm(1.0, ratio),
+        max_propulsion_n: full_per_ratio * ratio,
+    }
+}
+
+/// The [`gear_target`] of each of `gears`.
+pub fn gear_targets(
+    model: &Model,
+    drivetrain: &Drivetrain,
+    gears: std::ops::RangeInclusive<usize>,
+    target_cadence_rpm: f64,
+    force_cap: f64,
+) -> Vec<GearTarget> {
+    gears
+        .map(|g| gear_target(model, drivetrain, g, target_cadence_rpm, force_cap))
+        .collect()
+}
+
+/// [`target_holdable`] with the gears' [`GearTarget`]s computed beforehand
+/// (an env keeps them for its episode): whether one of them holds its
+/// speed on `grade` in wind `wind_mps` with a propulsion in `[0, max]`. The
+/// grade's share of the resistance is the same for every gear and is
+/// computed once.
+pub fn holdable_in(model: &Model, targets: &[GearTarget], grade: f64, wind_mps: f64) -> bool {
+    let secant = (1.0 + grade * grade).sqrt();
+    let weight_n = model.total_mass_kg * crate::GRAVITY_MPS2;
+    let slope_n = weight_n * grade / secant;
+    let rolling_n = model.rolling_coefficient * weight_n / secant;
+    targets.iter().any(|t| {
+        let v = t.speed_mps;
+        let air = v + wind_mps;
+        let rolling = if v > 0.0 { rolling_n } else { 0.0 };
+        let needed = model.drag_factor_kg_per_m * air * air.abs() + slope_n + rolling;
+        (0.0..=t.max_propulsion_n).contains(&needed)
+    })
+}
+
 /// Whether the target cadence can be held in steady state in one of `gears`
 /// with a force fraction in `[0, force_cap]` on `grade` in wind `wind_mps`
-/// along the road (module docs). The grade's share of the resistance is the
-/// same for every gear and is computed once.
+/// along the road (module docs; [`holdable_in`] of [`gear_targets`]).
 pub fn target_holdable(
     model: &Model,
     drivetrain: &Drivetrain,
@@ -95,19 +154,8 @@ pub fn target_holdable(
     grade: f64,
     wind_mps: f64,
 ) -> bool {
-    let secant = (1.0 + grade * grade).sqrt();
-    let weight_n = model.total_mass_kg * crate::GRAVITY_MPS2;
-    let slope_n = weight_n * grade / secant;
-    let rolling_n = model.rolling_coefficient * weight_n / secant;
-    let full_per_ratio = model.propulsion_gain * 0.5 * force_cap * model.rider_weight_n;
-    gears.into_iter().any(|g| {
-        let ratio = drivetrain.ratio(g);
-        let v = target_cadence_rpm / model.cadence_rpm(1.0, ratio);
-        let air = v + wind_mps;
-        let rolling = if v > 0.0 { rolling_n } else { 0.0 };
-        let needed = model.drag_factor_kg_per_m * air * air.abs() + slope_n + rolling;
-        (0.0..=full_per_ratio * ratio).contains(&needed)
-    })
+    let targets = gear_targets(model, drivetrain, gears, target_cadence_rpm, force_cap);
+    holdable_in(model, &targets, grade, wind_mps)
 }
 
 /// The largest grade in [−1, 1] with `resistance ≤ limit` (`None` if even
