@@ -126,6 +126,9 @@ class EnvResults(dict):
 
 
 def print_table(title: str, results: dict[str, float], baseline: str | None, unit: str) -> None:
+    """Print ``results`` under ``title``, one rate a line in ``unit``, each
+    with its ratio to ``baseline``'s; an :class:`EnvResults` goes to
+    :func:`print_env_table`."""
     if isinstance(results, EnvResults):
         print_env_table(results)
         return
@@ -198,7 +201,7 @@ RANDOM_ACTION_STEPS = 64
 def bench_env(seconds: float = 1.0, sizes: tuple[int, ...] = (1024, 4096)) -> EnvResults:
     """Env-steps per second of Ride-v1 in several harnesses, and CartPole-v1.
 
-    The native vector env and the numpy comparator (:mod:`velogym.numpy_ride`)
+    The native vector env and the numpy comparator (:mod:`~velogym.sim.numpy_ride`)
     step the same episodes (the numpy batch is built from the native env's
     replay options after ``reset(seed=0)``; its gusts come from its own
     stream) with all-zero actions and with uniform random Box actions: the

@@ -244,6 +244,7 @@ class Worker:
         return not self._thread.is_alive()
 
     def result(self) -> Any:
+        """The function's return value, or its exception re-raised."""
         if "error" in self._box:
             err = self._box.pop("error")
             try:
@@ -386,8 +387,8 @@ def _matches(parts: tuple[str, ...], is_dir: bool, pattern: str) -> bool:
 
 def foreign_entries(folder: str | os.PathLike[str], owned: Sequence[str]) -> list[str]:
     """The entries anywhere below ``folder`` (``/``-separated, relative) that
-    match none of the ``owned`` patterns (see :func:`_matches`); links are
-    entries of their own, never followed."""
+    match none of the ``owned`` patterns (``/``-separated glob parts, a trailing
+    ``/`` for a folder); links are entries of their own, never followed."""
     foreign: list[str] = []
 
     def walk(path: str, parts: tuple[str, ...]) -> None:

@@ -57,6 +57,8 @@ __all__ = [
     "make_policy",
 ]
 
+#: The core's error for an inapplicable task or a bad parameter of a baseline
+#: (a ``ValueError``).
 PolicyError = _core.PolicyError
 
 #: Names of the flat action's components, per task (the core's order).

@@ -3,9 +3,9 @@ Stable-Baselines3 models and users' own policies, from one command-line word.
 
 | ``--policy`` | what it loads | env kwargs it is evaluated with |
 | --- | --- | --- |
-| ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``pid-both``, ``constant`` | :mod:`velogym.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
-| ``path/model.zip`` | a Stable-Baselines3 or sb3-contrib model (:data:`ALGORITHMS`: PPO, A2C, SAC, TD3, DDPG, DQN; ARS, CrossQ, MaskablePPO, QRDQN, RecurrentPPO, TQC, TRPO), loaded with its own class; the ``VecNormalize`` statistics it was trained with, found as :mod:`velogym.model_files` says (``velogym train``'s folder, RL Zoo's ``<env>/vecnormalize.pkl``, ``vecnormalize.pkl`` beside it) or named by ``--vecnormalize`` | ``velogym.json`` beside it or RL Zoo's ``config.yml`` / ``args.yml``, with ``--env-kwargs`` over them; ``action_mode`` from the model's action space if they do not set it |
-| ``path/policy.npz`` | an exported MLP (:mod:`velogym.mlp_policy`, numpy only: no PyTorch), e.g. ``policy.npz`` of ``velogym train`` | the env kwargs in its header |
+| ``fuzzy-force``, ``fuzzy-shift``, ``fuzzy-both``, ``pid``, ``pid-both``, ``constant`` | :mod:`~velogym.policies.baselines` (batched, in Rust) | ``max_force_change=1.0`` (the thesis's scale) |
+| ``path/model.zip`` | a Stable-Baselines3 or sb3-contrib model (:data:`ALGORITHMS`: PPO, A2C, SAC, TD3, DDPG, DQN; ARS, CrossQ, MaskablePPO, QRDQN, RecurrentPPO, TQC, TRPO), loaded with its own class; the ``VecNormalize`` statistics it was trained with, found as :mod:`~velogym.policies.model_files` says (``velogym train``'s folder, RL Zoo's ``<env>/vecnormalize.pkl``, ``vecnormalize.pkl`` beside it) or named by ``--vecnormalize`` | ``velogym.json`` beside it or RL Zoo's ``config.yml`` / ``args.yml``, with ``--env-kwargs`` over them; ``action_mode`` from the model's action space if they do not set it |
+| ``path/policy.npz`` | an exported MLP (:mod:`~velogym.policies.mlp`, numpy only: no PyTorch), e.g. ``policy.npz`` of ``velogym train`` | the env kwargs in its header |
 | ``module:attr``, ``path/to/file.py:attr`` | an object with SB3-style ``predict``, a zero-argument factory or class returning one, or a factory taking the vector env | the attribute's ``env_kwargs`` dict if it has one, else the task's defaults |
 
 ``velogym.json`` beside a model (every key optional)::
@@ -34,22 +34,22 @@ observation is seen once).
 
 The evaluation contract: a benchmark scores every policy on the task's own
 reward, episode rules, rider, bike and physics. A policy chooses only how it
-sees and acts, the env kwargs of :data:`POLICY_ENV_KWARGS`
+sees and acts, the env kwargs of :data:`~velogym.policies.source.POLICY_ENV_KWARGS`
 (``action_mode``, ``force_levels``, ``max_force_change``, ``lookahead_m``,
 ``normalize``). What the env kwargs of any kind of policy (an ``.npz``
 header, ``velogym.json``, a user's ``env_kwargs``) set besides
 (``reward``, ``episode``, ``max_episode_steps``, ``randomization``, ...)
-is set aside when the policy is loaded (:func:`split_policy_env_kwargs`,
-in :class:`PolicySource`): never applied, said in a note and recorded as
+is set aside when the policy is loaded (:func:`~velogym.policies.source.split_policy_env_kwargs`,
+in :class:`~velogym.policies.source.PolicySource`): never applied, said in a note and recorded as
 ``env_kwargs_set_aside``. What each policy chose is its ``env_kwargs`` in
 ``results.json`` and ``report.json``.
 
-Every problem is a :class:`PolicyError` (a ``ValueError``) naming the policy:
+Every problem is a :class:`~velogym.policies.errors.PolicyError` (a ``ValueError``) naming the policy:
 
 | error | when |
 | --- | --- |
-| :class:`PolicyLoadError` | unknown name (the message lists the known ones), env kwargs that are not a dict, missing or corrupt model, a model for another task or other spaces (both observation shapes / both action spaces named), a module or attribute that does not import |
-| :class:`PolicyStepError` | a policy that raises (any exception, ``SystemExit`` included), returns a wrong shape, a NaN or an action the env refuses (the message names the step) |
+| :class:`~velogym.policies.errors.PolicyLoadError` | unknown name (the message lists the known ones), env kwargs that are not a dict, missing or corrupt model, a model for another task or other spaces (both observation shapes / both action spaces named), a module or attribute that does not import |
+| :class:`~velogym.policies.errors.PolicyStepError` | a policy that raises (any exception, ``SystemExit`` included), returns a wrong shape, a NaN or an action the env refuses (the message names the step) |
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Trained Stable-Baselines3 policies as small numpy files: no PyTorch needed to act.
 
-:func:`export` writes the actor of a trained SB3 PPO or SAC ``MlpPolicy``
+:func:`~velogym.policies.mlp_export.export` writes the actor of a trained SB3 PPO or SAC ``MlpPolicy``
 and the observation statistics of its ``VecNormalize`` into one ``.npz``;
 :meth:`MlpPolicy.load` runs it in numpy with SB3's ``predict`` signature, so
 ``velogym evaluate --policy policy.npz`` (and any code that calls
@@ -12,8 +12,9 @@ and the observation statistics of its ``VecNormalize`` into one ``.npz``;
     policy = mlp_policy.MlpPolicy.load("run/policy.npz")                        # numpy only
     actions, _ = policy.predict(obs)            # one observation (dim,) or a batch (n, dim)
 
-:func:`velogym.rllib.export` writes the actor of an RLlib PPO RLModule in
-the same format (:func:`contents` and :func:`write` are the shared parts).
+:func:`~velogym.train.rllib.export` writes the actor of an RLlib PPO RLModule in
+the same format (:func:`~velogym.policies.mlp_export.contents` and
+:func:`~velogym.policies.mlp_export.write` are the shared parts).
 
 The deterministic action, as SB3's ``predict(obs, deterministic=True)``
 computes it:
@@ -76,8 +77,9 @@ MAX_ARRAY_BYTES = 256 * 2**20
 MAX_HEADER_BYTES = 2**20
 #: Arrays in a policy file (its layers' two each and a few more).
 MAX_ARRAYS = 1024
-#: Layers (the action head included) and units per layer.
+#: Layers (the action head included).
 MAX_LAYERS = 64
+#: Units per layer.
 MAX_WIDTH = 65_536
 
 
@@ -370,7 +372,7 @@ class MlpPolicy:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> MlpPolicy:
-        """Read a policy file written by :func:`export` (no pickle, no torch):
+        """Read a policy file written by :func:`~velogym.policies.mlp_export.export` (no pickle, no torch):
         the arrays' declared sizes are checked against the budget before any
         is read, and only the arrays the header needs are read."""
         name = os.fspath(path)

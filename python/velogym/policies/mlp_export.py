@@ -262,7 +262,7 @@ def from_model(
     env_kwargs: Mapping[str, Any] | None = None,
     task_version: int | None = None,
 ) -> MlpPolicy:
-    """The :class:`MlpPolicy` of a loaded SB3 model and its ``VecNormalize``
+    """The :class:`~velogym.policies.mlp.MlpPolicy` of a loaded SB3 model and its ``VecNormalize``
     (what :func:`export` would write, without a file)."""
     header, arrays = _contents(model, vecnormalize, task, env_kwargs, task_version)
     return MlpPolicy(json.loads(json.dumps(header)), arrays)

@@ -1,7 +1,7 @@
 """What a saved Stable-Baselines3 model was trained with, found in the
 folder layouts users have: the observation statistics (``VecNormalize``),
 the env kwargs and the algorithm, for ``velogym evaluate`` and ``velogym
-stress`` (:func:`velogym.policies.load_policy` calls :func:`find`).
+stress`` (:func:`~velogym.policies.loading.load_policy` calls :func:`find`).
 
 | layout | how it is recognized | statistics | env kwargs, algorithm |
 | --- | --- | --- | --- |

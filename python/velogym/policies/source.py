@@ -1,4 +1,4 @@
-"""A loaded policy: :class:`PolicySource`, the builder of :class:`Actor` objects
+"""A loaded policy: :class:`PolicySource`, the builder of :class:`~velogym.policies.actor.Actor` objects
 for vector envs, and the env kwargs a policy may choose."""
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def split_policy_env_kwargs(
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """``(chosen, set_aside)``: the keys of ``env_kwargs`` a policy may set
     (:data:`POLICY_ENV_KWARGS`, the evaluation contract, see the module
-    docs) and the others, which the task fixes; :class:`PolicyLoadError`
+    docs) and the others, which the task fixes; :class:`~velogym.policies.errors.PolicyLoadError`
     naming the policy and ``where`` they come from if it is not a dict."""
     if not isinstance(env_kwargs, Mapping):
         raise PolicyLoadError(f"policy {name!r}: the env kwargs {where} must be a dict, got "
@@ -37,7 +37,7 @@ def split_policy_env_kwargs(
 @dataclass
 class PolicySource:
     """A loaded policy: its name, the env kwargs it is evaluated with, and a
-    builder of :class:`Actor` objects for vector envs.
+    builder of :class:`~velogym.policies.actor.Actor` objects for vector envs.
 
     ``kind`` is ``"baseline"``, ``"sb3"``, ``"npz"`` or ``"user"``; ``details`` (JSON)
     describes it in ``results.json``.
@@ -55,7 +55,7 @@ class PolicySource:
     env_kwargs_from: str = "it was given"
     #: The env kwargs it came with that the task fixes (not applied).
     set_aside: dict[str, Any] = field(default_factory=dict)
-    #: What a ``.zip`` model was loaded with (:class:`~velogym.model_files.ModelOptions`).
+    #: What a ``.zip`` model was loaded with (:class:`~velogym.policies.model_files.ModelOptions`).
     options: ModelOptions | None = None
     #: Lines to print: what was found and used.
     notes: list[str] = field(default_factory=list)
@@ -78,8 +78,8 @@ class PolicySource:
                 "reward and episode rules)")  # fmt: skip
 
     def actor(self, vec_env: Any) -> Actor:
-        """An :class:`Actor` for ``vec_env`` (a velogym vector env); a policy
-        that does not fit its spaces raises :class:`PolicyLoadError`."""
+        """An :class:`~velogym.policies.actor.Actor` for ``vec_env`` (a velogym vector env); a policy
+        that does not fit its spaces raises :class:`~velogym.policies.errors.PolicyLoadError`."""
         if self._check is not None:
             self._check(vec_env)
         predictor, transform = self._build(vec_env)

@@ -12,7 +12,7 @@ normalization. ``tools/zoo_hyperparams.py`` generates them from
 
 ``velogym evaluate --task ride --policy logs/ppo/velogym-Ride-v1_1/velogym-Ride-v1.zip``
 then finds RL Zoo's ``velogym-Ride-v1/vecnormalize.pkl`` and ``args.yml``
-(:mod:`velogym.model_files`).
+(:mod:`~velogym.policies.model_files`).
 
 MaskablePPO (sb3-contrib) has no file: velogym's tasks have no action
 masks yet, so it would train as PPO does (and RL Zoo has no MaskablePPO).
