@@ -31,12 +31,89 @@ autodoc_typehints = "none"
 autodoc_inherit_docstrings = False
 autodoc_member_order = "bysource"
 autodoc_default_options = {"members": True, "show-inheritance": False}
-# -n checks every document, label, heading anchor and toctree reference. The
-# docstrings' Python cross-references name objects by the paths users import
-# them from (the old module paths, bare names, other libraries), which the
-# reference, documenting each object once where it is defined, does not all
-# hold: those are not checked.
-nitpick_ignore_regex = [(r"py:.*", r".*")]
+# -n checks every document, label, heading anchor and toctree reference, and
+# every Python cross-reference of the docstrings: each names the path where
+# the reference documents its object (``~velogym.policies.mlp.MlpPolicy``),
+# and names from other libraries are ``literal`` text (there is no network
+# for intersphinx). What cannot resolve is listed here, each with its reason.
+nitpick_ignore = [
+    # Base classes from other libraries, shown by autodoc ("Bases: ..."):
+    # not documented here, and no intersphinx inventory offline.
+    ("py:class", "abc.ABC"),
+    ("py:class", "gymnasium.core.Env"),
+    ("py:class", "gymnasium.vector.vector_env.VectorEnv"),
+    ("py:class", "stable_baselines3.common.vec_env.base_vec_env.VecEnv"),
+    # Names the docstrings of modules being edited elsewhere give by an old
+    # path, a bare name from another module, or an undocumented object:
+    # fixed in python/velogym/cli/parser.py by the train/eval owners
+    ("py:mod", "velogym.model_files"),
+    # fixed in python/velogym/envs/vector.py by the train/eval owners
+    ("py:meth", "velogym.envs.VelogymEnv.action_masks"),  # and in train/sb3.py
+    ("py:class", "velogym.envs.RideEnv"),
+    # fixed in python/velogym/evaluation/basics.py by the train/eval owners
+    ("py:data", "DEFAULT_VERSION"),
+    # fixed in python/velogym/evaluation/metrics.py by the train/eval owners
+    ("py:class", "StatsError"),
+    # fixed in python/velogym/evaluation/results.py by the train/eval owners
+    ("py:data", "OUTPUT_FILES"),
+    # fixed in python/velogym/evaluation/runner.py by the train/eval owners
+    ("py:func", "resolve_version"),
+    # fixed in python/velogym/train/__init__.py by the train/eval owners
+    ("py:class", "TrainConfig"),
+    ("py:func", "train"),
+    ("py:func", "train_seeds"),
+    ("py:data", "DEFAULT_TASK_VERSION"),
+    ("py:data", "VALIDATION_SEEDS"),
+    ("py:mod", "velogym.mlp_policy"),  # and in train/rllib.py, sbx_backend.py, trainer.py
+    ("py:data", "LOG_COLUMNS"),
+    ("py:data", "PPO_DEFAULTS"),
+    ("py:data", "SAC_DEFAULTS"),
+    ("py:data", "DEFAULT_ENVS"),
+    ("py:data", "PPO_CLASSIC"),
+    # fixed in python/velogym/train/checkpoints.py, run.py and sweep.py by the train/eval owners
+    ("py:class", "TrainingError"),
+    # fixed in python/velogym/train/rllib.py by the train/eval owners
+    ("py:class", "velogym.mlp_policy.MlpPolicy"),  # and in train/trainer.py
+    ("py:mod", "velogym.rllib"),
+    ("py:class", "velogym.VectorEnv"),
+    ("py:data", "velogym.train.PPO_CLASSIC"),
+    # fixed in python/velogym/train/rllib_backend.py by the train/eval owners
+    ("py:func", "velogym.rllib.to_mlp_policy"),
+    ("py:data", "velogym.rllib.PPO_DEFAULTS"),
+    ("py:func", "velogym.rllib.ppo_config"),
+    ("py:func", "velogym.rllib.export"),
+    ("py:func", "velogym.train.train"),
+    # fixed in python/velogym/train/sb3_backend.py by the train/eval owners
+    ("py:func", "velogym.sb3.make_sb3_vec_env"),
+    # fixed in python/velogym/train/sbx_backend.py by the train/eval owners
+    ("py:class", "SB3Trainer"),
+    # fixed in python/velogym/train/trainer.py by the train/eval owners
+    ("py:meth", "evaluate_and_checkpoint"),
+    # fixed in python/velogym/train/warm_start.py by the train/eval owners
+    ("py:data", "MINIBATCH"),
+]
+
+
+def _keep_prose_before_a_colon(app, what, name, obj, options, lines):
+    """Napoleon reads the first line of an attribute's docstring, ``X: text``,
+    as the attribute's type ``X`` (Google style), and a dataclass field's
+    docstring goes through it twice. velogym's ``#:`` comments are prose
+    ("RLlib only: remote env runners (0: sampling in this process) ..."; the
+    types are the annotations'), so each split is undone, the last first: the
+    line reads as written, and no prose is rendered, or cross-referenced, as
+    a type. Runs after napoleon (priority 600, napoleon's is 500)."""
+    if what not in ("attribute", "data", "property"):
+        return
+    while True:
+        types = [i for i, line in enumerate(lines) if line.startswith(":type: ")]
+        if not types or not any(line.strip() for line in lines[: types[0]]):
+            return
+        prefix = lines[types[-1]][len(":type: ") :]
+        del lines[types[-1]]
+        while lines and not lines[-1].strip():
+            lines.pop()
+        first = next(i for i, line in enumerate(lines) if line.strip())
+        lines[first] = f"{prefix}: {lines[first]}"
 
 
 def _figures(app):
@@ -59,3 +136,4 @@ def _figures(app):
 
 def setup(app):
     app.connect("builder-inited", _figures)
+    app.connect("autodoc-process-docstring", _keep_prose_before_a_colon, priority=600)
