@@ -5,6 +5,7 @@ its links resolve, and every code block is run or checked: Python blocks run
 under pytest-markdown-docs (``make test-docs``), shell blocks' ``velogym``
 commands parse with the CLI's own parser, TOML and JSON blocks parse."""
 
+import inspect
 import json
 import re
 import shlex
@@ -13,6 +14,7 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import velogym  # noqa: F401  (registers the tasks)
 from velogym.cli.parser import build_parser
@@ -169,3 +171,270 @@ def test_the_readme_quickstart_commands_run_shortened(tmp_path, monkeypatch, cap
     capsys.readouterr()
     assert (tmp_path / "out" / "train" / "ride-ppo" / "policy.npz").is_file()
     assert (tmp_path / "out" / "stress" / "report.json").is_file()
+
+
+def _g(x: float) -> str:
+    """A number in its shortest form."""
+    return f"{x:g}"
+
+
+def _typed_figures() -> list[tuple[str, str]]:
+    """(page, phrase) for every figure typed in the pages' prose that is not in
+    a generated block: each phrase is built from the value in the code (the
+    core's configuration, a constant, a computation, or a generated block),
+    so a page that disagrees with the code fails."""
+    from velogym import _core
+    from velogym import suites as suite_files
+    from velogym.cluster import INIT_TIMEOUT_S
+    from velogym.evaluation.stress import STOP_GRACE_S
+    from velogym.policies.mlp import MAX_ARRAY_BYTES
+    from velogym.sim import fuzzy
+    from velogym.sim.simulation import power_curves
+
+    words = {2: "twice", 3: "three", 4: "four", 9: "nine"}
+    v1 = json.loads(gym.make("velogym/Ride-v1").unwrapped._core.config_json)
+    v2 = json.loads(gym.make("velogym/Ride-v2").unwrapped._core.config_json)
+    sim, episode, stats, rnd = v1["sim"], v1["episode"], v1["stats"], v1["randomization"]
+    harsh = _core.randomization_profile("harsh")
+    harsh = json.loads(harsh) if isinstance(harsh, str) else harsh
+    drive = v1["drivetrain"]
+    cassette, rings = drive["cassette"], drive["chainrings"]
+    cog = cassette[len(cassette) - drive["gear"]]  # gear 1 is the largest cog
+    r1, r2 = v1["reward"], v2["reward"]
+    steps = episode["max_episode_steps"]
+    suite = suite_files.load("standard-v1")
+    (seeds,) = {len(s.seeds) for s in suite.scenarios}  # the same number for every scenario
+    out = [
+        # the core's defaults: control, episode end, randomization
+        ("docs/tasks/index.md", f"`MultiDiscrete([{v1['force_levels']}, 5])`"),
+        (
+            "docs/tasks/index.md",
+            f"(x `max_force_change`, default {_g(v1['max_force_change'])}: "
+            f"a change of at most {_g(v1['max_force_change'] / sim['control_period_s'])} per second",
+        ),
+        ("docs/tasks/index.md", f"saturated to 1..{len(cassette)}"),
+        (
+            "docs/tasks/index.md",
+            f"q_c = 1 - min(\\|target - cadence\\| / {_g(r1['cadence_scale_rpm'])} rpm, 1)",
+        ),
+        (
+            "docs/tasks/index.md",
+            f"(below {_g(episode['stall_speed_mps'])} m/s for more than "
+            f"{_g(episode['stall_time_s'])} s",
+        ),
+        ("docs/tasks/index.md", f"after {steps} steps = {_g(steps * sim['control_period_s'])} s"),
+        (
+            "docs/tasks/index.md",
+            f"(shifts within {_g(stats['chatter_window_s'])} s of the previous one)",
+        ),
+        (
+            "docs/tasks/index.md",
+            f"({_g(rnd['course']['length_m'][0] / 1000)}-"
+            f"{_g(rnd['course']['length_m'][1] / 1000)} km of flats, climbs up to "
+            f"{_g(100 * rnd['course']['max_abs_grade'])} %",
+        ),
+        (
+            "docs/tasks/index.md",
+            "a wind (steady {}..{} m/s".format(*map(_g, rnd["wind"]["mean_mps"])),
+        ),
+        (
+            "docs/tasks/index.md",
+            "the rider's mass ({}-{} kg), target cadence ({}-{} rpm) and power ({}-{} W)".format(
+                *map(
+                    _g, [*rnd["rider_mass_kg"], *rnd["target_cadence_rpm"], *rnd["target_power_w"]]
+                )
+            ),
+        ),
+        # the stress tests' distributions and failure definitions
+        (
+            "docs/stress.md",
+            "grades to {} %, gusts sigma up to {} m/s, riders of {}-{} kg, targets of {}-{} rpm".format(
+                _g(100 * harsh["course"]["max_abs_grade"]),
+                _g(harsh["wind"]["gust_sigma_mps"][1]),
+                *map(_g, [*harsh["rider_mass_kg"], *harsh["target_cadence_rpm"]]),
+            ),
+        ),
+        (
+            "docs/stress.md",
+            f"cadence more than {_g(stats['fail_cadence_band_rpm'])} rpm off for over "
+            f"{_g(stats['fail_cadence_time_s'])} s; chatter, {words[stats['fail_chatter_shifts']]} shifts "
+            f"within {_g(stats['fail_chatter_window_s'])} s; force saturated for over "
+            f"{_g(stats['fail_force_time_s'])} s",
+        ),
+        # v2's costs and look-ahead against v1's
+        ("docs/tasks/v2.md", f"a shift costs at most {_g(r1['shift_cost'])} of a step"),
+        (
+            "docs/tasks/v2.md",
+            f"a shift costs {_g(r2['shift_cost'])} (half a second of riding), plus up to "
+            f"{words[int(r2['shift_recency_cost'])]} that again right after another shift, decaying over "
+            f"{_g(r2['shift_recency_time_s'])} s",
+        ),
+        (
+            "docs/tasks/v2.md",
+            f"a reversal within {_g(r2['reversal_window_s'])} s costs "
+            f"{_g(r2['reversal_cost'])} more",
+        ),
+        ("docs/tasks/v2.md", f"(`force_cost = {_g(r2['force_cost'])}`)"),
+        (
+            "docs/tasks/v2.md",
+            "the grade {}, {}, {} and {} m ahead".format(*map(_g, v2["lookahead_m"])),
+        ),
+        # the model's defaults
+        (
+            "docs/model.md",
+            f"fixed {_g(sim['physics_step_s'])} s step (configurable), inside a "
+            f"{_g(sim['control_period_s'])} s control period",
+        ),
+        ("docs/model.md", f"`wind_step_s` ({_g(sim['wind_step_s'])} s by default"),
+        (
+            "docs/model.md",
+            f"a default {'-'.join(map(str, rings))} triple and an {len(cassette)}-speed "
+            f"Shimano {cassette[0]}-{cassette[-1]} cassette ({'-'.join(map(str, cassette))})",
+        ),
+        (
+            "docs/model.md",
+            f"The default is {drive['front_teeth']}/{cog} (G = {cog / drive['front_teeth']:.3f})",
+        ),
+        (
+            "docs/model.md",
+            f"other ratio is {rings[0]}/{cassette[-1]} (G = {cassette[-1] / rings[0]:.2f})",
+        ),
+        # constants named beside their figure
+        ("docs/guarantees.md", f"refused above {MAX_ARRAY_BYTES // 2**20} MiB in all"),
+        ("docs/guarantees.md", f"after {_g(STOP_GRACE_S)} s (`velogym.stress.STOP_GRACE_S`)"),
+        (
+            "docs/guarantees.md",
+            f"at most {_g(INIT_TIMEOUT_S)} s (`velogym.cluster.INIT_TIMEOUT_S`)",
+        ),
+        # the benchmark suite
+        (
+            "docs/evaluating.md",
+            f"`standard-v1` has {words[len(suite.scenarios)]} scenarios, "
+            f"{words[seeds]} reset seeds each",
+        ),
+    ]
+    # the Rust size limits
+    for source, path in [("env-core/src/scenario.rs", "scenario::MAX_TRACE_BYTES"),
+                         ("env-core/src/batch/mod.rs", "batch::MAX_BATCH_BYTES")]:  # fmt: skip
+        name = path.split("::")[-1]
+        gib = re.search(rf"pub const {name}: u64 = (\d+) \* crate::check::GIB;",
+                        (ROOT / source).read_text(encoding="utf-8"))  # fmt: skip
+        assert gib, (source, name)
+        out.append(("docs/guarantees.md", f"`velogym_core::{path}` ({gib[1]} GiB)"))
+    # the fuzzy engine
+    fis = fuzzy.thesis_force_controller()
+    out.append(
+        (
+            "docs/python-api.md",
+            f"RPMerr, RPMrate -> force change {fis.evaluate([50.0, 0.0])[0][0]:.1f}",
+        )
+    )
+    n_points = inspect.signature(fuzzy.load).parameters["n_points"].default
+    out.append(("docs/python-api.md", f"on N output samples ({n_points} by default"))
+    # the power curves (thesis 4.1)
+    speeds, curves = power_curves()
+
+    def watts(preset: str, v: float) -> str:
+        return f"{float(np.interp(v, speeds, curves[preset])):.0f} W"
+
+    out += [
+        (
+            "docs/model.md",
+            f"the sports bike needs {watts('sports', 10)} at 10 m/s and "
+            f"{watts('sports', 15)} at 15 m/s",
+        ),
+        ("docs/model.md", f"the racing bike {watts('racing', 10)} and {watts('racing', 15)}"),
+        ("docs/model.md", f"{watts('roadster', 5)} at 5 m/s against the thesis's"),
+        ("docs/model.md", f"and {watts('roadster', 10)} at 10 m/s against 450 W"),
+    ]
+    # the presets' rolling coefficients (the core's table), and the roadster's
+    # coefficient that would meet the thesis's 100 W at 5 m/s
+    bike = (ROOT / "env-core/src/bike.rs").read_text(encoding="utf-8")
+    presets = {name: [float(x) for x in values.split(",")] for name, values
+               in re.findall(r"Preset::(\w+) => \(([^)]*)\),", bike)}  # fmt: skip
+    g0 = float(re.search(r"GRAVITY_MPS2: f64 = ([\d.]+);",
+                         (ROOT / "env-core/src/lib.rs").read_text(encoding="utf-8"))[1])  # fmt: skip
+    order = ["Roadster", "Sports", "Racing", "CommutingHpv", "UltimateHpv"]
+    out.append(
+        (
+            "docs/model.md",
+            "velogym uses {}, {}, {}, {}, {} for roadster, sports, racing, "
+            "commuting HPV and ultimate HPV".format(*(f"{presets[p][4]:.4f}" for p in order)),
+        )
+    )
+    _, bike_kg, rider_kg, _, c_r = presets["Roadster"]
+    weight = (bike_kg + rider_kg) * g0
+    at5 = float(np.interp(5, speeds, curves["roadster"]))
+    c_100 = c_r + (100 - at5) / (weight * 5)
+    at10 = float(np.interp(10, speeds, curves["roadster"])) + (c_100 - c_r) * weight * 10
+    out.append(
+        (
+            "docs/model.md",
+            f"(100 W at 5 m/s needs C_r ≈ {c_100:.3f}, which gives {at10:.0f} W at 10 m/s)",
+        )
+    )
+    # what a held wind leaves out, v2's look-ahead in seconds, the random rollers
+    tau = rnd["wind"]["gust_tau_s"]
+    out.append(
+        ("docs/model.md", f"({100 * sim['wind_step_s'] / tau:.0f} % for gusts of τ = {_g(tau)} s)")
+    )
+    ahead = v2["lookahead_m"]
+    out.append(("docs/tasks/v2.md", f"{ahead[0] / 8:.0f}-{ahead[-1] / 8:.0f} s at a typical 8 m/s"))
+    out.append(
+        (
+            "docs/tasks/v2.md",
+            "(whose rollers are {}-{} m pieces)".format(*map(_g, rnd["course"]["roller_piece_m"])),
+        )
+    )
+    # the scenario example's drivetrain and sim sections, said to be the defaults
+    example = next(
+        tomllib.loads(body) for page, _, body in blocks("toml") if page == "docs/scenarios.md"
+    )
+    for key in ["crank_length_m", "wheel_radius_m", "efficiency", "chainrings", "cassette"]:
+        assert example["drivetrain"][key] == drive[key], key
+    for key in [
+        "control_period_s",
+        "physics_step_s",
+        "cadence_filter_tau_s",
+        "wind_step_s",
+        "integrator",
+    ]:
+        assert example["sim"][key] == sim[key], key
+    # the figures velogym reproduce draws
+    from velogym.sim.reproduce import compute
+
+    out.append(("docs/getting-started.md", f"drawing the {len(compute()['figures'])} figures"))
+    # agent-shift against the fuzzy shifter: the generated suite table's rows
+    rows = {}
+    for line in README.read_text(encoding="utf-8").splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 8 and cells[0] == "Shift-v1":
+            rows[cells[1]] = cells
+    agent, ref = rows["agent-shift"], rows["fuzzy-shift"]
+    err = [r[4].split()[0] for r in (agent, ref)]
+    shifts = [float(r[6]) for r in (agent, ref)]
+    ret = [float(r[2].split()[0]) for r in (agent, ref)]
+    out += [
+        ("docs/agents.md", f"fuzzy shifter: {err[0]} against {err[1]} rpm"),
+        (
+            "docs/agents.md",
+            f"It shifts {shifts[0]:.1f} times a minute instead of {shifts[1]:.1f} "
+            f"({100 * (1 - shifts[0] / shifts[1]):.0f} % fewer)",
+        ),
+        ("docs/agents.md", f"Its return is {100 * (1 - ret[0] / ret[1]):.1f} % lower"),
+    ]
+    # the README and the development page count the Python blocks make test-docs runs
+    n = len(blocks("python"))
+    out += [(page, f"the {n} code blocks of the README and the docs")
+            for page in ("README.md", "docs/development.md")]  # fmt: skip
+    return out
+
+
+#: The pages' typography, read as the phrases above spell it (ASCII).
+PLAIN = str.maketrans({"\u2013": "-", "\u2212": "-", "\u00d7": "x", "\u03c3": "sigma"})
+
+
+def test_the_typed_figures_of_the_pages_are_the_codes():
+    for page, phrase in _typed_figures():
+        text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
+        assert " ".join(phrase.split()) in text, (page, phrase)
