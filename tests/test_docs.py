@@ -6,6 +6,7 @@ under pytest-markdown-docs (``make test-docs``), shell blocks' ``velogym``
 commands parse with the CLI's own parser, TOML and JSON blocks parse."""
 
 import inspect
+import itertools
 import json
 import re
 import shlex
@@ -313,6 +314,32 @@ def _typed_figures() -> list[tuple[str, str]]:
             f"{words[seeds]} reset seeds each",
         ),
     ]
+    # the suite's scenarios as the evaluation page's table describes them
+    sc = {s.name: s.options for s in suite.scenarios}
+
+    def km(name: str) -> str:
+        return _g(sc[name]["course"]["points"][-1][0] / 1000)
+
+    def steepest(name: str) -> float:
+        points = sc[name]["course"]["points"]
+        return max(abs(b[1] - a[1]) / (b[0] - a[0]) for a, b in itertools.pairwise(points))
+
+    rows = [
+        f"| `flat` | {km('flat')} km flat, calm",
+        f"| `rolling-hills` | {km('rolling-hills')} km of rollers at 2-{100 * steepest('rolling-hills'):.0f} %",
+        f"| `long-climb` | {km('long-climb')} km at 6-{100 * steepest('long-climb'):.0f} % in pieces, "
+        f"{sc['long-climb']['front_teeth']}-tooth ring",
+        f"| `fast-descent` | {km('fast-descent')} km at -5 to -{100 * steepest('fast-descent'):.0f} %",
+        f"| `headwind` | {km('headwind')} km flat into a steady {_g(sc['headwind']['wind']['mean_mps'])} m/s headwind",
+        f"| `gusty-cross-country` | {km('gusty-cross-country')} km of hills, gusts sigma "
+        f"{_g(sc['gusty-cross-country']['wind']['gust_sigma_mps'])} m/s, a drifting mean",
+        f"| `heavy-rider` | {_g(sc['heavy-rider']['rider_mass_kg'])} kg rider on a "
+        f"{sc['heavy-rider']['preset']}, hills to {100 * steepest('heavy-rider'):.0f} %",
+        f"| `light-rider` | {_g(sc['light-rider']['rider_mass_kg'])} kg rider on a "
+        f"{sc['light-rider']['preset']} bike, the same hills",
+    ]
+    assert sc["light-rider"]["course"] == sc["heavy-rider"]["course"]  # "the same hills"
+    out += [("docs/evaluating.md", row) for row in rows]
     # the Rust size limits
     for source, path in [("env-core/src/scenario.rs", "scenario::MAX_TRACE_BYTES"),
                          ("env-core/src/batch/mod.rs", "batch::MAX_BATCH_BYTES")]:  # fmt: skip
@@ -405,11 +432,16 @@ def _typed_figures() -> list[tuple[str, str]]:
 
     out.append(("docs/getting-started.md", f"drawing the {len(compute()['figures'])} figures"))
     # agent-shift against the fuzzy shifter: the generated suite table's rows
-    rows = {}
+    rows, ride = {}, {}
     for line in README.read_text(encoding="utf-8").splitlines():
         cells = [c.strip() for c in line.strip("|").split("|")]
         if len(cells) == 8 and cells[0] == "Shift-v1":
             rows[cells[1]] = cells
+        if len(cells) == 8 and cells[0] == "Ride-v1":
+            ride[cells[1]] = float(cells[4].split()[0])
+    ratio = ride["fuzzy-force"] / ride["fuzzy-both"]
+    out.append(("docs/evaluating.md", f"the fuzzy force controller alone is more than "
+                f"{words[int(ratio)]} times larger"))  # fmt: skip
     agent, ref = rows["agent-shift"], rows["fuzzy-shift"]
     err = [r[4].split()[0] for r in (agent, ref)]
     shifts = [float(r[6]) for r in (agent, ref)]
