@@ -5,6 +5,7 @@ its links resolve, and every code block is run or checked: Python blocks run
 under pytest-markdown-docs (``make test-docs``), shell blocks' ``velogym``
 commands parse with the CLI's own parser, TOML and JSON blocks parse."""
 
+import csv
 import inspect
 import itertools
 import json
@@ -454,6 +455,44 @@ def _typed_figures() -> list[tuple[str, str]]:
             f"({100 * (1 - shifts[0] / shifts[1]):.0f} % fewer)",
         ),
         ("docs/agents.md", f"Its return is {100 * (1 - ret[0] / ret[1]):.1f} % lower"),
+    ]
+
+    # the shipped agents' runs, from their shipped validation logs
+    def log(name: str) -> list[dict[str, float]]:
+        path = ROOT / "python/velogym/agents" / f"{name}-ppo-log.csv"
+        with path.open(encoding="utf-8") as f:
+            return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+    ride_log, shift_log = log("ride"), log("shift")
+    # the selection rule as the page states it, applied to the log, picks the page's checkpoint
+    agents = " ".join((DOCS / "agents.md").read_text(encoding="utf-8").split())
+    ratio = float(re.search(r"shift at most (\d+) % as often as fuzzy-both", agents)[1]) / 100
+    fuzzy_val_shifts = float(
+        re.search(r"fuzzy-both: [\d.]+ rpm, ([\d.]+) shifts a minute", agents)[1]
+    )
+    chosen = min((r for r in ride_log if r["val_stall_rate"] == 0
+                  and r["val_shifts_per_min"] <= ratio * fuzzy_val_shifts),
+                 key=lambda r: r["val_mean_abs_cadence_error_rpm"])  # fmt: skip
+    best = max(shift_log, key=lambda r: r["val_score"])
+    out += [
+        ("docs/agents.md", f"The run took {ride_log[-1]['wall_s']:.0f} s for "
+         f"{ride_log[-1]['steps'] / 1e6:.0f} M env-steps"),
+        ("docs/agents.md", f"shipped checkpoint is the one at {chosen['steps'] / 1e6:.1f} M steps"),
+        ("docs/agents.md", f"on 16 envs, seed 0) in {shift_log[-1]['wall_s']:.0f} s"),
+        ("docs/agents.md", f"checkpoint is the one at {best['steps'] / 1e6:.2f} M env-steps, the best "
+         "validation score"),
+        ("docs/agents.md", f"The last checkpoint of the shipped run chatters "
+         f"({shift_log[-1]['val_shifts_per_min']:.0f} shifts a minute"),
+    ]  # fmt: skip
+    # the fuzzy engine's reference cases
+    cases = json.loads((ROOT / "tests/data/fuzzy_cases.json").read_text(encoding="utf-8"))
+    out += [
+        (
+            "docs/python-api.md",
+            f"checked to {cases['tolerance']:.0e}".replace("e-0", "e-")
+            + " against an independent numpy",
+        ),
+        ("docs/python-api.md", f"(`tests/fuzzy_reference.py`, {len(cases['cases'])} cases)"),
     ]
     # the README and the development page count the Python blocks make test-docs runs
     n = len(blocks("python"))
