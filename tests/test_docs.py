@@ -428,6 +428,19 @@ def _typed_figures() -> list[tuple[str, str]]:
         "integrator",
     ]:
         assert example["sim"][key] == sim[key], key
+    # the reproduction's choices (env-core/src/reproduce.rs): its control period, the shift test
+    rust = (ROOT / "env-core/src/reproduce.rs").read_text(encoding="utf-8")
+    test = rust[rust.index("fn shift_test(") :]
+    period = float(re.search(r"const CONTROL_PERIOD_S: f64 = ([\d.]+);", rust)[1])
+    gear = int(re.search(r"s\.drivetrain\.gear = (\d+);", test)[1])
+    grade, start, rate = (float(re.search(rf"{key}: ([\d.]+),", test)[1])
+                          for key in ("grade", "start_s", "rate_per_s"))  # fmt: skip
+    out += [
+        ("docs/thesis.md", f"every {_g(period)} s (Simulink ran the fuzzy block"),
+        ("docs/thesis.md", f"velogym uses {drive['front_teeth']}/{cassette[len(cassette) - gear]} "
+         f"(gear {gear}) and a ramp of {_g(rate)} /s (the {_g(100 * grade)} % grade fully applied "
+         f"at {_g(start + 1 / rate)} s)"),
+    ]  # fmt: skip
     # the figures velogym reproduce draws
     from velogym.sim.reproduce import compute
 
