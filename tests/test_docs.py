@@ -5,6 +5,7 @@ its links resolve, and every code block is run or checked: Python blocks run
 under pytest-markdown-docs (``make test-docs``), shell blocks' ``velogym``
 commands parse with the CLI's own parser, TOML and JSON blocks parse."""
 
+import ast
 import csv
 import inspect
 import itertools
@@ -441,6 +442,20 @@ def _typed_figures() -> list[tuple[str, str]]:
          f"(gear {gear}) and a ramp of {_g(rate)} /s (the {_g(100 * grade)} % grade fully applied "
          f"at {_g(start + 1 / rate)} s)"),
     ]  # fmt: skip
+    # the Python property tests' sizes (their settings in tests/)
+    tree = ast.parse((ROOT / "tests/test_properties_api.py").read_text(encoding="utf-8"))
+    top = {n.targets[0].id: n.value for n in tree.body
+           if isinstance(n, ast.Assign) and isinstance(n.targets[0], ast.Name)}  # fmt: skip
+    ex = ast.literal_eval(top["EXAMPLES"])
+    dtypes = len(top["REAL_DTYPES"].elts) + len(top["OTHER_DTYPES"].elts)
+    hostile = (ROOT / "tests/test_hostile_evaluation.py").read_text(encoding="utf-8")
+    npz = re.search(r"@settings\(max_examples=(\d+),[^@]*@given\(header_changes=", hostile)[1]
+    out.append(("docs/guarantees.md", f"in Python (hypothesis): {ex['scenario']} scenario dicts, "
+                f"{ex['numpy_scenario']} numpy-scalar twins, {ex['options']} reset options, and "
+                f"{ex['actions']} actions of {dtypes} dtypes in {len(top['LAYOUTS'].elts)} memory "
+                f"layouts"))  # fmt: skip
+    out.append(("docs/guarantees.md", f"adapter, each checked against the contiguous float64 result; {npz} "
+                "`.npz` policy files with random header fields"))  # fmt: skip
     # the figures velogym reproduce draws
     from velogym.sim.reproduce import compute
 
