@@ -43,54 +43,15 @@ nitpick_ignore = [
     ("py:class", "gymnasium.core.Env"),
     ("py:class", "gymnasium.vector.vector_env.VectorEnv"),
     ("py:class", "stable_baselines3.common.vec_env.base_vec_env.VecEnv"),
-    # Names the docstrings of modules being edited elsewhere give by an old
-    # path, a bare name from another module, or an undocumented object:
-    # fixed in python/velogym/cli/parser.py by the train/eval owners
-    ("py:mod", "velogym.model_files"),
-    # fixed in python/velogym/envs/vector.py by the train/eval owners
-    ("py:meth", "velogym.envs.VelogymEnv.action_masks"),  # and in train/sb3.py
+    # Names that docstrings give by an old path; fixed with the lean-step
+    # change to python/velogym/envs/vector.py, train/sb3.py and train/rllib.py:
+    ("py:meth", "velogym.envs.VelogymEnv.action_masks"),
     ("py:class", "velogym.envs.RideEnv"),
-    # fixed in python/velogym/evaluation/basics.py by the train/eval owners
-    ("py:data", "DEFAULT_VERSION"),
-    # fixed in python/velogym/evaluation/metrics.py by the train/eval owners
-    ("py:class", "StatsError"),
-    # fixed in python/velogym/evaluation/results.py by the train/eval owners
-    ("py:data", "OUTPUT_FILES"),
-    # fixed in python/velogym/evaluation/runner.py by the train/eval owners
-    ("py:func", "resolve_version"),
-    # fixed in python/velogym/train/__init__.py by the train/eval owners
-    ("py:class", "TrainConfig"),
-    ("py:func", "train"),
-    ("py:func", "train_seeds"),
-    ("py:data", "DEFAULT_TASK_VERSION"),
-    ("py:data", "VALIDATION_SEEDS"),
-    ("py:mod", "velogym.mlp_policy"),  # and in train/rllib.py, sbx_backend.py, trainer.py
-    ("py:data", "LOG_COLUMNS"),
-    ("py:data", "PPO_DEFAULTS"),
-    ("py:data", "SAC_DEFAULTS"),
-    ("py:data", "DEFAULT_ENVS"),
-    ("py:data", "PPO_CLASSIC"),
-    # fixed in python/velogym/train/checkpoints.py, run.py and sweep.py by the train/eval owners
-    ("py:class", "TrainingError"),
-    # fixed in python/velogym/train/rllib.py by the train/eval owners
-    ("py:class", "velogym.mlp_policy.MlpPolicy"),  # and in train/trainer.py
+    ("py:mod", "velogym.mlp_policy"),
+    ("py:class", "velogym.mlp_policy.MlpPolicy"),
     ("py:mod", "velogym.rllib"),
     ("py:class", "velogym.VectorEnv"),
     ("py:data", "velogym.train.PPO_CLASSIC"),
-    # fixed in python/velogym/train/rllib_backend.py by the train/eval owners
-    ("py:func", "velogym.rllib.to_mlp_policy"),
-    ("py:data", "velogym.rllib.PPO_DEFAULTS"),
-    ("py:func", "velogym.rllib.ppo_config"),
-    ("py:func", "velogym.rllib.export"),
-    ("py:func", "velogym.train.train"),
-    # fixed in python/velogym/train/sb3_backend.py by the train/eval owners
-    ("py:func", "velogym.sb3.make_sb3_vec_env"),
-    # fixed in python/velogym/train/sbx_backend.py by the train/eval owners
-    ("py:class", "SB3Trainer"),
-    # fixed in python/velogym/train/trainer.py by the train/eval owners
-    ("py:meth", "evaluate_and_checkpoint"),
-    # fixed in python/velogym/train/warm_start.py by the train/eval owners
-    ("py:data", "MINIBATCH"),
 ]
 
 

@@ -5,7 +5,7 @@
 | ``simulate SCENARIO --out trace.csv [--plot p.png]`` | one scenario file, its trace as CSV |
 | ``power-curve [--plot p.png]`` | resistive power against speed for the presets |
 | ``reproduce [--out DIR]`` | the thesis's chapter 4: figures, metrics.json, report.md |
-| ``evaluate --task T --policy P [--compare P2 ...] [--suite S / --scenario FILE] [--vecnormalize PATH] [--env-kwargs JSON] [--ray [ADDRESS]]`` | policies on a benchmark suite: results.json, episodes.csv, plots; a ``.zip`` model with what it was trained with (:mod:`velogym.model_files`); with ``--ray`` the batches run as Ray tasks (the ``ray`` extra) |
+| ``evaluate --task T --policy P [--compare P2 ...] [--suite S / --scenario FILE] [--vecnormalize PATH] [--env-kwargs JSON] [--ray [ADDRESS]]`` | policies on a benchmark suite: results.json, episodes.csv, plots; a ``.zip`` model with what it was trained with (:mod:`~velogym.policies.model_files`); with ``--ray`` the batches run as Ray tasks (the ``ray`` extra) |
 | ``stress --task T --policy P --rides N [--profile harsh] [--ray [ADDRESS]]`` | rides from a harsh distribution: failure rates, percentiles, worst rides; ``--ray`` as for evaluate |
 | ``train --task T --algo ppo/sac [--backend sb3/sbx/rllib] [--seeds N [--ray [ADDRESS]]] [--steps N] [--out DIR] [--resume]`` | Stable-Baselines3 (the ``train`` extra), SBX (the ``sbx`` extra) or RLlib PPO (the ``ray`` extra) training with validation, checkpoints, a log, a learning curve and a final comparison; ``--seeds``: several seeds, each one's checkpoint chosen by a recorded rule, and a summary (:mod:`velogym.train`) |
 | ``bench fuzzy / env / suite / stress / ray / train`` | throughput figures (``ray``: stress through Ray against local, and RLlib's sampling) |

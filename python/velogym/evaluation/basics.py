@@ -46,6 +46,7 @@ class EvaluationError(ValueError):
 
 #: Task versions (``velogym/<Task>-v<version>``).
 VERSIONS = tuple(_core.TASK_VERSIONS)
+#: The task version ridden when neither the caller nor a trained policy names one.
 DEFAULT_VERSION = 1
 
 
@@ -61,7 +62,7 @@ def env_id(task: str, version: int = DEFAULT_VERSION) -> str:
 def resolve_version(version: int | None, sources: Sequence[PolicySource]) -> int:
     """The task version to ride: ``version`` if given, else the one the trained policies
     among ``sources`` record (``task_version`` of a ``policy.npz`` or ``velogym.json``),
-    else :data:`DEFAULT_VERSION`. :class:`EvaluationError` when trained policies disagree
+    else :data:`~velogym.evaluation.basics.DEFAULT_VERSION`. :class:`EvaluationError` when trained policies disagree
     with each other or with ``version``: a policy observes what its version's env gives."""
     recorded = {src.name: int(src.task_version) for src in sources
                 if src.task_version is not None}  # fmt: skip

@@ -25,7 +25,7 @@ Formulas, for sorted values ``x_1 <= ... <= x_n``:
   the X and the Y episodes of each scenario independently.
 - ``normalized_score``: ``100 (x - low) / (high - low)``.
 
-Invalid arguments raise :class:`StatsError` (a ``ValueError``) naming the
+Invalid arguments raise :class:`~velogym.StatsError` (a ``ValueError``) naming the
 argument, the value and what is allowed.
 
 >>> from velogym import metrics

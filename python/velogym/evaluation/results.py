@@ -250,7 +250,7 @@ def write_outputs(ev: EvaluationResult, out_dir: str | Path) -> Path:
     """``results.json``, ``episodes.csv`` and the three plots, into a temporary
     folder next to ``out_dir`` renamed into place when complete
     (:func:`velogym.output.atomic_folder`: of a previous folder only
-    :data:`OUTPUT_FILES` are deleted)."""
+    :data:`~velogym.evaluation.basics.OUTPUT_FILES` are deleted)."""
     from velogym import output
     from velogym.evaluation import report
 

@@ -231,7 +231,7 @@ def prepare(
 ) -> tuple[EvaluationResult, list[tuple[PolicySource, str]]]:
     """Check every input and load the policies (nothing is run or written);
     ``options`` are for ``policies[0]`` (a ``.zip`` model). ``version``: the task
-    version, None for the one the trained policies record (:func:`resolve_version`)."""
+    version, None for the one the trained policies record (:func:`~velogym.evaluation.basics.resolve_version`)."""
     env_id(task) if version is None else env_id(task, version)
     if not policies:
         raise EvaluationError("give at least one policy")

@@ -47,7 +47,7 @@ _META_KEYS = ("task", "algorithm", "env_kwargs", "hyperparameters", "envs", "see
 
 
 def read_checkpoint(path: Path) -> Checkpoint:
-    """The metadata of a checkpoint folder, or :class:`TrainingError` saying what is wrong."""
+    """The metadata of a checkpoint folder, or :class:`~velogym.train.config.TrainingError` saying what is wrong."""
     hint = "; remove that folder to resume from the previous checkpoint, or give another --out"
     meta_path = path / "checkpoint.json"
     try:

@@ -101,6 +101,7 @@ OWN_HYPERPARAMETERS = ("net_arch", "activation")
 #: batch_size=1024 --set n_epochs=10``) and as the RLlib backend's defaults.
 PPO_CLASSIC: dict[str, Any] = {**PPO_DEFAULTS, "n_steps": 256, "batch_size": 1024,
                                "n_epochs": 10, "learning_rate": 3e-4}  # fmt: skip
+#: SAC's defaults: SB3's with a 1e5-step replay buffer and gamma 0.995 (see velogym.train).
 SAC_DEFAULTS: dict[str, Any] = {
     "learning_rate": 3e-4,
     "buffer_size": 100_000,

@@ -13,10 +13,10 @@ evaluation); what differs:
 | --- | --- |
 | Ray | ``--ray ADDRESS``: the env runners run on that cluster (``host:port`` of its head node, ``auto``; see README "Many machines"), the learner in this process; without it the cluster ``RAY_ADDRESS`` names, else a local runtime (no dashboard, at least 1 + ``--env-runners`` logical CPUs) started for the run and shut down at the end; a runtime the caller initialized (``ray.init``) is used as it is |
 | the batch | ``--env-runners K`` remote env runners (default 1; 0 samples in this process) of ``--envs-per-runner M`` sub-envs each (default 16: one runner of 16 is SB3's default batch); the learner runs in this process with ``--torch-threads`` threads |
-| the config | :func:`velogym.rllib.ppo_config` with ``--env-kwargs`` over ``{"action_mode": ..., "normalize": true}`` and ``--set`` over :data:`velogym.rllib.PPO_DEFAULTS` (RLlib's names: ``--set lr=1e-4``); sub-env ``i`` of runner ``w`` is seeded ``seed + w * M + i``, after a resume at step n ``seed + n + w * M + i`` |
+| the config | :func:`~velogym.train.rllib.ppo_config` with ``--env-kwargs`` over ``{"action_mode": ..., "normalize": true}`` and ``--set`` over :data:`~velogym.train.rllib.PPO_DEFAULTS` (RLlib's names: ``--set lr=1e-4``); sub-env ``i`` of runner ``w`` is seeded ``seed + w * M + i``, after a resume at step n ``seed + n + w * M + i`` |
 | an iteration | ``Algorithm.train()``: ``train_batch_size_per_learner`` env-steps (default 256 per sub-env), then the update; validation and checkpoints happen between iterations, and Ctrl-C stops after the running one |
 | checkpoints | ``checkpoints/step-<n>/``: ``rllib/`` (``Algorithm.save_to_path``: the module, the optimizer, the env runners' and connectors' states, the step count) and ``checkpoint.json`` (as SB3's, ``backend`` ``rllib``, ``env_runners`` and ``envs_per_runner``); ``--resume`` builds the algorithm anew and restores it, refusing a checkpoint whose step count disagrees with its ``checkpoint.json`` |
-| the end | ``policy.npz`` (:func:`velogym.rllib.export`), ``velogym.json`` and ``evaluate/`` (``velogym evaluate`` of ``policy.npz`` against the task's fuzzy baseline and ``constant``); no ``model.zip``: the last checkpoint's ``rllib/`` is the trained algorithm |
+| the end | ``policy.npz`` (:func:`~velogym.train.rllib.export`), ``velogym.json`` and ``evaluate/`` (``velogym evaluate`` of ``policy.npz`` against the task's fuzzy baseline and ``constant``); no ``model.zip``: the last checkpoint's ``rllib/`` is the trained algorithm |
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ __all__ = ["RLlibTrainer"]
 
 
 class RLlibTrainer(Trainer):
-    """RLlib PPO for :func:`velogym.train.train` (see the module docs)."""
+    """RLlib PPO for :func:`~velogym.train.run.train` (see the module docs)."""
 
     backend = "rllib"
 
@@ -108,7 +108,7 @@ class RLlibTrainer(Trainer):
         return self._steps
 
     def policy(self) -> Any:
-        """The actor in numpy (:func:`velogym.rllib.to_mlp_policy`): the env
+        """The actor in numpy (:func:`~velogym.train.rllib.to_mlp_policy`): the env
         runners' module, which holds the learner's weights after each update."""
         return rllib.to_mlp_policy(self.algo, task=self.cfg.task, env_kwargs=self.env_kwargs,
                                    num_timesteps=self._steps,

@@ -26,7 +26,7 @@ __all__ = ["train", "trainer_class"]
 
 def trainer_class(cfg: TrainConfig) -> type[Trainer]:
     """The trainer of ``cfg.backend`` after checking the options that pick it
-    (:class:`TrainingError` with the install hint when its library is missing)."""
+    (:class:`~velogym.train.config.TrainingError` with the install hint when its library is missing)."""
     if cfg.task not in TASKS:
         raise TrainingError(f"--task {cfg.task!r} is not one of {', '.join(TASKS)}")
     if cfg.algo not in ALGORITHMS:
@@ -68,7 +68,7 @@ def trainer_class(cfg: TrainConfig) -> type[Trainer]:
 
 def train(cfg: TrainConfig, *, say: Callable[[str], None] = print) -> TrainResult:
     """Train (or resume) as ``velogym train`` does; see the module docs.
-    Bad input raises :class:`TrainingError` before anything is written."""
+    Bad input raises :class:`~velogym.train.config.TrainingError` before anything is written."""
     trainer_cls = trainer_class(cfg)
     ckpt = check_dir(cfg, trainer_cls.default_env_kwargs(cfg))
     trainer = trainer_cls(cfg, say)

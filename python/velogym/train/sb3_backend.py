@@ -1,5 +1,5 @@
 """The Stable-Baselines3 backend of ``velogym train``: PPO or SAC on the
-native batch (:func:`velogym.sb3.make_sb3_vec_env`) in ``VecMonitor`` and
+native batch (:func:`~velogym.train.sb3.make_sb3_vec_env`) in ``VecMonitor`` and
 ``VecNormalize``, in this process."""
 
 from __future__ import annotations

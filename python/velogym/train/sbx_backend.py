@@ -6,7 +6,7 @@ checkpoints (``model.zip`` is SBX's), log and exported ``policy.npz``.
 Needs the ``sbx`` extra (``pip install 'velogym[sbx]'``: sbx-rl, JAX). The
 exported actor is read from the flax parameters: ``Dense_0 .. Dense_{n-1}``
 the hidden layers (``kernel`` of shape ``[in, out]``, transposed here to the
-``[out, in]`` of :mod:`velogym.mlp_policy`), ``Dense_n`` the action head (PPO:
+``[out, in]`` of :mod:`~velogym.policies.mlp`), ``Dense_n`` the action head (PPO:
 the logits or the Gaussian's mean; SAC: the mean, squashed by tanh).
 """
 
@@ -41,7 +41,7 @@ def _flax_activation(name: str) -> Any:
 def actor_contents(model: Any, venv: Any, *, net_arch: list[int], activation: str, task: str,
                    env_kwargs: dict[str, Any], task_version: int | None = None,
                    ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:  # fmt: skip
-    """The :mod:`velogym.mlp_policy` header and arrays of an SBX PPO / SAC
+    """The :mod:`~velogym.policies.mlp` header and arrays of an SBX PPO / SAC
     model's deterministic actor (built with ``net_arch`` and ``activation``)
     and ``venv``'s observation statistics."""
     from gymnasium import spaces
@@ -85,7 +85,7 @@ def sbx_model_kwargs(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
 
 
 class SBXTrainer(SB3Trainer):
-    """SBX PPO / SAC: :class:`SB3Trainer` with JAX's algorithms and the flax actor's export."""
+    """SBX PPO / SAC: :class:`~velogym.train.sb3_backend.SB3Trainer` with JAX's algorithms and the flax actor's export."""
 
     backend = "sbx"
 

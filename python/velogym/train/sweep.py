@@ -460,7 +460,7 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
                 ray_address: str | None = None,
                 say: Callable[[str], None] = print) -> SweepResult:  # fmt: skip
     """Train every seed of ``seeds`` into ``cfg.out / seed-<s>`` (see the
-    module docs) and summarize them. Bad input raises :class:`TrainingError`
+    module docs) and summarize them. Bad input raises :class:`~velogym.train.config.TrainingError`
     before anything is written."""
     from velogym.train.run import train, trainer_class
 

@@ -97,7 +97,7 @@ class Trainer(abc.ABC):
     and the learning curve. A backend fills in :meth:`configure` (the batch
     size and the hyperparameters), :meth:`build` (the env and the model, new
     or loaded), :meth:`steps`, :meth:`policy` (the deterministic actor as a
-    numpy :class:`~velogym.mlp_policy.MlpPolicy`), :meth:`save_into` (a
+    numpy :class:`~velogym.policies.mlp.MlpPolicy`), :meth:`save_into` (a
     checkpoint's files), :meth:`learn` and :meth:`final_files`."""
 
     #: ``--backend`` (recorded in the checkpoints and ``velogym.json``).
@@ -149,7 +149,7 @@ class Trainer(abc.ABC):
 
     @abc.abstractmethod
     def export_policy(self, path: Path) -> None:
-        """Write the deterministic policy as shipped (a :mod:`velogym.mlp_policy`
+        """Write the deterministic policy as shipped (a :mod:`~velogym.policies.mlp`
         file: numpy only) to ``path``; every checkpoint holds one, so that any
         checkpoint can be selected and evaluated without the training library."""
 
@@ -322,6 +322,8 @@ class Trainer(abc.ABC):
         self.train_episodes += int(count)
 
     def evaluate_and_checkpoint(self) -> None:
+        """Validate the policy of now, append its row to ``log.csv``, write a checkpoint
+        and, at most every ``PLOT_EVERY_S``, redraw the learning curve."""
         steps = self.steps()
         if self.last_eval_steps == steps:
             return

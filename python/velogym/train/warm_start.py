@@ -33,6 +33,7 @@ DEFAULT_STEPS = 262_144
 #: Passes over the teacher's samples, and their minibatch: on Ride-v2 (pid-both, 262 144
 #: samples) the cloned policy's validation score rose to ~100 by 20 passes of 1024.
 DEFAULT_EPOCHS = 20
+#: The cloning minibatch.
 MINIBATCH = 1024
 #: How much more each of the teacher's shifts counts in the actor's loss than a step it
 #: held the gear. A teacher shifts about once in 400 steps, in states that look much like
