@@ -127,6 +127,9 @@ class EnvResults(dict):
 
 
 def print_table(title: str, results: dict[str, float], baseline: str | None, unit: str) -> None:
+    """Print ``results`` under ``title``, one rate a line in ``unit``, each
+    with its ratio to ``baseline``'s; an :class:`EnvResults` goes to
+    :func:`print_env_table`."""
     if isinstance(results, EnvResults):
         print_env_table(results)
         return
@@ -275,9 +278,10 @@ def bench_env(
     per second (:func:`bench_stress`, ``stress_rides`` rides).
 
     At each size, every batch harness of both versions steps the same
-    episodes (the numpy comparators are built from their version's vector
-    env's replay options after ``reset(seed=0)``; their gusts come from
-    their own stream) with all-zero actions and with uniform random Box
+    episodes (the numpy comparators, :mod:`~velogym.sim.numpy_ride`, are
+    built from their version's vector env's replay options after
+    ``reset(seed=0)``; their gusts come from their own stream) with all-zero
+    actions and with uniform random Box
     actions: the same ``RANDOM_ACTION_STEPS`` steps of actions for all,
     drawn before the timing from ``numpy.random.default_rng(0)`` and cycled
     through. Their runs are interleaved, and every batch is reset before
