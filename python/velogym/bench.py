@@ -151,6 +151,7 @@ CORE = "core Batch.step (raw)"
 NATIVE = "make_vec VectorEnv.step"
 LEAN = "make_vec VectorEnv.step, infos=lean"
 NUMPY = "numpy comparator (numpy_ride.py)"
+#: The batch harnesses of :func:`bench_env`, in the table's order.
 BATCH_HARNESSES = (CORE, NATIVE, LEAN, NUMPY)
 CARTPOLE = "CartPole-v1 single gym.make env"
 #: Rides of the stress rows (``velogym stress`` of fuzzy-both on the harsh profile).
