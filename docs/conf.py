@@ -43,15 +43,6 @@ nitpick_ignore = [
     ("py:class", "gymnasium.core.Env"),
     ("py:class", "gymnasium.vector.vector_env.VectorEnv"),
     ("py:class", "stable_baselines3.common.vec_env.base_vec_env.VecEnv"),
-    # Names that docstrings give by an old path; fixed with the lean-step
-    # change to python/velogym/envs/vector.py, train/sb3.py and train/rllib.py:
-    ("py:meth", "velogym.envs.VelogymEnv.action_masks"),
-    ("py:class", "velogym.envs.RideEnv"),
-    ("py:mod", "velogym.mlp_policy"),
-    ("py:class", "velogym.mlp_policy.MlpPolicy"),
-    ("py:mod", "velogym.rllib"),
-    ("py:class", "velogym.VectorEnv"),
-    ("py:data", "velogym.train.PPO_CLASSIC"),
 ]
 
 

@@ -78,8 +78,13 @@ def test_ppo_config_takes_the_three_spellings_of_a_task_and_refuses_others():
         assert config.gym_env_vectorize_mode == "vector_entry_point"
         assert config.env_config == {"infos": "lean", "action_mode": "native", "normalize": True,
                                      "threads": 1}  # fmt: skip
-    allowed = "ride, velogym/Ride-v1, velogym:velogym/Ride-v1"
-    for bad in ("Ride-v1", "velogym/Ride-v2", "velogym:Ride-v1", "unicycle", None):
+    for task in ("shift", "velogym/Shift-v2", "velogym:velogym/Shift-v2"):
+        config2 = rllib.ppo_config(task, version=2 if task == "shift" else None)
+        assert config2.env == "velogym:velogym/Shift-v2"
+    with pytest.raises(rllib.RLlibError, match="is version 2, version = 1"):
+        rllib.ppo_config("velogym/Shift-v2", version=1)
+    allowed = "velogym/Ride-v1, velogym:velogym/Ride-v1, velogym/Ride-v2, velogym:velogym/Ride-v2"
+    for bad in ("Ride-v1", "velogym/Ride-v9", "velogym:Ride-v1", "unicycle", None):
         with pytest.raises(rllib.RLlibError, match=allowed):
             rllib.ppo_config(bad)
     # velogym train's PPO under RLlib's names: 256 steps per sub-env per iteration.

@@ -91,7 +91,9 @@ def check_summary(out, ratio):
     spread = summary["over_seeds"]["test_mean_abs_cadence_error_rpm"]
     assert spread == {"median": float(np.median(errors)), "min": min(errors), "max": max(errors),
                       "n": 2}  # fmt: skip
-    assert (out / "summary.md").read_text().startswith("Sweep of velogym/Shift-v1 PPO (sb3), 2 seeds")
+    assert (
+        (out / "summary.md").read_text().startswith("Sweep of velogym/Shift-v1 PPO (sb3), 2 seeds")
+    )
 
 
 def test_every_checkpoint_holds_the_policy_of_its_model(tmp_path):

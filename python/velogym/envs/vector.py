@@ -43,7 +43,7 @@ class VectorEnv(gym.vector.VectorEnv):
 
     Spaces are the single env's, batched (``single_observation_space``,
     ``single_action_space``). Arguments are those of the single envs
-    (see :class:`velogym.envs.RideEnv`) plus:
+    (see :class:`~velogym.envs.tasks.RideEnv`) plus:
 
     | argument | default | meaning |
     | --- | --- | --- |
@@ -153,7 +153,7 @@ class VectorEnv(gym.vector.VectorEnv):
 
     def action_masks(self) -> np.ndarray:
         """Every sub-env's allowed actions for the next step, an ``(N, K)``
-        int8 array (see :meth:`velogym.envs.VelogymEnv.action_masks`; a sub-env
+        int8 array (see :meth:`~velogym.envs.tasks.VelogymEnv.action_masks`; a sub-env
         the next step resets allows every action)."""
         self._check_started("action_masks()")
         return self._batch.action_masks()

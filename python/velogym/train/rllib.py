@@ -16,13 +16,13 @@ trains with it. What it does:
 
 | part | how | why |
 | --- | --- | --- |
-| the env | ``"velogym:velogym/<Task>-v1"`` with ``gym_env_vectorize_mode="vector_entry_point"``: each env runner steps one native :class:`velogym.VectorEnv` of ``envs_per_runner`` rides in Rust (``threads`` rayon threads, default 1: Ray reserves one CPU per env runner) | the module prefix makes ``gym.make_vec`` import velogym in the env-runner processes, which never import it otherwise (a bare id fails there with ``NamespaceNotFound``, reported by the driver as an ``IndexError``); the native batch samples ~1.5x faster than RLlib's default ``"sync"`` mode (a Python loop over single envs). RLlib's sampling loop assumes ``NEXT_STEP`` autoreset, velogym's default |
-| env kwargs | ``env_config`` (RLlib passes it to ``gym.make_vec`` as keyword arguments); defaults ``action_mode`` as ``velogym train`` (Ride ``multi_discrete``, Shift its native ``Discrete(5)``, Cadence ``box``), ``normalize=True`` and ``infos="lean"`` | normalized observations need no ``MeanStdFilter`` connector, so the exported policy needs no filter statistics; lean infos (:class:`velogym.VectorEnv`) carry only the episode ends' statistics (PPO reads no info), where full infos would be unbatched into a dict of 25 entries per sub-env and step |
+| the env | ``"velogym:velogym/<Task>-v<N>"`` (:func:`task_id`) with ``gym_env_vectorize_mode="vector_entry_point"``: each env runner steps one native :class:`~velogym.envs.vector.VectorEnv` of ``envs_per_runner`` rides in Rust (``threads`` rayon threads, default 1: Ray reserves one CPU per env runner) | the module prefix makes ``gym.make_vec`` import velogym in the env-runner processes, which never import it otherwise (a bare id fails there with ``NamespaceNotFound``, reported by the driver as an ``IndexError``); the native batch samples ~1.5x faster than RLlib's default ``"sync"`` mode (a Python loop over single envs). RLlib's sampling loop assumes ``NEXT_STEP`` autoreset, velogym's default |
+| env kwargs | ``env_config`` (RLlib passes it to ``gym.make_vec`` as keyword arguments); defaults ``action_mode`` as ``velogym train`` (Ride ``multi_discrete``, Shift its native ``Discrete(5)``, Cadence ``box``), ``normalize=True`` and ``infos="lean"`` | normalized observations need no ``MeanStdFilter`` connector, so the exported policy needs no filter statistics; lean infos (:class:`~velogym.envs.vector.VectorEnv`) carry only the episode ends' statistics (PPO reads no info), where full infos would be unbatched into a dict of 25 entries per sub-env and step |
 | the horizon | ``max_episode_steps=N`` or ``episode={"max_episode_steps": N}`` are both passed as both | a vector entry point reads either (``episode``'s wins over the registered 6000 that ``gym.make_vec`` passes); a single env (``"sync"``) sees only ``episode`` (there the kwarg is Gymnasium's TimeLimit) |
 | seeds | sub-env ``i`` of env runner ``w`` (0 = the local one) starts from ``seed + w * envs_per_runner + i`` | RLlib seeds runner ``w`` with ``seed + w``, and a vector env's sub-env ``i`` with that ``+ i``: the runners' streams would overlap |
-| PPO | :data:`PPO_DEFAULTS`: the values of :data:`velogym.train.PPO_CLASSIC` under RLlib's names (:data:`SB3_NAMES`), no KL penalty and no value-loss clipping (SB3 has neither), a 64-64 tanh MLP for the actor and another for the critic | the same algorithm as ``velogym train --backend sb3``, except that RLlib does not normalize rewards (the critic learns the raw return scale) |
+| PPO | :data:`PPO_DEFAULTS`: the values of :data:`~velogym.train.config.PPO_CLASSIC` under RLlib's names (:data:`SB3_NAMES`), no KL penalty and no value-loss clipping (SB3 has neither), a 64-64 tanh MLP for the actor and another for the critic | the same algorithm as ``velogym train --backend sb3``, except that RLlib does not normalize rewards (the critic learns the raw return scale) |
 | training returns | ``env_runners/velogym_episode_return_sum`` and ``.../velogym_episodes``: the summed return and the number of the episodes that ended in an iteration | RLlib's ``episode_return_mean`` is a moving window over 100 episodes |
-| :func:`export` | the actor (encoder + ``pi`` head) of the trained RLModule as a :mod:`velogym.mlp_policy` file; the deterministic action is the argmax of each categorical head (Discrete, MultiDiscrete) or the Gaussian's mean clipped to the Box (RLlib's default ``normalize_actions`` maps [-1, 1] onto velogym's [-1, 1] Boxes and clips); checked against the module's outputs on random observations when written | ``velogym evaluate`` and every baseline run it without Ray or PyTorch |
+| :func:`export` | the actor (encoder + ``pi`` head) of the trained RLModule as a :mod:`~velogym.policies.mlp` file; the deterministic action is the argmax of each categorical head (Discrete, MultiDiscrete) or the Gaussian's mean clipped to the Box (RLlib's default ``normalize_actions`` maps [-1, 1] onto velogym's [-1, 1] Boxes and clips); checked against the module's outputs on random observations when written | ``velogym evaluate`` and every baseline run it without Ray or PyTorch |
 | :func:`bench_sampling` | RLlib's sampling (``EnvRunner.sample``: env steps, the module's exploration forward pass, connectors) in env-steps per second, native vs ``"sync"`` | the throughput an RLlib user gets |
 """
 
@@ -80,7 +80,7 @@ MAX_ENV_RUNNERS = 1024
 EPISODE_RETURN_SUM = "velogym_episode_return_sum"
 EPISODE_COUNT = "velogym_episodes"
 
-#: RLlib's name of each :data:`velogym.train.PPO_CLASSIC` knob it has too.
+#: RLlib's name of each :data:`~velogym.train.config.PPO_CLASSIC` knob it has too.
 SB3_NAMES = {
     "rollout_fragment_length": "n_steps",
     "minibatch_size": "batch_size",
@@ -112,7 +112,7 @@ _GRAD_CLIP_BY = ("global_norm", "norm", "value")
 
 
 class RLlibError(ValueError):
-    """Bad input to :mod:`velogym.rllib` (a task, a size, a hyperparameter, env
+    """Bad input to :mod:`~velogym.train.rllib` (a task, a size, a hyperparameter, env
     kwargs), or Ray missing (exit status 2 on the command line)."""
 
 
@@ -495,7 +495,7 @@ def to_mlp_policy(
     num_timesteps: int = 0,
     task_version: int | None = None,
 ) -> mlp_policy.MlpPolicy:
-    """The :class:`~velogym.mlp_policy.MlpPolicy` of a trained RLModule (or an
+    """The :class:`~velogym.policies.mlp.MlpPolicy` of a trained RLModule (or an
     Algorithm's): what :func:`export` would write, without a file (the same arguments)."""
     import json
 
@@ -514,7 +514,7 @@ def export(
     task_version: int | None = None,
 ) -> Path:
     """Write the actor of a trained RLModule (or an Algorithm's) to ``out_npz``
-    in velogym's numpy policy format (:mod:`velogym.mlp_policy`).
+    in velogym's numpy policy format (:mod:`~velogym.policies.mlp`).
     ``env_kwargs``: those it trained with (``velogym evaluate`` builds its envs
     with them); by default velogym's RLlib defaults for ``task``. ``task_version``: the
     task version it trained on, recorded in the header."""

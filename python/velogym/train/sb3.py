@@ -172,7 +172,7 @@ class VelogymSB3VecEnv(VecEnv):
 
     def action_masks(self) -> np.ndarray:
         """Every sub-env's allowed actions for the next step, ``(N, K)`` int8
-        (see :meth:`velogym.envs.VelogymEnv.action_masks`)."""
+        (see :meth:`~velogym.envs.tasks.VelogymEnv.action_masks`)."""
         return self._batch.action_masks()
 
     def env_method(
