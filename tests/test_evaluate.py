@@ -351,3 +351,25 @@ def test_v2_evaluation_reports_v2_metrics_and_the_iqm_over_scenarios(tmp_path):
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
     with pytest.raises(evaluation.EvaluationError, match="task version"):
         evaluation.evaluate("ride", ["pid"], version=3)
+
+
+def test_paired_differences_are_the_evaluated_policy_minus_each_other_episode_by_episode():
+    ev = evaluation.evaluate("ride", ["pid-both", "fuzzy-both"], reps=200, version=2)
+    pairs = {p["y"]: p for p in ev.results["paired_differences"]}
+    assert set(pairs) == {"fuzzy-both", "constant"} and all(
+        p["x"] == "pid-both" for p in pairs.values()
+    )
+    mine = ev.results["policies"]["pid-both"]["suite"]["metrics"]
+    for name, pair in pairs.items():
+        theirs = ev.results["policies"][name]["suite"]["metrics"]
+        for key, block in pair["mean_difference"].items():
+            want = mine[key]["mean"]["point"] - theirs[key]["mean"]["point"]
+            assert block["point"] == pytest.approx(want, abs=1e-9), (name, key)
+            assert block["lo"] <= block["point"] <= block["hi"], (name, key)
+    # Paired: the difference's interval is narrower than the two means' intervals together.
+    err = pairs["fuzzy-both"]["mean_difference"]["mean_abs_cadence_error_rpm"]
+    a = mine["mean_abs_cadence_error_rpm"]["mean"]
+    b = ev.results["policies"]["fuzzy-both"]["suite"]["metrics"]["mean_abs_cadence_error_rpm"][
+        "mean"
+    ]
+    assert err["hi"] - err["lo"] < (a["hi"] - a["lo"]) + (b["hi"] - b["lo"])

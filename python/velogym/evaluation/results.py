@@ -74,6 +74,32 @@ def _strata(run: EpisodeRun, key: str, episodes: list[tuple[int, int]], n_scen: 
     return [values[index == j] for j in range(n_scen)]
 
 
+#: The metrics whose per-episode differences ``results.json`` reports for the evaluated
+#: policy against each other policy (``paired_differences``).
+PAIRED_METRICS = ("return", "mean_abs_cadence_error_rpm", "shifts_per_km", "reversals",
+                  "chatter_per_hour", "force_variation_per_s", "stalled")  # fmt: skip
+
+
+def _paired_differences(ev: EvaluationResult, reps: int, seed: int) -> list[dict[str, Any]]:
+    """The evaluated policy (the first) minus each other one, episode by episode (every
+    policy rides the same episodes): the mean difference of each of
+    :data:`PAIRED_METRICS` with its stratified-bootstrap interval (the episodes
+    resampled within scenarios, both policies' values together, so the interval is
+    that of the paired difference, narrower than the two policies' intervals say)."""
+    n_scen = len(ev.scenarios)
+    first = ev.runs[0]
+    out = []
+    for other in ev.runs[1:]:
+        diffs = {}
+        for key in PAIRED_METRICS:
+            mine = _strata(first, key, ev.episodes, n_scen)
+            theirs = _strata(other, key, ev.episodes, n_scen)
+            diffs[key] = _aggregate([a - b for a, b in zip(mine, theirs, strict=True)],
+                                    "mean", reps, seed)  # fmt: skip
+        out.append({"x": first.policy.name, "y": other.policy.name, "mean_difference": diffs})
+    return out
+
+
 def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any]:
     """Every aggregate of ``results.json`` (without the configuration)."""
     from velogym.evaluation import metrics
@@ -145,6 +171,7 @@ def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any
         },
         "policies": policies,
         "probability_of_improvement": improvement,
+        "paired_differences": _paired_differences(ev, reps, seed),
     }
     replay = _replay_check(ev)
     if replay is not None:

@@ -25,6 +25,7 @@ The numbers, per policy, per scenario and over the suite (strata = scenarios):
 | mean, IQM of every episode metric | over the suite with 95 % stratified-bootstrap percentile CIs (``velogym.metrics.aggregate``, ``--reps`` resamples, ``--seed``); per scenario with CIs for the return (``lo``, ``hi`` null for the others) |
 | normalized score | ``100 (R - R_constant) / (R_fuzzy - R_constant)`` of the per-scenario mean returns; the fuzzy reference is ``fuzzy-force`` (cadence), ``fuzzy-shift`` (shift), ``fuzzy-both`` (ride). Over the suite: the IQM over the scenarios (``normalized_score_iqm``, the table's ``norm.``), as rliable aggregates tasks, so that no one scenario (a descent where every gear spins out) rules the suite; and their mean (``normalized_score``) |
 | probability of improvement | P(return of X > return of Y) for every ordered pair (``velogym.metrics.probability_of_improvement``) |
+| paired differences | the evaluated policy minus each other one, episode by episode on the same episodes: the mean difference of the return, cadence error, shifts per km, reversals, chatter, force variation and stalls with its 95 % stratified-bootstrap CI (``paired_differences``; an interval that excludes 0 is a difference beyond the noise of the episodes) |
 
 The two reference policies of the normalized score are run too when they are
 not among the policies asked for (role ``"reference"`` in ``results.json``).
