@@ -23,37 +23,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from machine import cpu_model, instruction_set
 from velogym import bench
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "benchmarks" / "bench-env.json"
 #: The format of the file; readme_figures refuses others.
 FORMAT = 1
-
-
-def simd() -> str:
-    """The widest vector instruction set the core's lane code can use here
-    (``multiversion`` picks AVX-512, else AVX2, else SSE2 at run time)."""
-    try:
-        text = Path("/proc/cpuinfo").read_text(encoding="utf-8")
-    except OSError:
-        return "unknown"
-    flags = next((line.split(":", 1)[1].split() for line in text.splitlines()
-                  if line.startswith("flags")), [])  # fmt: skip
-    if "avx512f" in flags:
-        return "AVX-512"
-    return "AVX2" if "avx2" in flags else "SSE2"
-
-
-def cpu() -> str:
-    """The CPU's model name (or the platform's processor string)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def commit() -> str:
@@ -93,9 +69,9 @@ def main() -> int:
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "commit": commit(),
         "machine": {
-            "cpu": cpu(),
+            "cpu": cpu_model(),
             "cores": os.cpu_count(),
-            "simd": simd(),
+            "simd": instruction_set(),
             "load_average_before": list(load_before),
             "load_average_after": list(os.getloadavg()),
         },

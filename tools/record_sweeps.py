@@ -16,11 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from train_table import cpu_model, instruction_set
+from machine import cpu_model, instruction_set
 
 ROOT = Path(__file__).resolve().parent.parent
 JSON = ROOT / "docs" / "training" / "sweeps-v2.json"

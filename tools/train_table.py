@@ -17,10 +17,10 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 import sys
 from pathlib import Path
 
+from machine import cpu_model, instruction_set
 from velogym import train
 from velogym.train.bench import bench_sb3
 from velogym.train.sweep import SelectionRule, sweep_document
@@ -37,25 +37,6 @@ CANDIDATES = (
     ("SBX (JAX): 512 envs x 32 steps, minibatch 8192, 2 epochs, lr 1e-3", "sbx", 512,
      {"n_steps": 32, "batch_size": 8192, "n_epochs": 2, "learning_rate": 1e-3}, 500_000),
 )  # fmt: skip
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def instruction_set() -> str:
-    try:
-        flags = next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
-                     if line.startswith("flags")).split()  # fmt: skip
-    except (OSError, StopIteration):
-        return "unknown"
-    return "AVX-512" if "avx512f" in flags else ("AVX2" if "avx2" in flags else "SSE")
 
 
 def main(argv: list[str]) -> int:
