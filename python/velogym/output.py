@@ -588,12 +588,15 @@ def atomic_folder(
     removes the temporary folder and leaves ``out`` as it was."""
     shown = os.fspath(out)
     out = Path(os.path.realpath(out))
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}{TMP_INFIX}"))
-    except OSError as err:
-        raise OutputError(f"{label} {shown}: cannot create it: {_why(err)}") from None
-    _register(tmp)
+    # Created and registered with signals held: a signal arriving between the two would
+    # leave a folder that no cleanup knows of.
+    with critical():
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name[:64]}{TMP_INFIX}"))
+        except OSError as err:
+            raise OutputError(f"{label} {shown}: cannot create it: {_why(err)}") from None
+        _register(tmp)
     try:
         os.chmod(tmp, folder_mode())
         yield tmp
