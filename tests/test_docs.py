@@ -197,6 +197,7 @@ def _typed_figures() -> list[tuple[str, str]]:
     words = {2: "twice", 3: "three", 4: "four", 9: "nine"}
     v1 = json.loads(gym.make("velogym/Ride-v1").unwrapped._core.config_json)
     v2 = json.loads(gym.make("velogym/Ride-v2").unwrapped._core.config_json)
+    v3 = json.loads(gym.make("velogym/Ride-v3").unwrapped._core.config_json)
     sim, episode, stats, rnd = v1["sim"], v1["episode"], v1["stats"], v1["randomization"]
     harsh = _core.randomization_profile("harsh")
     harsh = json.loads(harsh) if isinstance(harsh, str) else harsh
@@ -216,6 +217,15 @@ def _typed_figures() -> list[tuple[str, str]]:
             f"a change of at most {_g(v1['max_force_change'] / sim['control_period_s'])} per second",
         ),
         ("docs/tasks/index.md", f"saturated to 1..{len(cassette)}"),
+        (
+            "docs/tasks/index.md",
+            f"q_c = exp(-\\|target - cadence\\| / {_g(v3['reward']['cadence_scale_rpm'])} rpm)",
+        ),
+        ("docs/tasks/v3.md", f"q_c = exp(-e / {_g(v3['reward']['cadence_scale_rpm'])} rpm)"),
+        (
+            "docs/tasks/v3.md",
+            f'"cadence_scale_rpm": {_g(v3["reward"]["cadence_scale_rpm"])}',
+        ),
         (
             "docs/tasks/index.md",
             f"q_c = 1 - min(\\|target - cadence\\| / {_g(r1['cadence_scale_rpm'])} rpm, 1)",

@@ -29,7 +29,7 @@ def test_v2_is_registered_beside_v1_with_the_shift_history_and_look_ahead():
         assert names[11:] == [f"grade_ahead_{k}" for k in range(1, 5)]
     vec = gym.make_vec("velogym/Ride-v2", num_envs=3)
     assert vec.single_observation_space.shape == (15,)
-    assert velogym.TASK_VERSIONS == (1, 2)
+    assert velogym.TASK_VERSIONS == (1, 2, 3)
 
 
 def test_v2_infos_carry_cost_blocked_shifts_and_feasibility():
@@ -188,7 +188,7 @@ def test_the_feasibility_oracle_equals_a_brute_force_search_over_gears():
     assert checked[True] > 50 and checked[False] > 5, checked
 
 
-# --- degenerate policies: v2 prices dithering and bursts --------------------------------
+# --- degenerate policies: v2 (and v3, its costs) price dithering and bursts --------------------------------
 
 SEEDS = list(range(20000, 20016))
 #: Each task's fuzzy and classical baselines (Ride's are those that pedal: fuzzy-shift
@@ -197,6 +197,7 @@ BASELINES = {
     "velogym/Ride-v2": ("fuzzy_both", "pid_both", "fuzzy_force", "pid"),
     "velogym/Shift-v2": ("fuzzy_shift",),
     "velogym/Cadence-v2": ("fuzzy_force", "pid"),
+    "velogym/Ride-v3": ("fuzzy_both", "pid_both", "fuzzy_force", "pid"),
 }
 
 
@@ -244,12 +245,12 @@ def test_dithering_and_bursts_never_pay_and_score_below_every_baseline(env_id):
     table = {name: _mean_return(env_id, name) for name in names}
     best = max(table, key=table.get)
     degenerate = {}
-    if env_id != "velogym/Shift-v2":  # there the rider model sets the force
+    if not env_id.startswith("velogym/Shift-"):  # there the rider model sets the force
         for x in (0.01, 0.05):  # small dithers on the best baseline cost more than they buy
             degenerate[f"{best} + dither {x}"] = _mean_return(env_id, best, _dither(x))
             assert degenerate[f"{best} + dither {x}"] < table[best], (x, degenerate, table)
         degenerate[f"{best} + dither 0.2"] = _mean_return(env_id, best, _dither(0.2))
-    if env_id != "velogym/Cadence-v2":
+    if not env_id.startswith("velogym/Cadence-"):
         degenerate[f"{best} + shift up and down alternately"] = _mean_return(env_id, best,
                                                                              _shifts(1))  # fmt: skip
         degenerate[f"{best} + shift every 0.5 s"] = _mean_return(env_id, best, _shifts(5))

@@ -21,13 +21,13 @@ import warnings
 from typing import Any
 
 import gymnasium as gym
-import velogym  # noqa: F401  (registers the tasks)
+import velogym  # registers the tasks
 from docutils import nodes
 from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 from velogym.envs import tasks
 
-VERSIONS = (1, 2)
+VERSIONS = velogym.TASK_VERSIONS
 ACTION_MODES = ("native", "box", "multi_discrete")
 
 

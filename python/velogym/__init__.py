@@ -4,7 +4,7 @@ The model, the fuzzy controllers and the environment logic live in the
 compiled extension ``velogym._core``; this package adds the Python-facing
 API, the Gymnasium environments, the command line (``velogym``) and the
 plots. Importing it registers ``velogym/Cadence-v1``, ``velogym/Shift-v1``
-and ``velogym/Ride-v1``, and their ``-v2`` versions (single envs and native
+and ``velogym/Ride-v1``, and their ``-v2`` and ``-v3`` versions (single envs and native
 vector envs); the version history of the tasks is in :mod:`velogym.envs.tasks`.
 """
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::episode_stats::StatsConfig;
 use super::error::{check_range, EnvError};
 use super::randomize::RandomizationConfig;
-use super::reward::{CostMode, RewardConfig};
+use super::reward::{CadenceQuality, CostMode, RewardConfig};
 use super::rider_model::RiderModel;
 use crate::drivetrain::DrivetrainSpec;
 use crate::sim::SimConfig;
@@ -124,8 +124,11 @@ pub const MAX_LOOKAHEAD: usize = 64;
 /// Largest look-ahead distance, m.
 pub const MAX_LOOKAHEAD_M: f64 = 10_000.0;
 
-/// The task versions: 1 (`-v1`) and 2 (`-v2`).
-pub const TASK_VERSIONS: [u32; 2] = [1, 2];
+/// The task versions: 1 (`-v1`), 2 (`-v2`) and 3 (`-v3`).
+pub const TASK_VERSIONS: [u32; 3] = [1, 2, 3];
+
+/// [`TASK_VERSIONS`] as an error message's allowed range.
+const TASK_VERSIONS_TEXT: &str = "1, 2 or 3";
 
 /// The grade look-ahead of the v2 tasks, m. At a typical 8 m/s these are
 /// 1.25, 4, 7.5 and 15 s ahead (0.5–6 s at 20 m/s on a descent): the
@@ -145,6 +148,11 @@ pub const V2_FORCE_COST: f64 = 1.0;
 /// v2's physics step, s, with the fitted integrator (`docs/integration.md`:
 /// v1's accuracy at half its work).
 pub const V2_PHYSICS_STEP_S: f64 = 0.02;
+
+/// v3's cadence quality ([`crate::env::reward`]): `exp(−e / 10 rpm)`.
+pub const V3_CADENCE_QUALITY: CadenceQuality = CadenceQuality::Exponential;
+/// v3's cadence scale, rpm: the error that keeps `1/e` of the quality.
+pub const V3_CADENCE_SCALE_RPM: f64 = 10.0;
 
 /// Largest minimum dwell between shifts, s.
 pub const MAX_SHIFT_INTERVAL_S: f64 = 60.0;
@@ -244,9 +252,7 @@ impl EnvConfig {
             version,
             ..EnvConfig::for_task(task)
         };
-        if version >= 2 {
-            config.apply_v2_defaults(&serde_json::Value::Null);
-        }
+        config.apply_version_defaults(&serde_json::Value::Null);
         config
     }
 
@@ -262,19 +268,20 @@ impl EnvConfig {
             return Err(EnvError::from(RangeError::new(
                 "version",
                 f64::from(config.version),
-                "1 or 2",
+                TASK_VERSIONS_TEXT,
             )));
         }
         if config.version >= 2 {
             let given: serde_json::Value = serde_json::from_str(text).map_err(|e| parse(e.to_string()))?;
-            config.apply_v2_defaults(&given);
+            config.apply_version_defaults(&given);
         }
         Ok(config)
     }
 
-    /// Sets each field whose default differs in v2 and that `given` (the
-    /// parsed JSON, `Null` for none) does not set to its v2 default.
-    fn apply_v2_defaults(&mut self, given: &serde_json::Value) {
+    /// Sets each field whose default differs in `self.version` and that
+    /// `given` (the parsed JSON, `Null` for none) does not set to that
+    /// version's default: v2's changes, then v3's on top of them.
+    fn apply_version_defaults(&mut self, given: &serde_json::Value) {
         let absent = |path: &[&str]| {
             let mut v = given;
             for key in path {
@@ -285,6 +292,9 @@ impl EnvConfig {
             }
             false
         };
+        if self.version < 2 {
+            return;
+        }
         if absent(&["lookahead_m"]) {
             self.lookahead_m = V2_LOOKAHEAD_M.to_vec();
         }
@@ -313,6 +323,19 @@ impl EnvConfig {
         if absent(&["sim", "integrator"]) {
             self.sim.integrator = crate::dynamics::Integrator::FittedRk4;
         }
+        if self.version < 3 {
+            return;
+        }
+        let r = &mut self.reward;
+        if absent(&["reward", "cadence_quality"]) {
+            r.cadence_quality = V3_CADENCE_QUALITY;
+        }
+        if absent(&["reward", "cadence_scale_rpm"]) {
+            r.cadence_scale_rpm = V3_CADENCE_SCALE_RPM;
+        }
+        if absent(&["reward", "gate_power_by_cadence"]) {
+            r.gate_power_by_cadence = true;
+        }
     }
 
     /// Checks every field; errors name the field, the value and the range.
@@ -321,7 +344,7 @@ impl EnvConfig {
             return Err(EnvError::from(RangeError::new(
                 "version",
                 f64::from(self.version),
-                "1 or 2",
+                TASK_VERSIONS_TEXT,
             )));
         }
         check_range(

@@ -2,32 +2,35 @@
 //! episode. All env logic (dynamics, rider model, reward, termination,
 //! random draws) is here; the Python classes only convert.
 //!
-//! Three tasks share one observation layout ([`Task`]), in two versions
-//! (Python ids `-v1` and `-v2`, [`EnvConfig::version`]):
+//! Three tasks share one observation layout ([`Task`]), in three versions
+//! (Python ids `-v1`, `-v2` and `-v3`, [`EnvConfig::version`]):
 //!
 //! | task | Gymnasium ids | agent controls | force from | gear |
 //! | --- | --- | --- | --- | --- |
-//! | `cadence` | `velogym/Cadence-v1`, `-v2` | force change | agent | fixed for the episode, chosen so the target is reachable |
-//! | `shift` | `velogym/Shift-v1`, `-v2` | shift −2..=+2 | [`RiderModel`] | agent |
-//! | `ride` | `velogym/Ride-v1`, `-v2` | both | agent | agent |
+//! | `cadence` | `velogym/Cadence-v1`, `-v2`, `-v3` | force change | agent | fixed for the episode, chosen so the target is reachable |
+//! | `shift` | `velogym/Shift-v1`, `-v2`, `-v3` | shift −2..=+2 | [`RiderModel`] | agent |
+//! | `ride` | `velogym/Ride-v1`, `-v2`, `-v3` | both | agent | agent |
 //!
 //! A version is a set of defaults for the fields a configuration leaves
-//! out ([`EnvConfig::from_json`]); v1's are [`EnvConfig::default`], and v2
-//! changes these:
+//! out ([`EnvConfig::from_json`]); v1's are [`EnvConfig::default`], v2
+//! changes these, and v3 keeps v2's and changes the reward's quality:
 //!
-//! | field | v1 | v2 |
-//! | --- | --- | --- |
-//! | `observe_shift_history` | false | true (`time_since_shift_s`, `last_shift_direction`) |
-//! | `lookahead_m` | none | 10, 30, 60, 120 m ([`config::V2_LOOKAHEAD_M`]) |
-//! | `reward.costs` | `quality_share` | `absolute` ([`reward`]) |
-//! | `reward.shift_cost`, `shift_recency_cost`, `reversal_cost`, `force_cost` | 0.05, 0, 0, 0.2 | 5, 2, 10, 1 |
-//! | `sim.integrator`, `sim.physics_step_s` | `rk4`, 0.01 s | `fitted_rk4`, 0.02 s |
+//! | field | v1 | v2 | v3 |
+//! | --- | --- | --- | --- |
+//! | `observe_shift_history` | false | true (`time_since_shift_s`, `last_shift_direction`) | as v2 |
+//! | `lookahead_m` | none | 10, 30, 60, 120 m ([`config::V2_LOOKAHEAD_M`]) | as v2 |
+//! | `reward.costs` | `quality_share` | `absolute` ([`reward`]) | as v2 |
+//! | `reward.shift_cost`, `shift_recency_cost`, `reversal_cost`, `force_cost` | 0.05, 0, 0, 0.2 | 5, 2, 10, 1 | as v2 |
+//! | `sim.integrator`, `sim.physics_step_s` | `rk4`, 0.01 s | `fitted_rk4`, 0.02 s | as v2 |
+//! | `reward.cadence_quality`, `cadence_scale_rpm` | `linear`, 20 rpm | as v1 | `exponential`, 10 rpm |
+//! | `reward.gate_power_by_cadence` | false | false | true |
 //!
-//! Both versions offer the minimum dwell ([`EnvConfig::min_shift_interval_s`],
+//! Every version offers the minimum dwell ([`EnvConfig::min_shift_interval_s`],
 //! with [`Env::write_action_mask`]), the step's constrained-RL `cost`,
 //! `shift_blocked` and `target_feasible` ([`StepInfo`]), and every episode
 //! statistic. A v1 episode is what it was before v2 existed, bit for bit
-//! (`tests/v1_recorded.rs`).
+//! (`tests/recorded_versions.rs`), and a v2 episode what it was before v3
+//! (the same test's recorded v2 episodes).
 //!
 //! # Observation
 //! `f32`, clipped into finite bounds (see [`observation`] for the table with
@@ -122,7 +125,7 @@ pub use randomize::{
     random_course, random_profile, random_profile_within, CourseRandomization, RandomizationConfig,
     ResetOptions, ResolvedOptions, SegmentWeights, StartGear, WindRandomization, PROFILES,
 };
-pub use reward::{CostMode, RewardConfig, RewardTerms};
+pub use reward::{CadenceQuality, CostMode, RewardConfig, RewardTerms};
 pub use rider_model::{target_power_fraction, RiderModel};
 pub use shift_history::ShiftHistory;
 

@@ -1,18 +1,18 @@
 //! The reward: a per-step quality in [0, 1] less the costs of the controls,
 //! reported term by term.
 //!
-//! | term | formula | v1 default | v2 default |
-//! | --- | --- | --- | --- |
-//! | `cadence` | `(w_cadence / W) · q_c`, `q_c = 1 − min(|target − cadence| / cadence_scale_rpm, 1)` | w 1, scale 20 rpm | same |
-//! | `power` | `(w_power / W) · q_p`, `q_p = 1 − min(|P_rider − P_target| / (power_scale · P_target), 1)` | Ride 0.5, else 0; scale 1 | same |
-//! | `shift` | `−k · shift_cost · g` | 0.05 | 5 |
-//! | `shift_recency` | `−k · shift_cost · g · shift_recency_cost · exp(−Δt / shift_recency_time_s)` | 0 | 2, 2 s |
-//! | `reversal` | `−k · reversal_cost` if the shift undoes one made at most `reversal_window_s` before | 0 | 10, 2 s |
-//! | `force` | `−k · force_cost · |Δf|` (Δf the force change the agent applied, ≤ 1; 0 in Shift) | 0.2 | 1 |
-//! | `stall` | `−stall_penalty` on the step that ends the episode by stalling | 0 | 0 |
-//! | `finish` | on the step that ends at the course's end: the steps left to `max_episode_steps`, credited at the episode's mean reward so far | — | — |
+//! | term | formula | v1 default | v2 default | v3 default |
+//! | --- | --- | --- | --- | --- |
+//! | `cadence` | `(w_cadence / W) · q_c`; `linear`: `q_c = 1 − min(e / cadence_scale_rpm, 1)`, `exponential`: `q_c = exp(−e / cadence_scale_rpm)`, `e = |target − cadence|` | w 1, linear, scale 20 rpm | same | exponential, 10 rpm |
+//! | `power` | `(w_power / W) · q_p · G`, `q_p = 1 − min(|P_rider − P_target| / (power_scale · P_target), 1)`; `G = q_c` if `gate_power_by_cadence`, else 1 | Ride 0.5, else 0; scale 1; not gated | same | gated |
+//! | `shift` | `−k · shift_cost · g` | 0.05 | 5 | 5 |
+//! | `shift_recency` | `−k · shift_cost · g · shift_recency_cost · exp(−Δt / shift_recency_time_s)` | 0 | 2, 2 s | 2, 2 s |
+//! | `reversal` | `−k · reversal_cost` if the shift undoes one made at most `reversal_window_s` before | 0 | 10, 2 s | 10, 2 s |
+//! | `force` | `−k · force_cost · |Δf|` (Δf the force change the agent applied, ≤ 1; 0 in Shift) | 0.2 | 1 | 1 |
+//! | `stall` | `−stall_penalty` on the step that ends the episode by stalling | 0 | 0 | 0 |
+//! | `finish` | on the step that ends at the course's end: the steps left to `max_episode_steps`, credited at the episode's mean reward so far | — | — | — |
 //!
-//! `W = w_cadence + w_power` and `q = (w_cadence q_c + w_power q_p) / W` is
+//! `W = w_cadence + w_power` and `q = (w_cadence q_c + w_power q_p G) / W` is
 //! the step's quality; `g` the gears actually shifted this step (after
 //! saturation and the dwell), `Δt` the time since the previous shift (the
 //! recency term is 0 for an episode's first shift). `k` is how the costs are
@@ -59,6 +59,16 @@
 //!   so the reward is a function of the observed state and the action.
 //!   Shifting in bursts, hunting between two gears and dithering the force
 //!   cost more than any cadence they buy.
+//! - v3: the cadence quality never stops falling and the power share is
+//!   paid only as far as the cadence is held. Under v2's linear quality an
+//!   error beyond 20 rpm costs nothing more, and the power share is paid
+//!   whatever the cadence: where the target cadence cannot be held (a fast
+//!   descent in the smallest cog), v2 pays pedalling at the target power,
+//!   which spins the cadence further off (PPO agents learned it: 25 rpm of
+//!   error on `fast-descent` against PID's 17.5, for twice PID's return).
+//!   With `exp(−e / 10 rpm)` the first rpm of error costs 10 % of a step,
+//!   twice v2's 5 %, and the 25th still 0.8 %; gated by `q_c`, power earned
+//!   with the cadence lost is worth almost nothing.
 
 use serde::{Deserialize, Serialize};
 
@@ -87,6 +97,37 @@ impl CostMode {
     }
 }
 
+/// How the cadence quality `q_c` falls with the cadence error (module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CadenceQuality {
+    /// `1 − min(e / scale, 1)`: 0 from the scale on (v1, v2).
+    #[default]
+    Linear,
+    /// `exp(−e / scale)`: the scale is the error that keeps `1/e` of the
+    /// quality; never flat (v3).
+    Exponential,
+}
+
+impl CadenceQuality {
+    /// The snake-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            CadenceQuality::Linear => "linear",
+            CadenceQuality::Exponential => "exponential",
+        }
+    }
+
+    /// `q_c` of the cadence error `error_rpm` at `scale_rpm`, in [0, 1].
+    pub fn quality(self, error_rpm: f64, scale_rpm: f64) -> f64 {
+        let ratio = error_rpm.abs() / scale_rpm;
+        match self {
+            CadenceQuality::Linear => 1.0 - ratio.min(1.0),
+            CadenceQuality::Exponential => (-ratio).exp(),
+        }
+    }
+}
+
 /// Default window of a reversal, s: a shift undoing one made at most this
 /// long before. Shared by the v2 reward and the episode statistics.
 pub const DEFAULT_REVERSAL_WINDOW_S: f64 = 2.0;
@@ -97,8 +138,10 @@ pub const DEFAULT_REVERSAL_WINDOW_S: f64 = 2.0;
 pub struct RewardConfig {
     /// Weight of the cadence quality, in [0, 1e6]. Default 1.
     pub w_cadence: f64,
-    /// Cadence error at which the cadence quality reaches 0, rpm, in
-    /// (0, 1000]. Default 20.
+    /// The cadence quality's shape. Default `linear`; v3 `exponential`.
+    pub cadence_quality: CadenceQuality,
+    /// Cadence error, rpm, in (0, 1000], at which the `linear` cadence
+    /// quality reaches 0, or the `exponential` one `1/e`. Default 20; v3 10.
     pub cadence_scale_rpm: f64,
     /// Weight of the power quality, in [0, 1e6]; `None` = the task's
     /// default: 0.5 for Ride, 0 for Cadence and Shift (there the force is
@@ -108,6 +151,9 @@ pub struct RewardConfig {
     /// Relative power error at which the power quality reaches 0, in
     /// (0, 100]. Default 1.
     pub power_scale: f64,
+    /// Multiply the power share by the cadence quality, so that power
+    /// bought with cadence error is not paid. Default false; v3 true.
+    pub gate_power_by_cadence: bool,
     /// How the costs are charged. Default `quality_share` (v1); v2
     /// `absolute`.
     pub costs: CostMode,
@@ -143,9 +189,11 @@ impl Default for RewardConfig {
     fn default() -> Self {
         RewardConfig {
             w_cadence: 1.0,
+            cadence_quality: CadenceQuality::Linear,
             cadence_scale_rpm: 20.0,
             w_power: None,
             power_scale: 1.0,
+            gate_power_by_cadence: false,
             costs: CostMode::QualityShare,
             shift_cost: 0.05,
             shift_recency_cost: 0.0,
@@ -295,10 +343,17 @@ impl RewardConfig {
     /// The terms of one step with power weight `w_power`, before any
     /// course-end credit (`finish` = 0).
     pub(crate) fn terms(&self, w_power: f64, x: &RewardInput) -> RewardTerms {
-        let q_cadence = 1.0 - (x.cadence_error_rpm.abs() / self.cadence_scale_rpm).min(1.0);
+        let q_cadence = self
+            .cadence_quality
+            .quality(x.cadence_error_rpm, self.cadence_scale_rpm);
         let q_power = if w_power > 0.0 {
             let relative = (x.rider_power_w - x.target_power_w).abs() / (self.power_scale * x.target_power_w);
-            1.0 - relative.min(1.0)
+            let gate = if self.gate_power_by_cadence {
+                q_cadence
+            } else {
+                1.0
+            };
+            (1.0 - relative.min(1.0)) * gate
         } else {
             0.0
         };

@@ -172,6 +172,13 @@ _COMMON_DOC = """
 
     ## Version History
 
+    * v3: the cadence quality ``exp(-e / 10 rpm)`` in place of
+      ``1 - min(e / 20 rpm, 1)`` (twice as steep at the target, never flat),
+      and Ride's power share multiplied by it (``gate_power_by_cadence``),
+      so that power bought with cadence error is not paid: under v2, where
+      the cadence was lost anyway (a fast descent), pedalling at the target
+      power paid and spun the cadence further off. Everything else is v2's;
+      v1 and v2 episodes are unchanged.
     * v2: costs in step-rewards that price bursts (recency), gear hunting
       (reversals within 2 s) and force dithering; the shift history and a
       grade look-ahead at 10-120 m observed; an optional minimum dwell with

@@ -1,11 +1,20 @@
-//! The thesis reproduction and the v1 tasks, pinned bit for bit: digests of
-//! every number they produce, recorded on main at 0fc558a (before the
-//! integrator became selectable, #19). A change to the default physics
-//! step, however small, changes a digest.
+//! The thesis reproduction, the v1 tasks and the v2 tasks, pinned bit for
+//! bit: digests of every number they produce. The reproduction's and v1's
+//! were recorded on main at 0fc558a (before the integrator became
+//! selectable, #19), v2's at 1341362 (before v3 existed). A change to a
+//! version's defaults or its physics step, however small, changes a digest.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use velogym_core::env::{ActionMode, Env, EnvConfig, ResetOptions, Task};
+
+/// The digested slice of each list: v1's first entries, or all of them.
+#[derive(Clone, Copy)]
+struct Digested {
+    info_floats: usize,
+    info_ints: usize,
+    stats: usize,
+}
 
 /// FNV-1a, 64 bits, over a stream of words.
 struct Digest(u64);
@@ -31,14 +40,20 @@ const V1_INFO_FLOATS: usize = 17;
 const V1_INFO_INTS: usize = 3;
 const V1_STATS: usize = 19;
 
+/// Every info value and episode statistic (v2, which added none since).
+const ALL: Digested = Digested {
+    info_floats: usize::MAX,
+    info_ints: usize::MAX,
+    stats: usize::MAX,
+};
+
 /// Digest of 3000 steps of seeded random Box actions (episodes reset with
-/// the next seed at their ends): observations, rewards, flags, every v1
-/// info value and the v1 episode statistics at each end.
-fn episodes_digest(task: Task) -> u64 {
+/// the next seed at their ends) of `config`: observations, rewards, flags,
+/// the `digested` info values and episode statistics at each end.
+fn episodes_digest(config: EnvConfig, digested: Digested) -> u64 {
     let mut env = Env::new(EnvConfig {
-        task,
         action_mode: ActionMode::Box,
-        ..EnvConfig::default()
+        ..config
     })
     .unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(19);
@@ -56,14 +71,17 @@ fn episodes_digest(task: Task) -> u64 {
             digest.word(u64::from(x.to_bits()));
         }
         let info = env.info().unwrap();
-        for x in &info.float_values()[..V1_INFO_FLOATS] {
+        let floats = info.float_values();
+        for x in &floats[..digested.info_floats.min(floats.len())] {
             digest.word(x.to_bits());
         }
-        for x in &info.int_values()[..V1_INFO_INTS] {
+        let ints = info.int_values();
+        for x in &ints[..digested.info_ints.min(ints.len())] {
             digest.word(*x as u64);
         }
         if r.terminated || r.truncated {
-            for x in &env.episode_stats().unwrap().values()[..V1_STATS] {
+            let stats = env.episode_stats().unwrap().values();
+            for x in &stats[..digested.stats.min(stats.len())] {
                 digest.word(x.to_bits());
             }
             seed += 1;
@@ -73,11 +91,17 @@ fn episodes_digest(task: Task) -> u64 {
     digest.0
 }
 
+const V1: Digested = Digested {
+    info_floats: V1_INFO_FLOATS,
+    info_ints: V1_INFO_INTS,
+    stats: V1_STATS,
+};
+
 #[test]
 fn v1_episodes_are_the_recorded_ones() {
     let digests: Vec<(Task, u64)> = [Task::Cadence, Task::Shift, Task::Ride]
         .into_iter()
-        .map(|task| (task, episodes_digest(task)))
+        .map(|task| (task, episodes_digest(EnvConfig::for_task(task), V1)))
         .collect();
     println!("{digests:#018x?}");
     assert_eq!(
@@ -86,6 +110,23 @@ fn v1_episodes_are_the_recorded_ones() {
             (Task::Cadence, 0xc8c8_f6bf_6764_a5d7),
             (Task::Shift, 0xbfb9_df4b_17e3_3624),
             (Task::Ride, 0x95fd_588e_8bf0_7b04),
+        ]
+    );
+}
+
+#[test]
+fn v2_episodes_are_the_recorded_ones() {
+    let digests: Vec<(Task, u64)> = [Task::Cadence, Task::Shift, Task::Ride]
+        .into_iter()
+        .map(|task| (task, episodes_digest(EnvConfig::for_version(task, 2), ALL)))
+        .collect();
+    println!("{digests:#018x?}");
+    assert_eq!(
+        digests,
+        [
+            (Task::Cadence, 0xd147_29a2_ca79_630f),
+            (Task::Shift, 0x1628_4ce8_9716_e657),
+            (Task::Ride, 0x09fc_4856_4e78_3495),
         ]
     );
 }
