@@ -50,7 +50,7 @@ def test_every_agent_scores_on_validation_what_its_training_log_says():
             rows = {int(r["steps"]): r for r in csv.DictReader(f)}
         logged = rows[agents.SELECTED_AT[name]]
         policy = MlpPolicy.load(agents.path(name))
-        validation = training.Validation.build(task, policy.env_kwargs)
+        validation = training.Validation.build(task, policy.env_kwargs, policy.task_version)
         validation.run_references()
         got = validation.evaluate(lambda obs, policy=policy: policy.predict(obs)[0])
         for key, value in got.items():

@@ -20,6 +20,7 @@ from velogym.baselines import (
     PidBothPolicy,
     PidPolicy,
     PolicyError,
+    ThresholdShiftPolicy,
     make_policy,
 )
 
@@ -34,6 +35,7 @@ APPLIES = {
     "fuzzy_both": {"ride"},
     "pid": {"cadence", "ride"},
     "pid_both": {"ride"},
+    "threshold_shift": {"shift", "ride"},
     "constant": {"cadence", "shift", "ride"},
 }
 
@@ -268,6 +270,35 @@ def test_pid_both_parameters_their_errors_and_the_threshold_shifter():
         PidBothPolicy(env_config={"task": "cadence"})
     with pytest.raises(PolicyError, match=r"min_shift_interval_s"):
         make_policy("pid_both", env_config={"task": "ride"}, min_shift_interval_s=1)
+
+
+def test_threshold_shift_is_pid_boths_shifter_with_the_force_held():
+    """On Ride, pid-both without gains holds the force (its bumpless start makes
+    the command the observed force): it must then shift exactly as
+    threshold-shift, step by step; on Shift, threshold-shift applies and its
+    errors name it."""
+    venv = gym.make_vec("velogym/Ride-v3", num_envs=8, action_mode="box", max_force_change=1.0)
+    shifter = ThresholdShiftPolicy(venv, down_threshold_rpm=5, persistence_s=0.3)
+    no_gains = PidBothPolicy(venv, kp=0, ki=0, kd=0, down_threshold_rpm=5, persistence_s=0.3)
+    obs, _ = venv.reset(seed=4, options={"course": {"kind": "profile", "points": POINTS}})
+    starts, shifts = np.ones(8, dtype=bool), 0
+    for _ in range(1500):
+        a, _ = shifter.predict(obs, episode_start=starts)
+        b, _ = no_gains.predict(obs, episode_start=starts)
+        np.testing.assert_array_equal(a, b)
+        assert not a[:, 0].any()  # the force is held
+        shifts += int(np.count_nonzero(np.round(2 * a[:, 1])))
+        obs, _, terminated, truncated, _ = venv.step(a)
+        starts = terminated | truncated
+    assert shifts > 8  # the climbs and descents made it shift
+    policy = make_policy("threshold_shift", gym.make("velogym/Shift-v3"))
+    assert policy.config == {"kind": "threshold_shift", **{
+        k: PidBothPolicy(env_config={"task": "ride"}).config[k]
+        for k in ("down_threshold_rpm", "up_threshold_rpm", "persistence_s", "min_interval_s")}}
+    with pytest.raises(PolicyError, match=r"threshold_shift\.up_threshold_rpm = 101.*\[0, 100\] rpm"):
+        ThresholdShiftPolicy(env_config={"task": "shift"}, up_threshold_rpm=101)
+    with pytest.raises(PolicyError, match=r"threshold_shift.*cadence"):
+        ThresholdShiftPolicy(env_config={"task": "cadence"})
 
 
 def _mean_return(kind, seeds, **params):

@@ -35,11 +35,12 @@ RECORDED = 800
 STRIDE = 250
 
 
-def record(task: str, env_kwargs: dict, model, vecnormalize) -> tuple[np.ndarray, np.ndarray]:
-    """Raw observations of the validation episodes under the SB3 model's
-    deterministic policy, and its actions on them."""
-    validation = training.Validation.build(task, env_kwargs)
-    vec = make_vec_env(task, len(validation.seeds), env_kwargs)
+def record(task: str, env_kwargs: dict, version: int, model,
+           vecnormalize) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Raw observations of the validation episodes of ``velogym/<Task>-v<version>``
+    under the SB3 model's deterministic policy, and its actions on them."""
+    validation = training.Validation.build(task, env_kwargs, version)
+    vec = make_vec_env(task, len(validation.seeds), env_kwargs, version=version)
     kept: list[np.ndarray] = []
     step = 0
 
@@ -71,8 +72,10 @@ def main(argv: list[str]) -> int:
     with (ckpt / "vecnormalize.pkl").open("rb") as f:
         vecnormalize = pickle.load(f)
     out = AGENTS / f"{stem}.npz"
-    mlp_policy.export(model, vecnormalize, out, task=meta["task"], env_kwargs=meta["env_kwargs"])
-    observations, actions = record(meta["task"], meta["env_kwargs"], model, vecnormalize)
+    version = int(meta.get("task_version", 1))
+    mlp_policy.export(model, vecnormalize, out, task=meta["task"], env_kwargs=meta["env_kwargs"],
+                      task_version=version)  # fmt: skip
+    observations, actions = record(meta["task"], meta["env_kwargs"], version, model, vecnormalize)
     np.savez_compressed(AGENTS / f"{stem}-recorded.npz", observations=observations,
                         sb3_actions=actions)  # fmt: skip
     shutil.copyfile(run / "log.csv", AGENTS / f"{stem}-log.csv")

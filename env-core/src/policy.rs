@@ -9,6 +9,7 @@
 //! | `fuzzy_both` | Ride | the fuzzy force controller | the fuzzy shifter |
 //! | `pid` | Cadence, Ride | a PID controller of the cadence on the force | 0 |
 //! | `pid_both` | Ride | the `pid` controller with its own gains | a threshold shifter: hysteresis, persistence, minimum interval ([`pid_both`]) |
+//! | `threshold_shift` | Shift, Ride | 0 (hold the force) | `pid_both`'s threshold shifter |
 //! | `constant` | all | `force_change` (default 0) | `shift` (default 0) |
 //!
 //! # Inputs
@@ -45,6 +46,9 @@
 //!   at least `min_interval_s` apart, saturated to the cassette as the env
 //!   does. Its defaults are tuned on training episodes
 //!   (`tools/tune_pid_both.py`).
+//! - `threshold_shift`: `pid_both`'s shifter alone ([`ThresholdShiftParams`],
+//!   `pid_both`'s defaults): the classical shifter the Shift task's agents
+//!   are compared with beside the thesis's fuzzy one.
 //! - `constant`: the same action every step; the floor to beat.
 //!
 //! # Actions
@@ -88,7 +92,7 @@ use crate::env::{Action, ActionMode, EnvConfig, EnvError, ObservationLayout, Tas
 use crate::fuzzy::{thesis_force_controller, thesis_gear_shifter, FuzzySystem};
 
 pub mod pid_both;
-pub use pid_both::PidBothParams;
+pub use pid_both::{PidBothParams, ThresholdShiftParams};
 use pid_both::ThresholdShifter;
 
 /// Default proportional gain of the PID policy, force fraction per rpm of
@@ -162,6 +166,9 @@ pub enum PolicyConfig {
     /// [`PidBothParams`]' fields at the top level:
     /// `{"kind": "pid_both", "up_threshold_rpm": 7}`.
     PidBoth(PidBothParams),
+    /// `pid_both`'s threshold shifter alone, the force held; Shift and Ride.
+    /// Parameters are [`ThresholdShiftParams`]' fields at the top level.
+    ThresholdShift(ThresholdShiftParams),
     /// The same action every step.
     Constant {
         /// Force-fraction change per step, in [−1, 1]; must be 0 in the
@@ -204,6 +211,11 @@ impl PolicyConfig {
         PolicyConfig::PidBoth(PidBothParams::default())
     }
 
+    /// The `threshold_shift` policy with `pid_both`'s shifter defaults.
+    pub fn threshold_shift() -> Self {
+        PolicyConfig::ThresholdShift(ThresholdShiftParams::default())
+    }
+
     /// The `constant` policy holding the force and the gear.
     pub fn hold() -> Self {
         PolicyConfig::Constant {
@@ -213,7 +225,7 @@ impl PolicyConfig {
     }
 
     /// The snake-case kind (`fuzzy_force`, `fuzzy_shift`, `fuzzy_both`, `pid`,
-    /// `pid_both`, `constant`).
+    /// `pid_both`, `threshold_shift`, `constant`).
     pub fn kind(&self) -> &'static str {
         match self {
             PolicyConfig::FuzzyForce {} => "fuzzy_force",
@@ -221,6 +233,7 @@ impl PolicyConfig {
             PolicyConfig::FuzzyBoth { .. } => "fuzzy_both",
             PolicyConfig::Pid { .. } => "pid",
             PolicyConfig::PidBoth(_) => "pid_both",
+            PolicyConfig::ThresholdShift(_) => "threshold_shift",
             PolicyConfig::Constant { .. } => "constant",
         }
     }
@@ -229,7 +242,7 @@ impl PolicyConfig {
     pub fn tasks(&self) -> &'static [Task] {
         match self {
             PolicyConfig::FuzzyForce {} | PolicyConfig::Pid { .. } => &[Task::Cadence, Task::Ride],
-            PolicyConfig::FuzzyShift { .. } => &[Task::Shift, Task::Ride],
+            PolicyConfig::FuzzyShift { .. } | PolicyConfig::ThresholdShift(_) => &[Task::Shift, Task::Ride],
             PolicyConfig::FuzzyBoth { .. } | PolicyConfig::PidBoth(_) => &[Task::Ride],
             PolicyConfig::Constant { .. } => &[Task::Cadence, Task::Shift, Task::Ride],
         }
@@ -276,6 +289,7 @@ impl PolicyConfig {
                 range("kd", kd, 0.0, MAX_PID_GAIN, "[0, 100] per rpm/s")?;
             }
             PolicyConfig::PidBoth(ref p) => p.validate()?,
+            PolicyConfig::ThresholdShift(ref p) => p.validate()?,
             PolicyConfig::Constant { force_change, shift } => {
                 range("force_change", force_change, -1.0, 1.0, "[-1, 1]")?;
                 if shift.abs() > MAX_SHIFT {
@@ -539,7 +553,7 @@ struct Slot {
     shifter: Option<FuzzyShifter>,
     /// PID integral term, force fraction; `None` until the episode's first step.
     integral: Option<f64>,
-    /// `pid_both`'s shifter timers.
+    /// The threshold shifter's timers (`pid_both`, `threshold_shift`).
     threshold: ThresholdShifter,
 }
 
@@ -615,10 +629,24 @@ impl Slot {
             }
             PolicyConfig::Pid { kp, ki, kd } => (self.pid(sh, &s, kp, ki, kd), 0),
             PolicyConfig::PidBoth(ref p) => {
-                let shift = self
-                    .threshold
-                    .shift(p, s.cadence_error_rpm(), s.gear, &sh.drivetrain, sh.dt_s);
+                let shift = self.threshold.shift(
+                    &p.thresholds(),
+                    s.cadence_error_rpm(),
+                    s.gear,
+                    &sh.drivetrain,
+                    sh.dt_s,
+                );
                 (self.pid(sh, &s, p.kp, p.ki, p.kd), shift)
+            }
+            PolicyConfig::ThresholdShift(ref p) => {
+                let shift = self.threshold.shift(
+                    &p.thresholds(),
+                    s.cadence_error_rpm(),
+                    s.gear,
+                    &sh.drivetrain,
+                    sh.dt_s,
+                );
+                (0.0, shift)
             }
             PolicyConfig::Constant { force_change, shift } => (force_change, shift),
         };
@@ -673,9 +701,10 @@ impl Policy {
             PolicyConfig::FuzzyForce {} => (true, false),
             PolicyConfig::FuzzyShift { .. } => (false, true),
             PolicyConfig::FuzzyBoth { .. } => (true, true),
-            PolicyConfig::Pid { .. } | PolicyConfig::PidBoth(_) | PolicyConfig::Constant { .. } => {
-                (false, false)
-            }
+            PolicyConfig::Pid { .. }
+            | PolicyConfig::PidBoth(_)
+            | PolicyConfig::ThresholdShift(_)
+            | PolicyConfig::Constant { .. } => (false, false),
         };
         let shared = Shared {
             config,

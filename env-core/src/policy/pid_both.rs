@@ -153,6 +153,91 @@ impl PidBothParams {
     }
 }
 
+/// What the threshold shifter reads of its policy's parameters (module
+/// docs' "The shifter"): rpm, rpm, s, s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Thresholds {
+    pub down_rpm: f64,
+    pub up_rpm: f64,
+    pub persistence_s: f64,
+    pub min_interval_s: f64,
+}
+
+impl PidBothParams {
+    /// The shifter's part of the parameters.
+    pub(crate) fn thresholds(&self) -> Thresholds {
+        Thresholds {
+            down_rpm: self.down_threshold_rpm,
+            up_rpm: self.up_threshold_rpm,
+            persistence_s: self.persistence_s,
+            min_interval_s: self.min_interval_s,
+        }
+    }
+}
+
+/// The parameters of the `threshold_shift` policy: `pid_both`'s shifter
+/// alone, the force held (Shift: the rider model sets it). Every field has
+/// `pid_both`'s default ([`ThresholdShiftParams::default`]), with the same
+/// meaning and range; unknown keys are rejected. In JSON:
+/// `{"kind": "threshold_shift", "up_threshold_rpm": 7}`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ThresholdShiftParams {
+    /// Shift to an easier gear when the cadence is below the target by more
+    /// than this, rpm, in [0, 100]. Default [`DEFAULT_DOWN_THRESHOLD_RPM`].
+    pub down_threshold_rpm: f64,
+    /// Shift to a harder gear when the cadence is above the target by more
+    /// than this, rpm, in [0, 100]. Default [`DEFAULT_UP_THRESHOLD_RPM`].
+    pub up_threshold_rpm: f64,
+    /// Time the error must stay beyond a threshold before a shift, s, in
+    /// [0, 60]. Default [`DEFAULT_PERSISTENCE_S`].
+    pub persistence_s: f64,
+    /// Minimum time from one shift to the next, s, in [0, 600]. Default
+    /// [`DEFAULT_MIN_INTERVAL_S`].
+    pub min_interval_s: f64,
+}
+
+impl Default for ThresholdShiftParams {
+    fn default() -> Self {
+        let p = PidBothParams::default();
+        ThresholdShiftParams {
+            down_threshold_rpm: p.down_threshold_rpm,
+            up_threshold_rpm: p.up_threshold_rpm,
+            persistence_s: p.persistence_s,
+            min_interval_s: p.min_interval_s,
+        }
+    }
+}
+
+impl ThresholdShiftParams {
+    /// As `pid_both`'s own fields, the PID gains aside: `pid_both` with
+    /// these thresholds checks the same ranges, and the error names
+    /// `threshold_shift.<field>`.
+    pub fn validate(&self) -> Result<(), RangeError> {
+        let as_pid_both = PidBothParams {
+            down_threshold_rpm: self.down_threshold_rpm,
+            up_threshold_rpm: self.up_threshold_rpm,
+            persistence_s: self.persistence_s,
+            min_interval_s: self.min_interval_s,
+            ..PidBothParams::default()
+        };
+        as_pid_both.validate().map_err(|mut e| {
+            e.field = e.field.replace("pid_both.", "threshold_shift.").into();
+            e
+        })
+    }
+
+    /// The shifter's parameters.
+    pub(crate) fn thresholds(&self) -> Thresholds {
+        Thresholds {
+            down_rpm: self.down_threshold_rpm,
+            up_rpm: self.up_threshold_rpm,
+            persistence_s: self.persistence_s,
+            min_interval_s: self.min_interval_s,
+        }
+    }
+}
+
 /// The threshold shifter's state for one env (module docs' "The shifter").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct ThresholdShifter {
@@ -179,16 +264,16 @@ impl ThresholdShifter {
     /// one control step of `dt_s` after the previous call; advances the state.
     pub(crate) fn shift(
         &mut self,
-        p: &PidBothParams,
+        p: &Thresholds,
         error_rpm: f64,
         gear: usize,
         drivetrain: &Drivetrain,
         dt_s: f64,
     ) -> i64 {
         self.since_shift_s += dt_s;
-        let wanted = if error_rpm > p.down_threshold_rpm {
+        let wanted = if error_rpm > p.down_rpm {
             -1
-        } else if -error_rpm > p.up_threshold_rpm {
+        } else if -error_rpm > p.up_rpm {
             1
         } else {
             0
@@ -243,7 +328,7 @@ mod tests {
         errors
             .iter()
             .map(|&e| {
-                let k = s.shift(p, e, gear, &d, DT);
+                let k = s.shift(&p.thresholds(), e, gear, &d, DT);
                 gear = d.saturate_gear(gear as i64 + k);
                 k
             })

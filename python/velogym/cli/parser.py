@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
         "baseline (cadence: fuzzy-force, shift: fuzzy-shift, ride: fuzzy-both); both are run "
         "when not asked for.",
     )
-    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, pid-both, constant; a "
+    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, pid-both, threshold-shift, constant; a "
                    "Stable-Baselines3 or sb3-contrib model path/model.zip (what it was trained with is found in "
                    "velogym train's and RL Zoo's folders: --vecnormalize, --env-kwargs); "
                    "or a policy of your own as module:attr or path/to/file.py:attr")  # fmt: skip

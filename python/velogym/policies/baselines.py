@@ -14,6 +14,7 @@ released. ``predict`` follows Stable-Baselines3's signature and returns
 | :class:`FuzzyBothPolicy` | Ride | fuzzy force controller | fuzzy shifter |
 | :class:`PidPolicy` | Cadence, Ride | PID on the cadence error | none |
 | :class:`PidBothPolicy` | Ride | PID on the cadence error (own gains) | thresholds with hysteresis, persistence and a minimum interval |
+| :class:`ThresholdShiftPolicy` | Shift, Ride | none (holds the force) | :class:`PidBothPolicy`'s shifter |
 | :class:`ConstantPolicy` | all | fixed (default 0: hold) | fixed (default 0) |
 
 The cadence error is ``target - cadence`` (rpm) with the target cadence
@@ -54,6 +55,7 @@ __all__ = [
     "PidBothPolicy",
     "PidPolicy",
     "PolicyError",
+    "ThresholdShiftPolicy",
     "make_policy",
 ]
 
@@ -346,6 +348,35 @@ class PidBothPolicy(BaselinePolicy):
         )
 
 
+class ThresholdShiftPolicy(BaselinePolicy):
+    """:class:`PidBothPolicy`'s threshold shifter alone, the force held: a
+    classical shifter for the Shift task beside the thesis's fuzzy one
+    (Shift and Ride; the core's ``velogym_core::policy::ThresholdShiftParams``).
+    ``down_threshold_rpm``, ``up_threshold_rpm``, ``persistence_s`` and
+    ``min_interval_s`` as :class:`PidBothPolicy`'s, with its defaults."""
+
+    kind = "threshold_shift"
+
+    def __init__(
+        self,
+        env: Any = None,
+        *,
+        down_threshold_rpm: float | None = None,
+        up_threshold_rpm: float | None = None,
+        persistence_s: float | None = None,
+        min_interval_s: float | None = None,
+        **kwargs: Any,
+    ):
+        super().__init__(
+            env,
+            down_threshold_rpm=down_threshold_rpm,
+            up_threshold_rpm=up_threshold_rpm,
+            persistence_s=persistence_s,
+            min_interval_s=min_interval_s,
+            **kwargs,
+        )
+
+
 class ConstantPolicy(BaselinePolicy):
     """The same action every step: ``force_change`` (fraction of the rider's
     weight per step, in [-1, 1], default 0 = hold the force; must be 0 in
@@ -374,6 +405,7 @@ POLICIES: dict[str, type[BaselinePolicy]] = {
         FuzzyBothPolicy,
         PidPolicy,
         PidBothPolicy,
+        ThresholdShiftPolicy,
         ConstantPolicy,
     )
 }
@@ -381,7 +413,7 @@ POLICIES: dict[str, type[BaselinePolicy]] = {
 
 def make_policy(kind: str, env: Any = None, **kwargs: Any) -> BaselinePolicy:
     """A baseline policy by kind (``fuzzy_force``, ``fuzzy_shift``,
-    ``fuzzy_both``, ``pid``, ``pid_both``, ``constant``)."""
+    ``fuzzy_both``, ``pid``, ``pid_both``, ``threshold_shift``, ``constant``)."""
     try:
         cls = POLICIES[kind]
     except KeyError:

@@ -95,6 +95,7 @@ BASELINES = {
     "fuzzy-both": "fuzzy_both",
     "pid": "pid",
     "pid-both": "pid_both",
+    "threshold-shift": "threshold_shift",
     "constant": "constant",
 }
 

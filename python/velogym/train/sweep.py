@@ -57,7 +57,7 @@ TEST_METRICS = ("mean_abs_cadence_error_rpm", "shifts_per_min", "stalled", "retu
                 "shifts_per_km", "reversals", "chatter_per_hour", "force_variation_per_s")  # fmt: skip
 #: Baselines evaluated beside the task's fuzzy one on the test seeds (the strongest
 #: classical controller of each task that has one besides the thesis's).
-COMPARED = {"cadence": ("pid",), "shift": (), "ride": ("pid-both",)}
+COMPARED = {"cadence": ("pid",), "shift": ("threshold-shift",), "ride": ("pid-both",)}
 
 
 @dataclass(frozen=True)
