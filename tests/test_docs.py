@@ -442,6 +442,28 @@ def _typed_figures() -> list[tuple[str, str]]:
          f"(gear {gear}) and a ramp of {_g(rate)} /s (the {_g(100 * grade)} % grade fully applied "
          f"at {_g(start + 1 / rate)} s)"),
     ]  # fmt: skip
+    # the choices' figures: the closed loops at the default control period, the
+    # shift test's shifts a minute with the shifter at every step and with its
+    # default interval (velogym_core::reproduce::choices, run by the core)
+    from velogym.policies.baselines import FuzzyShiftPolicy
+    from velogym.sim.reproduce import choices
+
+    ch = choices()
+    period = _g(ch["control_period_s"])
+    assert ch["control_period_s"] == sim["control_period_s"]  # "of scenarios and environments"
+    shifter = FuzzyShiftPolicy(gym.make("velogym/Shift-v1")).config["min_shift_interval_s"]
+    assert shifter == ch["min_shift_interval_s"]  # the baseline's default is the scenarios'
+    out += [
+        ("docs/thesis.md", f"The default control period of scenarios and environments is {period} s; "
+         f"there the 22/32 overshoot is {ch['overshoot_22_32_pct']:.0f} % and the 42/13 "
+         f"steady-state error {ch['steady_error_below_42_13_rpm']:.1f} rpm below the set point"),
+        ("docs/thesis.md", f"chatters ({ch['every_step_shifts_per_min']:.0f} shifts a minute on the "
+         f"shift test at a {period} s control period)"),
+        ("docs/thesis.md", f"`min_shift_interval_s` (default {_g(ch['min_shift_interval_s'])} s) "
+         "between shifts"),
+        ("docs/thesis.md", f"shifts {ch['rate_limited_shifts_per_min']:.0f} times a minute on the "
+         "same ride"),
+    ]  # fmt: skip
     # the Python property tests' sizes (their settings in tests/)
     tree = ast.parse((ROOT / "tests/test_properties_api.py").read_text(encoding="utf-8"))
     top = {n.targets[0].id: n.value for n in tree.body

@@ -36,8 +36,9 @@ use crate::fuzzy::{
 pub const THESIS_PREFERRED_CADENCE_RPM: f64 = 95.0;
 
 /// Default minimum time between two shifts of the fuzzy shifter, s. With 0
-/// (the thesis's continuous shifter) the shifter chatters: on the thesis's
-/// shift test it shifts about 290 times a minute; with 1 s, about 30.
+/// (the thesis's continuous shifter) the shifter chatters on the thesis's
+/// shift test: [`crate::reproduce::choices`] counts its shifts a minute with
+/// 0 and with this default.
 pub const DEFAULT_MIN_SHIFT_INTERVAL_S: f64 = 1.0;
 
 /// An invalid controller setting or `.fis` system.

@@ -12,10 +12,11 @@
 //! | shift + force | shifter and force controller together (thesis 5.3) | mean error ≤ 3 rpm |
 //!
 //! The force controller is evaluated every 0.01 s (the Simulink model ran
-//! the fuzzy block at every solver step; with a 0.1 s period the 22/32
-//! overshoot grows from 9 % to 14 %). Steady state is the mean cadence over
-//! the last 10 s of a 60 s ride; settling is the time after which the cadence
-//! stays within ±5 % of the set point.
+//! the fuzzy block at every solver step; [`choices`] reruns the closed loops
+//! at the scenarios' default period, where the 22/32 overshoot is larger).
+//! Steady state is the mean cadence over the last 10 s of a 60 s ride;
+//! settling is the time after which the cadence stays within ±5 % of the set
+//! point.
 //!
 //! The shift test's gear and ramp are not printed in the thesis; velogym uses
 //! 42/24 (gear 3) and a ramp of 0.1 /s (the 5 % grade is fully applied at
@@ -592,6 +593,68 @@ fn gear_figure(id: &str, title: &str, trace: &Trace) -> Figure {
             ),
         ],
     }
+}
+
+/// The figures `docs/thesis.md` gives for choices the thesis leaves open:
+/// the force-control runs of 4-7..4-10 at the scenarios' default control
+/// period instead of the reproduction's 0.01 s, and the shift test's ride
+/// (the half-weight force, the ramp) with the fuzzy shifter changing gears
+/// at that period, evaluated at every step as in the thesis and rate-limited
+/// as velogym's shifter is by default.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Choices {
+    /// The scenarios' and environments' default control period
+    /// (`SimConfig::default()`), s.
+    pub control_period_s: f64,
+    /// Overshoot of the 22/32 run at that period, % (as the 4-9 check).
+    pub overshoot_22_32_pct: f64,
+    /// Steady-state error of the 42/13 run at that period, below the set
+    /// point (set point minus the mean cadence of the last 10 s), rpm.
+    pub steady_error_below_42_13_rpm: f64,
+    /// Shifts a minute of the shift test with `min_shift_interval_s = 0`
+    /// (the shifter at every step), at that period.
+    pub every_step_shifts_per_min: f64,
+    /// The fuzzy shifter's default `min_shift_interval_s`
+    /// ([`DEFAULT_MIN_SHIFT_INTERVAL_S`]), s.
+    pub min_shift_interval_s: f64,
+    /// Shifts a minute of the shift test with that interval, at that period.
+    pub rate_limited_shifts_per_min: f64,
+}
+
+fn shifts_per_min(interval_s: f64, control_period_s: f64) -> Result<f64, ScenarioProblem> {
+    let shift = ShiftCommand::Fuzzy {
+        preferred_cadence_rpm: SET_POINT,
+        min_shift_interval_s: interval_s,
+        fis: None,
+    };
+    let mut s = shift_test(ForceCommand::Constant { fraction: 0.5 }, shift);
+    s.sim.control_period_s = control_period_s;
+    let trace = s.run(None)?;
+    let shifts = trace
+        .samples
+        .windows(2)
+        .filter(|w| w[0].gear != w[1].gear)
+        .count();
+    Ok(shifts as f64 * 60.0 / s.duration_s)
+}
+
+/// Computes [`Choices`].
+pub fn choices() -> Result<Choices, ScenarioProblem> {
+    let period = SimConfig::default().control_period_s;
+    let closed_loop = |front, rear| -> Result<(Vec<f64>, Vec<f64>), ScenarioProblem> {
+        let trace = thesis_ride(front, rear, fuzzy_force(), 60.0)?.run(None)?;
+        Ok((column(&trace, |s| s.t_s), column(&trace, |s| s.cadence_rpm)))
+    };
+    let (_, high) = closed_loop(22, 32)?;
+    let (t, low) = closed_loop(42, 13)?;
+    Ok(Choices {
+        control_period_s: period,
+        overshoot_22_32_pct: overshoot_pct(&high),
+        steady_error_below_42_13_rpm: -steady_error_rpm(&t, &low),
+        every_step_shifts_per_min: shifts_per_min(0.0, period)?,
+        min_shift_interval_s: DEFAULT_MIN_SHIFT_INTERVAL_S,
+        rate_limited_shifts_per_min: shifts_per_min(DEFAULT_MIN_SHIFT_INTERVAL_S, period)?,
+    })
 }
 
 /// Recomputes every figure and check of the thesis's chapter 4.

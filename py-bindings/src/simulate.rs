@@ -95,11 +95,22 @@ fn reproduce_json(py: Python<'_>) -> PyResult<String> {
     serde_json::to_string(&reproduction).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
 }
 
+/// The thesis page's figures for the choices velogym makes where the thesis
+/// leaves them open (GIL released), as JSON text (see
+/// `velogym_core::reproduce::choices`).
+#[pyfunction]
+fn reproduce_choices_json(py: Python<'_>) -> PyResult<String> {
+    let result = py.detach(velogym_core::reproduce::choices);
+    let choices = result.map_err(|problem| scenario_error(ScenarioError::new("reproduce", problem)))?;
+    serde_json::to_string(&choices).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
+}
+
 /// Adds the functions and constants to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(preset_power_curve, m)?)?;
     m.add_function(wrap_pyfunction!(reproduce_json, m)?)?;
+    m.add_function(wrap_pyfunction!(reproduce_choices_json, m)?)?;
     m.add("TRACE_COLUMNS", TRACE_COLUMNS.to_vec())?;
     let presets: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
     m.add("PRESETS", presets)?;

@@ -20,6 +20,15 @@ def compute() -> dict[str, Any]:
     return json.loads(_core.reproduce_json())
 
 
+def choices() -> dict[str, float]:
+    """The figures of the choices velogym makes where the thesis leaves them
+    open (``docs/thesis.md``): the force-control runs at the default control
+    period, and the shift test's shifts a minute with the shifter at every
+    step and with its default ``min_shift_interval_s``
+    (``velogym_core::reproduce::choices``)."""
+    return json.loads(_core.reproduce_choices_json())
+
+
 def draw(figure: dict[str, Any], path: Path) -> None:
     """One figure: panels stacked over a shared x axis, set points dashed."""
     import matplotlib.pyplot as plt
