@@ -185,7 +185,8 @@ def _typed_figures() -> list[tuple[str, str]]:
     """(page, phrase) for every figure typed in the pages' prose that is not in
     a generated block: each phrase is built from the value in the code (the
     core's configuration, a constant, a computation, or a generated block),
-    so a page that disagrees with the code fails."""
+    so a page that disagrees with the code fails. A dated record (a table
+    marked ``DATED``, below) is the record of a run and not checked here."""
     from velogym import _core
     from velogym import suites as suite_files
     from velogym.cluster import INIT_TIMEOUT_S
@@ -559,3 +560,61 @@ def test_the_typed_figures_of_the_pages_are_the_codes():
     for page, phrase in _typed_figures():
         text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
         assert " ".join(phrase.split()) in text, (page, phrase)
+
+
+#: The blocks written from the code: tools/readme_figures.py's (checked by
+#: tests/test_readme.py) and the core's integration_table example's (checked
+#: by env-core/tests/integration_accuracy.rs).
+GENERATED = re.compile(r"<!-- ([\w-]+):begin \(tools/readme_figures\.py\) -->.*?<!-- \1:end -->"
+                       r"|<!-- (integration-[\w-]+) begin -->.*?<!-- \2 end -->", re.S)  # fmt: skip
+#: What makes a table one of measured figures: a rate, a time a step, a
+#: speed-up or a wall time (a column headed "wall").
+MEASURED = re.compile(r"(?:rides|env-steps|steps)/s|shifts/min|\d\s?(?:µs|ms)\b|\d\s?\u00d7"
+                      r"|\|\s*wall\s*\|")  # fmt: skip
+#: The marker of a dated record: a table of figures measured once (timings
+#: of the machine of the day, runs whose logs are not shipped), kept as the
+#: record and not checked against the code. It stands alone on the line just
+#: before the table; the paragraph before it says when (a YYYY-MM-DD date)
+#: and on which machine (the CPU model and its instruction set, or "machine
+#: not recorded").
+DATED = "<!-- dated-record (tests/test_docs.py) -->"
+MACHINE = re.compile(r"(?:AMD EPYC|Xeon)[^.]*?(?:AVX2|AVX-512)|machine not\s+recorded")
+
+
+def _tables(page: Path) -> list[tuple[int, str, str]]:
+    """(line, the table, the text before it) of every Markdown table of
+    ``page`` outside code blocks and generated blocks."""
+    text = page.read_text(encoding="utf-8")
+    blank = lambda m: "\n" * m.group(0).count("\n")  # noqa: E731  (keeps line numbers)
+    lines = [line.strip() for line in GENERATED.sub(blank, FENCE.sub(blank, text)).splitlines()]
+    out, i = [], 0
+    while i < len(lines) - 1:
+        if lines[i].startswith("|") and re.fullmatch(r"\|[\s:|-]+\|", lines[i + 1]):
+            j = i
+            while j < len(lines) and lines[j].startswith("|"):
+                j += 1
+            out.append((i + 1, "\n".join(lines[i:j]), "\n".join(lines[:i])))
+            i = j
+        else:
+            i += 1
+    return out
+
+
+def test_every_table_of_measured_figures_is_generated_or_a_dated_record():
+    dated = 0
+    for page in PAGES:
+        for line, table, before in _tables(page):
+            where = f"{page.relative_to(ROOT)}:{line}"
+            paragraphs = [p.strip() for p in re.split(r"\n\s*\n", before) if p.strip()]
+            marked = bool(paragraphs) and paragraphs[-1] == DATED
+            if not marked:
+                assert not MEASURED.search(table), (
+                    f"{where}: a table of measured figures is neither generated (a block of "
+                    f"tools/readme_figures.py) nor marked {DATED} after a dated caption"
+                )
+                continue
+            dated += 1
+            caption = " ".join(paragraphs[-2].split()) if len(paragraphs) > 1 else ""
+            assert re.search(r"\b20\d\d-\d\d-\d\d\b", caption), (where, "no date", caption)
+            assert MACHINE.search(caption), (where, "no machine", caption)
+    assert dated >= 6
