@@ -185,7 +185,8 @@ def _typed_figures() -> list[tuple[str, str]]:
     """(page, phrase) for every figure typed in the pages' prose that is not in
     a generated block: each phrase is built from the value in the code (the
     core's configuration, a constant, a computation, or a generated block),
-    so a page that disagrees with the code fails."""
+    so a page that disagrees with the code fails. A dated record (a table
+    marked ``DATED``, below) is the record of a run and not checked here."""
     from velogym import _core
     from velogym import suites as suite_files
     from velogym.cluster import INIT_TIMEOUT_S
@@ -452,6 +453,28 @@ def _typed_figures() -> list[tuple[str, str]]:
          f"(gear {gear}) and a ramp of {_g(rate)} /s (the {_g(100 * grade)} % grade fully applied "
          f"at {_g(start + 1 / rate)} s)"),
     ]  # fmt: skip
+    # the choices' figures: the closed loops at the default control period, the
+    # shift test's shifts a minute with the shifter at every step and with its
+    # default interval (velogym_core::reproduce::choices, run by the core)
+    from velogym.policies.baselines import FuzzyShiftPolicy
+    from velogym.sim.reproduce import choices
+
+    ch = choices()
+    period = _g(ch["control_period_s"])
+    assert ch["control_period_s"] == sim["control_period_s"]  # "of scenarios and environments"
+    shifter = FuzzyShiftPolicy(gym.make("velogym/Shift-v1")).config["min_shift_interval_s"]
+    assert shifter == ch["min_shift_interval_s"]  # the baseline's default is the scenarios'
+    out += [
+        ("docs/thesis.md", f"The default control period of scenarios and environments is {period} s; "
+         f"there the 22/32 overshoot is {ch['overshoot_22_32_pct']:.0f} % and the 42/13 "
+         f"steady-state error {ch['steady_error_below_42_13_rpm']:.1f} rpm below the set point"),
+        ("docs/thesis.md", f"chatters ({ch['every_step_shifts_per_min']:.0f} shifts a minute on the "
+         f"shift test at a {period} s control period)"),
+        ("docs/thesis.md", f"`min_shift_interval_s` (default {_g(ch['min_shift_interval_s'])} s) "
+         "between shifts"),
+        ("docs/thesis.md", f"shifts {ch['rate_limited_shifts_per_min']:.0f} times a minute on the "
+         "same ride"),
+    ]  # fmt: skip
     # the Python property tests' sizes (their settings in tests/)
     tree = ast.parse((ROOT / "tests/test_properties_api.py").read_text(encoding="utf-8"))
     top = {n.targets[0].id: n.value for n in tree.body
@@ -547,3 +570,61 @@ def test_the_typed_figures_of_the_pages_are_the_codes():
     for page, phrase in _typed_figures():
         text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
         assert " ".join(phrase.split()) in text, (page, phrase)
+
+
+#: The blocks written from the code: tools/readme_figures.py's (checked by
+#: tests/test_readme.py) and the core's integration_table example's (checked
+#: by env-core/tests/integration_accuracy.rs).
+GENERATED = re.compile(r"<!-- ([\w-]+):begin \(tools/readme_figures\.py\) -->.*?<!-- \1:end -->"
+                       r"|<!-- (integration-[\w-]+) begin -->.*?<!-- \2 end -->", re.S)  # fmt: skip
+#: What makes a table one of measured figures: a rate, a time a step, a
+#: speed-up or a wall time (a column headed "wall").
+MEASURED = re.compile(r"(?:rides|env-steps|steps)/s|shifts/min|\d\s?(?:µs|ms)\b|\d\s?\u00d7"
+                      r"|\|\s*wall\s*\|")  # fmt: skip
+#: The marker of a dated record: a table of figures measured once (timings
+#: of the machine of the day, runs whose logs are not shipped), kept as the
+#: record and not checked against the code. It stands alone on the line just
+#: before the table; the paragraph before it says when (a YYYY-MM-DD date)
+#: and on which machine (the CPU model and its instruction set, or "machine
+#: not recorded").
+DATED = "<!-- dated-record (tests/test_docs.py) -->"
+MACHINE = re.compile(r"(?:AMD EPYC|Xeon)[^.]*?(?:AVX2|AVX-512)|machine not\s+recorded")
+
+
+def _tables(page: Path) -> list[tuple[int, str, str]]:
+    """(line, the table, the text before it) of every Markdown table of
+    ``page`` outside code blocks and generated blocks."""
+    text = page.read_text(encoding="utf-8")
+    blank = lambda m: "\n" * m.group(0).count("\n")  # noqa: E731  (keeps line numbers)
+    lines = [line.strip() for line in GENERATED.sub(blank, FENCE.sub(blank, text)).splitlines()]
+    out, i = [], 0
+    while i < len(lines) - 1:
+        if lines[i].startswith("|") and re.fullmatch(r"\|[\s:|-]+\|", lines[i + 1]):
+            j = i
+            while j < len(lines) and lines[j].startswith("|"):
+                j += 1
+            out.append((i + 1, "\n".join(lines[i:j]), "\n".join(lines[:i])))
+            i = j
+        else:
+            i += 1
+    return out
+
+
+def test_every_table_of_measured_figures_is_generated_or_a_dated_record():
+    dated = 0
+    for page in PAGES:
+        for line, table, before in _tables(page):
+            where = f"{page.relative_to(ROOT)}:{line}"
+            paragraphs = [p.strip() for p in re.split(r"\n\s*\n", before) if p.strip()]
+            marked = bool(paragraphs) and paragraphs[-1] == DATED
+            if not marked:
+                assert not MEASURED.search(table), (
+                    f"{where}: a table of measured figures is neither generated (a block of "
+                    f"tools/readme_figures.py) nor marked {DATED} after a dated caption"
+                )
+                continue
+            dated += 1
+            caption = " ".join(paragraphs[-2].split()) if len(paragraphs) > 1 else ""
+            assert re.search(r"\b20\d\d-\d\d-\d\d\b", caption), (where, "no date", caption)
+            assert MACHINE.search(caption), (where, "no machine", caption)
+    assert dated >= 6
