@@ -41,7 +41,7 @@ develop-core: $(VENV)/.created ## Build the Rust extension into .venv (release) 
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --uv --quiet --release
 
 .PHONY: demo
-demo: develop-core ## The main job on built-in defaults: thesis reproduction, example ride, power curves, baselines on the suite (v1 and v2), stress
+demo: develop-core ## The main job on built-in defaults: thesis reproduction, example ride, power curves, baselines and agents on the suite (v1 and v3), stress
 	mkdir -p $(OUT)
 	$(VENV)/bin/velogym reproduce --out $(OUT)/reproduce
 	$(VENV)/bin/velogym simulate examples/hilly_ride.toml --out $(OUT)/hilly_ride.csv --plot $(OUT)/hilly_ride.png
@@ -49,9 +49,9 @@ demo: develop-core ## The main job on built-in defaults: thesis reproduction, ex
 	$(VENV)/bin/velogym evaluate --task ride --policy agent-ride --compare fuzzy-both pid-both fuzzy-force pid fuzzy-shift constant --out $(OUT)/evaluate/ride
 	$(VENV)/bin/velogym evaluate --task shift --policy agent-shift --compare fuzzy-shift constant --out $(OUT)/evaluate/shift
 	$(VENV)/bin/velogym evaluate --task cadence --policy fuzzy-force --compare pid constant --out $(OUT)/evaluate/cadence
-	$(VENV)/bin/velogym evaluate --task ride --task-version 2 --policy pid-both --compare fuzzy-both fuzzy-force pid constant --out $(OUT)/evaluate/ride-v2
+	$(VENV)/bin/velogym evaluate --task ride --policy agent-ride-v3 --compare pid-both fuzzy-both fuzzy-force pid constant --out $(OUT)/evaluate/ride-v3
 	$(VENV)/bin/velogym stress --task ride --policy fuzzy-both --rides 2000 --out $(OUT)/stress
-	$(VENV)/bin/velogym stress --task ride --task-version 2 --policy pid-both --rides 2000 --out $(OUT)/stress-v2
+	$(VENV)/bin/velogym stress --task ride --policy agent-ride-v3 --rides 2000 --out $(OUT)/stress-v3
 
 .PHONY: lint
 lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff, stubtest of the .pyi stubs

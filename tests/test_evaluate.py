@@ -350,7 +350,7 @@ def test_v2_evaluation_reports_v2_metrics_and_the_iqm_over_scenarios(tmp_path):
     evaluation.write_outputs(ev, tmp_path / "out")
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
     with pytest.raises(evaluation.EvaluationError, match="task version"):
-        evaluation.evaluate("ride", ["pid"], version=3)
+        evaluation.evaluate("ride", ["pid"], version=4)
 
 
 def test_paired_differences_are_the_evaluated_policy_minus_each_other_episode_by_episode():

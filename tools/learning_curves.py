@@ -3,7 +3,7 @@ from the validation logs shipped beside them (``<name>-log.csv`` in
 ``python/velogym/agents/``), with the task's fuzzy baseline on the same
 validation episodes as the dashed reference.
 
-    python tools/learning_curves.py     # writes docs/learning-curves/<agent>.png
+    python tools/learning_curves.py [NAME ...]  # writes docs/learning-curves/<agent>.png
 
 Needs matplotlib only (the logs are what ``velogym train`` wrote).
 """
@@ -27,19 +27,20 @@ def draw(name: str, out: Path = OUT) -> Path:
     with agents.log_path(name).open(newline="") as f:
         rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
     policy = MlpPolicy.load(agents.path(name))
-    validation = training.Validation.build(task, policy.env_kwargs)
+    version = policy.task_version or 1
+    validation = training.Validation.build(task, policy.env_kwargs, version)
     validation.run_references()
     ref = REFERENCES[task]
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{name}.png"
     training.learning_curve(rows, path, reference={f"{ref} (validation)": validation.reference[ref]},
-                            title=f"{name} ({training.env_id(task)}): the training run's "
+                            title=f"{name} ({training.env_id(task, version)}): the training run's "
                                   "validation log")  # fmt: skip
     return path
 
 
-def main() -> int:
-    for name in agents.AGENTS:
+def main(names: list[str]) -> int:
+    for name in names or agents.AGENTS:
         if agents.log_path(name).exists():
             print(draw(name))
         else:
@@ -48,4 +49,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

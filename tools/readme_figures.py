@@ -7,12 +7,14 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | --- | --- |
 | ``suite-table`` | a fresh ``velogym evaluate`` of every task's baselines |
 | ``suite-table-v2`` | the same on the v2 tasks, with the metrics v2 prices: shifts per km, reversals, chatter, force variation |
+| ``suite-table-v3`` | the same on the v3 tasks |
 | ``stress-v2`` | ``velogym stress`` of Ride-v2's controllers on 2000 harsh rides: failures over all time and over feasible time |
 | ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
 | ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
-| ``training-v2`` | ``docs/training/sweeps-v2.json``, finished ``velogym train --seeds`` sweeps on the v2 tasks recorded by ``tools/record_sweeps.py``: every seed's selected checkpoint on the test seeds beside the baselines on the same episodes |
+| ``training-v2``, ``training-v3`` | ``docs/training/sweeps-v2.json`` and ``sweeps-v3.json``, finished ``velogym train --seeds`` sweeps on the v2 and v3 tasks recorded by ``tools/record_sweeps.py``: every seed's selected checkpoint on the test seeds beside the baselines on the same episodes |
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
+| ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
 
@@ -125,18 +127,25 @@ POLICIES_V2 = {
     "shift": ["fuzzy-shift", "constant"],
     "ride": ["fuzzy-both", "pid-both", "fuzzy-force", "pid", "constant"],
 }
+#: The v3 tasks' baselines, the fuzzy reference first, with the classical shifter.
+POLICIES_V3 = {
+    "cadence": ["fuzzy-force", "pid", "constant"],
+    "shift": ["fuzzy-shift", "threshold-shift", "constant"],
+    "ride": ["fuzzy-both", "pid-both", "agent-ride-v3", "fuzzy-force", "pid", "constant"],
+}
 
 
-def table_v2() -> str:
-    """The v2 block: one row per task and policy, with v2's metrics."""
-    begin, end = markers("suite-table-v2")
+def table_version(version: int, policies_by_task: dict[str, list[str]]) -> str:
+    """The block of task version ``version``: one row per task and policy, with
+    the metrics v2 and later price."""
+    begin, end = markers(f"suite-table-v{version}")
     rows = [
         "| task | policy | IQM return [95 % CI] | score | mean \\|cadence error\\| rpm [CI] "
         "| shifts/km | reversals | chatter/h | force variation /s | stalls |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for task, policies in POLICIES_V2.items():
-        ev = evaluate(task, policies, quiet=True, version=2)
+    for task, policies in policies_by_task.items():
+        ev = evaluate(task, policies, quiet=True, version=version)
         for name in policies:
             p = ev.results["policies"][name]["suite"]
             m = p["metrics"]
@@ -145,7 +154,7 @@ def table_v2() -> str:
                 return format(m[key]["mean"]["point"], fmt)
 
             rows.append(
-                f"| {task.capitalize()}-v2 | {name} | {_ci(m['return']['iqm'])} "
+                f"| {task.capitalize()}-v{version} | {name} | {_ci(m['return']['iqm'])} "
                 f"| {p['normalized_score_iqm']:.0f} "
                 f"| {_ci(m['mean_abs_cadence_error_rpm']['mean'])} | {mean('shifts_per_km', '.2f')} "
                 f"| {mean('reversals', '.1f')} | {mean('chatter_per_hour', '.1f')} "
@@ -153,11 +162,11 @@ def table_v2() -> str:
                 f"| {100 * m['stalled']['mean']['point']:.0f} % |"
             )
     note = (
-        "Suite `standard-v1`, 4 seeds per scenario; `velogym evaluate --task-version 2` with "
-        "`--seed 0`, 2000 resamples. Score: the IQM over the 9 scenarios of the per-scenario "
-        "normalized score (0 = constant, 100 = the task's fuzzy baseline). Reversals: shifts "
-        "undoing one made at most 2 s before, per episode; force variation: the total "
-        "variation of the force fraction per second."
+        f"Suite `standard-v1`, 4 seeds per scenario; `velogym evaluate --task-version {version}` "
+        "with `--seed 0`, 2000 resamples. Score: the IQM over the 9 scenarios of the "
+        "per-scenario normalized score (0 = constant, 100 = the task's fuzzy baseline). "
+        "Reversals: shifts undoing one made at most 2 s before, per episode; force variation: "
+        "the total variation of the force fraction per second."
     )
     return "\n".join([begin, "", *rows, "", note, "", end])
 
@@ -540,8 +549,9 @@ def bench_goals() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
-SWEEPS_V2 = README.parent / "docs" / "training" / "sweeps-v2.json"
-#: The columns of the v2 sweeps' table: (title, test metric, format).
+#: The recorded sweeps of each task version (``tools/record_sweeps.py --json``).
+SWEEPS = {v: README.parent / "docs" / "training" / f"sweeps-v{v}.json" for v in (2, 3)}
+#: The columns of the sweeps' tables: (title, test metric, format).
 SWEEP_V2_COLUMNS = (("\\|error\\| rpm", "mean_abs_cadence_error_rpm", ".2f"),
                     ("shifts/km", "shifts_per_km", ".2f"), ("reversals", "reversals", ".1f"),
                     ("chatter/h", "chatter_per_hour", ".1f"),
@@ -554,12 +564,11 @@ def _with_interval(block: dict, fmt: str) -> str:
     return f"{block['point']:{fmt}} [{block['lo']:{fmt}}, {block['hi']:{fmt}}]"
 
 
-def training_v2() -> str:
-    """Each recorded v2 sweep's seeds, their selected checkpoints on the test seeds
-    beside the baselines on the same episodes (``docs/training/sweeps-v2.json``)."""
-    import json
-
-    doc = json.loads(SWEEPS_V2.read_text(encoding="utf-8"))
+def training_sweeps(version: int) -> str:
+    """Each recorded sweep of task version ``version``: its seeds, their selected
+    checkpoints on the test seeds beside the baselines on the same episodes
+    (``docs/training/sweeps-v<version>.json``)."""
+    doc = json.loads(SWEEPS[version].read_text(encoding="utf-8"))
     head = " | ".join(t for t, _, _ in SWEEP_V2_COLUMNS)
     rows = [f"| run | seed | env-steps | wall-clock s | chosen step | score | {head} |",
             "| --- " * (6 + len(SWEEP_V2_COLUMNS)) + "|"]  # fmt: skip
@@ -584,20 +593,104 @@ def training_v2() -> str:
             f"fuzzy-both). Each seed's checkpoint chosen by the rule {rule!r}, fixed before "
             f"training. Trained on {m['cpu']} ({m['instruction_set']}, {m['cores']} cores), "
             "recorded with `python tools/record_sweeps.py`.")  # fmt: skip
-    begin, end = markers("training-v2")
+    begin, end = markers(f"training-v{version}")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
+#: The v3 agent issue 20's goals are checked for, and the baselines it must beat.
+AGENT_V3 = "agent-ride-v3"
+BASELINES_V3 = ("pid-both", "fuzzy-both")
+#: (title, metric, the goal's bound as a function of the better baseline's mean, lower
+#: is better, format) of the suite goals; the better baseline is the lower mean.
+SUITE_GOALS = (
+    ("mean \\|cadence error\\| rpm", "mean_abs_cadence_error_rpm", 0.9, ".2f"),
+    ("shifts/km", "shifts_per_km", 0.5, ".2f"),
+    ("reversals per episode", "reversals", 1.0, ".2f"),
+    ("chatter/h", "chatter_per_hour", 1.0, ".1f"),
+    ("stalls", "stalled", 1.0, ".0%"),
+)
+
+
+def agent_goals() -> str:
+    """Issue 20's goals for agent-ride-v3 on Ride-v3: the suite's test seeds
+    (each metric against the better of pid-both and fuzzy-both, with the paired
+    bootstrap interval of the per-episode difference), the force variation
+    against fuzzy-both's, the score against pid-both's, and velogym stress
+    (2000 harsh rides, failures on feasible time) against pid-both."""
+    ev = evaluate("ride", [AGENT_V3, *BASELINES_V3], quiet=True, version=3)
+    res = ev.results
+    suite = {n: res["policies"][n]["suite"] for n in (AGENT_V3, *BASELINES_V3)}
+    pairs = {p["y"]: p["mean_difference"] for p in res["paired_differences"] if p["x"] == AGENT_V3}
+
+    def mean(name: str, key: str) -> float:
+        return suite[name]["metrics"][key]["mean"]["point"]
+
+    def diff(against: str, key: str, fmt: str) -> str:
+        d = pairs[against][key]
+        return f"{d['point']:+{fmt}} [{d['lo']:+{fmt}}, {d['hi']:+{fmt}}]"
+
+    rows = [f"| goal on the suite's test seeds | {AGENT_V3} | pid-both | fuzzy-both | "
+            "agent − better baseline [95 % paired CI] | met |",
+            "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for title, key, factor, fmt in SUITE_GOALS:
+        better = min(BASELINES_V3, key=lambda n, key=key: mean(n, key))
+        bound = factor * mean(better, key)
+        agent = mean(AGENT_V3, key)
+        d = pairs[better][key]
+        met = agent <= bound + 1e-12 and (factor == 1.0 or d["hi"] < 0)
+        sign = "≤" if factor == 1.0 else f"≤ {factor:g} ×"
+        cells = " | ".join(format(mean(n, key), fmt) for n in (AGENT_V3, *BASELINES_V3))
+        rows.append(f"| {title} {sign} {better}'s | {cells} | {diff(better, key, fmt)} "
+                    f"| {'yes' if met else '**no**'} |")  # fmt: skip
+    key = "force_variation_per_s"
+    agent, fuzzy = mean(AGENT_V3, key), mean("fuzzy-both", key)
+    cells = " | ".join(format(mean(n, key), ".3f") for n in (AGENT_V3, *BASELINES_V3))
+    rows.append(f"| force variation /s ≤ fuzzy-both's | {cells} | "
+                f"{diff('fuzzy-both', key, '.3f')} | {'yes' if agent <= fuzzy else '**no**'} |")  # fmt: skip
+    score = {n: suite[n]["normalized_score_iqm"] for n in (AGENT_V3, *BASELINES_V3)}
+    best = max(BASELINES_V3, key=score.get)
+    cells = " | ".join(f"{score[n]:.1f}" for n in (AGENT_V3, *BASELINES_V3))
+    rows.append(f"| score above {best}'s | {cells} | return {diff(best, 'return', '.0f')} "
+                f"| {'yes' if score[AGENT_V3] > score[best] else '**no**'} |")  # fmt: skip
+    reports = {n: stress("ride", n, STRESS_RIDES, quiet=True, version=3).report
+               for n in (AGENT_V3, "pid-both")}  # fmt: skip
+
+    def rate(f: dict) -> str:
+        return f"{100 * f['rate']:.1f} % [{100 * f['lo']:.1f}, {100 * f['hi']:.1f}]"
+
+    rows += ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
+             f"| {AGENT_V3} | pid-both | met |", "| --- | --- | --- | --- |"]  # fmt: skip
+    for kind in ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated"):
+        a, b = (reports[n]["failures_feasible"].get(kind) or reports[n]["failures"][kind]
+                for n in (AGENT_V3, "pid-both"))
+        met = a["lo"] <= b["hi"] and (kind != "fail_chatter" or a["rate"] <= 0.01)
+        label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
+        label += " (all time)" if kind == "stalled" else ""
+        rows.append(f"| {label} | {rate(a)} | {rate(b)} | {'yes' if met else '**no**'} |")
+    note = (f"`velogym evaluate --task ride --policy {AGENT_V3} --compare pid-both fuzzy-both` "
+            "(suite `standard-v1`, 4 test seeds per scenario, `--seed 0`) and `velogym stress "
+            f"--task ride --task-version 3 --policy NAME --rides {STRESS_RIDES}`. The paired "
+            "interval is the stratified bootstrap of the per-episode difference "
+            "(`paired_differences` in `results.json`); a ratio goal also needs its interval "
+            "below 0. Stress intervals: 95 % Wilson; a failure kind is met when the agent's "
+            "interval reaches down to pid-both's.")  # fmt: skip
+    begin, end = markers("agent-ride-v3")
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
-    "suite-table-v2": table_v2,
+    "suite-table-v2": functools.partial(table_version, 2, POLICIES_V2),
+    "suite-table-v3": functools.partial(table_version, 3, POLICIES_V3),
     "stress-v2": stress_v2,
     "thesis-table": thesis_table,
     "measured-figures": measured_figures,
     "agent-ride": agent_ride,
     "training-table": training_table,
-    "training-v2": training_v2,
+    "training-v2": functools.partial(training_sweeps, 2),
+    "training-v3": functools.partial(training_sweeps, 3),
+    "agent-ride-v3": agent_goals,
     "bench-env": bench_env_table,
     "bench-goals": bench_goals,
 }

@@ -1,9 +1,9 @@
 """Records finished ``velogym train --seeds`` sweeps for the docs: each sweep's
 ``sweep.json`` (what was asked for) and ``summary.json`` (every seed, its
 selected checkpoint's test-seed results with intervals, the baselines on the
-same episodes) into ``docs/training/sweeps-v2.json``, from which
-``tools/readme_figures.py`` renders the ``training-v2`` block of
-``docs/training.md``. Training is minutes a seed, so the docs render the
+same episodes) into ``docs/training/sweeps-v<N>.json`` (N the sweeps' task
+version), from which ``tools/readme_figures.py`` renders the ``training-vN``
+block of ``docs/training.md``. Training is minutes a seed, so the docs render the
 record rather than retrain.
 
     python tools/record_sweeps.py NAME=OUT [NAME=OUT ...]
@@ -21,7 +21,10 @@ from pathlib import Path
 from machine import cpu_model, instruction_set
 
 ROOT = Path(__file__).resolve().parent.parent
-JSON = ROOT / "docs" / "training" / "sweeps-v2.json"
+
+def json_path(version: int) -> Path:
+    """The record of the sweeps of task version ``version``."""
+    return ROOT / "docs" / "training" / f"sweeps-v{version}.json"
 
 
 def record(name: str, out: Path) -> dict:
@@ -33,7 +36,8 @@ def record(name: str, out: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("sweeps", nargs="+", metavar="NAME=OUT")
-    parser.add_argument("--json", type=Path, default=JSON)
+    parser.add_argument("--json", type=Path, default=None,
+                        help="the record to write (default: docs/training/sweeps-v<N>.json)")
     args = parser.parse_args(argv)
     rows = []
     for item in args.sweeps:
@@ -41,10 +45,14 @@ def main(argv: list[str] | None = None) -> int:
         if not sep or not (Path(out) / "summary.json").is_file():
             parser.error(f"{item!r}: expected NAME=OUT with OUT a finished sweep's folder")
         rows.append(record(name, Path(out)))
+    versions = {int(r["summary"].get("task_version", 1)) for r in rows}
+    if len(versions) != 1:
+        parser.error(f"the sweeps are of task versions {sorted(versions)}; record one version at a time")
+    path = args.json or json_path(versions.pop())
     doc = {"machine": {"cpu": cpu_model(), "instruction_set": instruction_set(), "cores": os.cpu_count()},
            "sweeps": rows}  # fmt: skip
-    args.json.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
-    print(f"wrote {args.json}")
+    path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    print(f"wrote {path}")
     return 0
 
 

@@ -14,6 +14,7 @@ fn all_policies() -> Vec<PolicyConfig> {
         PolicyConfig::fuzzy_both(),
         PolicyConfig::pid(),
         PolicyConfig::pid_both(),
+        PolicyConfig::threshold_shift(),
         PolicyConfig::hold(),
         PolicyConfig::Constant {
             force_change: 0.03,
@@ -33,7 +34,7 @@ fn env_config(task: Task, mode: ActionMode) -> EnvConfig {
 fn applies(p: &PolicyConfig, task: Task) -> bool {
     match p {
         PolicyConfig::FuzzyForce {} | PolicyConfig::Pid { .. } => task.controls_force(),
-        PolicyConfig::FuzzyShift { .. } => task.controls_gear(),
+        PolicyConfig::FuzzyShift { .. } | PolicyConfig::ThresholdShift(_) => task.controls_gear(),
         PolicyConfig::FuzzyBoth { .. } | PolicyConfig::PidBoth(_) => task == Task::Ride,
         PolicyConfig::Constant { force_change, shift } => {
             (task.controls_force() || *force_change == 0.0) && (task.controls_gear() || *shift == 0)

@@ -63,9 +63,9 @@ fn v2_defaults_and_what_a_configuration_overrides() {
 fn bad_versions_dwells_and_masks_name_the_field() {
     let err = |json: &str| Env::from_config_json(json).unwrap_err().to_string();
     assert!(
-        err(r#"{"version": 3}"#).contains("version = 3"),
+        err(r#"{"version": 4}"#).contains("version = 4"),
         "{}",
-        err(r#"{"version": 3}"#)
+        err(r#"{"version": 4}"#)
     );
     let e = err(r#"{"version": 2, "min_shift_interval_s": 61}"#);
     assert!(e.contains("min_shift_interval_s") && e.contains("[0, 60]"), "{e}");
