@@ -70,8 +70,10 @@ def _keep_prose_before_a_colon(app, what, name, obj, options, lines):
 
 def _figures(app):
     """Figures drawn by the build, never pasted: the example ride of
-    ``examples/hilly_ride.toml`` (``velogym simulate``) and the thesis's power
-    curves (``velogym power-curve``), into docs/_generated/ (not committed)."""
+    ``examples/hilly_ride.toml`` (``velogym simulate``), the thesis's power
+    curves (``velogym power-curve``), and agent-ride-v3 beside pid-both and
+    fuzzy-both (``velogym evaluate``: the suite's Pareto plot, and one ride of
+    the climbing ``hohenzollern`` course), into docs/_generated/ (not committed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -84,6 +86,23 @@ def _figures(app):
     trace = velogym.simulate(str(root / "examples" / "hilly_ride.toml"))
     save_figure(trace_figure(trace, "examples/hilly_ride.toml"), out / "hilly_ride.png")
     save_figure(power_curve_figure(*velogym.power_curves()), out / "power_curves.png")
+    _agent_figures(out, root)
+
+
+def _agent_figures(out, root):
+    from velogym.evaluation import evaluate, pareto_points
+    from velogym.evaluation.report import example_ride_figure, pareto_figure
+
+    policies = ["agent-ride-v3", "pid-both", "fuzzy-both"]
+    suite = evaluate("ride", policies, quiet=True, reps=100)
+    pareto_figure({n: p for n, p in pareto_points(suite).items() if n in policies},
+                  out / "pareto_ride_v3.png",
+                  title="velogym/Ride-v3, suite standard-v1: 36 episodes a policy")  # fmt: skip
+    course = root / "python" / "velogym" / "suites" / "standard-v1" / "hohenzollern.toml"
+    ride = evaluate("ride", policies, scenario_file=str(course), quiet=True, reps=100)
+    example_ride_figure({r.policy.name: r.trace for r in ride.runs if r.policy.name in policies},
+                        out / "ride_v3_hohenzollern.png",
+                        title="velogym/Ride-v3: the hohenzollern course, its first seed")  # fmt: skip
 
 
 def setup(app):

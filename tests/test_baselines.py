@@ -292,10 +292,16 @@ def test_threshold_shift_is_pid_boths_shifter_with_the_force_held():
         starts = terminated | truncated
     assert shifts > 8  # the climbs and descents made it shift
     policy = make_policy("threshold_shift", gym.make("velogym/Shift-v3"))
-    assert policy.config == {"kind": "threshold_shift", **{
-        k: PidBothPolicy(env_config={"task": "ride"}).config[k]
-        for k in ("down_threshold_rpm", "up_threshold_rpm", "persistence_s", "min_interval_s")}}
-    with pytest.raises(PolicyError, match=r"threshold_shift\.up_threshold_rpm = 101.*\[0, 100\] rpm"):
+    assert policy.config == {
+        "kind": "threshold_shift",
+        **{
+            k: PidBothPolicy(env_config={"task": "ride"}).config[k]
+            for k in ("down_threshold_rpm", "up_threshold_rpm", "persistence_s", "min_interval_s")
+        },
+    }
+    with pytest.raises(
+        PolicyError, match=r"threshold_shift\.up_threshold_rpm = 101.*\[0, 100\] rpm"
+    ):
         ThresholdShiftPolicy(env_config={"task": "shift"}, up_threshold_rpm=101)
     with pytest.raises(PolicyError, match=r"threshold_shift.*cadence"):
         ThresholdShiftPolicy(env_config={"task": "cadence"})

@@ -223,6 +223,12 @@ def _typed_figures() -> list[tuple[str, str]]:
             f"q_c = exp(-\\|target - cadence\\| / {_g(v3['reward']['cadence_scale_rpm'])} rpm)",
         ),
         ("docs/tasks/v3.md", f"q_c = exp(-e / {_g(v3['reward']['cadence_scale_rpm'])} rpm)"),
+        (  # the slopes at the target: 1/scale of the exponential, 1/scale of the linear
+            "docs/tasks/v3.md",
+            f"the first rpm of error costs "
+            f"{words[round(r2['cadence_scale_rpm'] / v3['reward']['cadence_scale_rpm'])]} "
+            "what it costs in v2",
+        ),
         (
             "docs/tasks/v3.md",
             f'"cadence_scale_rpm": {_g(v3["reward"]["cadence_scale_rpm"])}',

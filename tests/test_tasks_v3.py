@@ -40,7 +40,9 @@ def test_the_quality_terms_of_a_random_ride_follow_the_formula():
         q_cadence = np.exp(-error / 10.0)
         q_power = 1.0 - np.minimum(np.abs(info["rider_power_w"] - target_w) / target_w, 1.0)
         live = info["steps"] > 1  # the target power of a reset env is in the new observation
-        np.testing.assert_allclose(info["reward_cadence"][live], (q_cadence / 1.5)[live], rtol=1e-12)
+        np.testing.assert_allclose(
+            info["reward_cadence"][live], (q_cadence / 1.5)[live], rtol=1e-12
+        )
         np.testing.assert_allclose(info["reward_power"][live], (0.5 * q_power * q_cadence / 1.5)[live],
                                    rtol=1e-5, atol=1e-9)  # fmt: skip
         far += int((error[live] > 20.0).sum())

@@ -630,7 +630,7 @@ def agent_goals() -> str:
         return f"{d['point']:+{fmt}} [{d['lo']:+{fmt}}, {d['hi']:+{fmt}}]"
 
     rows = [f"| goal on the suite's test seeds | {AGENT_V3} | pid-both | fuzzy-both | "
-            "agent − better baseline [95 % paired CI] | met |",
+            "agent - better baseline [95 % paired CI] | met |",
             "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for title, key, factor, fmt in SUITE_GOALS:
         better = min(BASELINES_V3, key=lambda n, key=key: mean(n, key))
@@ -638,7 +638,7 @@ def agent_goals() -> str:
         agent = mean(AGENT_V3, key)
         d = pairs[better][key]
         met = agent <= bound + 1e-12 and (factor == 1.0 or d["hi"] < 0)
-        sign = "≤" if factor == 1.0 else f"≤ {factor:g} ×"
+        sign = "≤" if factor == 1.0 else f"≤ {factor:g} x"
         cells = " | ".join(format(mean(n, key), fmt) for n in (AGENT_V3, *BASELINES_V3))
         rows.append(f"| {title} {sign} {better}'s | {cells} | {diff(better, key, fmt)} "
                     f"| {'yes' if met else '**no**'} |")  # fmt: skip
@@ -661,8 +661,10 @@ def agent_goals() -> str:
     rows += ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
              f"| {AGENT_V3} | pid-both | met |", "| --- | --- | --- | --- |"]  # fmt: skip
     for kind in ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated"):
-        a, b = (reports[n]["failures_feasible"].get(kind) or reports[n]["failures"][kind]
-                for n in (AGENT_V3, "pid-both"))
+        a, b = (
+            reports[n]["failures_feasible"].get(kind) or reports[n]["failures"][kind]
+            for n in (AGENT_V3, "pid-both")
+        )
         met = a["lo"] <= b["hi"] and (kind != "fail_chatter" or a["rate"] <= 0.01)
         label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
         label += " (all time)" if kind == "stalled" else ""

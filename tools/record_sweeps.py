@@ -22,6 +22,7 @@ from machine import cpu_model, instruction_set
 
 ROOT = Path(__file__).resolve().parent.parent
 
+
 def json_path(version: int) -> Path:
     """The record of the sweeps of task version ``version``."""
     return ROOT / "docs" / "training" / f"sweeps-v{version}.json"
@@ -36,8 +37,12 @@ def record(name: str, out: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("sweeps", nargs="+", metavar="NAME=OUT")
-    parser.add_argument("--json", type=Path, default=None,
-                        help="the record to write (default: docs/training/sweeps-v<N>.json)")
+    parser.add_argument(
+        "--json",
+        type=Path,
+        default=None,
+        help="the record to write (default: docs/training/sweeps-v<N>.json)",
+    )
     args = parser.parse_args(argv)
     rows = []
     for item in args.sweeps:
@@ -47,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(record(name, Path(out)))
     versions = {int(r["summary"].get("task_version", 1)) for r in rows}
     if len(versions) != 1:
-        parser.error(f"the sweeps are of task versions {sorted(versions)}; record one version at a time")
+        parser.error(
+            f"the sweeps are of task versions {sorted(versions)}; record one version at a time"
+        )
     path = args.json or json_path(versions.pop())
     doc = {"machine": {"cpu": cpu_model(), "instruction_set": instruction_set(), "cores": os.cpu_count()},
            "sweeps": rows}  # fmt: skip

@@ -92,8 +92,8 @@ use crate::env::{Action, ActionMode, EnvConfig, EnvError, ObservationLayout, Tas
 use crate::fuzzy::{thesis_force_controller, thesis_gear_shifter, FuzzySystem};
 
 pub mod pid_both;
-pub use pid_both::{PidBothParams, ThresholdShiftParams};
 use pid_both::ThresholdShifter;
+pub use pid_both::{PidBothParams, ThresholdShiftParams};
 
 /// Default proportional gain of the PID policy, force fraction per rpm of
 /// cadence error.

@@ -165,26 +165,19 @@ _COMMON_DOC = """
     ValueError (any memory layout is read correctly; a single number may
     stand for a one-element action of a single env, but a ``(1, 1)`` array
     is not a ``(1,)`` action). Seeds are ints (or numpy integers) in
-    ``[0, 2**64)``; NaN, infinities, complex numbers and other non-JSON
-    values in ``options`` or in the dict arguments raise
-    :class:`velogym.EnvError` (a ValueError) naming the field, and numpy
-    scalars count as the numbers they hold.
+    ``[0, 2**64)``; non-JSON values (NaN, infinities, complex numbers) in
+    ``options`` or the dict arguments raise :class:`velogym.EnvError` (a
+    ValueError) naming the field; numpy scalars count as their numbers.
 
     ## Version History
 
-    * v3: the cadence quality ``exp(-e / 10 rpm)`` in place of
-      ``1 - min(e / 20 rpm, 1)`` (twice as steep at the target, never flat),
-      and Ride's power share multiplied by it (``gate_power_by_cadence``),
-      so that power bought with cadence error is not paid: under v2, where
-      the cadence was lost anyway (a fast descent), pedalling at the target
-      power paid and spun the cadence further off. Everything else is v2's;
-      v1 and v2 episodes are unchanged.
-    * v2: costs in step-rewards that price bursts (recency), gear hunting
-      (reversals within 2 s) and force dithering; the shift history and a
-      grade look-ahead at 10-120 m observed; an optional minimum dwell with
-      action masks; ``info["cost"]``, ``info["shift_blocked"]``,
-      ``info["target_feasible"]``; the fitted RK4 integrator at a 0.02 s
-      step (v1's accuracy at half the work). v1 episodes are unchanged.
+    * v3: the cadence quality ``exp(-e / 10 rpm)``, never flat, and Ride's
+      power share multiplied by it: v2 paid pedalling at the target power
+      where the cadence was lost anyway (a fast descent). Else as v2.
+    * v2: costs in step-rewards that price bursts, gear hunting (reversals
+      within 2 s) and dithering; the shift history and a grade look-ahead at
+      10-120 m observed; an optional dwell with action masks; ``info["cost"]``,
+      ``"shift_blocked"``, ``"target_feasible"``; fitted RK4 at 0.02 s.
     * v1: reward of quality in [0, 1] per step with a course-end credit
       (stalling never pays); cadence-error observation; normalization by
       typical scales; ``max_force_change`` 0.1; Shift charges no force cost;
