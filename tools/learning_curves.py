@@ -5,6 +5,9 @@ validation episodes as the dashed reference.
 
     python tools/learning_curves.py [NAME ...]  # writes docs/learning-curves/<agent>.png
 
+and, without names, also ``sweep-v<N>-<k>.png``: every seed of each recorded
+sweep (``tools/record_sweeps.py``).
+
 Needs matplotlib only (the logs are what ``velogym train`` wrote).
 """
 
@@ -39,12 +42,38 @@ def draw(name: str, out: Path = OUT) -> Path:
     return path
 
 
+def draw_sweeps(out: Path = OUT) -> list[Path]:
+    """``out/sweep-v<N>-<k>.png``: every seed's validation curves of the k-th
+    sweep recorded in ``docs/training/sweeps-v<N>.json`` (those that hold the
+    seeds' logs), as ``velogym train --seeds`` draws them."""
+    import json
+
+    from velogym.train.sweep import sweep_curves
+
+    paths = []
+    for record in sorted((OUT.parent / "training").glob("sweeps-v*.json")):
+        version = record.stem.removeprefix("sweeps-v")
+        for k, entry in enumerate(json.loads(record.read_text(encoding="utf-8"))["sweeps"]):
+            if "logs" not in entry:
+                continue
+            summary = entry["summary"]
+            path = out / f"sweep-v{version}-{k}.png"
+            sweep_curves({int(s): rows for s, rows in entry["logs"].items()}, path,
+                         title=f"{summary['env_id']}: {entry['name']}, every seed's validation",
+                         reference=summary["reference"])  # fmt: skip
+            paths.append(path)
+    return paths
+
+
 def main(names: list[str]) -> int:
     for name in names or agents.AGENTS:
         if agents.log_path(name).exists():
             print(draw(name))
         else:
             print(f"{name}: no log at {agents.log_path(name)}", file=sys.stderr)
+    if not names:
+        for path in draw_sweeps():
+            print(path)
     return 0
 
 

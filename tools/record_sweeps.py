@@ -1,7 +1,8 @@
 """Records finished ``velogym train --seeds`` sweeps for the docs: each sweep's
-``sweep.json`` (what was asked for) and ``summary.json`` (every seed, its
+``sweep.json`` (what was asked for), ``summary.json`` (every seed, its
 selected checkpoint's test-seed results with intervals, the baselines on the
-same episodes) into ``docs/training/sweeps-v<N>.json`` (N the sweeps' task
+same episodes) and every seed's validation log (``log.csv``, from which
+``tools/learning_curves.py`` draws every seed's learning curves) into ``docs/training/sweeps-v<N>.json`` (N the sweeps' task
 version), from which ``tools/readme_figures.py`` renders the ``training-vN``
 block of ``docs/training.md``. Training is minutes a seed, so the docs render the
 record rather than retrain.
@@ -29,9 +30,13 @@ def json_path(version: int) -> Path:
 
 
 def record(name: str, out: Path) -> dict:
+    """The sweep's request, its summary and every seed's validation log."""
+    from velogym.train.sweep import read_log, seed_folder
+
     sweep = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    return {"name": name, "sweep": sweep, "summary": summary}
+    logs = {str(s["seed"]): read_log(seed_folder(out, s["seed"])) for s in summary["per_seed"]}
+    return {"name": name, "sweep": sweep, "summary": summary, "logs": logs}
 
 
 def main(argv: list[str] | None = None) -> int:
