@@ -64,10 +64,6 @@ PUBLIC = {
 MAX_LINES = 600
 #: Modules allowed over MAX_LINES, each with the reason it is not split yet.
 OVER_MAX: dict[str, str] = {
-    "velogym.evaluation.stress": "646 lines: the rides and their report and files are one "
-    "module whose former path velogym.stress is the same module object (the CLI and users "
-    "reach its names through it); the files part depends on the run's records, and the run "
-    "builds the report: a split needs a records module first",
     "velogym.output": "658 lines: signals and workers, and all-or-nothing files, which "
     "register their temporaries with the signal handling; every command imports it as "
     "velogym.output: split with a records-free seam in a follow-up",
