@@ -62,12 +62,8 @@ PUBLIC = {
 }
 
 MAX_LINES = 600
-#: Modules allowed over MAX_LINES, each with the reason it is not split yet.
-OVER_MAX: dict[str, str] = {
-    "velogym.output": "658 lines: signals and workers, and all-or-nothing files, which "
-    "register their temporaries with the signal handling; every command imports it as "
-    "velogym.output: split with a records-free seam in a follow-up",
-}
+#: Modules allowed over MAX_LINES, each with the reason it is not split yet (none now).
+OVER_MAX: dict[str, str] = {}
 
 
 @pytest.mark.parametrize("module", sorted(PUBLIC))
