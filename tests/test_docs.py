@@ -561,6 +561,17 @@ def _typed_figures() -> list[tuple[str, str]]:
         ),
         ("docs/python-api.md", f"(`tests/fuzzy_reference.py`, {len(cases['cases'])} cases)"),
     ]
+    # agent-ride's training run, from its shipped validation log and its selected checkpoint
+    from velogym import agents
+
+    with agents.log_path("agent-ride").open(newline="") as f:
+        last = list(csv.DictReader(f))[-1]
+    steps_m, wall = float(last["steps"]) / 1e6, float(last["wall_s"])
+    out += [
+        ("docs/agents.md", f"The run took {wall:.0f} s for {steps_m:.0f} M env-steps"),
+        ("docs/agents.md", f"the one at {agents.SELECTED_AT['agent-ride'] / 1e6:.1f} M steps"),
+        ("docs/training.md", f"after {steps_m:.0f} M classic env-steps, {wall / 60:.0f} minutes"),
+    ]
     # the README and the development page count the Python blocks make test-docs runs
     n = len(blocks("python"))
     out += [(page, f"the {n} code blocks of the README and the docs")
