@@ -550,7 +550,19 @@ def _typed_figures() -> list[tuple[str, str]]:
          "validation score"),
         ("docs/agents.md", f"The last checkpoint of the shipped run chatters "
          f"({shift_log[-1]['val_shifts_per_min']:.0f} shifts a minute"),
+        ("docs/training.md", f"after {ride_log[-1]['steps'] / 1e6:.0f} M classic env-steps, "
+         f"{ride_log[-1]['wall_s'] / 60:.0f} minutes"),
     ]  # fmt: skip
+    # fuzzy-both on agent-ride's validation split, which the rule above compares with
+    from velogym.policies.mlp import MlpPolicy
+    from velogym.train.validation import Validation
+
+    policy = MlpPolicy.load(ROOT / "python/velogym/agents/ride-ppo.npz")
+    validation = Validation.build("ride", policy.env_kwargs, policy.task_version or 1)
+    validation.run_references()
+    ref = validation.reference["fuzzy-both"]
+    out.append(("docs/agents.md", f"fuzzy-both: {ref['val_mean_abs_cadence_error_rpm']:.2f} rpm, "
+                f"{ref['val_shifts_per_min']:.2f} shifts a minute"))  # fmt: skip
     # the fuzzy engine's reference cases
     cases = json.loads((ROOT / "tests/data/fuzzy_cases.json").read_text(encoding="utf-8"))
     out += [
@@ -560,17 +572,6 @@ def _typed_figures() -> list[tuple[str, str]]:
             + " against an independent numpy",
         ),
         ("docs/python-api.md", f"(`tests/fuzzy_reference.py`, {len(cases['cases'])} cases)"),
-    ]
-    # agent-ride's training run, from its shipped validation log and its selected checkpoint
-    from velogym import agents
-
-    with agents.log_path("agent-ride").open(newline="") as f:
-        last = list(csv.DictReader(f))[-1]
-    steps_m, wall = float(last["steps"]) / 1e6, float(last["wall_s"])
-    out += [
-        ("docs/agents.md", f"The run took {wall:.0f} s for {steps_m:.0f} M env-steps"),
-        ("docs/agents.md", f"the one at {agents.SELECTED_AT['agent-ride'] / 1e6:.1f} M steps"),
-        ("docs/training.md", f"after {steps_m:.0f} M classic env-steps, {wall / 60:.0f} minutes"),
     ]
     # the README and the development page count the Python blocks make test-docs runs
     n = len(blocks("python"))
