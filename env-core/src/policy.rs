@@ -616,6 +616,11 @@ impl Slot {
         u_sat - f
     }
 
+    fn threshold_shift(&mut self, sh: &Shared, s: &ObservedState, p: &ThresholdShiftParams) -> i64 {
+        self.threshold
+            .shift(p, s.cadence_error_rpm(), s.gear, &sh.drivetrain, sh.dt_s)
+    }
+
     /// The wanted action for one observation.
     fn act(&mut self, sh: &Shared, obs: &[f32]) -> Result<Action, PolicyError> {
         let s = read_observation(&sh.layout, obs)?;
@@ -629,25 +634,10 @@ impl Slot {
             }
             PolicyConfig::Pid { kp, ki, kd } => (self.pid(sh, &s, kp, ki, kd), 0),
             PolicyConfig::PidBoth(ref p) => {
-                let shift = self.threshold.shift(
-                    &p.thresholds(),
-                    s.cadence_error_rpm(),
-                    s.gear,
-                    &sh.drivetrain,
-                    sh.dt_s,
-                );
+                let shift = self.threshold_shift(sh, &s, &p.shifter());
                 (self.pid(sh, &s, p.kp, p.ki, p.kd), shift)
             }
-            PolicyConfig::ThresholdShift(ref p) => {
-                let shift = self.threshold.shift(
-                    &p.thresholds(),
-                    s.cadence_error_rpm(),
-                    s.gear,
-                    &sh.drivetrain,
-                    sh.dt_s,
-                );
-                (0.0, shift)
-            }
+            PolicyConfig::ThresholdShift(ref p) => (0.0, self.threshold_shift(sh, &s, p)),
             PolicyConfig::Constant { force_change, shift } => (force_change, shift),
         };
         let task = sh.env.task;

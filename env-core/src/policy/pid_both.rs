@@ -153,22 +153,12 @@ impl PidBothParams {
     }
 }
 
-/// What the threshold shifter reads of its policy's parameters (module
-/// docs' "The shifter"): rpm, rpm, s, s.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Thresholds {
-    pub down_rpm: f64,
-    pub up_rpm: f64,
-    pub persistence_s: f64,
-    pub min_interval_s: f64,
-}
-
 impl PidBothParams {
     /// The shifter's part of the parameters.
-    pub(crate) fn thresholds(&self) -> Thresholds {
-        Thresholds {
-            down_rpm: self.down_threshold_rpm,
-            up_rpm: self.up_threshold_rpm,
+    pub fn shifter(&self) -> ThresholdShiftParams {
+        ThresholdShiftParams {
+            down_threshold_rpm: self.down_threshold_rpm,
+            up_threshold_rpm: self.up_threshold_rpm,
             persistence_s: self.persistence_s,
             min_interval_s: self.min_interval_s,
         }
@@ -199,13 +189,7 @@ pub struct ThresholdShiftParams {
 
 impl Default for ThresholdShiftParams {
     fn default() -> Self {
-        let p = PidBothParams::default();
-        ThresholdShiftParams {
-            down_threshold_rpm: p.down_threshold_rpm,
-            up_threshold_rpm: p.up_threshold_rpm,
-            persistence_s: p.persistence_s,
-            min_interval_s: p.min_interval_s,
-        }
+        PidBothParams::default().shifter()
     }
 }
 
@@ -225,16 +209,6 @@ impl ThresholdShiftParams {
             e.field = e.field.replace("pid_both.", "threshold_shift.").into();
             e
         })
-    }
-
-    /// The shifter's parameters.
-    pub(crate) fn thresholds(&self) -> Thresholds {
-        Thresholds {
-            down_rpm: self.down_threshold_rpm,
-            up_rpm: self.up_threshold_rpm,
-            persistence_s: self.persistence_s,
-            min_interval_s: self.min_interval_s,
-        }
     }
 }
 
@@ -264,16 +238,16 @@ impl ThresholdShifter {
     /// one control step of `dt_s` after the previous call; advances the state.
     pub(crate) fn shift(
         &mut self,
-        p: &Thresholds,
+        p: &ThresholdShiftParams,
         error_rpm: f64,
         gear: usize,
         drivetrain: &Drivetrain,
         dt_s: f64,
     ) -> i64 {
         self.since_shift_s += dt_s;
-        let wanted = if error_rpm > p.down_rpm {
+        let wanted = if error_rpm > p.down_threshold_rpm {
             -1
-        } else if -error_rpm > p.up_rpm {
+        } else if -error_rpm > p.up_threshold_rpm {
             1
         } else {
             0
@@ -328,7 +302,7 @@ mod tests {
         errors
             .iter()
             .map(|&e| {
-                let k = s.shift(&p.thresholds(), e, gear, &d, DT);
+                let k = s.shift(&p.shifter(), e, gear, &d, DT);
                 gear = d.saturate_gear(gear as i64 + k);
                 k
             })
