@@ -19,7 +19,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-import velogym  # noqa: F401  (registers the tasks)
+import velogym  # registers the tasks
 from velogym.cli.parser import build_parser
 
 try:
@@ -66,9 +66,13 @@ def test_the_docs_build_with_warnings_as_errors(site):
 
 
 def test_task_pages_show_the_cores_layouts_and_defaults(site):
+    latest = max(velogym.TASK_VERSIONS)
     for task in ["cadence", "shift", "ride"]:
+        page = (ROOT / "docs" / "tasks" / f"{task}.md").read_text(encoding="utf-8")
+        assert f"`velogym/{task.capitalize()}-v{latest}` (current)" in page, task
+        assert f'gym.make("velogym/{task.capitalize()}-v{latest}")' in page, task
         html = (site / "tasks" / f"{task}.html").read_text(encoding="utf-8")
-        for version in (1, 2):
+        for version in velogym.TASK_VERSIONS:
             core = gym.make(f"velogym/{task.capitalize()}-v{version}").unwrapped._core
             names = core.observation_layout()[0]
             for name in names:
