@@ -347,12 +347,20 @@ def _typed_figures() -> list[tuple[str, str]]:
         points = sc[name]["course"]["points"]
         return max(abs(b[1] - a[1]) / (b[0] - a[0]) for a, b in itertools.pairwise(points))
 
+    def gentlest(name: str) -> float:  # of the graded pieces between the lead-in and the run-out
+        points = sc[name]["course"]["points"]
+        grades = [abs(b[1] - a[1]) / (b[0] - a[0]) for a, b in itertools.pairwise(points)]
+        return min(g for g in grades[1:-1] if g > 0)
+
     rows = [
         f"| `flat` | {km('flat')} km flat, calm",
-        f"| `rolling-hills` | {km('rolling-hills')} km of rollers at 2-{100 * steepest('rolling-hills'):.0f} %",
-        f"| `long-climb` | {km('long-climb')} km at 6-{100 * steepest('long-climb'):.0f} % in pieces, "
+        f"| `rolling-hills` | {km('rolling-hills')} km of rollers at "
+        f"{100 * gentlest('rolling-hills'):.0f}-{100 * steepest('rolling-hills'):.0f} %",
+        f"| `long-climb` | {km('long-climb')} km at {100 * gentlest('long-climb'):.0f}-"
+        f"{100 * steepest('long-climb'):.0f} % in pieces, "
         f"{sc['long-climb']['front_teeth']}-tooth ring",
-        f"| `fast-descent` | {km('fast-descent')} km at -5 to -{100 * steepest('fast-descent'):.0f} %",
+        f"| `fast-descent` | {km('fast-descent')} km at -{100 * gentlest('fast-descent'):.0f} to "
+        f"-{100 * steepest('fast-descent'):.0f} %",
         f"| `headwind` | {km('headwind')} km flat into a steady {_g(sc['headwind']['wind']['mean_mps'])} m/s headwind",
         f"| `gusty-cross-country` | {km('gusty-cross-country')} km of hills, gusts sigma "
         f"{_g(sc['gusty-cross-country']['wind']['gust_sigma_mps'])} m/s, a drifting mean",
@@ -581,6 +589,227 @@ def _typed_figures() -> list[tuple[str, str]]:
     n = len(blocks("python"))
     out += [(page, f"the {n} code blocks of the README and the docs")
             for page in ("README.md", "docs/development.md")]  # fmt: skip
+    out += _typed_parameters(v1, r1, sim, steps)
+    return out
+
+
+def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[str, str]]:
+    """(page, phrase) of the pages' parameter values and settings beyond the
+    core's defaults above: the versions pyproject.toml requires, the physics
+    steps and the integration note's bound and candidates, the numpy
+    comparator's defaults, agent-ride's training settings, the confidence
+    levels, the suite's courses and the goals' factors."""
+    from velogym.cluster import MAX_RETRIES
+    from velogym.evaluation import CONFIDENCE
+    from velogym.evaluation.stress_report import CONFIDENCE as STRESS_CONFIDENCE
+    from velogym.policies.loading import BASELINE_ENV_KWARGS
+    from velogym.policies.mlp import MlpPolicy
+    from velogym.sim.numpy_ride import VERSIONS, NumpyRideBatch
+
+    words = {2: "twice", 3: "three", 5: "five", 10: "ten", 16: "sixteen", 20: "twenty",
+             40: "forty"}  # fmt: skip
+    versions = sorted(velogym.TASK_VERSIONS)
+    config = {v: json.loads(gym.make(f"velogym/Ride-v{v}").unwrapped._core.config_json)
+              for v in versions}  # fmt: skip
+    out = [
+        # the task versions, the latest the current one
+        ("docs/tasks/index.md", f"each in {words[len(versions)]} versions ("
+         + ", ".join(f"`-v{v}`" for v in versions[:-1]) + f" and `-v{versions[-1]}`, the current;"),
+    ]  # fmt: skip
+    # the versions pyproject.toml requires
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    lowest = re.fullmatch(r">=(\d+)\.(\d+)", project["requires-python"])
+    dependency = {re.match(r"[\w-]+", d)[0]: d for d in project["dependencies"]}
+    tomli_below = re.search(r"python_version < '(\d+)\.(\d+)'", dependency["tomli"])
+    assert (tomli_below[1], int(tomli_below[2])) == (lowest[1], int(lowest[2]) + 1)  # "only"
+    gymnasium = re.search(r">=([\d.]+)", dependency["gymnasium"])[1]
+    (ray,) = (d for d in project["optional-dependencies"]["ray"] if d.startswith("ray["))
+    ray_minor = re.search(r">=(\d+\.\d+)\.\d+,<", ray)[1]
+    # the page's token set-up applies: the pinned Ray is one that turns token authentication on
+    ray_page = " ".join((DOCS / "ray.md").read_text(encoding="utf-8").split())
+    token_ray = re.search(r"Ray ≥ (\d+)\.(\d+) turns on token authentication", ray_page)
+    assert tuple(map(int, ray_minor.split("."))) >= (int(token_ray[1]), int(token_ray[2]))
+    out += [(page, f"Python ≥ {lowest[1]}.{lowest[2]} and `make`")
+            for page in ("README.md", "docs/getting-started.md")]  # fmt: skip
+    out += [
+        ("docs/dependencies.md", f"`tomli` (Python {lowest[1]}.{lowest[2]} only)"),
+        ("docs/dependencies.md", f"Ray {ray_minor} pins gymnasium {gymnasium}, the lowest "
+         "gymnasium velogym supports"),
+        ("docs/ray.md", f"adds Ray {ray_minor} with RLlib and Tune"),
+        ("docs/ray.md", f"up to {words[MAX_RETRIES]} times (Ray's `max_retries`)"),
+    ]  # fmt: skip
+    wind = (ROOT / "env-core/src/wind.rs").read_text(encoding="utf-8")
+    assert "Xoshiro256PlusPlus::seed_from_u64" in wind
+    out.append(("docs/dependencies.md", f"(xoshiro256++): {256 // 8} bytes of state"))
+    # the physics steps of the versions, and the integration note's bound and candidates
+    sim2 = config[2]["sim"]
+    cp, dt1, dt2 = sim["control_period_s"], sim["physics_step_s"], sim2["physics_step_s"]
+    fitted_versions = [v for v in versions if config[v]["sim"]["integrator"] == "fitted_rk4"]
+    assert sim["integrator"] == "rk4" and fitted_versions == versions[1:]
+    assert round(dt2 / dt1) == 2 and dt2 == config[versions[-1]]["sim"]["physics_step_s"]
+
+    def stages(dt: float) -> int:  # RK4 stages per control period
+        return round(4 * cp / dt)
+
+    accuracy = (ROOT / "env-core/tests/integration_accuracy.rs").read_text(encoding="utf-8")
+    bound = float(re.search(r"candidate <= ([\d.]+) \* v1", accuracy)[1])
+    note = (DOCS / "integration.md").read_text(encoding="utf-8")
+    table = note[note.index("<!-- integration-candidates begin -->") :
+                 note.index("<!-- integration-candidates end -->")]  # fmt: skip
+    worst = {}  # (integrator, step): the largest ratio to v1 over the groups
+    for kind, step, cells in re.findall(r"^\| (\w+) ([\d.]+) s(?: \(v1\))? \|(.*)\|$", table, re.M):
+        worst[kind, float(step)] = max(float(c) for c in cells.split("|")[2::2])
+    within = max(s for (k, s), r in worst.items() if k == "fitted_rk4" and r <= bound)
+    fails = min(s for (k, s), r in worst.items() if k == "fitted_rk4" and s > within)
+    assert worst["fitted_rk4", fails] > bound and worst["fitted_rk4", dt2] <= bound
+    orders = {1: "one", 2: "two", 3: "three"}[round(np.log10(worst["rk4", dt2] / bound))]
+    callgrind = re.search(r"\| `Ride::advance_many`, 64 rides \(SIMD groups of 8\) \| (\d+) \| "
+                          r"(\d+) \| ([\d.]+) \|", note)  # fmt: skip
+    assert f"{int(callgrind[2]) / int(callgrind[1]):.2f}" == callgrind[3]
+    bench = (ROOT / "env-core/benches/ride.rs").read_text(encoding="utf-8")
+    assert f'("advance_many fitted_rk4 {_g(dt2)} s", true, fitted)' in bench
+    assert f"physics_step_s: {_g(dt2)}," in bench
+    out += [
+        ("docs/integration.md", f"within each control period ({_g(cp)} s)"),
+        ("docs/integration.md", f"takes classical RK4 at {_g(dt1)} s: {words[round(cp / dt1)]} "
+         f"steps, {words[stages(dt1)]} evaluations of the forces, per control period"),
+        ("docs/integration.md", f'`integrator = "fitted_rk4"` at {_g(dt2)} s'),
+        ("docs/integration.md", f"At a cadence of 90 rpm that is {2 * 2 * np.pi * 90 / 60 * dt1:.2f} "
+         f"rad per {_g(dt1)} s step"),
+        ("docs/integration.md", f"the crank rate changes by about a percent over {_g(cp)} s"),
+        ("docs/integration.md", f"instead of {callgrind[3]} (callgrind, the dated record below)"),
+        ("docs/integration.md", f"`rk4 {_g(dt2)} s` row"),
+        ("docs/tasks/v2.md", f"share of one {_g(cp)} s step's quality"),
+        ("docs/integration.md", f"Classical RK4 at twice v1's step fails the bound by {orders} "
+         "orders of magnitude"),
+        ("docs/integration.md", f"Fitted RK4 stays within it up to {_g(within)} s and fails at "
+         f"{_g(fails)} s"),
+        ("docs/integration.md", f"The step chosen for the v2 tasks is {_g(dt2)} s "
+         f"({words[stages(dt2)]} stages per control period, half of v1's): at {_g(within)} s"),
+        ("docs/integration.md", f"while at {_g(dt2)} s every physics scenario stays close"),
+        ("docs/integration.md", f"Per case, fitted RK4 at {_g(dt2)} s against"),
+        ("docs/integration.md", f"Two kinds of case have a ratio above {_g(bound)}"),
+        ("docs/integration.md", f'sim={{"physics_step_s": {_g(dt2)}, "integrator": "fitted_rk4"}}'),
+        ("docs/integration.md", " and ".join(f"v{v}" for v in fitted_versions)
+         + " tasks (#17) register it"),
+        ("docs/integration.md", f"and the v1 tasks keep `{sim['integrator']}` at {_g(dt1)} s"),
+        ("docs/integration.md", f"`advance_many fitted_rk4 {_g(dt2)} s`"),
+        ("docs/benchmarks.md", f"a cheaper integration than {words[stages(dt2)]} RK4 stages per "
+         f"{_g(cp)} s, and the fitted step at {_g(within)} s ({words[stages(within)]})"),
+        ("docs/tasks/v2.md", f"fitted integrator** at a {_g(dt2)} s step"),
+        ("docs/changelog.md", f"the fitted integrator at a {_g(dt2)} s step"),
+        ("docs/model.md", f"`s / (τ s + 1)`, τ = {_g(sim['cadence_filter_tau_s'])} s"),
+    ]  # fmt: skip
+    # the numpy comparator: v2's steps and look-ahead, its defaults the v1 env's
+    default = {k: p.default for k, p in inspect.signature(NumpyRideBatch).parameters.items()}
+    assert default["max_force_change"] == v1["max_force_change"]
+    assert default["max_episode_steps"] == steps
+    for key in ("control_period_s", "wind_step_s", "cadence_filter_tau_s"):
+        assert default[key] == sim[key], key
+    assert (VERSIONS[1].physics_step_s, VERSIONS[2].physics_step_s) == (dt1, dt2)
+    out += [
+        ("docs/benchmarks.md", f"{words[round(cp / dt2)]} fitted RK4 steps of {_g(dt2)} s"),
+        ("docs/benchmarks.md", "the grade {}, {}, {} and {} m ahead".format(
+            *map(_g, config[2]["lookahead_m"]))),
+        ("docs/benchmarks.md", f"(force change x `max_force_change` {_g(v1['max_force_change'])},"),
+        ("docs/benchmarks.md", f"{words[round(cp / dt1)]} RK4 steps of {_g(dt1)} s with the grade "
+         "at every stage"),
+        ("docs/benchmarks.md", f"the wind held for {_g(sim['wind_step_s'])} s and then exact OU"),
+        ("docs/benchmarks.md", f"the {steps}-step limit"),
+        ("docs/benchmarks.md", f"`wind_step_s` ({_g(sim['wind_step_s'])} s) between exact OU"),
+    ]  # fmt: skip
+    # the observation's normalization: its scales of the cadence error and the grade
+    raw = gym.make(f"velogym/Ride-v{versions[-1]}")
+    normalized = gym.make(f"velogym/Ride-v{versions[-1]}", normalize=True)
+    names = raw.unwrapped._core.observation_layout()[0]
+
+    def scale(name: str) -> float:
+        i = names.index(name)
+        a, b = raw.observation_space, normalized.observation_space
+        return float(a.high[i] - a.low[i]) / float(b.high[i] - b.low[i])
+
+    out.append(("docs/tasks/index.md", f"so a 5 rpm cadence error is "
+                f"{_g(round(5 / scale('cadence_error_rpm'), 6))} and a 5 % grade "
+                f"{_g(round(0.05 / scale('grade'), 6))}"))  # fmt: skip
+    # the baselines' force scale, the reachable gear's force share
+    thesis_scale = BASELINE_ENV_KWARGS["max_force_change"]
+    reachable = (ROOT / "env-core/src/env/reachable.rs").read_text(encoding="utf-8")
+    climb = float(re.search(r"pub const CLIMB_FORCE_SHARE: f64 = ([\d.]+);", reachable)[1])
+    out += [
+        ("docs/tasks/index.md", f"are run with `max_force_change={float(thesis_scale)}`"),
+        ("docs/evaluating.md", f"run at the thesis's `max_force_change = {_g(thesis_scale)}`"),
+        ("docs/tasks/index.md", f"(at most {100 * climb:.0f} % of full force on the climbs"),
+    ]  # fmt: skip
+    # v2's degenerate policies, as tests/test_tasks_v2.py rides them
+    degenerate = (ROOT / "tests/test_tasks_v2.py").read_text(encoding="utf-8")
+    small = re.search(r"for x in \(([\d.]+), ([\d.]+)\):  # small dithers", degenerate)
+    large = re.search(r'dither ([\d.]+)"\] = _mean_return\(env_id, best, _dither\(\1\)\)',
+                      degenerate)[1]  # fmt: skip
+    every, period = re.search(r'shift every ([\d.]+) s"\] = _mean_return\(env_id, best, '
+                              r"_shifts\((\d+)\)\)", degenerate).groups()  # fmt: skip
+    assert float(every) == int(period) * cp
+    out.append(("docs/tasks/v2.md", f"a ±{small[1]} or ±{small[2]} dither to the best baseline "
+                f"lowers its return; dithering by ±{large}, shifting up and down alternately and "
+                f"shifting every {every} s score below every baseline"))  # fmt: skip
+    # agent-ride's five changes: the page's command, which made the shipped policy
+    (train,) = (c for page, _, body in blocks("sh") if page == "docs/agents.md"
+                for c in _commands(body) if c[:3] == ["train", "--task", "ride"])  # fmt: skip
+    kwargs, reward = (json.loads(train[train.index(o) + 1]) for o in ("--env-kwargs", "--reward"))
+    shipped = MlpPolicy.load(ROOT / "python/velogym/agents/ride-ppo.npz").env_kwargs
+    assert {k: shipped[k] for k in kwargs} == kwargs
+    rust_reward = (ROOT / "env-core/src/env/reward.rs").read_text(encoding="utf-8")
+    power = float(re.search(r"pub const RIDE_POWER_WEIGHT: f64 = ([\d.]+);", rust_reward)[1])
+    assert r1["w_power"] is None  # the task's default, RIDE_POWER_WEIGHT
+    change, levels = kwargs["max_force_change"], kwargs["force_levels"]
+    step = 2 * change / (levels - 1)
+    default_step = 2 * v1["max_force_change"] / (v1["force_levels"] - 1)
+    ahead = kwargs["lookahead_m"]
+    out += [
+        ("docs/agents.md", f"The grade {ahead[0]}-{ahead[-1]} m ahead is in the observation"),
+        ("docs/agents.md", f"charges {_g(reward['shift_cost'])} of a step's quality per shift "
+         f"instead of {_g(r1['shift_cost'])}. At {_g(r1['shift_cost'])} a shift was almost free"),
+        ("docs/agents.md", f"The power weight is {_g(reward['w_power'])} instead of {_g(power)}. "
+         f"At {_g(power)} the agent traded"),
+        ("docs/agents.md", f"The force may change by up to {_g(change)} a step instead of "
+         f"{_g(v1['max_force_change'])}, in {levels} levels (steps of {step:.2f}, "
+         f"{words[round(step / default_step)]} the {default_step:.2f} of the default "
+         f"{v1['force_levels']} levels over ±{_g(v1['max_force_change'])}). Fuzzy-both may change "
+         f"it by {thesis_scale:.1f} a step; at {_g(v1['max_force_change'])} the agent lost"),
+    ]  # fmt: skip
+    # agent-ride's goal: the selection rule's share of fuzzy-both's shifts, met on the test seeds
+    agents = " ".join((DOCS / "agents.md").read_text(encoding="utf-8").split())
+    share = int(re.search(r"shift at most (\d+) % as often as fuzzy-both", agents)[1])
+    shifts = re.search(r"\| shifts per minute \[CI\] \| ([\d.]+) \[[^|]*\| ([\d.]+) \[", agents)
+    assert float(shifts[1]) <= share / 100 * float(shifts[2])
+    out.append(("docs/agents.md", f"at least {100 - share} % fewer shifts, no stalls"))
+    # the confidence levels of the intervals
+    level, stress_level = _g(100 * CONFIDENCE), _g(100 * STRESS_CONFIDENCE)
+    out += [
+        ("docs/evaluating.md", f"interquartile mean with {level} % stratified-bootstrap"),
+        ("docs/evaluating.md", f"on the same episodes, with its {level} % interval"),
+        ("docs/training.md", f"a row per seed with the {level} % intervals"),
+        ("docs/agents.md", f"with overlapping {level} % intervals"),
+        ("docs/stress.md", f"failure rates with {stress_level} % Wilson intervals"),
+    ]  # fmt: skip
+    # issue 20's goal for the cadence error (tools/readme_figures.py's SUITE_GOALS)
+    tool = ast.parse((ROOT / "tools/readme_figures.py").read_text(encoding="utf-8"))
+    (goals,) = (ast.literal_eval(n.value) for n in tool.body if isinstance(n, ast.Assign)
+                and getattr(n.targets[0], "id", "") == "SUITE_GOALS")  # fmt: skip
+    factor = next(g[2] for g in goals if g[1] == "mean_abs_cadence_error_rpm")
+    out.append(("docs/training.md", f"the goal of issue 20 ({_g(factor)} times the better "
+                "baseline's error)"))  # fmt: skip
+    # the GPS climb of the suite, as the core rides it (the GPX track smoothed)
+    from velogym import suites
+
+    (hill,) = (s.options for s in suites.load("standard-v1").scenarios
+               if s.name == "hohenzollern")  # fmt: skip
+    ride = gym.make("velogym/Ride-v1").unwrapped
+    ride.reset(seed=0, options=hill)
+    length = json.loads(ride._core.scenario_json())["course_length_m"]
+    road = ride._core.road_around(0.0, length, 4001)
+    steepest = float(np.max(np.abs(np.diff(road[:, 1]) / np.diff(road[:, 0]))))
+    out.append(("docs/evaluating.md", f"Hohenzollern Castle, {length / 1000:.1f} km, up to "
+                f"{100 * steepest:.0f} % (smoothed over {_g(hill['course']['smoothing_m'])} m;"))  # fmt: skip
     return out
 
 
@@ -592,6 +821,34 @@ def test_the_typed_figures_of_the_pages_are_the_codes():
     for page, phrase in _typed_figures():
         text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
         assert " ".join(phrase.split()) in text, (page, phrase)
+
+
+def test_the_error_messages_the_pages_quote_are_the_codes(tmp_path):
+    """The scenario page's and the guarantees' example messages are what the
+    core says for the value they quote, and the guarantees' exponent forms
+    are how it prints those values."""
+    message = re.compile(r"`(?:(\w+\.toml): )?((\w+)\.(\w+) = ([\d.]+) is outside the allowed "
+                         r"range [^`]*)`")  # fmt: skip
+    for page in ("docs/scenarios.md", "docs/guarantees.md"):
+        text = " ".join((ROOT / page).read_text(encoding="utf-8").split())
+        found = message.search(text)
+        assert found, page
+        file, quoted, section, field, value = found.groups()
+        source: object = {section: {field: float(value)}}
+        if file:  # a file's message starts with its path
+            (tmp_path / file).write_text(f"[{section}]\n{field} = {value}\n", encoding="utf-8")
+            source = str(tmp_path / file)
+        with pytest.raises(velogym.ScenarioError) as raised:
+            velogym.simulate(source)
+        assert str(raised.value) == f"{tmp_path / file if file else '<scenario>'}: {quoted}", page
+    guarantees = " ".join((DOCS / "guarantees.md").read_text(encoding="utf-8").split())
+    forms = re.search(r"is printed in exponent form \(`([^`]+)`, `([^`]+)`\)", guarantees)
+    assert forms, "guarantees: the exponent forms"
+    for form in forms.groups():
+        with pytest.raises(velogym.ScenarioError, match=rf"rider\.mass_kg = {re.escape(form)} is"):
+            velogym.simulate({"rider": {"mass_kg": float(form)}})
+    with pytest.raises(velogym.ScenarioError, match=r"rider\.mass_kg = 1000000 is"):  # whole
+        velogym.simulate({"rider": {"mass_kg": 1e6}})
 
 
 #: The blocks written from the code: tools/readme_figures.py's (checked by
