@@ -11,7 +11,7 @@ use std::fmt;
 
 /// A number for a message: `{}` when `1e-4 <= |v| < 1e6`, for whole numbers
 /// below 1e15 (counts such as `num_envs = 16777216`) and for 0, NaN and ±inf;
-/// `{:e}` otherwise (`1e308`, `2.5e-7`, `1.5e6`), so huge and tiny values
+/// `{:e}` otherwise (`1e308`, `2.5e-7`, `1.2345675e6`), so huge and tiny values
 /// stay short.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Num(pub f64);
