@@ -220,6 +220,55 @@ def test_what_each_policy_chose_is_in_the_results(files):
     assert set(chosen[str(npz)]) <= set(POLICY_ENV_KWARGS)
 
 
+def test_a_dwell_a_policy_chooses_only_takes_shifts_away():
+    """``min_shift_interval_s`` is a policy's choice (POLICY_ENV_KWARGS) because
+    it gives nothing a policy could not do itself: a ride with the dwell is the
+    ride without it whose blocked shifts were holds, step for step and bit for bit
+    (blocked shifts cost nothing), and the time since the last shift it reads is
+    in the observation."""
+    assert "min_shift_interval_s" in POLICY_ENV_KWARGS
+    kwargs = {"action_mode": "multi_discrete", "max_episode_steps": 1500}
+    dwell = gym.make("velogym/Ride-v3", min_shift_interval_s=1.1, **kwargs)
+    free = gym.make("velogym/Ride-v3", **kwargs)
+    rng = np.random.default_rng(7)
+    (obs_d, _), (obs_f, _) = dwell.reset(seed=3), free.reset(seed=3)
+    blocked = shifted = 0
+    for _ in range(1500):
+        action = np.array([rng.integers(21), rng.choice(5, p=[0.1, 0.1, 0.6, 0.1, 0.1])])
+        obs_d, r_d, term_d, trunc_d, info_d = dwell.step(action)
+        held = action.copy()
+        if info_d["shift_blocked"]:
+            held[1] = 2
+            blocked += 1
+        obs_f, r_f, term_f, trunc_f, info_f = free.step(held)
+        shifted += info_f["shifted_gears"] != 0
+        assert np.array_equal(obs_d, obs_f) and r_d == r_f
+        assert (term_d, trunc_d) == (term_f, trunc_f)
+        if term_d or trunc_d:
+            break
+    assert blocked > 50 and shifted > 50, (blocked, shifted)
+
+
+def test_the_error_integral_a_policy_chooses_is_what_it_saw():
+    """``observe_error_integral`` is a policy's choice too: the last entry is the
+    sum of the cadence errors it saw times 0.1 s (clipped at ±300 rpm·s), in the env
+    and the vector env."""
+    assert "observe_error_integral" in POLICY_ENV_KWARGS
+    env = gym.make("velogym/Ride-v3", observe_error_integral=True, action_mode="multi_discrete")
+    vec = gym.make_vec("velogym/Ride-v3", num_envs=2, observe_error_integral=True,
+                       action_mode="multi_discrete")  # fmt: skip
+    assert env.unwrapped.observation_names[-1] == "cadence_error_integral_rpm_s"
+    assert env.observation_space.shape == vec.single_observation_space.shape == (16,)
+    (obs, _), (vobs, _) = env.reset(seed=4), vec.reset(seed=[4, 5])
+    total = 0.0
+    for _ in range(200):
+        obs, *_, info = env.step(np.array([15, 2]))
+        vobs, *_ = vec.step(np.array([[15, 2], [15, 2]]))
+        total = min(max(total + info["cadence_error_rpm"] * 0.1, -300.0), 300.0)  # clipped
+        assert obs[-1] == pytest.approx(total, rel=1e-5, abs=1e-4)
+        assert vobs[0, -1] == obs[-1]
+
+
 def huge_member_npz(path, shape):
     """A valid policy plus a member whose .npy header declares ``shape``
     float64 (and holds no data: nothing may read it)."""

@@ -564,6 +564,11 @@ def _with_interval(block: dict, fmt: str) -> str:
     return f"{block['point']:{fmt}} [{block['lo']:{fmt}}, {block['hi']:{fmt}}]"
 
 
+def _machine_text(m: dict) -> str:
+    """``AMD EPYC (AVX2, 2 cores)``: a sweep's machine as its record holds it."""
+    return f"{m['cpu']} ({m['instruction_set']}, {m['cores']} cores)"
+
+
 def training_sweeps(version: int) -> str:
     """Each recorded sweep of task version ``version``: its seeds, their selected
     checkpoints on the test seeds beside the baselines on the same episodes
@@ -585,14 +590,18 @@ def training_sweeps(version: int) -> str:
         b = first[name]
         cells = " | ".join(_with_interval(b[k], f) for _, k, f in SWEEP_V2_COLUMNS)
         rows.append(f"| {name} (baseline) | | | | | {b['normalized_score']:.1f} | {cells} |")
-    m = doc["machine"]
+    machines = [_machine_text(e.get("machine", doc.get("machine"))) for e in doc["sweeps"]]
+    if len(set(machines)) == 1:
+        trained = f"Trained on {machines[0]}"
+    else:
+        trained = "Trained on " + "; ".join(f"{e['name']!r} on {m}"
+                                            for e, m in zip(doc["sweeps"], machines, strict=True))  # fmt: skip
     rule = doc["sweeps"][0]["summary"]["selection"]["text"]
     note = (f"The test seeds of `{doc['sweeps'][0]['summary']['suite']}` on "
             f"`{doc['sweeps'][0]['summary']['env_id']}`, 95 % intervals (stratified bootstrap); "
             f"score: the mean over scenarios of the normalized score (0 = constant, 100 = "
             f"fuzzy-both). Each seed's checkpoint chosen by the rule {rule!r}, fixed before "
-            f"training. Trained on {m['cpu']} ({m['instruction_set']}, {m['cores']} cores), "
-            "recorded with `python tools/record_sweeps.py`.")  # fmt: skip
+            f"training. {trained}, recorded with `python tools/record_sweeps.py`.")  # fmt: skip
     begin, end = markers(f"training-v{version}")
     return "\n".join([begin, "", *rows, "", note, "", end])
 

@@ -685,6 +685,7 @@ impl Policy {
             drivetrain.gear_count(),
             env.observe_shift_history,
             env.lookahead_m.len(),
+            env.observe_error_integral,
             env.normalize,
         );
         let (force, shift) = match config {

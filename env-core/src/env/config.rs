@@ -179,7 +179,7 @@ pub struct EnvConfig {
     /// thesis's fuzzy controller's output range is 1 (Table 3-6).
     pub max_force_change: f64,
     /// Number of MultiDiscrete force levels, in 2..=1001. Default 21 (steps
-    /// of 0.1 at the default `max_force_change`, 10 = no change).
+    /// of 0.01 at the default `max_force_change`, 10 = no change).
     pub force_levels: u32,
     /// Distances ahead of the rider, m, at which the grade is observed
     /// (`grade_ahead_1..K`), each in [0, 10000], at most 64. Default empty.
@@ -188,6 +188,11 @@ pub struct EnvConfig {
     /// (`time_since_shift_s`, `last_shift_direction`). Default false; v2
     /// true.
     pub observe_shift_history: bool,
+    /// Observe the integral of the cadence error over the episode
+    /// (`cadence_error_integral_rpm_s`, the memory a PID's integral term
+    /// keeps, clipped at ±[`super::observation::ERROR_INTEGRAL_MAX`] rpm·s),
+    /// after the grade look-ahead. Default false in every version.
+    pub observe_error_integral: bool,
     /// Map each observation affinely from its bounds to [−1, 1] (the Python
     /// side then declares the Box as [−1, 1]). Default false (raw units).
     pub normalize: bool,
@@ -224,6 +229,7 @@ impl Default for EnvConfig {
             force_levels: 21,
             lookahead_m: Vec::new(),
             observe_shift_history: false,
+            observe_error_integral: false,
             normalize: false,
             min_shift_interval_s: 0.0,
             reward: RewardConfig::default(),
@@ -442,9 +448,12 @@ impl EnvConfig {
     }
 
     /// Values in one observation: 9, + 2 with `observe_shift_history`, +
-    /// `lookahead_m.len()`.
+    /// `lookahead_m.len()`, + 1 with `observe_error_integral`.
     pub fn observation_dim(&self) -> usize {
-        super::observation::BASE_DIM + self.shift_history_dim() + self.lookahead_m.len()
+        super::observation::BASE_DIM
+            + self.shift_history_dim()
+            + self.lookahead_m.len()
+            + usize::from(self.observe_error_integral)
     }
 
     /// Observation entries of the shift history: 2 or 0.

@@ -26,7 +26,8 @@
 //! | `reward.gate_power_by_cadence` | false | false | true |
 //!
 //! Every version offers the minimum dwell ([`EnvConfig::min_shift_interval_s`],
-//! with [`Env::write_action_mask`]), the step's constrained-RL `cost`,
+//! with [`Env::write_action_mask`]), the observed error integral
+//! ([`EnvConfig::observe_error_integral`]), the step's constrained-RL `cost`,
 //! `shift_blocked` and `target_feasible` ([`StepInfo`]), and every episode
 //! statistic. A v1 episode is what it was before v2 existed, bit for bit
 //! (`tests/recorded_versions.rs`), and a v2 episode what it was before v3
@@ -373,6 +374,10 @@ struct Episode {
     /// episode is over and needs a reset.
     #[serde(default)]
     diverged: bool,
+    /// `Σ e dt` of the cadence error over the episode's steps, rpm·s, clipped
+    /// at ±[`observation::ERROR_INTEGRAL_MAX`] (the optional observation).
+    #[serde(default)]
+    error_integral_rpm_s: f64,
     /// The gears' targets of the feasibility oracle, fixed for the episode
     /// ([`target_feasible`]): filled at its first use, rebuilt after a serde
     /// round trip.
@@ -534,6 +539,7 @@ impl Env {
             self.config.drivetrain.cassette.len(),
             self.config.observe_shift_history,
             self.config.lookahead_m.len(),
+            self.config.observe_error_integral,
             self.config.normalize,
         )
     }
@@ -687,6 +693,7 @@ impl Env {
             stats: EpisodeStats::default(),
             shifts: ShiftHistory::default(),
             diverged: false,
+            error_integral_rpm_s: 0.0,
             gear_targets: Vec::new(),
         };
         episode.info = read_info(&episode, RewardTerms::default(), 0, 0, 0.0, None);
@@ -882,6 +889,8 @@ impl Env {
         );
         info.cost = f64::from(u8::from(events.chatter) + u8::from(events.reversal));
         ep.shifts.record(steps, shifted);
+        let max = observation::ERROR_INTEGRAL_MAX;
+        ep.error_integral_rpm_s = (ep.error_integral_rpm_s + info.cadence_error_rpm * dt).clamp(-max, max);
         if end_reason == Some(EndReason::CourseEnd) {
             let left = ep_cfg.max_episode_steps.map_or(0, |m| m.saturating_sub(steps));
             reward.finish = finish_credit(ep.stats.episode_return(), steps, left);
@@ -964,11 +973,23 @@ impl Env {
         }
         let [lo, hi] = observation::GRADE_AHEAD_BOUNDS;
         let scale = observation::GRADE_AHEAD_SCALE;
-        for (o, grade) in out[next..]
+        let ahead = self.config.lookahead_m.len();
+        for (o, grade) in out[next..next + ahead]
             .iter_mut()
             .zip(ep.ride.grades_ahead(&self.config.lookahead_m))
         {
             *o = encode(grade, lo, hi, 0.0, scale, norm);
+        }
+        if self.config.observe_error_integral {
+            let max = observation::ERROR_INTEGRAL_MAX as f32;
+            out[next + ahead] = encode(
+                ep.error_integral_rpm_s,
+                -max,
+                max,
+                0.0,
+                observation::ERROR_INTEGRAL_SCALE,
+                norm,
+            );
         }
         Ok(())
     }

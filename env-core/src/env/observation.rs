@@ -14,11 +14,17 @@
 //! | 9 | `time_since_shift_s` (v2) | s | 0 | 10 | 5 | 5 |
 //! | 10 | `last_shift_direction` (v2) | +1 harder, −1 easier, 0 none yet | −1 | 1 | 0 | 1 |
 //! | 9 (+ 2) + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
+//! | last | `cadence_error_integral_rpm_s` (optional) | rpm·s | −300 | 300 | 0 | 30 |
 //!
 //! The two shift-history entries are there with
 //! [`super::EnvConfig::observe_shift_history`] (v2's default), and the
 //! grade look-ahead for each of `lookahead_m` (v2's default 10, 30, 60 and
-//! 120 m; none in v1). `time_since_shift_s` is the time since the last gear
+//! 120 m; none in v1). With [`super::EnvConfig::observe_error_integral`]
+//! (off in every version) the last entry is the cadence error summed over
+//! the episode's control steps times their length, `Σ e dt`, clipped at
+//! ±[`ERROR_INTEGRAL_MAX`] after each step (anti-windup): the memory a PID's
+//! integral term keeps, so that a memoryless policy can act on it and hold
+//! a steady state with no offset. `time_since_shift_s` is the time since the last gear
 //! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
 //! also reads before the first shift: with it, v2's recency and reversal
 //! costs are functions of what the agent sees.
@@ -116,6 +122,13 @@ pub const BASE_CENTER: [f32; BASE_DIM] = [90.0, 0.0, 8.0, 0.0, 90.0, 0.0, 0.5, 2
 /// (the gear's, here 0, is `(n − 1) / 2`).
 pub const BASE_SCALE: [f32; BASE_DIM] = [30.0, 30.0, 4.0, 0.05, 20.0, 0.0, 0.5, 100.0, 10.0];
 
+/// Name of the optional error integral entry.
+pub const ERROR_INTEGRAL_NAME: &str = "cadence_error_integral_rpm_s";
+/// Bound of the error integral, rpm·s (±): 10 rpm held for 30 s.
+pub const ERROR_INTEGRAL_MAX: f64 = 300.0;
+/// Normalization scale of the error integral (its center is 0).
+pub const ERROR_INTEGRAL_SCALE: f32 = 30.0;
+
 /// Bounds of every `grade_ahead_k`.
 pub const GRADE_AHEAD_BOUNDS: [f32; 2] = [-0.5, 0.5];
 
@@ -145,8 +158,15 @@ pub struct ObservationLayout {
 
 impl ObservationLayout {
     /// The layout for `gear_count` cogs, the shift history if
-    /// `shift_history`, and `lookahead` entries.
-    pub fn new(gear_count: usize, shift_history: bool, lookahead: usize, normalized: bool) -> Self {
+    /// `shift_history`, `lookahead` entries and the error integral if
+    /// `error_integral`.
+    pub fn new(
+        gear_count: usize,
+        shift_history: bool,
+        lookahead: usize,
+        error_integral: bool,
+        normalized: bool,
+    ) -> Self {
         let mut names: Vec<String> = BASE_NAMES.iter().map(|s| (*s).to_owned()).collect();
         let mut units: Vec<String> = BASE_UNITS.iter().map(|s| (*s).to_owned()).collect();
         let mut low = BASE_LOW.to_vec();
@@ -172,6 +192,14 @@ impl ObservationLayout {
             high.push(GRADE_AHEAD_BOUNDS[1]);
             center.push(0.0);
             scale.push(GRADE_AHEAD_SCALE);
+        }
+        if error_integral {
+            names.push(ERROR_INTEGRAL_NAME.to_owned());
+            units.push("rpm·s".to_owned());
+            low.push(-ERROR_INTEGRAL_MAX as f32);
+            high.push(ERROR_INTEGRAL_MAX as f32);
+            center.push(0.0);
+            scale.push(ERROR_INTEGRAL_SCALE);
         }
         ObservationLayout {
             names,
