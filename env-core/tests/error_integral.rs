@@ -24,12 +24,17 @@ fn it_is_off_in_every_version_and_the_last_entry_when_on() {
             let config = EnvConfig::for_version(task, version);
             assert!(!config.observe_error_integral, "{task:?} v{version}");
         }
-        let on = env(&format!(r#"{{"version": {version}, "observe_error_integral": true}}"#));
+        let on = env(&format!(
+            r#"{{"version": {version}, "observe_error_integral": true}}"#
+        ));
         let off = env(&format!(r#"{{"version": {version}}}"#));
         assert_eq!(on.observation_dim(), off.observation_dim() + 1);
         let layout = on.observation_layout();
         assert_eq!(layout.names.last().unwrap(), ERROR_INTEGRAL_NAME);
-        assert_eq!(layout.names[..layout.len() - 1], off.observation_layout().names[..]);
+        assert_eq!(
+            layout.names[..layout.len() - 1],
+            off.observation_layout().names[..]
+        );
         assert_eq!(*layout.high.last().unwrap(), ERROR_INTEGRAL_MAX as f32);
         assert_eq!(*layout.low.last().unwrap(), -ERROR_INTEGRAL_MAX as f32);
     }
@@ -44,17 +49,32 @@ fn it_sums_the_cadence_error_of_each_step_clipped_and_restarts_with_the_episode(
     for episode in 0..3u64 {
         on.reset(Some(episode), &ResetOptions::default()).unwrap();
         off.reset(Some(episode), &ResetOptions::default()).unwrap();
-        assert_eq!(*observation(&on).last().unwrap(), 0.0, "a new episode starts at 0");
+        assert_eq!(
+            *observation(&on).last().unwrap(),
+            0.0,
+            "a new episode starts at 0"
+        );
         let (mut sum, mut clipped) = (0.0f64, false);
         for _ in 0..3000 {
             let action = Action {
                 force_change: rng.random_range(-0.1..=0.1),
-                shift: if rng.random_bool(0.05) { rng.random_range(-1..=1) } else { 0 },
+                shift: if rng.random_bool(0.05) {
+                    rng.random_range(-1..=1)
+                } else {
+                    0
+                },
             };
             let (a, b) = (on.step_action(action).unwrap(), off.step_action(action).unwrap());
-            assert_eq!((a.reward, a.terminated, a.truncated), (b.reward, b.terminated, b.truncated));
+            assert_eq!(
+                (a.reward, a.terminated, a.truncated),
+                (b.reward, b.terminated, b.truncated)
+            );
             let (obs_on, obs_off) = (observation(&on), observation(&off));
-            assert_eq!(obs_on[..obs_off.len()], obs_off[..], "the other entries are the same");
+            assert_eq!(
+                obs_on[..obs_off.len()],
+                obs_off[..],
+                "the other entries are the same"
+            );
             let raw = sum + on.info().unwrap().cadence_error_rpm * dt;
             clipped |= raw.abs() > ERROR_INTEGRAL_MAX;
             sum = raw.clamp(-ERROR_INTEGRAL_MAX, ERROR_INTEGRAL_MAX);
