@@ -47,3 +47,21 @@ def test_the_quality_terms_of_a_random_ride_follow_the_formula():
                                    rtol=1e-5, atol=1e-9)  # fmt: skip
         far += int((error[live] > 20.0).sum())
     assert far > 0  # steps where v2's quality would be flat at 0
+
+
+def test_shift_v2_and_later_score_against_the_classical_shifter():
+    """On Shift-v2 and later the fuzzy shifter earns about as little as never shifting,
+    so the score's 100 is threshold-shift's (velogym.policies.reference); v1 keeps the
+    fuzzy baselines, and so do the other tasks."""
+    from velogym import evaluation
+    from velogym.policies import REFERENCES, reference
+
+    assert [reference("shift", v) for v in (1, 2, 3)] == ["fuzzy-shift", *["threshold-shift"] * 2]
+    for task in ("cadence", "ride"):
+        assert {reference(task, v) for v in (1, 2, 3)} == {REFERENCES[task]}
+    ev = evaluation.evaluate("shift", ["fuzzy-shift"], quiet=True, version=3)
+    assert ev.config["normalized_score"]["100"] == "threshold-shift"
+    assert ev.results["normalization"]["high"]["policy"] == "threshold-shift"
+    scores = {n: p["suite"]["normalized_score"] for n, p in ev.results["policies"].items()}
+    assert scores["threshold-shift"] == 100.0 and scores["constant"] == 0.0
+    assert scores["fuzzy-shift"] < 50.0  # its v3 return is near constant's

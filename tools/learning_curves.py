@@ -1,6 +1,6 @@
 """Draws the learning curves of the shipped agents that the README shows,
 from the validation logs shipped beside them (``<name>-log.csv`` in
-``python/velogym/agents/``), with the task's fuzzy baseline on the same
+``python/velogym/agents/``), with the task's reference baseline on the same
 validation episodes as the dashed reference.
 
     python tools/learning_curves.py [NAME ...]  # writes docs/learning-curves/<agent>.png
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from velogym import agents, training
 from velogym.mlp_policy import MlpPolicy
-from velogym.policies import REFERENCES
+from velogym.policies import reference
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "learning-curves"
 
@@ -33,7 +33,7 @@ def draw(name: str, out: Path = OUT) -> Path:
     version = policy.task_version or 1
     validation = training.Validation.build(task, policy.env_kwargs, version)
     validation.run_references()
-    ref = REFERENCES[task]
+    ref = reference(task, version)
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{name}.png"
     training.learning_curve(rows, path, reference={f"{ref} (validation)": validation.reference[ref]},

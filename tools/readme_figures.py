@@ -47,6 +47,7 @@ from pathlib import Path
 import velogym
 from velogym import bench
 from velogym.evaluation import evaluate
+from velogym.policies import reference
 from velogym.reproduce import compute
 from velogym.stress import stress
 
@@ -120,11 +121,11 @@ def table() -> str:
     return "\n".join([BEGIN, "", *rows, "", note, "", END])
 
 
-#: The v2 tasks' baselines, the task's fuzzy reference first (the shipped agents
-#: are v1's: their observations have no shift history).
+#: The v2 tasks' baselines, the task's fuzzy baseline first, with the classical shifter
+#: (the reference of Shift-v2's score); the shipped agents are v1's and v3's.
 POLICIES_V2 = {
     "cadence": ["fuzzy-force", "pid", "constant"],
-    "shift": ["fuzzy-shift", "constant"],
+    "shift": ["fuzzy-shift", "threshold-shift", "constant"],
     "ride": ["fuzzy-both", "pid-both", "fuzzy-force", "pid", "constant"],
 }
 #: The v3 tasks' baselines, the fuzzy reference first, with the classical shifter.
@@ -164,8 +165,8 @@ def table_version(version: int, policies_by_task: dict[str, list[str]]) -> str:
     note = (
         f"Suite `standard-v1`, 4 seeds per scenario; `velogym evaluate --task-version {version}` "
         "with `--seed 0`, 2000 resamples. Score: the IQM over the 9 scenarios of the "
-        "per-scenario normalized score (0 = constant, 100 = the task's fuzzy baseline). "
-        "Reversals: shifts undoing one made at most 2 s before, per episode; force variation: "
+        "per-scenario normalized score (0 = constant, 100 = the task's reference: its fuzzy "
+        f"baseline, `{reference('shift', version)}` on Shift). Reversals: shifts undoing one made at most 2 s before, per episode; force variation: "
         "the total variation of the force fraction per second."
     )
     return "\n".join([begin, "", *rows, "", note, "", end])

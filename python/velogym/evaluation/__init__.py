@@ -18,7 +18,6 @@ from velogym.evaluation.results import compute_results as compute_results
 from velogym.evaluation.results import episode_rows as episode_rows
 from velogym.evaluation.results import pareto_points as pareto_points
 from velogym.evaluation.runner import *  # noqa: F403
-from velogym.evaluation.runner import REFERENCES as REFERENCES
 from velogym.evaluation.runner import ModelOptions as ModelOptions
 from velogym.evaluation.runner import PolicySource as PolicySource
 from velogym.evaluation.runner import PolicyStepError as PolicyStepError
@@ -27,3 +26,4 @@ from velogym.evaluation.runner import episode_chunk as episode_chunk
 from velogym.evaluation.runner import load_policy as load_policy
 from velogym.evaluation.runner import prepare as prepare
 from velogym.evaluation.runner import progress_enabled as progress_enabled
+from velogym.policies.loading import REFERENCES as REFERENCES

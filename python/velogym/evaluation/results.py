@@ -19,7 +19,7 @@ from velogym.evaluation.basics import (
     env_id,
     stat_keys,
 )
-from velogym.policies.loading import REFERENCES
+from velogym.policies.loading import reference
 
 
 def _finite(values: np.ndarray) -> np.ndarray:
@@ -109,7 +109,7 @@ def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any
     names = [s.name for s in ev.scenarios]
     by_name = {r.policy.name: r for r in ev.runs}
     low_run = by_name["constant"]
-    high_run = by_name[REFERENCES[ev.task]]
+    high_run = by_name[reference(ev.task, ev.version)]
     low = [float(np.mean(s)) for s in _strata(low_run, "return", ev.episodes, n_scen)]
     high = [float(np.mean(s)) for s in _strata(high_run, "return", ev.episodes, n_scen)]
 
@@ -165,7 +165,7 @@ def compute_results(ev: EvaluationResult, reps: int, seed: int) -> dict[str, Any
                 "mean_return": dict(zip(names, map(_num, low), strict=True)),
             },
             "high": {
-                "policy": REFERENCES[ev.task],
+                "policy": reference(ev.task, ev.version),
                 "mean_return": dict(zip(names, map(_num, high), strict=True)),
             },
         },

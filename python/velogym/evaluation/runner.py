@@ -69,11 +69,11 @@ from velogym.evaluation.results import (
     write_outputs,
 )
 from velogym.policies.loading import (
-    REFERENCES,
     PolicyError,
     PolicySource,
     PolicyStepError,
     load_policy,
+    reference,
 )
 from velogym.policies.model_files import ModelOptions
 
@@ -252,12 +252,12 @@ def prepare(
         seen.add(source.name)
         sources.append((source, "evaluated" if i == 0 else "compared"))
     notes = []
-    for ref in ("constant", REFERENCES[task]):
+    version = resolve_version(version, [src for src, _ in sources])
+    for ref in ("constant", reference(task, version)):
         if ref not in seen:
             sources.append((load_policy(ref, task), "reference"))
             seen.add(ref)
             notes.append(ref)
-    version = resolve_version(version, [src for src, _ in sources])
     episodes = [(j, int(s)) for j, scen in enumerate(scenarios) for s in scen.seeds]
     import velogym
 
@@ -271,7 +271,7 @@ def prepare(
         "policies": [{**src.describe(), "role": role} for src, role in sources],
         "bootstrap": {"reps": int(reps), "seed": int(seed), "confidence": CONFIDENCE,
                       "strata": "scenarios", "method": "stratified bootstrap, percentile"},
-        "normalized_score": {"0": "constant", "100": REFERENCES[task],
+        "normalized_score": {"0": "constant", "100": reference(task, version),
                              "from": "per-scenario mean returns; normalized_score_iqm: their "
                                      "IQM over the scenarios, normalized_score: their mean"},
         "velogym_version": velogym.__version__,
@@ -280,7 +280,7 @@ def prepare(
     if notes:
         ev.notes.append(
             f"also ran {' and '.join(notes)} as the reference{'s' if len(notes) > 1 else ''} "
-            f"of the normalized score (0 = constant, 100 = {REFERENCES[task]})"
+            f"of the normalized score (0 = constant, 100 = {reference(task, version)})"
         )
     for src, _ in sources:
         ev.notes.extend(src.notes)

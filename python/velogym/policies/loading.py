@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,7 @@ from velogym.policies.user import _user_policy
 __all__ = [
     "ALGORITHMS",
     "BASELINES",
+    "LATER_REFERENCES",
     "POLICY_ENV_KWARGS",
     "REFERENCES",
     "Actor",
@@ -86,6 +88,7 @@ __all__ = [
     "PolicySource",
     "PolicyStepError",
     "load_policy",
+    "reference",
     "split_policy_env_kwargs",
 ]
 
@@ -103,8 +106,20 @@ BASELINES = {
 #: Env kwargs the thesis's baselines are evaluated with (their own force scale).
 BASELINE_ENV_KWARGS: dict[str, Any] = {"max_force_change": 1.0}
 
-#: The fuzzy baseline of each task: 100 on the normalized score (0 = ``constant``).
+#: The baseline of each v1 task that scores 100 on the normalized score (0 = ``constant``):
+#: the thesis's fuzzy controllers. :func:`reference` gives it for any task version.
 REFERENCES = {"cadence": "fuzzy-force", "shift": "fuzzy-shift", "ride": "fuzzy-both"}
+#: From which task version a task's reference is another baseline: on Shift-v2 and later the
+#: costs price fuzzy-shift's chatter, so that it earns barely more than never shifting on v2
+#: and less on v3, and a score scaled by it is meaningless; ``threshold-shift`` is the
+#: classical shifter whose return is far above ``constant``'s.
+LATER_REFERENCES: dict[str, tuple[int, str]] = {"shift": (2, "threshold-shift")}
+
+
+def reference(task: str, version: int = 1) -> str:
+    """The baseline that scores 100 on ``velogym/<Task>-v<version>``'s normalized score."""
+    since, name = LATER_REFERENCES.get(task, (math.inf, ""))
+    return name if version >= since else REFERENCES[task]
 
 #: The algorithms a ``.zip`` model is loaded with (by its own class), and their module.
 ALGORITHMS = {

@@ -116,7 +116,7 @@ def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> N
     """The final files (the model, ``policy.npz``, ``velogym.json``) and, with
     ``evaluate``, the evaluation on the suite's test seeds (``evaluate/``)."""
     from velogym import evaluation
-    from velogym.policies.loading import REFERENCES
+    from velogym.policies.loading import reference
 
     out, cfg = trainer.out, trainer.cfg
     evaluated = trainer.final_files()
@@ -130,7 +130,8 @@ def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> N
     write_json(out / "velogym.json", meta)
     if not evaluate:
         return
-    ev = evaluation.evaluate(cfg.task, [evaluated, REFERENCES[cfg.task]], quiet=cfg.quiet,
+    ev = evaluation.evaluate(cfg.task, [evaluated, reference(cfg.task, trainer.task_version)],
+                             quiet=cfg.quiet,
                              version=trainer.task_version)  # fmt: skip
     evaluation.write_outputs(ev, out / "evaluate")
     result.table = evaluation.summary_table(ev)

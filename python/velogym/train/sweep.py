@@ -64,8 +64,9 @@ COMPARED = {"cadence": ("pid",), "shift": ("threshold-shift",), "ride": ("pid-bo
 class SelectionRule:
     """How a seed's checkpoint is chosen from its validation log, fixed before
     training: the lowest validation cadence error among the checkpoints that
-    shift at most ``max_shift_ratio`` times as often as the task's fuzzy
-    baseline on the same validation episodes (on a task that shifts) and
+    shift at most ``max_shift_ratio`` times as often as the task's reference
+    baseline (:func:`~velogym.policies.loading.reference`: the fuzzy one but on
+    Shift-v2 and later) on the same validation episodes (on a task that shifts) and
     stall in at most ``max_stall_rate`` of them. When no checkpoint qualifies,
     the one with the highest validation score is taken and reported as such.
     The untrained policy (step 0) is never chosen when a trained checkpoint exists."""
@@ -83,7 +84,7 @@ class SelectionRule:
 
     def describe(self) -> str:
         return (f"lowest validation cadence error among trained checkpoints shifting at most "
-                f"{self.max_shift_ratio:g} x the fuzzy baseline's validation shifts/min and "
+                f"{self.max_shift_ratio:g} x the reference baseline's validation shifts/min and "
                 f"stalling in at most {100 * self.max_stall_rate:g} % of validation episodes; "
                 "else the highest validation score")  # fmt: skip
 
@@ -154,8 +155,14 @@ def _check_sweep_dir(cfg: TrainConfig, doc: Mapping[str, Any]) -> None:
                             "(run without --seeds to resume one training)") from None  # fmt: skip
     except (OSError, ValueError) as err:
         raise TrainingError(f"--resume: {path} is not valid JSON ({err})") from None
-    mine = {k: v for k, v in doc.items() if k != "ray"}
-    theirs = {k: v for k, v in old.items() if k != "ray"} if isinstance(old, dict) else {}
+    def rule(d: dict[str, Any]) -> dict[str, Any]:
+        # The rule's text is written from its numbers (and has been reworded): compare those.
+        sel = d.get("selection")
+        return {**d, "selection": {k: v for k, v in sel.items() if k != "text"}} if isinstance(
+            sel, dict) else d  # fmt: skip
+
+    mine = rule({k: v for k, v in doc.items() if k != "ray"})
+    theirs = rule({k: v for k, v in old.items() if k != "ray"}) if isinstance(old, dict) else {}
     theirs.setdefault("task_version", DEFAULT_TASK_VERSION)  # a sweep from before task versions
     changed = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k) != theirs.get(k))
     if changed:
@@ -203,7 +210,7 @@ def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, A
     """Copy the chosen checkpoint's ``policy.npz`` to ``selected/`` and evaluate
     it there on the suite's test seeds; its suite metrics with intervals."""
     from velogym import evaluation
-    from velogym.policies.loading import REFERENCES
+    from velogym.policies.loading import REFERENCES, reference
 
     source = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
     if not source.is_file():
@@ -211,7 +218,10 @@ def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, A
                             "has no policy (written by a velogym without sweeps?)")  # fmt: skip
     selected = folder / "selected"
     copy_atomic(source, selected / "policy.npz")
-    baselines = [REFERENCES[cfg.task], *COMPARED[cfg.task]]
+    version = DEFAULT_TASK_VERSION if cfg.task_version is None else cfg.task_version
+    # The fuzzy baseline, the version's reference and the classical ones, each once.
+    baselines = list(dict.fromkeys([REFERENCES[cfg.task], reference(cfg.task, version),
+                                    *COMPARED[cfg.task]]))  # fmt: skip
     ev = evaluation.evaluate(cfg.task, [str(selected / "policy.npz"), *baselines, "constant"],
                              quiet=True, version=cfg.task_version)  # fmt: skip
     evaluation.write_outputs(ev, selected / "evaluate")
@@ -364,13 +374,13 @@ def sweep_curves(per_seed_rows: Mapping[int, Sequence[Mapping[str, float]]], pat
 
 
 def _reference(task: str, version: int) -> dict[str, Any]:
-    """The fuzzy baseline's validation metrics (as every seed's log compares with)."""
-    from velogym.policies.loading import REFERENCES
+    """The reference baseline's validation metrics (as every seed's log compares with)."""
+    from velogym.policies.loading import reference
     from velogym.train.validation import Validation
 
     validation = Validation.build(task, {}, version)
     validation.run_references()
-    name = REFERENCES[task]
+    name = reference(task, version)
     return {"name": name, **validation.reference[name]}
 
 

@@ -358,13 +358,13 @@ class Trainer(abc.ABC):
                   f"{100 * row['val_stall_rate']:3.0f} %  ({row['wall_s']:.0f} s)")  # fmt: skip
 
     def plot(self) -> None:
-        from velogym.policies.loading import REFERENCES
+        from velogym.policies.loading import reference
 
         self.last_plot = time.perf_counter()
         self.plotted_rows = len(self.rows)
 
         ref = self.validation.reference
-        name = REFERENCES[self.cfg.task]
+        name = reference(self.cfg.task, self.task_version)
         shown = {f"{name} (validation)": ref[name]} if name in ref else {}
         learning_curve(self.rows, self.out / "learning_curve.png", reference=shown,
                        title=f"{self.env_id()}, {self.describe()}, seed {self.seed}: "

@@ -75,11 +75,12 @@ class Validation:
                          for j in range(self.n_scenarios)])  # fmt: skip
 
     def run_references(self) -> None:
-        """The fuzzy baseline and ``constant`` on the validation episodes."""
+        """The reference baseline (:func:`~velogym.policies.loading.reference`) and
+        ``constant`` on the validation episodes."""
         from velogym.evaluation.runner import make_vec_env
-        from velogym.policies.loading import REFERENCES, load_policy
+        from velogym.policies.loading import load_policy, reference
 
-        for name in (REFERENCES[self.task], "constant"):
+        for name in (reference(self.task, self.version), "constant"):
             source = load_policy(name, self.task)
             vec = make_vec_env(self.task, len(self.seeds), source.env_kwargs,
                                version=self.version)  # fmt: skip
@@ -89,9 +90,9 @@ class Validation:
             self.ref_returns[name] = self._per_scenario(np.asarray(stats["return"], np.float64))
 
     def score(self, returns: np.ndarray) -> float:
-        from velogym.policies.loading import REFERENCES
+        from velogym.policies.loading import reference
 
-        high = self.ref_returns[REFERENCES[self.task]]
+        high = self.ref_returns[reference(self.task, self.version)]
         low = self.ref_returns["constant"]
         mine = self._per_scenario(returns)
         ok = np.abs(high - low) > 1e-12
