@@ -810,6 +810,10 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
     steepest = float(np.max(np.abs(np.diff(road[:, 1]) / np.diff(road[:, 0]))))
     out.append(("docs/evaluating.md", f"Hohenzollern Castle, {length / 1000:.1f} km, up to "
                 f"{100 * steepest:.0f} % (smoothed over {_g(hill['course']['smoothing_m'])} m;"))  # fmt: skip
+    # the error integral's band (v3's cadence scale, by its definition) and bound
+    bound = gym.make("velogym/Ride-v3", observe_error_integral=True).observation_space.high[-1]
+    out.append(("docs/tasks/index.md", f"within ±{_g(config[3]['reward']['cadence_scale_rpm'])} "
+                f"rpm and clipped at ±{_g(float(bound))} rpm·s"))  # fmt: skip
     return out
 
 

@@ -251,8 +251,8 @@ def test_a_dwell_a_policy_chooses_only_takes_shifts_away():
 
 def test_the_error_integral_a_policy_chooses_is_what_it_saw():
     """``observe_error_integral`` is a policy's choice too: the last entry is the
-    sum of the cadence errors it saw times 0.1 s (clipped at ±300 rpm·s), in the env
-    and the vector env."""
+    sum of the cadence errors it saw within ±10 rpm times 0.1 s (clipped at ±300
+    rpm·s), in the env and the vector env."""
     assert "observe_error_integral" in POLICY_ENV_KWARGS
     env = gym.make("velogym/Ride-v3", observe_error_integral=True, action_mode="multi_discrete")
     vec = gym.make_vec("velogym/Ride-v3", num_envs=2, observe_error_integral=True,
@@ -264,7 +264,8 @@ def test_the_error_integral_a_policy_chooses_is_what_it_saw():
     for _ in range(200):
         obs, *_, info = env.step(np.array([15, 2]))
         vobs, *_ = vec.step(np.array([[15, 2], [15, 2]]))
-        total = min(max(total + info["cadence_error_rpm"] * 0.1, -300.0), 300.0)  # clipped
+        if abs(info["cadence_error_rpm"]) <= 10.0:  # the band it sums over, then clipped
+            total = min(max(total + info["cadence_error_rpm"] * 0.1, -300.0), 300.0)
         assert obs[-1] == pytest.approx(total, rel=1e-5, abs=1e-4)
         assert vobs[0, -1] == obs[-1]
 

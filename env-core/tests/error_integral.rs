@@ -1,10 +1,11 @@
 //! The optional error-integral observation (`observe_error_integral`): off in
-//! every version, the last entry when on, `Σ e dt` of the episode clipped at
-//! its bound, reset with the episode, and nothing else of the ride changed.
+//! every version, the last entry when on, `Σ e dt` of the episode's steps within
+//! the band, clipped at its bound, reset with the episode, and nothing else of
+//! the ride changed.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use velogym_core::env::observation::{ERROR_INTEGRAL_MAX, ERROR_INTEGRAL_NAME};
+use velogym_core::env::observation::{ERROR_INTEGRAL_BAND_RPM, ERROR_INTEGRAL_MAX, ERROR_INTEGRAL_NAME};
 use velogym_core::env::{Action, Env, EnvConfig, ResetOptions, Task};
 
 fn env(json: &str) -> Env {
@@ -46,18 +47,36 @@ fn it_sums_the_cadence_error_of_each_step_clipped_and_restarts_with_the_episode(
     let mut off = env(r#"{"version": 3}"#);
     let dt = on.config().sim.control_period_s;
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    for episode in 0..3u64 {
-        on.reset(Some(episode), &ResetOptions::default()).unwrap();
-        off.reset(Some(episode), &ResetOptions::default()).unwrap();
+    for episode in 0..4u64 {
+        // Episode 3 rides a flat road in still air.
+        let options = if episode == 3 {
+            ResetOptions::from_json(
+                r#"{"course": {"kind": "constant", "grade": 0.0}, "wind": {"mean_mps": 0.0},
+                    "target_cadence_rpm": 90, "initial_speed_mps": 6, "gear": 4}"#,
+            )
+            .unwrap()
+        } else {
+            ResetOptions::default()
+        };
+        on.reset(Some(episode), &options).unwrap();
+        off.reset(Some(episode), &options).unwrap();
         assert_eq!(
             *observation(&on).last().unwrap(),
             0.0,
             "a new episode starts at 0"
         );
-        let (mut sum, mut clipped) = (0.0f64, false);
+        let (mut sum, mut clipped, mut outside) = (0.0f64, false, false);
         for _ in 0..3000 {
+            // Episode 3 holds the cadence about 5 rpm below the target (within the
+            // band, one sign) until the integral clips; the others ride at random.
+            let e = on.info().unwrap().cadence_error_rpm;
+            let push = if episode == 3 {
+                (0.01 * (e - 5.0)).clamp(-0.1, 0.1)
+            } else {
+                rng.random_range(-0.1..=0.1)
+            };
             let action = Action {
-                force_change: rng.random_range(-0.1..=0.1),
+                force_change: push,
                 shift: if rng.random_bool(0.05) {
                     rng.random_range(-1..=1)
                 } else {
@@ -75,16 +94,23 @@ fn it_sums_the_cadence_error_of_each_step_clipped_and_restarts_with_the_episode(
                 obs_off[..],
                 "the other entries are the same"
             );
-            let raw = sum + on.info().unwrap().cadence_error_rpm * dt;
-            clipped |= raw.abs() > ERROR_INTEGRAL_MAX;
-            sum = raw.clamp(-ERROR_INTEGRAL_MAX, ERROR_INTEGRAL_MAX);
+            let e = on.info().unwrap().cadence_error_rpm;
+            if e.abs() <= ERROR_INTEGRAL_BAND_RPM {
+                let raw = sum + e * dt;
+                clipped |= raw.abs() > ERROR_INTEGRAL_MAX;
+                sum = raw.clamp(-ERROR_INTEGRAL_MAX, ERROR_INTEGRAL_MAX);
+            } else {
+                outside = true;
+            }
             assert_eq!(*obs_on.last().unwrap(), sum as f32);
             if a.terminated || a.truncated {
                 break;
             }
         }
-        if episode == 0 {
-            assert!(clipped, "random force changes drive the error far enough to clip");
+        match episode {
+            0 => assert!(outside, "random force changes drive the error beyond the band"),
+            3 => assert!(clipped, "a steady offset fills the integral up to its bound"),
+            _ => {}
         }
     }
 }

@@ -889,8 +889,11 @@ impl Env {
         );
         info.cost = f64::from(u8::from(events.chatter) + u8::from(events.reversal));
         ep.shifts.record(steps, shifted);
-        let max = observation::ERROR_INTEGRAL_MAX;
-        ep.error_integral_rpm_s = (ep.error_integral_rpm_s + info.cadence_error_rpm * dt).clamp(-max, max);
+        if info.cadence_error_rpm.abs() <= observation::ERROR_INTEGRAL_BAND_RPM {
+            let max = observation::ERROR_INTEGRAL_MAX;
+            ep.error_integral_rpm_s =
+                (ep.error_integral_rpm_s + info.cadence_error_rpm * dt).clamp(-max, max);
+        }
         if end_reason == Some(EndReason::CourseEnd) {
             let left = ep_cfg.max_episode_steps.map_or(0, |m| m.saturating_sub(steps));
             reward.finish = finish_credit(ep.stats.episode_return(), steps, left);

@@ -21,10 +21,12 @@
 //! grade look-ahead for each of `lookahead_m` (v2's default 10, 30, 60 and
 //! 120 m; none in v1). With [`super::EnvConfig::observe_error_integral`]
 //! (off in every version) the last entry is the cadence error summed over
-//! the episode's control steps times their length, `Σ e dt`, clipped at
-//! ±[`ERROR_INTEGRAL_MAX`] after each step (anti-windup): the memory a PID's
-//! integral term keeps, so that a memoryless policy can act on it and hold
-//! a steady state with no offset. `time_since_shift_s` is the time since the last gear
+//! the episode's control steps times their length, `Σ e dt`, over the steps
+//! whose error is within ±[`ERROR_INTEGRAL_BAND_RPM`] and clipped at
+//! ±[`ERROR_INTEGRAL_MAX`] (two anti-windups: a descent on which no gear
+//! holds the target does not fill it): the memory a PID's integral term
+//! keeps, so that a memoryless policy can act on it and hold a steady state
+//! with no offset. `time_since_shift_s` is the time since the last gear
 //! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
 //! also reads before the first shift: with it, v2's recency and reversal
 //! costs are functions of what the agent sees.
@@ -126,6 +128,10 @@ pub const BASE_SCALE: [f32; BASE_DIM] = [30.0, 30.0, 4.0, 0.05, 20.0, 0.0, 0.5, 
 pub const ERROR_INTEGRAL_NAME: &str = "cadence_error_integral_rpm_s";
 /// Bound of the error integral, rpm·s (±): 10 rpm held for 30 s.
 pub const ERROR_INTEGRAL_MAX: f64 = 300.0;
+/// The error integral sums only the steps whose cadence error is within ±
+/// this, rpm (conditional integration): v3's cadence scale, beyond which its
+/// quality has lost most of its value.
+pub const ERROR_INTEGRAL_BAND_RPM: f64 = super::config::V3_CADENCE_SCALE_RPM;
 /// Normalization scale of the error integral (its center is 0).
 pub const ERROR_INTEGRAL_SCALE: f32 = 30.0;
 

@@ -142,7 +142,7 @@ _COMMON_DOC = """
     | ``normalize`` | False | observations as ``(x - center) / scale`` (table above) |
     | ``lookahead_m`` | v1 (), v2 (10, 30, 60, 120) | distances ahead (m) at which the grade is observed |
     | ``observe_shift_history`` | v1 False, v2 True | observe the time since the last shift and its direction |
-    | ``observe_error_integral`` | False | observe ``cadence_error_integral_rpm_s``, the cadence error summed over the episode (rpm·s, clipped at ±300): a PID's integral term as an observation |
+    | ``observe_error_integral`` | False | observe ``cadence_error_integral_rpm_s``, the cadence error summed over the episode's steps within ±10 rpm (rpm·s, clipped at ±300): a PID's integral term as an observation |
     | ``min_shift_interval_s`` | 0 | minimum dwell between shifts (s, 0-60; tasks with shifts) |
     | ``max_force_change`` | 0.1 | the force change of action 1 (the thesis's fuzzy controllers use 1.0) |
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
