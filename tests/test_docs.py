@@ -810,6 +810,19 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
     steepest = float(np.max(np.abs(np.diff(road[:, 1]) / np.diff(road[:, 0]))))
     out.append(("docs/evaluating.md", f"Hohenzollern Castle, {length / 1000:.1f} km, up to "
                 f"{100 * steepest:.0f} % (smoothed over {_g(hill['course']['smoothing_m'])} m;"))  # fmt: skip
+    # the numpy comparator's tests: their random courses and their limit
+    checks = (ROOT / "tests" / "test_numpy_ride.py").read_text(encoding="utf-8")
+    (courses,) = re.findall(r"^    n = (\d+)$", checks, re.M)
+    (limit,) = set(re.findall(r"assert max\(worst.values\(\)\) <= ([\d.e-]+), worst", checks))
+    out += [("docs/benchmarks.md", f"and {courses} random courses of the env's own"),
+            ("docs/benchmarks.md", f"within the tests' limit of {limit} relative")]  # fmt: skip
+    # the thesis's uncontrolled 22/32 run of the integration note, 60 s: its peak cadence
+    spin = json.loads((ROOT / "examples" / "thesis_uncontrolled.json").read_text(encoding="utf-8"))
+    peak = float(np.max(velogym.simulate({**spin, "duration_s": 60.0})["cadence_rpm"]))
+    advance = 2 * peak * 2 * np.pi / 60 * sim["physics_step_s"]  # 2 omega dt at v1's step, rad
+    out += [("docs/integration.md", f"spins up to about {round(peak, -2):.0f} rpm, where `2θ` "
+             f"advances about {advance:.0f} rad per v1 step"),
+            ("docs/integration.md", f"22/32 spin-up to about {round(peak, -2):.0f} rpm")]  # fmt: skip
     # the error integral's band (v3's cadence scale, by its definition) and bound
     bound = gym.make("velogym/Ride-v3", observe_error_integral=True).observation_space.high[-1]
     out.append(("docs/tasks/index.md", f"within ±{_g(config[3]['reward']['cadence_scale_rpm'])} "
