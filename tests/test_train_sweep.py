@@ -137,7 +137,11 @@ def test_an_interrupted_sweep_resumes_the_unfinished_seed_keeps_the_finished_and
     assert main(sweep(out, "--seeds", "3", "--select-shift-ratio", "50", "--resume",
                       steps=2048)) == 2  # fmt: skip
     assert snapshot(out) == before
-    # The same sweep resumed: seed 0 untouched, seed 1 continued from its checkpoint.
+    # The same sweep resumed: seed 0 untouched, seed 1 continued from its checkpoint; the
+    # rule's wording (written by an earlier velogym) does not count, its numbers do.
+    recorded = json.loads((out / "sweep.json").read_text())
+    recorded["selection"]["text"] = "the rule in an earlier wording"
+    (out / "sweep.json").write_text(json.dumps(recorded))
     assert main([*args, "--resume"]) == 0
     # (selected/ is written when the sweep is summarized, after every seed finished)
     assert {k: v for k, v in snapshot(out / "seed-0").items()

@@ -121,6 +121,7 @@ def reference(task: str, version: int = 1) -> str:
     since, name = LATER_REFERENCES.get(task, (math.inf, ""))
     return name if version >= since else REFERENCES[task]
 
+
 #: The algorithms a ``.zip`` model is loaded with (by its own class), and their module.
 ALGORITHMS = {
     **dict.fromkeys(("PPO", "A2C", "SAC", "TD3", "DDPG", "DQN"), "stable_baselines3"),

@@ -155,14 +155,10 @@ def _check_sweep_dir(cfg: TrainConfig, doc: Mapping[str, Any]) -> None:
                             "(run without --seeds to resume one training)") from None  # fmt: skip
     except (OSError, ValueError) as err:
         raise TrainingError(f"--resume: {path} is not valid JSON ({err})") from None
-    def rule(d: dict[str, Any]) -> dict[str, Any]:
-        # The rule's text is written from its numbers (and has been reworded): compare those.
-        sel = d.get("selection")
-        return {**d, "selection": {k: v for k, v in sel.items() if k != "text"}} if isinstance(
-            sel, dict) else d  # fmt: skip
 
-    mine = rule({k: v for k, v in doc.items() if k != "ray"})
-    theirs = rule({k: v for k, v in old.items() if k != "ray"}) if isinstance(old, dict) else {}
+    mine = _without_rule_text({k: v for k, v in doc.items() if k != "ray"})
+    theirs = (_without_rule_text({k: v for k, v in old.items() if k != "ray"})
+              if isinstance(old, dict) else {})  # fmt: skip
     theirs.setdefault("task_version", DEFAULT_TASK_VERSION)  # a sweep from before task versions
     changed = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k) != theirs.get(k))
     if changed:
@@ -170,6 +166,15 @@ def _check_sweep_dir(cfg: TrainConfig, doc: Mapping[str, Any]) -> None:
                           f"{json.dumps(mine.get(k))} now" for k in changed)  # fmt: skip
         raise TrainingError(f"--resume: {out} holds another sweep ({shown}); give the same "
                             "options, or another --out")  # fmt: skip
+
+
+def _without_rule_text(doc: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` without its selection rule's text, which is written from the rule's
+    numbers (and has been reworded since sweeps were first recorded)."""
+    rule = doc.get("selection")
+    if not isinstance(rule, dict):
+        return doc
+    return {**doc, "selection": {k: v for k, v in rule.items() if k != "text"}}
 
 
 def _finished(folder: Path) -> bool:
