@@ -190,8 +190,9 @@ pub struct EnvConfig {
     pub observe_shift_history: bool,
     /// Observe the integral of the cadence error over the episode
     /// (`cadence_error_integral_rpm_s`, the memory a PID's integral term
-    /// keeps, clipped at ±[`super::observation::ERROR_INTEGRAL_MAX`] rpm·s),
-    /// after the grade look-ahead. Default false in every version.
+    /// keeps: the steps within ±[`super::observation::ERROR_INTEGRAL_BAND_RPM`]
+    /// of the target, clipped at ±[`super::observation::ERROR_INTEGRAL_MAX`]
+    /// rpm·s), after the grade look-ahead. Default false in every version.
     pub observe_error_integral: bool,
     /// Map each observation affinely from its bounds to [−1, 1] (the Python
     /// side then declares the Box as [−1, 1]). Default false (raw units).

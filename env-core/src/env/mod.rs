@@ -374,8 +374,10 @@ struct Episode {
     /// episode is over and needs a reset.
     #[serde(default)]
     diverged: bool,
-    /// `Σ e dt` of the cadence error over the episode's steps, rpm·s, clipped
-    /// at ±[`observation::ERROR_INTEGRAL_MAX`] (the optional observation).
+    /// `Σ e dt` of the cadence error over the episode's steps within
+    /// ±[`observation::ERROR_INTEGRAL_BAND_RPM`], rpm·s, clipped at
+    /// ±[`observation::ERROR_INTEGRAL_MAX`]: the optional observation, kept
+    /// only when it is observed (0 otherwise).
     #[serde(default)]
     error_integral_rpm_s: f64,
     /// The gears' targets of the feasibility oracle, fixed for the episode
@@ -889,7 +891,8 @@ impl Env {
         );
         info.cost = f64::from(u8::from(events.chatter) + u8::from(events.reversal));
         ep.shifts.record(steps, shifted);
-        if info.cadence_error_rpm.abs() <= observation::ERROR_INTEGRAL_BAND_RPM {
+        if cfg.observe_error_integral && info.cadence_error_rpm.abs() <= observation::ERROR_INTEGRAL_BAND_RPM
+        {
             let max = observation::ERROR_INTEGRAL_MAX;
             ep.error_integral_rpm_s =
                 (ep.error_integral_rpm_s + info.cadence_error_rpm * dt).clamp(-max, max);

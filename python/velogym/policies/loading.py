@@ -57,7 +57,6 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -118,8 +117,8 @@ LATER_REFERENCES: dict[str, tuple[int, str]] = {"shift": (2, "threshold-shift")}
 
 def reference(task: str, version: int = 1) -> str:
     """The baseline that scores 100 on ``velogym/<Task>-v<version>``'s normalized score."""
-    since, name = LATER_REFERENCES.get(task, (math.inf, ""))
-    return name if version >= since else REFERENCES[task]
+    since, name = LATER_REFERENCES.get(task, (None, REFERENCES[task]))
+    return name if since is not None and version >= since else REFERENCES[task]
 
 
 #: The algorithms a ``.zip`` model is loaded with (by its own class), and their module.

@@ -223,9 +223,9 @@ def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, A
                             "has no policy (written by a velogym without sweeps?)")  # fmt: skip
     selected = folder / "selected"
     copy_atomic(source, selected / "policy.npz")
-    version = DEFAULT_TASK_VERSION if cfg.task_version is None else cfg.task_version
-    # The fuzzy baseline, the version's reference and the classical ones, each once.
-    baselines = list(dict.fromkeys([REFERENCES[cfg.task], reference(cfg.task, version),
+    # The fuzzy baseline, the version's reference (run_sweep resolved the version) and the
+    # classical ones, each once.
+    baselines = list(dict.fromkeys([REFERENCES[cfg.task], reference(cfg.task, cfg.task_version),
                                     *COMPARED[cfg.task]]))  # fmt: skip
     ev = evaluation.evaluate(cfg.task, [str(selected / "policy.npz"), *baselines, "constant"],
                              quiet=True, version=cfg.task_version)  # fmt: skip
