@@ -270,6 +270,27 @@ def test_the_error_integral_a_policy_chooses_is_what_it_saw():
         assert vobs[0, -1] == obs[-1]
 
 
+def test_the_fine_error_a_policy_chooses_is_the_error_it_sees():
+    """``observe_fine_error`` is a policy's choice: the last entry is
+    ``tanh(cadence_error_rpm / 2)``, after the error integral when both are on,
+    in the env and the vector env."""
+    assert "observe_fine_error" in POLICY_ENV_KWARGS
+    kwargs = {"observe_error_integral": True, "observe_fine_error": True,
+              "action_mode": "multi_discrete"}  # fmt: skip
+    env = gym.make("velogym/Ride-v3", **kwargs)
+    vec = gym.make_vec("velogym/Ride-v3", num_envs=2, **kwargs)
+    names = env.unwrapped.observation_names
+    assert names[-2:] == ["cadence_error_integral_rpm_s", "cadence_error_fine"]
+    assert env.observation_space.shape == vec.single_observation_space.shape == (17,)
+    (obs, _), _ = env.reset(seed=4), vec.reset(seed=[4, 5])
+    for k in range(200):
+        obs, *_ = env.step(np.array([15 if k < 50 else 10, 2]))
+        vobs, *_ = vec.step(np.array([[15 if k < 50 else 10, 2]] * 2))
+        assert obs[-1] == pytest.approx(np.tanh(obs[names.index("cadence_error_rpm")] / 2.0),
+                                        rel=1e-6, abs=1e-7)  # fmt: skip
+        assert vobs[0, -1] == obs[-1]
+
+
 def huge_member_npz(path, shape):
     """A valid policy plus a member whose .npy header declares ``shape``
     float64 (and holds no data: nothing may read it)."""

@@ -148,6 +148,10 @@ def test_each_new_metric_equals_numpy_on_a_recorded_ride():
     assert stats["chatter_per_hour"] == pytest.approx(chatter / (duration / 3600), rel=1e-12)
     feasible = np.array([i["target_feasible"] for i in steps])
     assert stats["infeasible_fraction"] == pytest.approx(1 - feasible.mean(), rel=1e-12)
+    error = np.abs([i["cadence_error_rpm"] for i in steps])
+    assert 0 < feasible.mean() < 1
+    assert stats["mean_abs_cadence_error_feasible_rpm"] == pytest.approx(error[feasible.astype(bool)].mean(),
+                                                                         rel=1e-12)  # fmt: skip
     cost = np.array([i["cost"] for i in steps])
     assert cost.sum() == chatter + reversals
 

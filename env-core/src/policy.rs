@@ -681,13 +681,7 @@ impl Policy {
         env.validate()?;
         config.validate(env.task)?;
         let (drivetrain, _) = env.drivetrain.build().map_err(EnvError::from)?;
-        let layout = ObservationLayout::new(
-            drivetrain.gear_count(),
-            env.observe_shift_history,
-            env.lookahead_m.len(),
-            env.observe_error_integral,
-            env.normalize,
-        );
+        let layout = ObservationLayout::new(env, drivetrain.gear_count());
         let (force, shift) = match config {
             PolicyConfig::FuzzyForce {} => (true, false),
             PolicyConfig::FuzzyShift { .. } => (false, true),

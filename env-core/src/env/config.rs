@@ -194,6 +194,11 @@ pub struct EnvConfig {
     /// of the target, clipped at ±[`super::observation::ERROR_INTEGRAL_MAX`]
     /// rpm·s), after the grade look-ahead. Default false in every version.
     pub observe_error_integral: bool,
+    /// Observe the cadence error through `tanh(e / 2 rpm)`
+    /// (`cadence_error_fine`, [`super::observation::FINE_ERROR_SCALE_RPM`]),
+    /// last: the first rpm of error as a network with inputs scaled by their
+    /// spread can tell it apart. Default false in every version.
+    pub observe_fine_error: bool,
     /// Map each observation affinely from its bounds to [−1, 1] (the Python
     /// side then declares the Box as [−1, 1]). Default false (raw units).
     pub normalize: bool,
@@ -231,6 +236,7 @@ impl Default for EnvConfig {
             lookahead_m: Vec::new(),
             observe_shift_history: false,
             observe_error_integral: false,
+            observe_fine_error: false,
             normalize: false,
             min_shift_interval_s: 0.0,
             reward: RewardConfig::default(),
@@ -449,12 +455,14 @@ impl EnvConfig {
     }
 
     /// Values in one observation: 9, + 2 with `observe_shift_history`, +
-    /// `lookahead_m.len()`, + 1 with `observe_error_integral`.
+    /// `lookahead_m.len()`, + 1 with `observe_error_integral`, + 1 with
+    /// `observe_fine_error`.
     pub fn observation_dim(&self) -> usize {
         super::observation::BASE_DIM
             + self.shift_history_dim()
             + self.lookahead_m.len()
             + usize::from(self.observe_error_integral)
+            + usize::from(self.observe_fine_error)
     }
 
     /// Observation entries of the shift history: 2 or 0.

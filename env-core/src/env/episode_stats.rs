@@ -32,6 +32,7 @@
 //! | `fail_cadence_feasible` | 0/1 | as `fail_cadence`, counting only steps where the target could be held: an infeasible step ends the run |
 //! | `fail_force_saturated_feasible` | 0/1 | as `fail_force_saturated`, counting only feasible steps |
 //! | `fail_any_feasible` | 0/1 | a stall on a feasible step, `fail_cadence_feasible`, `fail_chatter` or `fail_force_saturated_feasible` |
+//! | `mean_abs_cadence_error_feasible_rpm` | rpm | mean of `|target − cadence|` over the steps where the target could be held (NaN if none): the error a controller is answerable for |
 //!
 //! The cadence error is sampled at the end of each control step, as the
 //! reward's. A shift at step k happens at time `k · control_period_s`.
@@ -202,6 +203,8 @@ pub struct EpisodeStats {
     /// Times between consecutive shifts, s, in order.
     shift_intervals_s: Vec<f64>,
     infeasible_steps: u64,
+    /// `Σ |e|` over the feasible steps, rpm.
+    feasible_abs_error_sum: f64,
     feasible_out_of_band_s: f64,
     feasible_saturated_s: f64,
     fail_cadence_feasible: bool,
@@ -243,7 +246,7 @@ impl RecentShifts {
 
 impl EpisodeStats {
     /// Names of [`EpisodeStats::values`], in order.
-    pub const KEYS: [&'static str; 29] = [
+    pub const KEYS: [&'static str; 30] = [
         "return",
         "length",
         "duration_s",
@@ -273,6 +276,7 @@ impl EpisodeStats {
         "fail_cadence_feasible",
         "fail_force_saturated_feasible",
         "fail_any_feasible",
+        "mean_abs_cadence_error_feasible_rpm",
     ];
 
     /// Adds one control step of `dt_s` seconds; says what its shift was.
@@ -346,7 +350,9 @@ impl EpisodeStats {
         if self.feasible_saturated_s > cfg.fail_force_time_s {
             self.fail_force_saturated_feasible = true;
         }
-        if !s.feasible {
+        if s.feasible {
+            self.feasible_abs_error_sum += e;
+        } else {
             self.infeasible_steps += 1;
         }
         self.last_feasible = s.feasible;
@@ -407,7 +413,7 @@ impl EpisodeStats {
 
     /// The statistics in the order of [`EpisodeStats::KEYS`] (means of an
     /// episode without steps are NaN; flags are 0 or 1).
-    pub fn values(&self) -> [f64; 29] {
+    pub fn values(&self) -> [f64; 30] {
         let n = self.steps as f64;
         let per_step = |x: f64| if self.steps == 0 { f64::NAN } else { x / n };
         let minutes = self.duration_s / 60.0;
@@ -451,6 +457,10 @@ impl EpisodeStats {
             flag(self.fail_cadence_feasible),
             flag(self.fail_force_saturated_feasible),
             flag(self.failed_feasible()),
+            per(
+                self.feasible_abs_error_sum,
+                (self.steps - self.infeasible_steps) as f64,
+            ),
         ]
     }
 }
@@ -558,6 +568,32 @@ mod tests {
         assert_eq!(value(&s, "fail_any"), 1.0);
         let empty = EpisodeStats::default();
         assert!(value(&empty, "mean_abs_cadence_error_rpm").is_nan());
+    }
+
+    #[test]
+    fn the_feasible_error_averages_only_the_steps_the_target_could_be_held() {
+        let cfg = StatsConfig::default();
+        let mut s = EpisodeStats::default();
+        for (k, (e, feasible)) in [(2.0, true), (-30.0, false), (-4.0, true), (25.0, false)]
+            .into_iter()
+            .enumerate()
+        {
+            let step = StepSample {
+                feasible,
+                ..sample(0.1 * (k + 1) as f64, e, false, false)
+            };
+            s.record(&cfg, 0.1, &step);
+        }
+        assert_eq!(value(&s, "mean_abs_cadence_error_feasible_rpm"), 3.0);
+        assert_eq!(value(&s, "mean_abs_cadence_error_rpm"), 15.25);
+        assert_eq!(value(&s, "infeasible_fraction"), 0.5);
+        let mut none = EpisodeStats::default();
+        let step = StepSample {
+            feasible: false,
+            ..sample(0.1, 5.0, false, false)
+        };
+        none.record(&cfg, 0.1, &step);
+        assert!(value(&none, "mean_abs_cadence_error_feasible_rpm").is_nan());
     }
 
     #[test]

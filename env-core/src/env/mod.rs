@@ -26,8 +26,8 @@
 //! | `reward.gate_power_by_cadence` | false | false | true |
 //!
 //! Every version offers the minimum dwell ([`EnvConfig::min_shift_interval_s`],
-//! with [`Env::write_action_mask`]), the observed error integral
-//! ([`EnvConfig::observe_error_integral`]), the step's constrained-RL `cost`,
+//! with [`Env::write_action_mask`]), the observed error integral and fine
+//! error ([`EnvConfig::observe_error_integral`], [`EnvConfig::observe_fine_error`]), the step's constrained-RL `cost`,
 //! `shift_blocked` and `target_feasible` ([`StepInfo`]), and every episode
 //! statistic. A v1 episode is what it was before v2 existed, bit for bit
 //! (`tests/recorded_versions.rs`), and a v2 episode what it was before v3
@@ -537,13 +537,7 @@ impl Env {
 
     /// The observation layout (names, units, bounds).
     pub fn observation_layout(&self) -> ObservationLayout {
-        ObservationLayout::new(
-            self.config.drivetrain.cassette.len(),
-            self.config.observe_shift_history,
-            self.config.lookahead_m.len(),
-            self.config.observe_error_integral,
-            self.config.normalize,
-        )
+        ObservationLayout::new(&self.config, self.config.drivetrain.cassette.len())
     }
 
     /// The action layout (components in slice order).
@@ -996,6 +990,11 @@ impl Env {
                 observation::ERROR_INTEGRAL_SCALE,
                 norm,
             );
+        }
+        if self.config.observe_fine_error {
+            let at = next + ahead + usize::from(self.config.observe_error_integral);
+            let fine = (ep.info.cadence_error_rpm / observation::FINE_ERROR_SCALE_RPM).tanh();
+            out[at] = encode(fine, -1.0, 1.0, 0.0, 1.0, norm);
         }
         Ok(())
     }

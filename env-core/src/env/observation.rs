@@ -14,7 +14,8 @@
 //! | 9 | `time_since_shift_s` (v2) | s | 0 | 10 | 5 | 5 |
 //! | 10 | `last_shift_direction` (v2) | +1 harder, −1 easier, 0 none yet | −1 | 1 | 0 | 1 |
 //! | 9 (+ 2) + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
-//! | last | `cadence_error_integral_rpm_s` (optional) | rpm·s | −300 | 300 | 0 | 30 |
+//! | next | `cadence_error_integral_rpm_s` (optional) | rpm·s | −300 | 300 | 0 | 30 |
+//! | last | `cadence_error_fine` (optional) | 1 | −1 | 1 | 0 | 1 |
 //!
 //! The two shift-history entries are there with
 //! [`super::EnvConfig::observe_shift_history`] (v2's default), and the
@@ -26,7 +27,13 @@
 //! ±[`ERROR_INTEGRAL_MAX`] (two anti-windups: a descent on which no gear
 //! holds the target does not fill it): the memory a PID's integral term
 //! keeps, so that a memoryless policy can act on it and hold a steady state
-//! with no offset. `time_since_shift_s` is the time since the last gear
+//! with no offset. With [`super::EnvConfig::observe_fine_error`] (off in
+//! every version) the last entry is `tanh(e / FINE_ERROR_SCALE_RPM)`, the
+//! cadence error seen through a lens that keeps its first rpm apart: a
+//! network whose inputs are scaled by their spread over a ride (about 18 rpm
+//! for the error, descents included, in `VecNormalize`) sees 1 rpm as a
+//! twentieth of a unit in `cadence_error_rpm` and as about half a unit here.
+//! `time_since_shift_s` is the time since the last gear
 //! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
 //! also reads before the first shift: with it, v2's recency and reversal
 //! costs are functions of what the agent sees.
@@ -135,6 +142,12 @@ pub const ERROR_INTEGRAL_BAND_RPM: f64 = super::config::V3_CADENCE_SCALE_RPM;
 /// Normalization scale of the error integral (its center is 0).
 pub const ERROR_INTEGRAL_SCALE: f32 = 30.0;
 
+/// Name of the optional fine cadence error entry.
+pub const FINE_ERROR_NAME: &str = "cadence_error_fine";
+/// The fine error is `tanh(e / FINE_ERROR_SCALE_RPM)`: 1 rpm reads 0.46,
+/// 2 rpm 0.76, and 5 rpm and more are all near ±1.
+pub const FINE_ERROR_SCALE_RPM: f64 = 2.0;
+
 /// Bounds of every `grade_ahead_k`.
 pub const GRADE_AHEAD_BOUNDS: [f32; 2] = [-0.5, 0.5];
 
@@ -163,16 +176,10 @@ pub struct ObservationLayout {
 }
 
 impl ObservationLayout {
-    /// The layout for `gear_count` cogs, the shift history if
-    /// `shift_history`, `lookahead` entries and the error integral if
-    /// `error_integral`.
-    pub fn new(
-        gear_count: usize,
-        shift_history: bool,
-        lookahead: usize,
-        error_integral: bool,
-        normalized: bool,
-    ) -> Self {
+    /// The layout of `config` with `gear_count` cogs: the base entries,
+    /// then the shift history, the grade look-ahead, the error integral and
+    /// the fine error, each if the configuration observes it.
+    pub fn new(config: &super::EnvConfig, gear_count: usize) -> Self {
         let mut names: Vec<String> = BASE_NAMES.iter().map(|s| (*s).to_owned()).collect();
         let mut units: Vec<String> = BASE_UNITS.iter().map(|s| (*s).to_owned()).collect();
         let mut low = BASE_LOW.to_vec();
@@ -183,7 +190,7 @@ impl ObservationLayout {
         high[GEAR] = n;
         center[GEAR] = (n + 1.0) / 2.0;
         scale[GEAR] = (n - 1.0) / 2.0;
-        if shift_history {
+        if config.observe_shift_history {
             names.extend(SHIFT_HISTORY_NAMES.iter().map(|s| (*s).to_owned()));
             units.extend(SHIFT_HISTORY_UNITS.iter().map(|s| (*s).to_owned()));
             low.extend(SHIFT_HISTORY_LOW);
@@ -191,7 +198,7 @@ impl ObservationLayout {
             center.extend(SHIFT_HISTORY_CENTER);
             scale.extend(SHIFT_HISTORY_SCALE);
         }
-        for k in 0..lookahead {
+        for k in 0..config.lookahead_m.len() {
             names.push(format!("grade_ahead_{}", k + 1));
             units.push("1".to_owned());
             low.push(GRADE_AHEAD_BOUNDS[0]);
@@ -199,13 +206,21 @@ impl ObservationLayout {
             center.push(0.0);
             scale.push(GRADE_AHEAD_SCALE);
         }
-        if error_integral {
+        if config.observe_error_integral {
             names.push(ERROR_INTEGRAL_NAME.to_owned());
             units.push("rpm·s".to_owned());
             low.push(-ERROR_INTEGRAL_MAX as f32);
             high.push(ERROR_INTEGRAL_MAX as f32);
             center.push(0.0);
             scale.push(ERROR_INTEGRAL_SCALE);
+        }
+        if config.observe_fine_error {
+            names.push(FINE_ERROR_NAME.to_owned());
+            units.push("1".to_owned());
+            low.push(-1.0);
+            high.push(1.0);
+            center.push(0.0);
+            scale.push(1.0);
         }
         ObservationLayout {
             names,
@@ -214,7 +229,7 @@ impl ObservationLayout {
             high,
             center,
             scale,
-            normalized,
+            normalized: config.normalize,
         }
     }
 

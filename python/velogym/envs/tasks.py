@@ -52,7 +52,7 @@ _COMMON_DOC = """
     | 9(+2)+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 | 0 | 0.05 |
 
     v2 observes the shift history and the grade 10, 30, 60 and 120 m ahead: 15
-    entries (v1: 9); ``observe_error_integral=True`` adds the error integral last.
+    entries (v1: 9); ``observe_error_integral`` and ``observe_fine_error`` add one each, last.
 
     ## Rewards
 
@@ -82,8 +82,7 @@ _COMMON_DOC = """
     steps more, and dithering the force by +-x every step 2x a step. Every
     v2 cost depends only on the action and the observed shift history.
 
-    Stalling forfeits every step left, and a finished ride scores ``max_episode_steps x``
-    its mean reward: neither giving up nor riding slower or faster pays, only riding well.
+    Stalling forfeits every step left; a finished ride scores ``max_episode_steps x`` its mean.
 
     ## Minimum dwell, action masks and cost
 
@@ -123,10 +122,8 @@ _COMMON_DOC = """
     | ``stalled`` | speed < 0.5 m/s on a climb for more than 5 s | terminated |
     | ``time_limit`` | ``max_episode_steps`` control steps (default 6000 = 600 s) | truncated |
 
-    The step that ends an episode has ``info["episode_stats"]``: its return,
-    length, end reason, mean and RMS cadence error, share within 5 rpm,
-    shifts, chatter, time at full force, power, energy, completion time and
-    failure flags (``velogym.EPISODE_STAT_KEYS``).
+    The step that ends an episode has ``info["episode_stats"]``
+    (``velogym.EPISODE_STAT_KEYS``: return, cadence errors, shifts, failure flags, ...).
 
     With ``infos="lean"`` a step that does not end the episode returns an
     empty info (``action_mask`` only, with a dwell on); the step that ends it
@@ -143,6 +140,7 @@ _COMMON_DOC = """
     | ``lookahead_m`` | v1 (), v2 (10, 30, 60, 120) | distances ahead (m) at which the grade is observed |
     | ``observe_shift_history`` | v1 False, v2 True | observe the time since the last shift and its direction |
     | ``observe_error_integral`` | False | observe ``cadence_error_integral_rpm_s``, the cadence error summed over the episode's steps within ±10 rpm (rpm·s, clipped at ±300): a PID's integral term as an observation |
+    | ``observe_fine_error`` | False | observe ``cadence_error_fine = tanh(error / 2 rpm)``, in [-1, 1]: the first rpm of error stands out after scaling by the spread |
     | ``min_shift_interval_s`` | 0 | minimum dwell between shifts (s, 0-60; tasks with shifts) |
     | ``max_force_change`` | 0.1 | the force change of action 1 (the thesis's fuzzy controllers use 1.0) |
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
@@ -388,6 +386,7 @@ class VelogymEnv(gym.Env):
         lookahead_m: Sequence[float] | None = None,
         observe_shift_history: bool | None = None,
         observe_error_integral: bool | None = None,
+        observe_fine_error: bool | None = None,
         min_shift_interval_s: float | None = None,
         max_force_change: float | None = None,
         force_levels: int | None = None,
@@ -409,7 +408,8 @@ class VelogymEnv(gym.Env):
         config = build_config(
             self.task, version=version, action_mode=action_mode, normalize=normalize,
             lookahead_m=lookahead_m, observe_shift_history=observe_shift_history,
-            observe_error_integral=observe_error_integral, min_shift_interval_s=min_shift_interval_s,
+            observe_error_integral=observe_error_integral, observe_fine_error=observe_fine_error,
+            min_shift_interval_s=min_shift_interval_s,
             max_force_change=max_force_change, force_levels=force_levels, reward=reward,
             episode=episode, stats=stats, randomization=randomization, rider_model=rider_model,
             drivetrain=drivetrain, sim=sim, max_episode_steps=max_episode_steps,

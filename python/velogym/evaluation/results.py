@@ -76,8 +76,9 @@ def _strata(run: EpisodeRun, key: str, episodes: list[tuple[int, int]], n_scen: 
 
 #: The metrics whose per-episode differences ``results.json`` reports for the evaluated
 #: policy against each other policy (``paired_differences``).
-PAIRED_METRICS = ("return", "mean_abs_cadence_error_rpm", "shifts_per_km", "reversals",
-                  "chatter_per_hour", "force_variation_per_s", "stalled")  # fmt: skip
+PAIRED_METRICS = ("return", "mean_abs_cadence_error_rpm", "mean_abs_cadence_error_feasible_rpm",
+                  "shifts_per_km", "reversals", "chatter_per_hour", "force_variation_per_s",
+                  "stalled")  # fmt: skip
 
 
 def _paired_differences(ev: EvaluationResult, reps: int, seed: int) -> list[dict[str, Any]]:
