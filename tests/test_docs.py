@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import velogym  # registers the tasks
+from velogym import agents
 from velogym.cli.parser import build_parser
 
 try:
@@ -827,7 +828,31 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
     bound = gym.make("velogym/Ride-v3", observe_error_integral=True).observation_space.high[-1]
     out.append(("docs/tasks/index.md", f"within ±{_g(config[3]['reward']['cadence_scale_rpm'])} "
                 f"rpm and clipped at ±{_g(float(bound))} rpm·s"))  # fmt: skip
-    return out
+    return out + _fine_error_figures()
+
+
+def _fine_error_figures() -> list[tuple[str, str]]:
+    """The fine error's scale (read back from an observation) and what it does to the
+    shipped agent's inputs (its ``VecNormalize`` spreads, in its ``.npz``)."""
+    env = gym.make("velogym/Ride-v3", observe_fine_error=True)
+    obs, _ = env.reset(seed=3)
+    while not 0.05 < abs(obs[-1]) < 0.9:  # where tanh is neither flat nor rounded to 0
+        obs, *_ = env.step({"force_change": np.array([0.1], np.float32), "shift": 2})
+    error = float(obs[env.unwrapped.observation_names.index("cadence_error_rpm")])
+    scale = error / float(np.arctanh(obs[-1]))
+    agent = np.load(agents.path("agent-ride-v3"))
+    spread = float(np.sqrt(agent["obs_var"][8]))  # cadence_error_rpm
+    fine = float(np.tanh(1 / scale) / np.sqrt(agent["obs_var"][-1]))  # 1 rpm, in units
+    assert round(spread, -1) == 20 and 0.6 < fine < 0.73, (
+        spread,
+        fine,
+    )  # "a twentieth", "two thirds"
+    lens = f"tanh(error / {_g(round(scale, 6))} rpm)"
+    return [("docs/tasks/index.md", f"`cadence_error_fine = {lens}`"),
+            ("docs/tasks/index.md", f"about {spread:.0f} rpm for the cadence error"),
+            ("docs/training.md", f"fine cadence error instead (`observe_fine_error`, `{lens}`)"),
+            ("docs/agents.md", f"`{lens}` in its observation"),
+            ("docs/changelog.md", f"`cadence_error_fine = {lens}`")]  # fmt: skip
 
 
 #: The pages' typography, read as the phrases above spell it (ASCII).

@@ -576,21 +576,24 @@ def training_sweeps(version: int) -> str:
     (``docs/training/sweeps-v<version>.json``)."""
     doc = json.loads(SWEEPS[version].read_text(encoding="utf-8"))
     head = " | ".join(t for t, _, _ in SWEEP_V2_COLUMNS)
-    rows = [f"| run | seed | env-steps | wall-clock s | chosen step | score | {head} |",
-            "| --- " * (6 + len(SWEEP_V2_COLUMNS)) + "|"]  # fmt: skip
+    rows = [f"| run | seed | env-steps | wall-clock s | s to fuzzy-both's val. error | "
+            f"chosen step | score | {head} |",
+            "| --- " * (7 + len(SWEEP_V2_COLUMNS)) + "|"]  # fmt: skip
     for entry in doc["sweeps"]:
         summary = entry["summary"]
         for s in summary["per_seed"]:
             t = s["test"]
             cells = " | ".join(_with_interval(t[k], f) for _, k, f in SWEEP_V2_COLUMNS)
+            reached = s.get("wall_s_to_reference_error")
             rows.append(f"| {entry['name']} | {s['seed']} | {s['steps_trained']:,} | "
-                        f"{s['wall_s']:.0f} | {s['selected_step']:,} | "
+                        f"{s['wall_s']:.0f} | {'never' if reached is None else f'{reached:.0f}'} | "
+                        f"{s['selected_step']:,} | "
                         f"{t['normalized_score']:.1f} | {cells} |")  # fmt: skip
     first = doc["sweeps"][0]["summary"]["per_seed"][0]["test"]
     for name in (n for n, v in first.items() if isinstance(v, dict) and "return" in v):
         b = first[name]
         cells = " | ".join(_with_interval(b[k], f) for _, k, f in SWEEP_V2_COLUMNS)
-        rows.append(f"| {name} (baseline) | | | | | {b['normalized_score']:.1f} | {cells} |")
+        rows.append(f"| {name} (baseline) | | | | | | {b['normalized_score']:.1f} | {cells} |")
     machines = [_machine_text(e.get("machine", doc.get("machine"))) for e in doc["sweeps"]]
     if len(set(machines)) == 1:
         trained = f"Trained on {machines[0]}"
@@ -619,6 +622,19 @@ SUITE_GOALS = (
     ("chatter/h", "chatter_per_hour", 1.0, ".1f"),
     ("stalls", "stalled", 1.0, ".0%"),
 )
+
+
+def feasible_error_row(mean: Callable[[str, str], float], diff: Callable[..., str]) -> str:
+    """The goals table's row of the cadence error on feasible time, no goal of its own:
+    the error a controller answers for, beside the goal's, which includes the descents
+    on which no gear holds the target."""
+    key = "mean_abs_cadence_error_feasible_rpm"
+    better = min(BASELINES_V3, key=lambda n: mean(n, key))
+    cells = " | ".join(f"{mean(n, key):.2f}" for n in (AGENT_V3, *BASELINES_V3))
+    return (
+        f"| (no goal) the same on feasible time only, against {better} | {cells} | "
+        f"{diff(better, key, '.2f')} | |"
+    )
 
 
 def agent_goals() -> str:
@@ -652,6 +668,8 @@ def agent_goals() -> str:
         cells = " | ".join(format(mean(n, key), fmt) for n in (AGENT_V3, *BASELINES_V3))
         rows.append(f"| {title} {sign} {better}'s | {cells} | {diff(better, key, fmt)} "
                     f"| {'yes' if met else '**no**'} |")  # fmt: skip
+        if key == "mean_abs_cadence_error_rpm":
+            rows.append(feasible_error_row(mean, diff))
     key = "force_variation_per_s"
     agent, fuzzy = mean(AGENT_V3, key), mean("fuzzy-both", key)
     cells = " | ".join(format(mean(n, key), ".3f") for n in (AGENT_V3, *BASELINES_V3))

@@ -30,9 +30,9 @@
 //! with no offset. With [`super::EnvConfig::observe_fine_error`] (off in
 //! every version) the last entry is `tanh(e / FINE_ERROR_SCALE_RPM)`, the
 //! cadence error seen through a lens that keeps its first rpm apart: a
-//! network whose inputs are scaled by their spread over a ride (about 18 rpm
-//! for the error, descents included, in `VecNormalize`) sees 1 rpm as a
-//! twentieth of a unit in `cadence_error_rpm` and as about half a unit here.
+//! network whose inputs are scaled by their spread over the rides (for the
+//! error most of it from descents no gear holds) sees 1 rpm as a small
+//! fraction of a unit in `cadence_error_rpm`, and here 1 rpm reads 0.46.
 //! `time_since_shift_s` is the time since the last gear
 //! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
 //! also reads before the first shift: with it, v2's recency and reversal
