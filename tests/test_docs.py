@@ -676,7 +676,6 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
         ("docs/integration.md", f'`integrator = "fitted_rk4"` at {_g(dt2)} s'),
         ("docs/integration.md", f"At a cadence of 90 rpm that is {2 * 2 * np.pi * 90 / 60 * dt1:.2f} "
          f"rad per {_g(dt1)} s step"),
-        ("docs/integration.md", f"the crank rate changes by about a percent over {_g(cp)} s"),
         ("docs/integration.md", f"instead of {callgrind[3]} (callgrind, the dated record below)"),
         ("docs/integration.md", f"`rk4 {_g(dt2)} s` row"),
         ("docs/tasks/v2.md", f"share of one {_g(cp)} s step's quality"),
@@ -830,12 +829,160 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
     return out
 
 
+def _read(path: str) -> str:
+    return (ROOT / path).read_text(encoding="utf-8")
+
+
+def _typed_prose_figures() -> list[tuple[str, str]]:
+    """(page, phrase) of the figures of the remaining pages' prose (the
+    integration note, the benchmarks, the model and thesis pages, stress,
+    evaluating, scenarios, getting started, Ray, dependencies, development)
+    that the two lists above leave out: each rebuilt from the code, the
+    core's generated tables or a short run; where a page cites a dated
+    record, the figures it derives from the record are checked against it."""
+    words = {2: "two", 3: "three", 4: "four", 5: "five", 8: "eight", 16: "sixteen",
+             100: "a hundred"}  # fmt: skip
+    superscript = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+    out: list[tuple[str, str]] = []
+    v1 = json.loads(gym.make("velogym/Ride-v1").unwrapped._core.config_json)
+    v2 = json.loads(gym.make("velogym/Ride-v2").unwrapped._core.config_json)
+    sim, sim2 = v1["sim"], v2["sim"]
+    cp, dt1, dt2 = sim["control_period_s"], sim["physics_step_s"], sim2["physics_step_s"]
+
+    # --- docs/integration.md: the reference, the cases, the three sources of error
+    error_rs = _read("env-core/src/integration_error.rs")
+    ref_dt = float(re.search(r"pub const REFERENCE_STEP_S: f64 = ([\d.e-]+);", error_rs)[1])
+    assert "physics_step_s: REFERENCE_STEP_S,\n        ..SimConfig::default()" in error_rs  # rk4
+    ten = f"10{str(round(np.log10(ref_dt))).translate(superscript)}"
+    out.append(("docs/integration.md", f"**Reference:** classical RK4 at {ten} s, "
+                f"{words[round(dt1 / ref_dt)]} times v1's stages"))  # fmt: skip
+    runs = re.findall(r'\("thesis uncontrolled (\d+/\d+), (\d+) s", thesis_uncontrolled', error_rs)
+    ((ratio_a, secs), (ratio_b, secs_b)) = runs
+    assert secs == secs_b
+    groups = re.findall(r"episode_cases\((\d+), (\d+)\.\.(\d+)\)\)", error_rs)
+    ((va, a0, a1), (vb, b0, b1)) = groups
+    steps = int(re.search(r"steps: (\d+),\n\s+action_seed", error_rs)[1])
+    out += [
+        ("docs/integration.md", f"the thesis's uncontrolled runs in {ratio_a} and {ratio_b} for "
+         f"{secs} s"),
+        ("docs/integration.md", f"{words[int(a1) - int(a0)]} random Ride-v{va} episodes (seeds "
+         f"{a0}-{int(a1) - 1}) and {words[int(b1) - int(b0)]} random Ride-v{vb} episodes (seeds "
+         f"{b0}-{int(b1) - 1}; the two versions draw the same ride from the same seed) of up to "
+         f"{_g(steps * cp)} s"),
+    ]  # fmt: skip
+    # the thesis's uncontrolled runs against the reference, as the note measures them
+    spin = json.loads(_read("examples/thesis_uncontrolled.json"))
+
+    def error(scenario: dict, dt: float, integrator: str = "rk4") -> float:
+        run = velogym.simulate(
+            {**scenario, "sim": {"physics_step_s": dt, "integrator": integrator}}
+        )
+        ref = velogym.simulate({**scenario, "sim": {"physics_step_s": ref_dt}})
+        return max(float(np.max(np.abs(run[k] - ref[k])) / np.max(np.abs(ref[k])))
+                   for k in ("speed_mps", "cadence_rpm"))  # fmt: skip
+
+    drive = v1["drivetrain"]
+    front, rear = (int(x) for x in ratio_a.split("/"))
+    cassette = drive["cassette"]
+    high = {
+        **spin,
+        "duration_s": float(secs),
+        "drivetrain": {"front_teeth": front, "gear": len(cassette) - cassette.index(rear)},
+    }
+    low = {**spin, "duration_s": float(secs)}
+    assert (
+        "{}/{}".format(low["drivetrain"]["front_teeth"], cassette[-low["drivetrain"]["gear"]])
+        == ratio_b
+    )
+    doubling = error(high, 2 * dt1) / error(high, dt1)
+    assert round(doubling) == 2, doubling  # first order
+    out.append(("docs/integration.md", f"in the thesis's {ratio_a} run the error doubles with the "
+                "step"))  # fmt: skip
+    # (3): a fourth-order error, times 2**4 at twice the step
+    out.append(("docs/integration.md", f"multiplies (3) by up to {words[round((dt2 / dt1) ** 4)]}"))
+    # the fitted step at the largest step within the bound, on the 22/32 spin-up: several times v1's
+    note = _read("docs/integration.md")
+    bound = float(re.search(r"candidate <= ([\d.]+) \* v1",
+                            _read("env-core/tests/integration_accuracy.rs"))[1])  # fmt: skip
+    candidates = note[note.index("<!-- integration-candidates begin -->") :
+                      note.index("<!-- integration-candidates end -->")]  # fmt: skip
+    within = max(float(s) for s, cells in re.findall(r"^\| fitted_rk4 ([\d.]+) s \|(.*)\|$",
+                                                      candidates, re.M)
+                 if max(float(c) for c in cells.split("|")[2::2]) <= bound)  # fmt: skip
+    several = error(low, within, "fitted_rk4") / error(low, dt1)
+    assert 3 <= several < 10, several
+    out.append(("docs/integration.md", f"at {_g(within)} s the fitted error on the {ratio_b} "
+                "spin-up is several times v1's on that case"))  # fmt: skip
+    # the 22/32 spin-up's half step (v1's step) turns 2θ by almost half a ripple period (π)
+    peak = float(np.max(velogym.simulate({**low})["cadence_rpm"]))
+    turn = 2 * peak * 2 * np.pi / 60 * (dt2 / 2)
+    assert 0.9 * np.pi < turn < np.pi, turn
+    out.append(
+        ("docs/integration.md", "where `2θ` turns almost half a ripple period per half step")
+    )
+    # the crank rate over a control period, within the periods without a shift
+    hilly = velogym.simulate(str(ROOT / "examples/hilly_ride.toml"))
+    c, gear = hilly["cadence_rpm"], hilly["gear"]
+    keep = (gear[1:] == gear[:-1]) & (c[:-1] > 0)
+    change = float(np.median(np.abs(np.diff(c))[keep] / c[:-1][keep]))
+    assert change < 0.01
+    out.append(("docs/integration.md", f"the crank rate changes by under a percent over {_g(cp)} s "
+                f"({100 * change:.1f} % in the median control period without a shift of "
+                "`examples/hilly_ride.toml`)"))  # fmt: skip
+    # the cap of the fitted phase and the weights there: (x - sin x) / (2x (1 - cos x)) at π
+    lanes = _read("env-core/src/dynamics/lanes.rs")
+    assert "const FITTED_PHASE_LIMIT: f64 = std::f64::consts::PI;" in lanes
+    x = np.pi
+    weight = {0.25: "¼"}[round((x - np.sin(x)) / (2 * x * (1 - np.cos(x))), 12)]
+    out.append(("docs/integration.md", "`x` is capped at `π` (a whole ripple period per step, "
+                f"weights `{weight}` each)"))  # fmt: skip
+    # the per-case table: the cases above the bound, and how small v1's own error is there
+    table = note[note.index("<!-- integration-table begin -->") :
+                 note.index("<!-- integration-table end -->")]  # fmt: skip
+    rows = [(name, max(float(a), float(b)), float(r)) for name, a, b, r in
+            re.findall(r"^\| ([^|]+?) \| ([\d.e-]+) \| ([\d.e-]+) \| [^|]+ \| [^|]+ \| ([\d.]+) \|$",
+                       table, re.M)]  # fmt: skip
+    above = [(name, v1_error) for name, v1_error, r in rows if r > bound]
+    assert {n for n, _ in above if not n.startswith("random")} == {
+        f"thesis uncontrolled {ratio_b}, {secs} s"
+    }  # the spin-up, and random episodes only
+    largest = {
+        v: max(e for n, e, _ in rows if n.startswith(f"random Ride-v{v} ")) for v in (va, vb)
+    }
+    small = [(e, e / largest[re.search(r"Ride-v(\d+)", n)[1]]) for n, e in above
+             if n.startswith("random")]  # fmt: skip
+    exponent = int(np.ceil(np.log10(max(e for e, _ in small))))
+    part = max(n for n in (10, 20, 50, 100) if max(s for _, s in small) <= 1 / n)
+    fraction = {10: "a tenth", 20: "a twentieth", 50: "a fiftieth", 100: "a hundredth"}[part]
+    out.append(("docs/integration.md", "doubling a fourth-order step multiplies an error below "
+                f"10{str(exponent).translate(superscript)}, at most {fraction} of its group's "
+                "largest"))  # fmt: skip
+    # the dated callgrind record and the figures the note derives from it
+    record = re.search(r"\| `Ride::advance_many`, 64 rides \(SIMD groups of 8\) \| (\d+) \| \d+ \|",
+                       note)  # fmt: skip
+    per_env_step = re.search(r"\| `Batch::step`, 1024 Ride-v1 envs, one thread \| (\d+) \|", note)
+    plain = int(re.search(rf"classical RK4 at {_g(dt2)} s costs (\d+) on the first path", note)[1])
+    v1_cost = int(record[1])
+    n1, n2 = round(cp / dt1), round(cp / dt2)
+    per_step = (v1_cost - plain) / (n1 - n2)
+    fixed = v1_cost - n1 * per_step
+    rest = int(per_env_step[1]) - v1_cost
+    out += [
+        ("docs/integration.md", f"classical RK4 at {_g(dt2)} s costs {plain} on the first path: a "
+         f"step costs about {round(per_step, -1):.0f} instructions per ride, and about "
+         f"{round(fixed, -2):.0f} per control period do not depend on the step"),
+        ("docs/integration.md", f"infos: about {round(rest, -2):.0f} instructions per env-step in "
+         "`Batch::step`)"),
+    ]  # fmt: skip
+    return out
+
+
 #: The pages' typography, read as the phrases above spell it (ASCII).
 PLAIN = str.maketrans({"\u2013": "-", "\u2212": "-", "\u00d7": "x", "\u03c3": "sigma"})
 
 
 def test_the_typed_figures_of_the_pages_are_the_codes():
-    for page, phrase in _typed_figures():
+    for page, phrase in [*_typed_figures(), *_typed_prose_figures()]:
         text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
         assert " ".join(phrase.split()) in text, (page, phrase)
 
