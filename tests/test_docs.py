@@ -974,6 +974,86 @@ def _typed_prose_figures() -> list[tuple[str, str]]:
         ("docs/integration.md", f"infos: about {round(rest, -2):.0f} instructions per env-step in "
          "`Batch::step`)"),
     ]  # fmt: skip
+    out += _prose_benchmarks(v2)
+    return out
+
+
+def _prose_benchmarks(v2: dict) -> list[tuple[str, str]]:
+    """The benchmarks page's prose: what the harnesses run, the sizes the
+    page names (info dicts, lane states), and the dated instruction counts'
+    derived figures against the counts."""
+    from velogym import bench as bench_module
+    from velogym.bench import RANDOM_ACTION_STEPS, bench_env
+
+    page = "docs/benchmarks.md"
+    words = {1: "one", 2: "two", 4: "four", 8: "eight"}
+    text = " ".join(_read(page).split())
+    sizes = inspect.signature(bench_env).parameters["sizes"].default
+    out = [(page, "at N = {} and {}, one `gym.make` env".format(*sizes))]
+    # the info dicts: one env's numbers, the vector env's arrays (each with its mask)
+    env = gym.make("velogym/Ride-v1", action_mode="box")
+    env.reset(seed=0)
+    info = env.step(np.zeros(2, np.float32))[4]
+    numbers = [k for k, v in info.items() if isinstance(v, (int, float))]
+    assert set(info) - set(numbers) == {"end_reason"}
+    vec = gym.make_vec("velogym/Ride-v1", num_envs=2, action_mode="box")
+    vec.reset(seed=0)
+    infos = vec.step(np.zeros((2, 2), np.float32))[4]
+    arrays = [k for k, v in infos.items() if k.lstrip("_") != "end_reason"]
+    assert infos["end_reason"].dtype == object and len(arrays) == 2 * len(numbers)
+    vec.close()
+    out.append((page, f"for one env a dict of {len(numbers)} numbers, for a vector env "
+                f"{len(arrays)} arrays (each key and its `_key` mask) and an object array of "
+                "end reasons"))  # fmt: skip
+    # the callgrind harness, and the dated counts' derived figures
+    harness = _read("env-core/examples/step_instructions.rs")
+    envs = int(re.search(r"const ENVS: usize = (\d+);", harness)[1])
+    threads = int(re.search(r"Batch::new\(config, ENVS, (\d+),", harness)[1])
+    lo, hi = map(int, re.search(r"for k in (\d+) (\d+); do valgrind", harness).groups())
+    out += [
+        (page, f"steps {envs} Ride envs on {words[threads]} thread with uniform random Box actions"),
+        (page, f"the difference between {hi} and {lo} steps, over the "
+         + f"{(hi - lo) * envs:,}".replace(",", " ") + " env-steps between them"),
+    ]  # fmt: skip
+    counts = re.search(r"took (\d+) instructions in Ride-v1 and (\d+) in Ride-v2 \(([\d.]+)\): "
+                       r"the integration (\d+) and (\d+) \(([\d.]+);", text)  # fmt: skip
+    a, b, ratio, ia, ib, ratio_i = counts.groups()
+    assert (f"{int(b) / int(a):.2f}", f"{int(ib) / int(ia):.2f}") == (ratio, ratio_i)
+    out.append((page, f"shift history and costs, {int(a) - int(ia)} and {int(b) - int(ib)}"))
+    out.append((page, f"instead of {words[len(v2['lookahead_m'])]} binary searches"))
+    # a lane group's state (LaneStates of LANES lanes, f64 fields) and its work integrals
+    lanes = _read("env-core/src/dynamics/lanes.rs")
+    state = re.search(r"pub\(crate\) struct LaneStates<const L: usize> \{(.*?)\}", lanes, re.S)[1]
+    fields = re.findall(r"(\w+): \[f64; L\],", state)
+    n_lanes = int(re.search(r"pub const LANES: usize = (\d+);", _read("env-core/src/sim.rs"))[1])
+    work = [f for f in fields if f.endswith("_j")]
+    out += [
+        (page, f"one copy of its {len(fields) * n_lanes * 8}-byte state a step, not four"),
+        (page, f"the {words[len(work)]} work integrals"),
+        (page, f"The rides go {words[n_lanes]} at a time through one structure-of-arrays RK4 loop"),
+    ]  # fmt: skip
+    # the wind's normal draws per update (gust, drift), shared with the dependencies page
+    wind = _read("env-core/src/wind.rs")
+    update = re.search(r"fn advance_by\(&mut self, step: &WindStep\) \{(.*?)\n    \}", wind, re.S)
+    draws = update[1].count(".step(&mut self.rng,")
+    out += [
+        (page, f"with {words[draws]} normal draws per update from xoshiro256++"),
+        ("docs/dependencies.md", f"for the {words[draws]} draws per wind step of every ride"),
+    ]  # fmt: skip
+    # the branch-free cosine against libm's: the core's tests bound it by 1 unit of 2^-53
+    trig = _read("env-core/src/trig.rs")
+    assert "/ f64::EPSILON * 2.0" in trig  # |cos - libm| in units of 2^-53
+    assert trig.count('assert!(err <= 1.0, "{err} ulp at {x}");') >= 2
+    out.append((page, "vectorizes and is within 2^-53 of libm's"))
+    # the numpy comparator: its timed actions, and its tests' steps
+    bench = inspect.getsource(bench_module)
+    assert "np.random.default_rng(0).uniform(-1.0, 1.0, (RANDOM_ACTION_STEPS," in bench
+    out.append((page, f"{RANDOM_ACTION_STEPS} steps of uniform random Box actions drawn before "
+                "the timing from `numpy.random.default_rng(0)`"))  # fmt: skip
+    checks = _read("tests/test_numpy_ride.py")
+    (bit,) = re.findall(r'actions_for\("random", len\(FIXED\), (\d+)\)\n\s+worst, _ = ride_both\('
+                        r"FIXED, actions, cos=core_cos", checks)  # fmt: skip
+    out.append((page, f"bit-identical over {bit} steps of random actions on the fixed scenarios"))
     return out
 
 
