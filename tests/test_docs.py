@@ -975,6 +975,7 @@ def _typed_prose_figures() -> list[tuple[str, str]]:
          "`Batch::step`)"),
     ]  # fmt: skip
     out += _prose_benchmarks(v2)
+    out += _prose_pages(v1)
     return out
 
 
@@ -1019,7 +1020,7 @@ def _prose_benchmarks(v2: dict) -> list[tuple[str, str]]:
                        r"the integration (\d+) and (\d+) \(([\d.]+);", text)  # fmt: skip
     a, b, ratio, ia, ib, ratio_i = counts.groups()
     assert (f"{int(b) / int(a):.2f}", f"{int(ib) / int(ia):.2f}") == (ratio, ratio_i)
-    out.append((page, f"shift history and costs, {int(a) - int(ia)} and {int(b) - int(ib)}"))
+    out.append((page, f"shift history and costs, {int(a) - int(ia)} and {int(b) - int(ib)}. So"))
     out.append((page, f"instead of {words[len(v2['lookahead_m'])]} binary searches"))
     # a lane group's state (LaneStates of LANES lanes, f64 fields) and its work integrals
     lanes = _read("env-core/src/dynamics/lanes.rs")
@@ -1048,12 +1049,159 @@ def _prose_benchmarks(v2: dict) -> list[tuple[str, str]]:
     # the numpy comparator: its timed actions, and its tests' steps
     bench = inspect.getsource(bench_module)
     assert "np.random.default_rng(0).uniform(-1.0, 1.0, (RANDOM_ACTION_STEPS," in bench
-    out.append((page, f"{RANDOM_ACTION_STEPS} steps of uniform random Box actions drawn before "
+    out.append((page, f"zeros, or {RANDOM_ACTION_STEPS} steps of uniform random Box actions drawn before "
                 "the timing from `numpy.random.default_rng(0)`"))  # fmt: skip
     checks = _read("tests/test_numpy_ride.py")
     (bit,) = re.findall(r'actions_for\("random", len\(FIXED\), (\d+)\)\n\s+worst, _ = ride_both\('
                         r"FIXED, actions, cos=core_cos", checks)  # fmt: skip
     out.append((page, f"bit-identical over {bit} steps of random actions on the fixed scenarios"))
+    return out
+
+
+def _prose_pages(v1: dict) -> list[tuple[str, str]]:
+    """The prose of the model, thesis, stress, evaluating, scenarios, getting
+    started, Ray, dependencies and development pages: the thesis's figures
+    the model page quotes, the reproduction's set-up, exit codes, the
+    suite's seeds and bands, the scenario defaults, the demo's runs, and the
+    settings of the cluster, the tests and the benchmarks."""
+    import signal
+
+    from velogym import suites
+    from velogym.cli.commands import EXIT_BAD_INPUT
+    from velogym.evaluation.metrics import normalized_score
+    from velogym.evaluation.stress import STOP_GRACE_S
+    from velogym.sim.reproduce import compute
+    from velogym.sim.simulation import power_curves
+
+    words = {1: "one", 2: "two", 5: "five"}
+    sim = v1["sim"]
+    # --- the model: the thesis's power figures (the reproduction's), the wind's hold
+    computed = compute()
+    thesis = {c["quantity"]: int(re.search(r"\d+", c["thesis"])[0]) for c in computed["checks"]
+              if c["figure"] == "4-3"}  # fmt: skip
+    assert thesis["roadster at 10 m/s"] == 450 and thesis["roadster at 5 m/s"] == 100  # the model
+    out = [  # page's "against 450 W" and "100 W at 5 m/s needs C_r" (checked above)
+        ("docs/model.md", f"(thesis: about {thesis['sports at 10 m/s']} W, just under "
+         f"{thesis['sports at 15 m/s']} W)"),
+        ("docs/model.md", f"(thesis: just over {thesis['racing at 10 m/s']} W, about "
+         f"{thesis['racing at 15 m/s']} W)"),
+        ("docs/model.md", f"against the thesis's \"just under {thesis['roadster at 5 m/s']} W\""),
+    ]  # fmt: skip
+    held = sim["wind_step_s"] / sim["physics_step_s"]
+    assert abs(held - round(held)) < 1e-9
+    out.append(("docs/model.md", f"({_g(sim['wind_step_s'])} s by default, a whole number of "
+                "physics steps)"))  # fmt: skip
+    # --- the thesis page: the start, the shift test's cadence against the set point
+    rust = _read("env-core/src/reproduce.rs")
+    initial = float(re.search(r"fn fuzzy_force\(\) -> ForceCommand \{.*?initial_fraction: ([\d.]+),",
+                              rust, re.S)[1])  # fmt: skip
+    assert velogym.simulate({})["speed_mps"][0] == 0.0  # a scenario starts at rest by default
+    out.append(("docs/thesis.md", f"Rides start at rest with force fraction {_g(initial)}, so"))
+    (watched,) = (f for f in computed["figures"] if f["id"] == "fig4-12")
+    panel = watched["panels"][0]
+    t, cadence = (np.array(panel["series"][0][k]) for k in ("x", "y"))
+    above = cadence > panel["set_point"]
+    crossings = np.nonzero(np.diff(above.astype(int)))[0]
+    first_up, last_down = crossings[0], crossings[-1]
+    assert (
+        not above[: first_up + 1].any() and above[first_up + 1] and not above[last_down + 1 :].any()
+    )
+    out.append(("docs/thesis.md", f"it passes {_g(panel['set_point'])} rpm as the ramp begins (at "
+                f"{t[first_up + 1]:.1f} s), stays above it into the climb and falls below it for "
+                f"good at {t[last_down + 1]:.1f} s"))  # fmt: skip
+    # --- stress: the exit codes of a stop (128 + the signal), the stop's grace, the v2 table
+    commands = _read("python/velogym/cli/commands.py")
+    assert "return 128 + int(signum)" in commands
+    assert STOP_GRACE_S < 1
+    v2_page = " ".join(_read("docs/tasks/v2.md").split())
+    v2_rides = re.search(r"`velogym stress --task ride --task-version 2 --profile harsh --rides "
+                         r"(\d+)`", v2_page)[1]  # fmt: skip
+    out += [
+        ("docs/stress.md", "SIGTERM stops within a second"),
+        ("docs/stress.md", f"marked `\"partial\": true` (exit {128 + signal.SIGINT} / "
+         f"{128 + signal.SIGTERM})"),
+        ("docs/stress.md", f"the table of Ride-v2's controllers on {v2_rides} harsh rides"),
+        ("docs/ray.md", f"report of the batches that finished from ride 0 (exit "
+         f"{128 + signal.SIGINT})"),
+    ]  # fmt: skip
+    # --- evaluating: the suite's seeds, the metrics' band, the score, the exit status, the tasks
+    suite = suites.load("standard-v1")
+    seeds = [seed for s in suite.scenarios for seed in s.seeds]
+    episode_stats = _read("env-core/src/env/episode_stats.rs")
+    within = float(re.search(r"pub const WITHIN_RPM: f64 = ([\d.]+);", episode_stats)[1])
+    low, high = (float(normalized_score(x, 3.0, 7.0)) for x in (3.0, 7.0))
+    out += [
+        ("docs/evaluating.md", f"their reset seeds lie in [2^{min(seeds).bit_length() - 1}, "
+         f"2^{max(seeds).bit_length()})"),
+        ("docs/evaluating.md", f"share within ±{_g(within)} rpm, shifts per minute"),
+        ("docs/evaluating.md", f"a normalized score ({_g(low)} = `constant`, {_g(high)} = the "
+         "task's reference"),
+        ("docs/evaluating.md", f"wrong shape is refused naming the policy and the step (exit "
+         f"status {EXIT_BAD_INPUT})"),
+        ("docs/evaluating.md", f"are missing are refused with exit status {EXIT_BAD_INPUT}"),
+    ]  # fmt: skip
+    for s in suite.scenarios:
+        tasks = [task for task in suites.TASKS if s in suite.for_task(task)]
+        named = "all" if len(tasks) == len(suites.TASKS) else ", ".join(t.title() for t in tasks)
+        row = re.search(rf"^\| `{re.escape(s.name)}` \|.*\| ([^|]+) \|$",
+                        _read("docs/evaluating.md"), re.M)  # fmt: skip
+        assert row and row[1] == named, (s.name, row and row[1], named)
+    # --- scenarios: the defaults of an empty scenario
+    default = velogym.simulate({})
+    bikes = ["roadster", "sports", "racing", "commuting_hpv", "ultimate_hpv"]
+    (preset,) = (b for b in bikes if all(
+        np.array_equal(default[k], velogym.simulate({"bike": {"preset": b}})[k]) for k in default))  # fmt: skip
+    assert not default["grade"].any() and not default["wind_mps"].any()  # flat, calm
+    assert (default["force_fraction"] == 1.0).all()  # the pedal force is the rider's weight
+    out.append(("docs/scenarios.md", f"({preset} preset, {int(default['front_teeth'][0])}/"
+                f"{int(default['rear_teeth'][0])}, flat, calm, force = rider weight, "
+                f"{_g(default['t_s'][-1])} s)"))  # fmt: skip
+    # --- getting started: the example ride, the presets, the demo's stress run
+    hilly = tomllib.loads(_read("examples/hilly_ride.toml"))
+    minutes = _g(hilly["duration_s"] / 60)
+    _, curves = power_curves()
+    makefile = _read("Makefile")
+    demo = re.search(
+        r"velogym stress --task ride --policy fuzzy-both --rides (\d+) --out", makefile
+    )
+    stress = build_parser().parse_args(["stress", "--task", "ride", "--policy", "fuzzy-both",
+                                        "--rides", demo[1]])  # fmt: skip
+    out += [
+        ("docs/getting-started.md", f"![A {minutes}-minute ride over rolling hills"),
+        ("docs/getting-started.md", f"a {minutes}-minute ride over rolling hills with a gusty "
+         "headwind, ridden by the thesis's two fuzzy controllers"),
+        ("docs/getting-started.md", f"speed for the {words[len(curves)]} bike presets"),
+        ("docs/getting-started.md", f"`velogym stress --task ride --policy fuzzy-both --rides "
+         f"{stress.rides}`: fuzzy-both on {stress.rides} rides from the {stress.profile} "
+         f"distributions; failure rates, percentiles and the {words[stress.worst]} worst rides"),
+    ]  # fmt: skip
+    # --- Ray: the workers' priority, the two-host script's addresses
+    cluster = _read("python/velogym/cluster.py")
+    nice = re.search(r"# Ray runs workers at nice (\d+) by default", cluster)[1]
+    ours = re.search(r'os\.environ\.setdefault\("RAY_worker_niceness", "(\d+)"\)', cluster)[1]
+    netns = _read("tools/netns_cluster.sh")
+    head = re.search(r"^HEAD=([\d.]+)$", netns, re.M)[1]
+    second = re.search(r"ip -n h2 addr add ([\d.]+)/", netns)[1]
+    out += [
+        ("docs/ray.md", f"Ray runs its workers at nice {nice} by default"),
+        ("docs/ray.md", f"(velogym sets `RAY_worker_niceness={ours}` for it)"),
+        ("docs/ray.md", f"(network namespaces {head} and {second} joined by a veth pair"),
+    ]  # fmt: skip
+    # --- development: the gymnasium the tests run on, the Ray tests' CPUs, the benches, workers
+    project = tomllib.loads(_read("pyproject.toml"))["project"]
+    (gymnasium,) = (re.search(r">=([\d.]+)", d)[1] for d in project["dependencies"]
+                    if d.startswith("gymnasium"))  # fmt: skip
+    cpus = int(re.search(r'"--num-cpus=(\d+)"', _read("tests/test_ray.py"))[1])
+    benches = re.findall(r'\[\[bench\]\]\nname = "(\w+)"', _read("env-core/Cargo.toml"))
+    (workers,) = set(re.findall(r"-m pytest -q .*?-n (\d+)", makefile))
+    out += [
+        ("docs/development.md", f"so on gymnasium {gymnasium} (Ray's pin, the lowest velogym "
+         "declares)"),
+        ("docs/development.md", f"(loopback, {words[cpus]} CPUs)"),
+        ("docs/development.md", "runs the criterion benchmarks ("
+         + ", ".join(f"`{b}`" for b in sorted(benches, key=["fuzzy", "ride", "env"].index)) + ")"),
+        ("docs/development.md", f"pytest runs in {words[int(workers)]} workers (pytest-xdist)"),
+    ]  # fmt: skip
     return out
 
 
