@@ -967,6 +967,8 @@ def _typed_prose_figures() -> list[tuple[str, str]]:
     per_step = (v1_cost - plain) / (n1 - n2)
     fixed = v1_cost - n1 * per_step
     rest = int(per_env_step[1]) - v1_cost
+    assert 0.5 < plain / v1_cost < 0.6  # "even plain RK4 at twice the step is not quite half"
+    out.append(("docs/integration.md", f"the per-case rows below for {_g(dt2)} s)"))
     out += [
         ("docs/integration.md", f"classical RK4 at {_g(dt2)} s costs {plain} on the first path: a "
          f"step costs about {round(per_step, -1):.0f} instructions per ride, and about "
@@ -1051,6 +1053,12 @@ def _prose_benchmarks(v2: dict) -> list[tuple[str, str]]:
     assert "np.random.default_rng(0).uniform(-1.0, 1.0, (RANDOM_ACTION_STEPS," in bench
     out.append((page, f"zeros, or {RANDOM_ACTION_STEPS} steps of uniform random Box actions drawn before "
                 "the timing from `numpy.random.default_rng(0)`"))  # fmt: skip
+    assert "replay_options(" in bench and ".reset(seed=0)" in bench
+    out.append((page, "builds it from the native env's replay options after `reset(seed=0)`"))
+    batch = _read("env-core/src/batch/mod.rs")
+    chunks = int(re.search(r"let per = \(num_envs / \((\d+) \* pool\.current_num_threads\(\)",
+                           batch)[1])  # fmt: skip
+    out.append((page, f"{words[chunks].title()} chunks per thread, rather than four"))
     checks = _read("tests/test_numpy_ride.py")
     (bit,) = re.findall(r'actions_for\("random", len\(FIXED\), (\d+)\)\n\s+worst, _ = ride_both\('
                         r"FIXED, actions, cos=core_cos", checks)  # fmt: skip
@@ -1091,6 +1099,19 @@ def _prose_pages(v1: dict) -> list[tuple[str, str]]:
     assert abs(held - round(held)) < 1e-9
     out.append(("docs/model.md", f"({_g(sim['wind_step_s'])} s by default, a whole number of "
                 "physics steps)"))  # fmt: skip
+    cassette = v1["drivetrain"]["cassette"]
+    rear = {g: int(velogym.simulate({"drivetrain": {"gear": g}})["rear_teeth"][0])
+            for g in range(1, len(cassette) + 1)}  # fmt: skip
+    (largest,) = (g for g, teeth in rear.items() if teeth == max(cassette))
+    assert rear[len(cassette)] == min(cassette)  # "up" is a harder gear
+    out += [
+        ("docs/model.md", f"Gear {largest} is the largest cog (easiest)"),
+        ("docs/model.md", f"![Resistive power against speed for the {words[len(power_curves()[1])]} "
+         "bike presets"),
+    ]  # fmt: skip
+    uncontrolled = json.loads(_read("examples/thesis_uncontrolled.json"))["drivetrain"]
+    out.append(("docs/scenarios.md", f"(here the thesis's uncontrolled {uncontrolled['front_teeth']}/"
+                f"{cassette[-uncontrolled['gear']]} run"))  # fmt: skip
     # --- the thesis page: the start, the shift test's cadence against the set point
     rust = _read("env-core/src/reproduce.rs")
     initial = float(re.search(r"fn fuzzy_force\(\) -> ForceCommand \{.*?initial_fraction: ([\d.]+),",
