@@ -951,6 +951,12 @@ def _typed_prose_figures() -> list[tuple[str, str]]:
     }
     small = [(e, e / largest[re.search(r"Ride-v(\d+)", n)[1]]) for n, e in above
              if n.startswith("random")]  # fmt: skip
+    for name, _ in above:  # "no start from rest": those episodes start moving
+        if name.startswith("random"):
+            version, seed = map(int, re.fullmatch(r"random Ride-v(\d+) episode, seed (\d+)",
+                                                  name).groups())  # fmt: skip
+            ride = gym.make(f"velogym/Ride-v{version}", action_mode="box").unwrapped
+            assert ride.reset(seed=seed)[1]["speed_mps"] > 0, name
     exponent = int(np.ceil(np.log10(max(e for e, _ in small))))
     part = max(n for n in (10, 20, 50, 100) if max(s for _, s in small) <= 1 / n)
     fraction = {10: "a tenth", 20: "a twentieth", 50: "a fiftieth", 100: "a hundredth"}[part]
