@@ -927,8 +927,8 @@ def _typed_prose_figures() -> list[tuple[str, str]]:
     change = float(np.median(np.abs(np.diff(c))[keep] / c[:-1][keep]))
     assert change < 0.01
     out.append(("docs/integration.md", f"the crank rate changes by under a percent over {_g(cp)} s "
-                f"({100 * change:.1f} % in the median control period without a shift of "
-                "`examples/hilly_ride.toml`)"))  # fmt: skip
+                f"(by {100 * change:.1f} % in the median control period of "
+                "`examples/hilly_ride.toml`, those with a shift left out)"))  # fmt: skip
     # the cap of the fitted phase and the weights there: (x - sin x) / (2x (1 - cos x)) at π
     lanes = _read("env-core/src/dynamics/lanes.rs")
     assert "const FITTED_PHASE_LIMIT: f64 = std::f64::consts::PI;" in lanes
