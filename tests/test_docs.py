@@ -677,7 +677,6 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
         ("docs/integration.md", f'`integrator = "fitted_rk4"` at {_g(dt2)} s'),
         ("docs/integration.md", f"At a cadence of 90 rpm that is {2 * 2 * np.pi * 90 / 60 * dt1:.2f} "
          f"rad per {_g(dt1)} s step"),
-        ("docs/integration.md", f"the crank rate changes by about a percent over {_g(cp)} s"),
         ("docs/integration.md", f"instead of {callgrind[3]} (callgrind, the dated record below)"),
         ("docs/integration.md", f"`rk4 {_g(dt2)} s` row"),
         ("docs/tasks/v2.md", f"share of one {_g(cp)} s step's quality"),
@@ -855,12 +854,415 @@ def _fine_error_figures() -> list[tuple[str, str]]:
             ("docs/changelog.md", f"`cadence_error_fine = {lens}`")]  # fmt: skip
 
 
+def _read(path: str) -> str:
+    return (ROOT / path).read_text(encoding="utf-8")
+
+
+def _typed_prose_figures() -> list[tuple[str, str]]:
+    """(page, phrase) of the figures of the remaining pages' prose (the
+    integration note, the benchmarks, the model and thesis pages, stress,
+    evaluating, scenarios, getting started, Ray, dependencies, development)
+    that the two lists above leave out: each rebuilt from the code, the
+    core's generated tables or a short run; where a page cites a dated
+    record, the figures it derives from the record are checked against it."""
+    words = {2: "two", 3: "three", 4: "four", 5: "five", 8: "eight", 16: "sixteen",
+             100: "a hundred"}  # fmt: skip
+    superscript = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+    out: list[tuple[str, str]] = []
+    v1 = json.loads(gym.make("velogym/Ride-v1").unwrapped._core.config_json)
+    v2 = json.loads(gym.make("velogym/Ride-v2").unwrapped._core.config_json)
+    sim, sim2 = v1["sim"], v2["sim"]
+    cp, dt1, dt2 = sim["control_period_s"], sim["physics_step_s"], sim2["physics_step_s"]
+
+    # --- docs/integration.md: the reference, the cases, the three sources of error
+    error_rs = _read("env-core/src/integration_error.rs")
+    ref_dt = float(re.search(r"pub const REFERENCE_STEP_S: f64 = ([\d.e-]+);", error_rs)[1])
+    assert "physics_step_s: REFERENCE_STEP_S,\n        ..SimConfig::default()" in error_rs  # rk4
+    ten = f"10{str(round(np.log10(ref_dt))).translate(superscript)}"
+    out.append(("docs/integration.md", f"**Reference:** classical RK4 at {ten} s, "
+                f"{words[round(dt1 / ref_dt)]} times v1's stages"))  # fmt: skip
+    runs = re.findall(r'\("thesis uncontrolled (\d+/\d+), (\d+) s", thesis_uncontrolled', error_rs)
+    ((ratio_a, secs), (ratio_b, secs_b)) = runs
+    assert secs == secs_b
+    groups = re.findall(r"episode_cases\((\d+), (\d+)\.\.(\d+)\)\)", error_rs)
+    ((va, a0, a1), (vb, b0, b1)) = groups
+    steps = int(re.search(r"steps: (\d+),\n\s+action_seed", error_rs)[1])
+    out += [
+        ("docs/integration.md", f"the thesis's uncontrolled runs in {ratio_a} and {ratio_b} for "
+         f"{secs} s"),
+        ("docs/integration.md", f"{words[int(a1) - int(a0)]} random Ride-v{va} episodes (seeds "
+         f"{a0}-{int(a1) - 1}) and {words[int(b1) - int(b0)]} random Ride-v{vb} episodes (seeds "
+         f"{b0}-{int(b1) - 1}; the two versions draw the same ride from the same seed) of up to "
+         f"{_g(steps * cp)} s"),
+    ]  # fmt: skip
+    # the thesis's uncontrolled runs against the reference, as the note measures them
+    spin = json.loads(_read("examples/thesis_uncontrolled.json"))
+
+    def error(scenario: dict, dt: float, integrator: str = "rk4") -> float:
+        run = velogym.simulate(
+            {**scenario, "sim": {"physics_step_s": dt, "integrator": integrator}}
+        )
+        ref = velogym.simulate({**scenario, "sim": {"physics_step_s": ref_dt}})
+        return max(float(np.max(np.abs(run[k] - ref[k])) / np.max(np.abs(ref[k])))
+                   for k in ("speed_mps", "cadence_rpm"))  # fmt: skip
+
+    drive = v1["drivetrain"]
+    front, rear = (int(x) for x in ratio_a.split("/"))
+    cassette = drive["cassette"]
+    high = {
+        **spin,
+        "duration_s": float(secs),
+        "drivetrain": {"front_teeth": front, "gear": len(cassette) - cassette.index(rear)},
+    }
+    low = {**spin, "duration_s": float(secs)}
+    assert (
+        "{}/{}".format(low["drivetrain"]["front_teeth"], cassette[-low["drivetrain"]["gear"]])
+        == ratio_b
+    )
+    doubling = error(high, 2 * dt1) / error(high, dt1)
+    assert round(doubling) == 2, doubling  # first order
+    out.append(("docs/integration.md", f"in the thesis's {ratio_a} run the error doubles with the "
+                "step"))  # fmt: skip
+    # (3): a fourth-order error, times 2**4 at twice the step
+    out.append(("docs/integration.md", f"multiplies (3) by up to {words[round((dt2 / dt1) ** 4)]}"))
+    # the fitted step at the largest step within the bound, on the 22/32 spin-up: several times v1's
+    note = _read("docs/integration.md")
+    bound = float(re.search(r"candidate <= ([\d.]+) \* v1",
+                            _read("env-core/tests/integration_accuracy.rs"))[1])  # fmt: skip
+    candidates = note[note.index("<!-- integration-candidates begin -->") :
+                      note.index("<!-- integration-candidates end -->")]  # fmt: skip
+    within = max(float(s) for s, cells in re.findall(r"^\| fitted_rk4 ([\d.]+) s \|(.*)\|$",
+                                                      candidates, re.M)
+                 if max(float(c) for c in cells.split("|")[2::2]) <= bound)  # fmt: skip
+    several = error(low, within, "fitted_rk4") / error(low, dt1)
+    assert 3 <= several < 10, several
+    out.append(("docs/integration.md", f"at {_g(within)} s the fitted error on the {ratio_b} "
+                "spin-up is several times v1's on that case"))  # fmt: skip
+    # the 22/32 spin-up's half step (v1's step) turns 2θ by almost half a ripple period (π)
+    peak = float(np.max(velogym.simulate({**low})["cadence_rpm"]))
+    turn = 2 * peak * 2 * np.pi / 60 * (dt2 / 2)
+    assert 0.9 * np.pi < turn < np.pi, turn
+    out.append(
+        ("docs/integration.md", "where `2θ` turns almost half a ripple period per half step")
+    )
+    # the crank rate over a control period, within the periods without a shift
+    hilly = velogym.simulate(str(ROOT / "examples/hilly_ride.toml"))
+    c, gear = hilly["cadence_rpm"], hilly["gear"]
+    keep = (gear[1:] == gear[:-1]) & (c[:-1] > 0)
+    change = float(np.median(np.abs(np.diff(c))[keep] / c[:-1][keep]))
+    assert change < 0.01
+    out.append(("docs/integration.md", f"the crank rate changes by under a percent over {_g(cp)} s "
+                f"(by {100 * change:.1f} % in the median control period of "
+                "`examples/hilly_ride.toml`, those with a shift left out)"))  # fmt: skip
+    # the cap of the fitted phase and the weights there: (x - sin x) / (2x (1 - cos x)) at π
+    lanes = _read("env-core/src/dynamics/lanes.rs")
+    assert "const FITTED_PHASE_LIMIT: f64 = std::f64::consts::PI;" in lanes
+    x = np.pi
+    weight = {0.25: "¼"}[round((x - np.sin(x)) / (2 * x * (1 - np.cos(x))), 12)]
+    out.append(("docs/integration.md", "`x` is capped at `π` (a whole ripple period per step, "
+                f"weights `{weight}` each)"))  # fmt: skip
+    # the per-case table: the cases above the bound, and how small v1's own error is there
+    table = note[note.index("<!-- integration-table begin -->") :
+                 note.index("<!-- integration-table end -->")]  # fmt: skip
+    rows = [(name, max(float(a), float(b)), float(r)) for name, a, b, r in
+            re.findall(r"^\| ([^|]+?) \| ([\d.e-]+) \| ([\d.e-]+) \| [^|]+ \| [^|]+ \| ([\d.]+) \|$",
+                       table, re.M)]  # fmt: skip
+    above = [(name, v1_error) for name, v1_error, r in rows if r > bound]
+    assert {n for n, _ in above if not n.startswith("random")} == {
+        f"thesis uncontrolled {ratio_b}, {secs} s"
+    }  # the spin-up, and random episodes only
+    largest = {
+        v: max(e for n, e, _ in rows if n.startswith(f"random Ride-v{v} ")) for v in (va, vb)
+    }
+    small = [(e, e / largest[re.search(r"Ride-v(\d+)", n)[1]]) for n, e in above
+             if n.startswith("random")]  # fmt: skip
+    for name, _ in above:  # "no start from rest": those episodes start moving
+        if name.startswith("random"):
+            version, seed = map(int, re.fullmatch(r"random Ride-v(\d+) episode, seed (\d+)",
+                                                  name).groups())  # fmt: skip
+            ride = gym.make(f"velogym/Ride-v{version}", action_mode="box").unwrapped
+            assert ride.reset(seed=seed)[1]["speed_mps"] > 0, name
+    exponent = int(np.ceil(np.log10(max(e for e, _ in small))))
+    part = max(n for n in (10, 20, 50, 100) if max(s for _, s in small) <= 1 / n)
+    fraction = {10: "a tenth", 20: "a twentieth", 50: "a fiftieth", 100: "a hundredth"}[part]
+    out.append(("docs/integration.md", "doubling a fourth-order step multiplies an error below "
+                f"10{str(exponent).translate(superscript)}, at most {fraction} of its group's "
+                "largest"))  # fmt: skip
+    # the dated callgrind record and the figures the note derives from it
+    record = re.search(r"\| `Ride::advance_many`, 64 rides \(SIMD groups of 8\) \| (\d+) \| \d+ \|",
+                       note)  # fmt: skip
+    per_env_step = re.search(r"\| `Batch::step`, 1024 Ride-v1 envs, one thread \| (\d+) \|", note)
+    plain = int(re.search(rf"classical RK4 at {_g(dt2)} s costs (\d+) on the first path", note)[1])
+    v1_cost = int(record[1])
+    n1, n2 = round(cp / dt1), round(cp / dt2)
+    per_step = (v1_cost - plain) / (n1 - n2)
+    fixed = v1_cost - n1 * per_step
+    rest = int(per_env_step[1]) - v1_cost
+    assert 0.5 < plain / v1_cost < 0.6  # "even plain RK4 at twice the step is not quite half"
+    out.append(("docs/integration.md", f"the per-case rows below for {_g(dt2)} s)"))
+    out += [
+        ("docs/integration.md", f"classical RK4 at {_g(dt2)} s costs {plain} on the first path: a "
+         f"step costs about {round(per_step, -1):.0f} instructions per ride, and about "
+         f"{round(fixed, -2):.0f} per control period do not depend on the step"),
+        ("docs/integration.md", f"infos: about {round(rest, -2):.0f} instructions per env-step in "
+         "`Batch::step`)"),
+    ]  # fmt: skip
+    out += _prose_benchmarks(v2)
+    out += _prose_pages(v1)
+    return out
+
+
+def _prose_benchmarks(v2: dict) -> list[tuple[str, str]]:
+    """The benchmarks page's prose: what the harnesses run, the sizes the
+    page names (info dicts, lane states), and the dated instruction counts'
+    derived figures against the counts."""
+    from velogym import bench as bench_module
+    from velogym.bench import RANDOM_ACTION_STEPS, bench_env
+
+    page = "docs/benchmarks.md"
+    words = {1: "one", 2: "two", 4: "four", 8: "eight"}
+    text = " ".join(_read(page).split())
+    sizes = inspect.signature(bench_env).parameters["sizes"].default
+    out = [(page, "at N = {} and {}, one `gym.make` env".format(*sizes))]
+    # the info dicts: one env's numbers, the vector env's arrays (each with its mask)
+    env = gym.make("velogym/Ride-v1", action_mode="box")
+    env.reset(seed=0)
+    info = env.step(np.zeros(2, np.float32))[4]
+    numbers = [k for k, v in info.items() if isinstance(v, (int, float))]
+    assert set(info) - set(numbers) == {"end_reason"}
+    vec = gym.make_vec("velogym/Ride-v1", num_envs=2, action_mode="box")
+    vec.reset(seed=0)
+    infos = vec.step(np.zeros((2, 2), np.float32))[4]
+    arrays = [k for k, v in infos.items() if k.lstrip("_") != "end_reason"]
+    assert infos["end_reason"].dtype == object and len(arrays) == 2 * len(numbers)
+    vec.close()
+    out.append((page, f"for one env a dict of {len(numbers)} numbers, for a vector env "
+                f"{len(arrays)} arrays (each key and its `_key` mask) and an object array of "
+                "end reasons"))  # fmt: skip
+    # the callgrind harness, and the dated counts' derived figures
+    harness = _read("env-core/examples/step_instructions.rs")
+    envs = int(re.search(r"const ENVS: usize = (\d+);", harness)[1])
+    threads = int(re.search(r"Batch::new\(config, ENVS, (\d+),", harness)[1])
+    lo, hi = map(int, re.search(r"for k in (\d+) (\d+); do valgrind", harness).groups())
+    out += [
+        (page, f"steps {envs} Ride envs on {words[threads]} thread with uniform random Box actions"),
+        (page, f"the difference between {hi} and {lo} steps, over the "
+         + f"{(hi - lo) * envs:,}".replace(",", " ") + " env-steps between them"),
+    ]  # fmt: skip
+    counts = re.search(r"took (\d+) instructions in Ride-v1 and (\d+) in Ride-v2 \(([\d.]+)\): "
+                       r"the integration (\d+) and (\d+) \(([\d.]+);", text)  # fmt: skip
+    a, b, ratio, ia, ib, ratio_i = counts.groups()
+    assert (f"{int(b) / int(a):.2f}", f"{int(ib) / int(ia):.2f}") == (ratio, ratio_i)
+    out.append((page, f"shift history and costs, {int(a) - int(ia)} and {int(b) - int(ib)}. So"))
+    out.append((page, f"instead of {words[len(v2['lookahead_m'])]} binary searches"))
+    # a lane group's state (LaneStates of LANES lanes, f64 fields) and its work integrals
+    lanes = _read("env-core/src/dynamics/lanes.rs")
+    state = re.search(r"pub\(crate\) struct LaneStates<const L: usize> \{(.*?)\}", lanes, re.S)[1]
+    fields = re.findall(r"(\w+): \[f64; L\],", state)
+    n_lanes = int(re.search(r"pub const LANES: usize = (\d+);", _read("env-core/src/sim.rs"))[1])
+    work = [f for f in fields if f.endswith("_j")]
+    out += [
+        (page, f"one copy of its {len(fields) * n_lanes * 8}-byte state a step, not four"),
+        (page, f"the {words[len(work)]} work integrals"),
+        (page, f"The rides go {words[n_lanes]} at a time through one structure-of-arrays RK4 loop"),
+    ]  # fmt: skip
+    # the wind's normal draws per update (gust, drift), shared with the dependencies page
+    wind = _read("env-core/src/wind.rs")
+    update = re.search(r"fn advance_by\(&mut self, step: &WindStep\) \{(.*?)\n    \}", wind, re.S)
+    draws = update[1].count(".step(&mut self.rng,")
+    out += [
+        (page, f"with {words[draws]} normal draws per update from xoshiro256++"),
+        ("docs/dependencies.md", f"for the {words[draws]} draws per wind step of every ride"),
+    ]  # fmt: skip
+    # the branch-free cosine against libm's: the core's tests bound it by 1 unit of 2^-53
+    trig = _read("env-core/src/trig.rs")
+    assert "/ f64::EPSILON * 2.0" in trig  # |cos - libm| in units of 2^-53
+    assert trig.count('assert!(err <= 1.0, "{err} ulp at {x}");') >= 2
+    out.append((page, "vectorizes and is within 2^-53 of libm's"))
+    # the numpy comparator: its timed actions, and its tests' steps
+    bench = inspect.getsource(bench_module)
+    assert "np.random.default_rng(0).uniform(-1.0, 1.0, (RANDOM_ACTION_STEPS," in bench
+    out.append((page, f"zeros, or {RANDOM_ACTION_STEPS} steps of uniform random Box actions drawn before "
+                "the timing from `numpy.random.default_rng(0)`"))  # fmt: skip
+    assert "replay_options(" in bench and ".reset(seed=0)" in bench
+    out.append((page, "builds it from the native env's replay options after `reset(seed=0)`"))
+    batch = _read("env-core/src/batch/mod.rs")
+    chunks = int(re.search(r"let per = \(num_envs / \((\d+) \* pool\.current_num_threads\(\)",
+                           batch)[1])  # fmt: skip
+    out.append((page, f"{words[chunks].title()} chunks per thread, rather than four"))
+    checks = _read("tests/test_numpy_ride.py")
+    (bit,) = re.findall(r'actions_for\("random", len\(FIXED\), (\d+)\)\n\s+worst, _ = ride_both\('
+                        r"FIXED, actions, cos=core_cos", checks)  # fmt: skip
+    out.append((page, f"bit-identical over {bit} steps of random actions on the fixed scenarios"))
+    return out
+
+
+def _prose_pages(v1: dict) -> list[tuple[str, str]]:
+    """The prose of the model, thesis, stress, evaluating, scenarios, getting
+    started, Ray, dependencies and development pages: the thesis's figures
+    the model page quotes, the reproduction's set-up, exit codes, the
+    suite's seeds and bands, the scenario defaults, the demo's runs, and the
+    settings of the cluster, the tests and the benchmarks."""
+    import signal
+
+    from velogym import suites
+    from velogym.cli.commands import EXIT_BAD_INPUT
+    from velogym.evaluation.metrics import normalized_score
+    from velogym.evaluation.stress import STOP_GRACE_S
+    from velogym.sim.reproduce import compute
+    from velogym.sim.simulation import power_curves
+
+    words = {1: "one", 2: "two", 5: "five"}
+    sim = v1["sim"]
+    # --- the model: the thesis's power figures (the reproduction's), the wind's hold
+    computed = compute()
+    thesis = {c["quantity"]: int(re.search(r"\d+", c["thesis"])[0]) for c in computed["checks"]
+              if c["figure"] == "4-3"}  # fmt: skip
+    assert thesis["roadster at 10 m/s"] == 450 and thesis["roadster at 5 m/s"] == 100  # the model
+    out = [  # page's "against 450 W" and "100 W at 5 m/s needs C_r" (checked above)
+        ("docs/model.md", f"(thesis: about {thesis['sports at 10 m/s']} W, just under "
+         f"{thesis['sports at 15 m/s']} W)"),
+        ("docs/model.md", f"(thesis: just over {thesis['racing at 10 m/s']} W, about "
+         f"{thesis['racing at 15 m/s']} W)"),
+        ("docs/model.md", f"against the thesis's \"just under {thesis['roadster at 5 m/s']} W\""),
+    ]  # fmt: skip
+    held = sim["wind_step_s"] / sim["physics_step_s"]
+    assert abs(held - round(held)) < 1e-9
+    out.append(("docs/model.md", f"({_g(sim['wind_step_s'])} s by default, a whole number of "
+                "physics steps)"))  # fmt: skip
+    cassette = v1["drivetrain"]["cassette"]
+    rear = {g: int(velogym.simulate({"drivetrain": {"gear": g}})["rear_teeth"][0])
+            for g in range(1, len(cassette) + 1)}  # fmt: skip
+    (largest,) = (g for g, teeth in rear.items() if teeth == max(cassette))
+    assert rear[len(cassette)] == min(cassette)  # "up" is a harder gear
+    out += [
+        ("docs/model.md", f"Gear {largest} is the largest cog (easiest)"),
+        ("docs/model.md", f"![Resistive power against speed for the {words[len(power_curves()[1])]} "
+         "bike presets"),
+    ]  # fmt: skip
+    uncontrolled = json.loads(_read("examples/thesis_uncontrolled.json"))["drivetrain"]
+    out.append(("docs/scenarios.md", f"(here the thesis's uncontrolled {uncontrolled['front_teeth']}/"
+                f"{cassette[-uncontrolled['gear']]} run"))  # fmt: skip
+    # --- the thesis page: the start, the shift test's cadence against the set point
+    rust = _read("env-core/src/reproduce.rs")
+    initial = float(re.search(r"fn fuzzy_force\(\) -> ForceCommand \{.*?initial_fraction: ([\d.]+),",
+                              rust, re.S)[1])  # fmt: skip
+    assert velogym.simulate({})["speed_mps"][0] == 0.0  # a scenario starts at rest by default
+    out.append(("docs/thesis.md", f"Rides start at rest with force fraction {_g(initial)}, so"))
+    (watched,) = (f for f in computed["figures"] if f["id"] == "fig4-12")
+    panel = watched["panels"][0]
+    t, cadence = (np.array(panel["series"][0][k]) for k in ("x", "y"))
+    above = cadence > panel["set_point"]
+    crossings = np.nonzero(np.diff(above.astype(int)))[0]
+    first_up, last_down = crossings[0], crossings[-1]
+    assert (
+        not above[: first_up + 1].any() and above[first_up + 1] and not above[last_down + 1 :].any()
+    )
+    out.append(("docs/thesis.md", f"it passes {_g(panel['set_point'])} rpm as the ramp begins (at "
+                f"{t[first_up + 1]:.1f} s), stays above it into the climb and falls below it for "
+                f"good at {t[last_down + 1]:.1f} s"))  # fmt: skip
+    # --- stress: the exit codes of a stop (128 + the signal), the stop's grace, the v2 table
+    commands = _read("python/velogym/cli/commands.py")
+    assert "return 128 + int(signum)" in commands
+    assert STOP_GRACE_S < 1
+    v2_page = " ".join(_read("docs/tasks/v2.md").split())
+    v2_rides = re.search(r"`velogym stress --task ride --task-version 2 --profile harsh --rides "
+                         r"(\d+)`", v2_page)[1]  # fmt: skip
+    out += [
+        ("docs/stress.md", "SIGTERM stops within a second"),
+        ("docs/stress.md", f"marked `\"partial\": true` (exit {128 + signal.SIGINT} / "
+         f"{128 + signal.SIGTERM})"),
+        ("docs/stress.md", f"the table of Ride-v2's controllers on {v2_rides} harsh rides"),
+        ("docs/ray.md", f"report of the batches that finished from ride 0 (exit "
+         f"{128 + signal.SIGINT})"),
+    ]  # fmt: skip
+    # --- evaluating: the suite's seeds, the metrics' band, the score, the exit status, the tasks
+    suite = suites.load("standard-v1")
+    seeds = [seed for s in suite.scenarios for seed in s.seeds]
+    episode_stats = _read("env-core/src/env/episode_stats.rs")
+    within = float(re.search(r"pub const WITHIN_RPM: f64 = ([\d.]+);", episode_stats)[1])
+    low, high = (float(normalized_score(x, 3.0, 7.0)) for x in (3.0, 7.0))
+    out += [
+        ("docs/evaluating.md", f"their reset seeds lie in [2^{min(seeds).bit_length() - 1}, "
+         f"2^{max(seeds).bit_length()})"),
+        ("docs/evaluating.md", f"share within ±{_g(within)} rpm, shifts per minute"),
+        ("docs/evaluating.md", f"a normalized score ({_g(low)} = `constant`, {_g(high)} = the "
+         "task's reference"),
+        ("docs/evaluating.md", f"wrong shape is refused naming the policy and the step (exit "
+         f"status {EXIT_BAD_INPUT})"),
+        ("docs/evaluating.md", f"are missing are refused with exit status {EXIT_BAD_INPUT}"),
+    ]  # fmt: skip
+    for s in suite.scenarios:
+        tasks = [task for task in suites.TASKS if s in suite.for_task(task)]
+        named = "all" if len(tasks) == len(suites.TASKS) else ", ".join(t.title() for t in tasks)
+        row = re.search(rf"^\| `{re.escape(s.name)}` \|.*\| ([^|]+) \|$",
+                        _read("docs/evaluating.md"), re.M)  # fmt: skip
+        assert row and row[1] == named, (s.name, row and row[1], named)
+    # --- scenarios: the defaults of an empty scenario
+    default = velogym.simulate({})
+    bikes = ["roadster", "sports", "racing", "commuting_hpv", "ultimate_hpv"]
+    (preset,) = (b for b in bikes if all(
+        np.array_equal(default[k], velogym.simulate({"bike": {"preset": b}})[k]) for k in default))  # fmt: skip
+    assert not default["grade"].any() and not default["wind_mps"].any()  # flat, calm
+    assert (default["force_fraction"] == 1.0).all()  # the pedal force is the rider's weight
+    out.append(("docs/scenarios.md", f"({preset} preset, {int(default['front_teeth'][0])}/"
+                f"{int(default['rear_teeth'][0])}, flat, calm, force = rider weight, "
+                f"{_g(default['t_s'][-1])} s)"))  # fmt: skip
+    # --- getting started: the example ride, the presets, the demo's stress run
+    hilly = tomllib.loads(_read("examples/hilly_ride.toml"))
+    minutes = _g(hilly["duration_s"] / 60)
+    _, curves = power_curves()
+    makefile = _read("Makefile")
+    demo = re.search(
+        r"velogym stress --task ride --policy fuzzy-both --rides (\d+) --out", makefile
+    )
+    stress = build_parser().parse_args(["stress", "--task", "ride", "--policy", "fuzzy-both",
+                                        "--rides", demo[1]])  # fmt: skip
+    out += [
+        ("docs/getting-started.md", f"![A {minutes}-minute ride over rolling hills"),
+        ("docs/getting-started.md", f"a {minutes}-minute ride over rolling hills with a gusty "
+         "headwind, ridden by the thesis's two fuzzy controllers"),
+        ("docs/getting-started.md", f"speed for the {words[len(curves)]} bike presets"),
+        ("docs/getting-started.md", f"`velogym stress --task ride --policy fuzzy-both --rides "
+         f"{stress.rides}`: fuzzy-both on {stress.rides} rides from the {stress.profile} "
+         f"distributions; failure rates, percentiles and the {words[stress.worst]} worst rides"),
+    ]  # fmt: skip
+    # --- Ray: the workers' priority, the two-host script's addresses
+    cluster = _read("python/velogym/cluster.py")
+    nice = re.search(r"# Ray runs workers at nice (\d+) by default", cluster)[1]
+    ours = re.search(r'os\.environ\.setdefault\("RAY_worker_niceness", "(\d+)"\)', cluster)[1]
+    netns = _read("tools/netns_cluster.sh")
+    head = re.search(r"^HEAD=([\d.]+)$", netns, re.M)[1]
+    second = re.search(r"ip -n h2 addr add ([\d.]+)/", netns)[1]
+    out += [
+        ("docs/ray.md", f"Ray runs its workers at nice {nice} by default"),
+        ("docs/ray.md", f"(velogym sets `RAY_worker_niceness={ours}` for it)"),
+        ("docs/ray.md", f"(network namespaces {head} and {second} joined by a veth pair"),
+    ]  # fmt: skip
+    # --- development: the gymnasium the tests run on, the Ray tests' CPUs, the benches, workers
+    project = tomllib.loads(_read("pyproject.toml"))["project"]
+    (gymnasium,) = (re.search(r">=([\d.]+)", d)[1] for d in project["dependencies"]
+                    if d.startswith("gymnasium"))  # fmt: skip
+    cpus = int(re.search(r'"--num-cpus=(\d+)"', _read("tests/test_ray.py"))[1])
+    benches = re.findall(r'\[\[bench\]\]\nname = "(\w+)"', _read("env-core/Cargo.toml"))
+    (workers,) = set(re.findall(r"-m pytest -q .*?-n (\d+)", makefile))
+    out += [
+        ("docs/development.md", f"so on gymnasium {gymnasium} (Ray's pin, the lowest velogym "
+         "declares)"),
+        ("docs/development.md", f"(loopback, {words[cpus]} CPUs)"),
+        ("docs/development.md", "runs the criterion benchmarks ("
+         + ", ".join(f"`{b}`" for b in sorted(benches, key=["fuzzy", "ride", "env"].index)) + ")"),
+        ("docs/development.md", f"pytest runs in {words[int(workers)]} workers (pytest-xdist)"),
+    ]  # fmt: skip
+    return out
+
+
 #: The pages' typography, read as the phrases above spell it (ASCII).
 PLAIN = str.maketrans({"\u2013": "-", "\u2212": "-", "\u00d7": "x", "\u03c3": "sigma"})
 
 
 def test_the_typed_figures_of_the_pages_are_the_codes():
-    for page, phrase in _typed_figures():
+    for page, phrase in [*_typed_figures(), *_typed_prose_figures()]:
         text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
         assert " ".join(phrase.split()) in text, (page, phrase)
 
