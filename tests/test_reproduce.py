@@ -7,7 +7,7 @@ import pytest
 import velogym
 from velogym.reproduce import compute, reproduce
 
-# The one row outside its band, explained in the README (section "Power curves").
+# The one row outside its band, explained in docs/model.md (section "Power curves").
 KNOWN_OUTSIDE = {("4-3", "roadster at 5 m/s")}
 
 

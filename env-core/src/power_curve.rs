@@ -18,7 +18,7 @@ pub fn power_curve(preset: Preset, speeds_mps: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
 
-    /// The thesis's checks of section 4.1 (README "Power curves"). The
+    /// The thesis's checks of section 4.1 (`docs/model.md`, "Power curves"). The
     /// roadster is the exception: with C_r = 0.0060 it needs 73 W at 5 m/s,
     /// not the thesis's "just under 100 W" (see the README), and 422 W at
     /// 10 m/s, 6 % under the thesis's 450 W.

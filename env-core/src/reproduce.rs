@@ -20,8 +20,9 @@
 //!
 //! The shift test's gear and ramp are not printed in the thesis; velogym uses
 //! 42/24 (gear 3) and a ramp of 0.1 /s (the 5 % grade is fully applied at
-//! 20 s), which produce the cadence the thesis describes: above 95 rpm on the
-//! flat, below it on the climb.
+//! 20 s), which produce the cadence the thesis describes, too fast and then
+//! too slow: it passes 95 rpm as the ramp begins and falls below it for good
+//! on the climb (`docs/thesis.md` gives the times).
 
 use serde::Serialize;
 

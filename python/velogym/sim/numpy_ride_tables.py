@@ -13,7 +13,7 @@ import numpy as np
 
 G = 9.80665
 #: Bike presets: bike mass kg, drag factor K_A kg/m, rolling coefficient C_r
-#: (thesis Table 2-2, rolling coefficients as the README's "Power curves").
+#: (thesis Table 2-2, rolling coefficients as in docs/model.md, "Power curves").
 PRESETS = {
     "roadster": (15.0, 0.3677, 0.0060),
     "sports": (11.0, 0.2451, 0.0045),

@@ -80,7 +80,7 @@ def report_markdown(checks: list[dict[str, Any]], seconds: float) -> str:
     if failed:
         lines += [
             "",
-            "Rows outside their band are explained in the README (section 'Power curves').",
+            "Rows outside their band are explained in docs/model.md (section 'Power curves').",
         ]
     return "\n".join(lines) + "\n"
 
