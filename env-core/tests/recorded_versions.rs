@@ -41,6 +41,11 @@ const V1_INFO_INTS: usize = 3;
 const V1_STATS: usize = 19;
 
 /// Every info value and episode statistic (v2, which added none since).
+/// The episode statistics v2 had when it was recorded (later keys, such as
+/// `mean_abs_cadence_error_feasible_rpm`, are new readings of the same
+/// episodes, not changes to them).
+const V2_STATS: usize = 29;
+
 const ALL: Digested = Digested {
     info_floats: usize::MAX,
     info_ints: usize::MAX,
@@ -118,7 +123,13 @@ fn v1_episodes_are_the_recorded_ones() {
 fn v2_episodes_are_the_recorded_ones() {
     let digests: Vec<(Task, u64)> = [Task::Cadence, Task::Shift, Task::Ride]
         .into_iter()
-        .map(|task| (task, episodes_digest(EnvConfig::for_version(task, 2), ALL)))
+        .map(|task| {
+            let digested = Digested {
+                stats: V2_STATS,
+                ..ALL
+            };
+            (task, episodes_digest(EnvConfig::for_version(task, 2), digested))
+        })
         .collect();
     println!("{digests:#018x?}");
     assert_eq!(
