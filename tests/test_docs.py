@@ -812,7 +812,7 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
                 f"{100 * steepest:.0f} % (smoothed over {_g(hill['course']['smoothing_m'])} m;"))  # fmt: skip
     # the numpy comparator's tests: their random courses and their limit
     checks = (ROOT / "tests" / "test_numpy_ride.py").read_text(encoding="utf-8")
-    (courses,) = re.findall(r"^    n = (\d+)$", checks, re.M)
+    (courses,) = re.findall(r"^def random_courses\(version: int, n: int = (\d+)\)", checks, re.M)
     (limit,) = set(re.findall(r"assert max\(worst.values\(\)\) <= ([\d.e-]+), worst", checks))
     out += [("docs/benchmarks.md", f"and {courses} random courses of the env's own"),
             ("docs/benchmarks.md", f"within the tests' limit of {limit} relative")]  # fmt: skip

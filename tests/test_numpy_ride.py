@@ -171,9 +171,8 @@ def test_with_the_cores_cosine_the_batch_is_bit_identical(version):
     assert max(worst.values()) == 0.0, worst
 
 
-@pytest.mark.parametrize("version", VERSIONS)
-def test_random_courses_of_the_env_match_with_gusts_off(version):
-    n = 24
+def random_courses(version: int, n: int = 24) -> list[dict]:
+    """``n`` rides of the env's own randomization (seed 7), gusts and drift off."""
     vec = gym.make_vec(f"velogym/Ride-v{version}", num_envs=n, action_mode="box")
     vec.reset(seed=7)
     scenarios = []
@@ -182,9 +181,23 @@ def test_random_courses_of_the_env_match_with_gusts_off(version):
         s["wind"] = {**s["wind"], "gust_sigma_mps": 0.0, "drift_sigma_mps": 0.0}
         scenarios.append(s)
     vec.close()
-    worst, _ = ride_both(scenarios, actions_for("random", n, 400), version=version)
+    return scenarios
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_random_courses_of_the_env_match_with_gusts_off(version):
+    scenarios = random_courses(version)
+    worst, _ = ride_both(scenarios, actions_for("random", len(scenarios), 400), version=version)
     worst.pop("observation")
     assert max(worst.values()) <= 1e-9, worst
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_with_the_cores_cosine_the_random_courses_are_bit_identical(version):
+    scenarios = random_courses(version)
+    actions = actions_for("random", len(scenarios), 400)
+    worst, _ = ride_both(scenarios, actions, cos=core_cos, sin=core_sin, version=version)
+    assert max(worst.values()) == 0.0, worst
 
 
 def test_the_comparator_honours_the_v1_defaults():
