@@ -607,7 +607,36 @@ def training_sweeps(version: int) -> str:
             f"fuzzy-both). Each seed's checkpoint chosen by the rule {rule!r}, fixed before "
             f"training. {trained}, recorded with `python tools/record_sweeps.py`.")  # fmt: skip
     begin, end = markers(f"training-v{version}")
-    return "\n".join([begin, "", *rows, "", note, "", end])
+    return "\n".join([begin, "", *rows, "", note, "", *sweep_stress(doc), end])
+
+
+def _wilson(f: dict) -> str:
+    return f"{100 * f['rate']:.1f} % [{100 * f['lo']:.1f}, {100 * f['hi']:.1f}]"
+
+
+def sweep_stress(doc: dict) -> list[str]:
+    """The stress failures of every seed of the recorded sweeps that have them
+    (``record_sweeps.py --stress``), beside the baseline's: the table's lines and
+    its note, or nothing."""
+    entries = [e for e in doc["sweeps"] if "stress" in e]
+    if not entries:
+        return []
+    kinds = list(next(iter(entries[0]["stress"]["per_seed"].values())))
+    rows = ["| run | seed | " + " | ".join(kinds) + " |", "| --- " * (2 + len(kinds)) + "|"]
+    for entry in entries:
+        for seed, failures in entry["stress"]["per_seed"].items():
+            cells = " | ".join(_wilson(failures[k]) for k in kinds)
+            rows.append(f"| {entry['name']} | {seed} | {cells} |")
+    ((name, failures),) = entries[-1]["stress"]["baseline"].items()
+    rows.append(
+        f"| {name} (baseline) | | " + " | ".join(_wilson(failures[k]) for k in kinds) + " |"
+    )
+    rides = {e["stress"]["rides"] for e in entries}
+    note = (f"`velogym stress` of each seed's chosen checkpoint, {' or '.join(map(str, rides))} "
+            "rides of the harsh profile (seeds 0 on), which no sweep trained on: failures on "
+            "feasible time, `stalled` over all the time, 95 % Wilson intervals; recorded with "
+            "`python tools/record_sweeps.py --stress`.")  # fmt: skip
+    return [*rows, "", note, ""]
 
 
 #: The v3 agent issue 20's goals are checked for, and the baselines it must beat.

@@ -7,12 +7,17 @@ version), from which ``tools/readme_figures.py`` renders the ``training-vN``
 block of ``docs/training.md``. Training is minutes a seed, so the docs render the
 record rather than retrain.
 
-    python tools/record_sweeps.py [--append] NAME=OUT [NAME=OUT ...]
+    python tools/record_sweeps.py [--append] [--stress RIDES] NAME=OUT [NAME=OUT ...]
 
 ``NAME`` is the row's label, ``OUT`` the sweep's ``--out`` folder. Each sweep
 records the machine it was trained on (CPU, instruction set, cores); with
 ``--append`` the sweeps already recorded are kept and the new ones added after
-them (a sweep of the same name is replaced).
+them (a sweep of the same name is replaced where it stands). With ``--stress``
+every seed's selected checkpoint (``seed-K/selected/policy.npz``) and the
+task's classical baseline (``pid-both`` on Ride) ride ``velogym stress``'s
+``RIDES`` harsh rides, and their failure rates are recorded beside the test
+seeds' results (issue 20's stress goals are for every seed, not only the
+shipped one).
 """
 
 from __future__ import annotations
@@ -37,14 +42,43 @@ def machine() -> dict:
     return {"cpu": cpu_model(), "instruction_set": instruction_set(), "cores": os.cpu_count()}
 
 
-def record(name: str, out: Path) -> dict:
-    """The sweep's request, its summary, every seed's validation log and this machine."""
+#: The classical baseline each task's stress failures are set beside.
+STRESS_BASELINE = {"ride": "pid-both", "shift": "threshold-shift", "cadence": "pid"}
+#: The failure kinds recorded: on feasible time, but ``stalled`` (over all the time).
+STRESS_KINDS = ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated")
+
+
+def stress_failures(task: str, policy: str, rides: int, version: int) -> dict:
+    """``velogym stress``'s failure rates of ``policy`` (harsh profile, seed 0), each
+    kind with its 95 % Wilson interval."""
+    from velogym.stress import stress
+
+    report = stress(task, policy, rides, quiet=True, version=version).report
+    return {kind: report["failures_feasible"].get(kind) or report["failures"][kind]
+            for kind in STRESS_KINDS}  # fmt: skip
+
+
+def record(name: str, out: Path, stress_rides: int = 0) -> dict:
+    """The sweep's request, its summary, every seed's validation log and this machine;
+    with ``stress_rides``, the stress failures of every seed's selected checkpoint and
+    of the baseline."""
     from velogym.train.sweep import read_log, seed_folder
 
     sweep = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     logs = {str(s["seed"]): read_log(seed_folder(out, s["seed"])) for s in summary["per_seed"]}
-    return {"name": name, "sweep": sweep, "summary": summary, "logs": logs, "machine": machine()}
+    entry = {"name": name, "sweep": sweep, "summary": summary, "logs": logs, "machine": machine()}
+    if stress_rides:
+        task, version = summary["task"], int(summary.get("task_version", 1))
+        baseline = STRESS_BASELINE[task]
+        entry["stress"] = {
+            "rides": stress_rides,
+            "per_seed": {str(s["seed"]): stress_failures(
+                task, str(seed_folder(out, s["seed"]) / "selected" / "policy.npz"),
+                stress_rides, version) for s in summary["per_seed"]},
+            "baseline": {baseline: stress_failures(task, baseline, stress_rides, version)},
+        }  # fmt: skip
+    return entry
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,13 +92,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--append", action="store_true",
                         help="keep the sweeps already recorded and add these after them")  # fmt: skip
+    parser.add_argument("--stress", type=int, default=0, metavar="RIDES",
+                        help="also stress-test every seed's selected checkpoint on RIDES rides")  # fmt: skip
     args = parser.parse_args(argv)
     rows = []
     for item in args.sweeps:
         name, sep, out = item.partition("=")
         if not sep or not (Path(out) / "summary.json").is_file():
             parser.error(f"{item!r}: expected NAME=OUT with OUT a finished sweep's folder")
-        rows.append(record(name, Path(out)))
+        rows.append(record(name, Path(out), args.stress))
     versions = {int(r["summary"].get("task_version", 1)) for r in rows}
     if len(versions) != 1:
         parser.error(
@@ -73,10 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     path = args.json or json_path(versions.pop())
     if args.append and path.is_file():
         old = json.loads(path.read_text(encoding="utf-8"))
-        names = {r["name"] for r in rows}
-        kept = [{**r, "machine": r.get("machine", old.get("machine"))}
-                for r in old["sweeps"] if r["name"] not in names]  # fmt: skip
-        rows = kept + rows
+        new = {r["name"]: r for r in rows}
+        kept = [new.pop(r["name"], {**r, "machine": r.get("machine", old.get("machine"))})
+                for r in old["sweeps"]]  # fmt: skip
+        rows = kept + list(new.values())
     doc = {"sweeps": rows}
     path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     print(f"wrote {path}")
