@@ -27,7 +27,8 @@
 //!
 //! Every version offers the minimum dwell ([`EnvConfig::min_shift_interval_s`],
 //! with [`Env::write_action_mask`]), the observed error integral and fine
-//! error ([`EnvConfig::observe_error_integral`], [`EnvConfig::observe_fine_error`]), the step's constrained-RL `cost`,
+//! error ([`EnvConfig::observe_error_integral`],
+//! [`EnvConfig::observe_fine_error`]), the step's constrained-RL `cost`,
 //! `shift_blocked` and `target_feasible` ([`StepInfo`]), and every episode
 //! statistic. A v1 episode is what it was before v2 existed, bit for bit
 //! (`tests/recorded_versions.rs`), and a v2 episode what it was before v3
