@@ -17,6 +17,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
+| ``bench-env-2026-12-18`` | the same table from ``docs/benchmarks/bench-env-2026-12-18-avx2.json``, the measurement of 2026-12-18 on an AVX2 machine, kept as the record |
 
 The energy-balance row of the measured figures needs the core's work
 integrals, which the Python trace does not carry; it is written as fixed
@@ -425,17 +426,19 @@ def training_table() -> str:
 
 
 BENCH_JSON = DOCS / "benchmarks" / "bench-env.json"
+#: An earlier measurement on another machine, kept as the record (block ``bench-env-2026-12-18``).
+BENCH_EARLIER = DOCS / "benchmarks" / "bench-env-2026-12-18-avx2.json"
 BENCH_FORMAT = 1
 INTEGRATION = DOCS / "integration.md"
 
 
-def _bench_measurement() -> dict | None:
-    """The measurement of ``tools/bench_table.py``, if one was taken."""
-    if not BENCH_JSON.exists():
+def _bench_measurement(path: Path = BENCH_JSON) -> dict | None:
+    """The measurement of ``tools/bench_table.py`` in ``path``, if one was taken."""
+    if not path.exists():
         return None
-    doc = json.loads(BENCH_JSON.read_text(encoding="utf-8"))
+    doc = json.loads(path.read_text(encoding="utf-8"))
     if doc.get("format") != BENCH_FORMAT:
-        raise SystemExit(f"{BENCH_JSON}: format {doc.get('format')!r}, expected {BENCH_FORMAT}")
+        raise SystemExit(f"{path}: format {doc.get('format')!r}, expected {BENCH_FORMAT}")
     return doc
 
 
@@ -476,11 +479,12 @@ def _machine(doc: dict) -> str:
             "same episodes for every harness of a version.")  # fmt: skip
 
 
-def bench_env_table() -> str:
-    """The benchmark block of docs/benchmarks.md: v1 and v2 side by side."""
-    doc = _bench_measurement()
+def bench_env_table(path: Path = BENCH_JSON, name: str = "bench-env") -> str:
+    """The benchmark block of docs/benchmarks.md: v1 and v2 side by side, from the
+    measurement in ``path``."""
+    doc = _bench_measurement(path)
     if doc is None:
-        return _not_measured("bench-env")
+        return _not_measured(name)
     r, kind = doc["results"], bench.ACTIONS[1]
     rows = ["| what | v1 | v2 | v2 / v1 |", "| --- | --- | --- | --- |"]
 
@@ -528,7 +532,7 @@ def bench_env_table() -> str:
         f"{_machine(doc)} v2 / v1: of the time per step for the rows in ns or µs and the "
         "step-time shares, of the rates elsewhere. " + _accuracy()
     )
-    begin, end = markers("bench-env")
+    begin, end = markers(name)
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
@@ -750,6 +754,9 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "training-v2": functools.partial(training_sweeps, 2),
     "training-v3": functools.partial(training_sweeps, 3),
     "agent-ride-v3": agent_goals,
+    "bench-env-2026-12-18": functools.partial(
+        bench_env_table, BENCH_EARLIER, "bench-env-2026-12-18"
+    ),
     "bench-env": bench_env_table,
     "bench-goals": bench_goals,
 }
