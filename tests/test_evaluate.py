@@ -341,7 +341,7 @@ def test_v2_evaluation_reports_v2_metrics_and_the_iqm_over_scenarios(tmp_path):
         assert p["suite"]["normalized_score_iqm"] == pytest.approx(metrics.iqm(np.array(scores)))
         assert p["suite"]["normalized_score"] == pytest.approx(np.mean(scores)), name
     table = evaluation.summary_table(ev)
-    for column in ("shifts/km", "reversals", "chatter/h", "force var/s"):
+    for column in ("|err| feas.", "shifts/km", "reversals", "chatter/h", "force var/s"):
         assert column in table
     points = evaluation.pareto_points(ev)
     run = {r.policy.name: r for r in ev.runs}["fuzzy-both"]

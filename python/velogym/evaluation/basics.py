@@ -31,6 +31,7 @@ TRACE_KEYS = ("time_s", "distance_m", "cadence_rpm", "cadence_error_rpm", "gear"
 #: the suite's episodes.
 SUMMARY = (
     ("|error| rpm", "mean_abs_cadence_error_rpm", 1.0),
+    ("|err| feas.", "mean_abs_cadence_error_feasible_rpm", 1.0),
     ("±5 rpm %", "within_5rpm_fraction", 100.0),
     ("shifts/km", "shifts_per_km", 1.0),
     ("reversals", "reversals", 1.0),
