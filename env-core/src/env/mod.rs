@@ -827,6 +827,11 @@ impl Env {
         let ended_by_stall = end_reason == Some(EndReason::Stalled);
         let dt = cfg.sim.control_period_s;
         let shift = ep.shifts.context(steps, dt, shifted);
+        let force_ceiling = if cfg.task.controls_force() {
+            1.0
+        } else {
+            cfg.rider_model.force_cap()
+        };
         let mut reward = cfg.reward.terms(
             cfg.reward.power_weight(cfg.task),
             &RewardInput {
@@ -834,6 +839,7 @@ impl Env {
                 shifted_gears: shifted,
                 shift,
                 agent_force_change: if cfg.task.controls_force() { df } else { 0.0 },
+                agent_at_force_ceiling: cfg.task.controls_force() && info.force_fraction >= force_ceiling,
                 rider_power_w: info.rider_power_w,
                 target_power_w: ep.scenario.target_power_w,
                 stalled: ended_by_stall,
@@ -863,11 +869,6 @@ impl Env {
                 });
             }
         }
-        let force_ceiling = if cfg.task.controls_force() {
-            1.0
-        } else {
-            cfg.rider_model.force_cap()
-        };
         info.target_feasible = target_feasible(cfg, ep, info.grade, info.wind_mps);
         let events = ep.stats.record(
             &cfg.stats,

@@ -8,7 +8,7 @@
 //! | `shift` | `−k · shift_cost · g` | 0.05 | 5 | 5 |
 //! | `shift_recency` | `−k · shift_cost · g · shift_recency_cost · exp(−Δt / shift_recency_time_s)` | 0 | 2, 2 s | 2, 2 s |
 //! | `reversal` | `−k · reversal_cost` if the shift undoes one made at most `reversal_window_s` before | 0 | 10, 2 s | 10, 2 s |
-//! | `force` | `−k · force_cost · |Δf|` (Δf the force change the agent applied, ≤ 1; 0 in Shift) | 0.2 | 1 | 1 |
+//! | `force` | `−k · (force_cost · |Δf| + force_ceiling_cost · [f = f_max])` (Δf the force change the agent applied, ≤ 1; `[f = f_max]` 1 on a step the agent holds the force at its ceiling; 0 in Shift) | 0.2, ceiling 0 | 1, ceiling 0 | 1, ceiling 0 |
 //! | `stall` | `−stall_penalty` on the step that ends the episode by stalling | 0 | 0 | 0 |
 //! | `finish` | on the step that ends at the course's end: the steps left to `max_episode_steps`, credited at the episode's mean reward so far | — | — | — |
 //!
@@ -177,6 +177,12 @@ pub struct RewardConfig {
     /// 1. With `quality_share`, `2 shift_cost (1 + shift_recency_cost) +
     /// reversal_cost + force_cost ≤ 1` keeps every reward in [0, 1].
     pub force_cost: f64,
+    /// Cost of a step whose force is at its ceiling (full force), charged
+    /// to an agent that controls the force, in the units of `force_cost`
+    /// ([0, 1] or [0, 1000]). Default 0 in every version: none of v1–v3
+    /// prices riding at the force limit, so an agent may hold a hard gear at
+    /// full force where an easier gear would hold the target with less.
+    pub force_ceiling_cost: f64,
     /// Reward subtracted on the step that ends the episode by stalling, in
     /// [0, 1e6]. Default 0: the stall already forfeits every step left.
     pub stall_penalty: f64,
@@ -201,6 +207,7 @@ impl Default for RewardConfig {
             reversal_cost: 0.0,
             reversal_window_s: DEFAULT_REVERSAL_WINDOW_S,
             force_cost: 0.2,
+            force_ceiling_cost: 0.0,
             stall_penalty: 0.0,
         }
     }
@@ -263,16 +270,24 @@ impl RewardConfig {
             "[0, 600] s",
         )?;
         check_range("reward.force_cost", self.force_cost, 0.0, cost_max, cost_range)?;
+        check_range(
+            "reward.force_ceiling_cost",
+            self.force_ceiling_cost,
+            0.0,
+            cost_max,
+            cost_range,
+        )?;
         if self.costs == CostMode::QualityShare {
             let total_cost = 2.0 * self.shift_cost * (1.0 + self.shift_recency_cost)
                 + self.reversal_cost
-                + self.force_cost;
+                + self.force_cost
+                + self.force_ceiling_cost;
             if total_cost > 1.0 {
                 return Err(EnvError::Invalid {
                     field: "reward.force_cost".into(),
                     message: format!(
-                        "2 × shift_cost × (1 + shift_recency_cost) + reversal_cost + force_cost = {total_cost} \
-                         exceeds 1 (with reward.costs = quality_share the largest control cost of a step must not \
+                        "2 × shift_cost × (1 + shift_recency_cost) + reversal_cost + force_cost + force_ceiling_cost \
+                         = {total_cost} exceeds 1 (with reward.costs = quality_share the largest control cost of a step must not \
                          exceed its reward)"
                     ),
                 });
@@ -334,6 +349,8 @@ pub(crate) struct RewardInput {
     pub shift: ShiftContext,
     /// The force change charged to the agent (0 in the Shift task).
     pub agent_force_change: f64,
+    /// Whether the agent holds the force at its ceiling (never in the Shift task).
+    pub agent_at_force_ceiling: bool,
     pub rider_power_w: f64,
     pub target_power_w: f64,
     pub stalled: bool,
@@ -376,7 +393,12 @@ impl RewardConfig {
             };
             (shift_cost * recency, reversal)
         };
-        let force_cost = self.force_cost * x.agent_force_change.abs().min(1.0);
+        let ceiling_cost = if x.agent_at_force_ceiling {
+            self.force_ceiling_cost
+        } else {
+            0.0
+        };
+        let force_cost = self.force_cost * x.agent_force_change.abs().min(1.0) + ceiling_cost;
         let stall = if x.stalled { -self.stall_penalty + 0.0 } else { 0.0 };
         // `+ 0.0` turns a −0 into +0 so a zero cost prints as 0.
         let (k, total) = match self.costs {

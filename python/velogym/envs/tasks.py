@@ -69,7 +69,7 @@ _COMMON_DOC = """
     | shift | -k * shift_cost * abs(gears actually shifted) | 0.05 | 5 |
     | shift_recency | -k * shift_cost * gears * shift_recency_cost * exp(-dt / 2 s), dt since the previous shift | 0 | 2 |
     | reversal | -k * reversal_cost for a shift undoing one made at most 2 s before | 0 | 10 |
-    | force | -k * force_cost * abs(force change applied by the agent) (0 in Shift) | 0.2 | 1 |
+    | force | -k * force_cost * abs(force change applied by the agent), -k * force_ceiling_cost at full force (0 in Shift) | 0.2, 0 | 1, 0 |
     | stall | -stall_penalty when the episode ends by stalling | 0 | 0 |
     | finish | at the course's end: the steps left to ``max_episode_steps`` at the episode's mean reward | | |
 
