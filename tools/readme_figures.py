@@ -46,6 +46,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import velogym
+from record_sweeps import STRESS_KINDS, failures_of
 from velogym import bench
 from velogym.evaluation import evaluate
 from velogym.policies import reference
@@ -191,9 +192,7 @@ def stress_v2() -> str:
     ]
 
     def rate(f: dict | None) -> str:
-        if f is None:
-            return "—"
-        return f"{100 * f['rate']:.1f} % [{100 * f['lo']:.1f}, {100 * f['hi']:.1f}]"
+        return "—" if f is None else _wilson(f)
 
     for kind in ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated", "any"):
         cells = []
@@ -713,23 +712,16 @@ def agent_goals() -> str:
     cells = " | ".join(f"{score[n]:.1f}" for n in (AGENT_V3, *BASELINES_V3))
     rows.append(f"| score above {best}'s | {cells} | return {diff(best, 'return', '.0f')} "
                 f"| {'yes' if score[AGENT_V3] > score[best] else '**no**'} |")  # fmt: skip
-    reports = {n: stress("ride", n, STRESS_RIDES, quiet=True, version=3).report
-               for n in (AGENT_V3, "pid-both")}  # fmt: skip
-
-    def rate(f: dict) -> str:
-        return f"{100 * f['rate']:.1f} % [{100 * f['lo']:.1f}, {100 * f['hi']:.1f}]"
-
+    failures = {n: failures_of(stress("ride", n, STRESS_RIDES, quiet=True, version=3).report)
+                for n in (AGENT_V3, "pid-both")}  # fmt: skip
     rows += ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
              f"| {AGENT_V3} | pid-both | met |", "| --- | --- | --- | --- |"]  # fmt: skip
-    for kind in ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated"):
-        a, b = (
-            reports[n]["failures_feasible"].get(kind) or reports[n]["failures"][kind]
-            for n in (AGENT_V3, "pid-both")
-        )
+    for kind in STRESS_KINDS:
+        a, b = (failures[n][kind] for n in (AGENT_V3, "pid-both"))
         met = a["lo"] <= b["hi"] and (kind != "fail_chatter" or a["rate"] <= 0.01)
         label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
         label += " (all time)" if kind == "stalled" else ""
-        rows.append(f"| {label} | {rate(a)} | {rate(b)} | {'yes' if met else '**no**'} |")
+        rows.append(f"| {label} | {_wilson(a)} | {_wilson(b)} | {'yes' if met else '**no**'} |")
     note = (f"`velogym evaluate --task ride --policy {AGENT_V3} --compare pid-both fuzzy-both` "
             "(suite `standard-v1`, 4 test seeds per scenario, `--seed 0`) and `velogym stress "
             f"--task ride --task-version 3 --policy NAME --rides {STRESS_RIDES}`. The paired "

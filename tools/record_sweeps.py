@@ -48,14 +48,18 @@ STRESS_BASELINE = {"ride": "pid-both", "shift": "threshold-shift", "cadence": "p
 STRESS_KINDS = ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated")
 
 
-def stress_failures(task: str, policy: str, rides: int, version: int) -> dict:
-    """``velogym stress``'s failure rates of ``policy`` (harsh profile, seed 0), each
-    kind with its 95 % Wilson interval."""
-    from velogym.stress import stress
-
-    report = stress(task, policy, rides, quiet=True, version=version).report
+def failures_of(report: dict) -> dict:
+    """Each of :data:`STRESS_KINDS` of a ``velogym stress`` report: its rate with the
+    95 % Wilson interval, on feasible time where the report counts it there."""
     return {kind: report["failures_feasible"].get(kind) or report["failures"][kind]
             for kind in STRESS_KINDS}  # fmt: skip
+
+
+def stress_failures(task: str, policy: str, rides: int, version: int) -> dict:
+    """:func:`failures_of` ``velogym stress`` of ``policy`` (harsh profile, seed 0)."""
+    from velogym.stress import stress
+
+    return failures_of(stress(task, policy, rides, quiet=True, version=version).report)
 
 
 def record(name: str, out: Path, stress_rides: int = 0) -> dict:

@@ -832,6 +832,7 @@ impl Env {
         } else {
             cfg.rider_model.force_cap()
         };
+        let at_force_ceiling = info.force_fraction >= force_ceiling;
         let mut reward = cfg.reward.terms(
             cfg.reward.power_weight(cfg.task),
             &RewardInput {
@@ -839,7 +840,7 @@ impl Env {
                 shifted_gears: shifted,
                 shift,
                 agent_force_change: if cfg.task.controls_force() { df } else { 0.0 },
-                agent_at_force_ceiling: cfg.task.controls_force() && info.force_fraction >= force_ceiling,
+                agent_at_force_ceiling: cfg.task.controls_force() && at_force_ceiling,
                 rider_power_w: info.rider_power_w,
                 target_power_w: ep.scenario.target_power_w,
                 stalled: ended_by_stall,
@@ -879,7 +880,7 @@ impl Env {
                 shift: (shifted != 0).then_some(shift),
                 force_change_abs: df.abs(),
                 feasible: info.target_feasible,
-                at_force_ceiling: info.force_fraction >= force_ceiling,
+                at_force_ceiling,
                 rider_power_w: info.rider_power_w,
                 time_s: info.time_s,
                 distance_m: info.distance_m,

@@ -21,7 +21,7 @@
 //! [`super::EnvConfig::observe_shift_history`] (v2's default), and the
 //! grade look-ahead for each of `lookahead_m` (v2's default 10, 30, 60 and
 //! 120 m; none in v1). With [`super::EnvConfig::observe_error_integral`]
-//! (off in every version) the last entry is the cadence error summed over
+//! (off in every version) the next entry is the cadence error summed over
 //! the episode's control steps times their length, `Σ e dt`, over the steps
 //! whose error is within ±[`ERROR_INTEGRAL_BAND_RPM`] and clipped at
 //! ±[`ERROR_INTEGRAL_MAX`] (two anti-windups: a descent on which no gear
