@@ -22,6 +22,7 @@ import pytest
 import velogym  # registers the tasks
 from velogym import agents
 from velogym.cli.parser import build_parser
+from velogym.policies.loading import load_policy
 
 try:
     import tomllib
@@ -840,8 +841,10 @@ def _fine_error_figures() -> list[tuple[str, str]]:
     error = float(obs[env.unwrapped.observation_names.index("cadence_error_rpm")])
     scale = error / float(np.arctanh(obs[-1]))
     agent = np.load(agents.path("agent-ride-v3"))
-    spread = float(np.sqrt(agent["obs_var"][8]))  # cadence_error_rpm
-    fine = float(np.tanh(1 / scale) / np.sqrt(agent["obs_var"][-1]))  # 1 rpm, in units
+    seen = gym.make("velogym/Ride-v3", **load_policy("agent-ride-v3", "ride").env_kwargs)
+    index = seen.unwrapped.observation_names.index  # the agent's own layout
+    spread = float(np.sqrt(agent["obs_var"][index("cadence_error_rpm")]))
+    fine = float(np.tanh(1 / scale) / np.sqrt(agent["obs_var"][index("cadence_error_fine")]))
     assert round(spread, -1) == 20 and 0.6 < fine < 0.73, (
         spread,
         fine,

@@ -291,6 +291,33 @@ def test_the_fine_error_a_policy_chooses_is_the_error_it_sees():
         assert vobs[0, -1] == obs[-1]
 
 
+def test_the_power_error_a_policy_chooses_is_the_power_meter_it_sees():
+    """``observe_power_error`` is a policy's choice: the last entry is the info's
+    rider power against the target power entry, clipped into [-1, 3], after the
+    fine error when both are on, in the env and the vector env; it reaches both
+    bounds when the rider pedals hard and then not at all."""
+    assert "observe_power_error" in POLICY_ENV_KWARGS
+    kwargs = {"observe_fine_error": True, "observe_power_error": True,
+              "action_mode": "multi_discrete"}  # fmt: skip
+    env = gym.make("velogym/Ride-v3", **kwargs)
+    vec = gym.make_vec("velogym/Ride-v3", num_envs=2, **kwargs)
+    names = env.unwrapped.observation_names
+    assert names[-2:] == ["cadence_error_fine", "power_error"]
+    assert (env.observation_space.low[-1], env.observation_space.high[-1]) == (-1.0, 3.0)
+    (obs, _), _ = env.reset(seed=4), vec.reset(seed=[4, 5])
+    seen = []
+    for k in range(300):
+        action = [20 if k < 150 else 0, 2]  # the most force, then none, in the same gear
+        obs, *_, info = env.step(np.array(action))
+        vobs, *_ = vec.step(np.array([action] * 2))
+        target = obs[names.index("target_power_w")]
+        expected = np.clip((info["rider_power_w"] - target) / target, -1.0, 3.0)
+        assert obs[-1] == pytest.approx(expected, rel=1e-5, abs=1e-6)
+        assert vobs[0, -1] == obs[-1]
+        seen.append(obs[-1])
+    assert max(seen) == 3.0 and min(seen) == -1.0
+
+
 def huge_member_npz(path, shape):
     """A valid policy plus a member whose .npy header declares ``shape``
     float64 (and holds no data: nothing may read it)."""

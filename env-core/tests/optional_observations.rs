@@ -2,12 +2,15 @@
 //! the error integral (`observe_error_integral`: `Σ e dt` of the episode's steps
 //! within the band, clipped at its bound, reset with the episode) and the fine
 //! error (`observe_fine_error`: `tanh(e / 2 rpm)`, after the integral when both
-//! are on). Each is the last entry when on, and nothing else of the ride changes.
+//! are on) and the power error (`observe_power_error`: `(P − P_target) /
+//! P_target`, clipped, after both). Each is the last entry when on, and nothing
+//! else of the ride changes.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use velogym_core::env::observation::{
     ERROR_INTEGRAL_BAND_RPM, ERROR_INTEGRAL_MAX, ERROR_INTEGRAL_NAME, FINE_ERROR_NAME, FINE_ERROR_SCALE_RPM,
+    MAX_DIM, POWER_ERROR_BOUNDS, POWER_ERROR_NAME,
 };
 use velogym_core::env::{Action, Env, EnvConfig, ResetOptions, StepResult, Task};
 
@@ -190,4 +193,84 @@ fn it_is_the_cadence_error_through_tanh_and_changes_nothing_else() {
             "the rides cover errors under 1 rpm and beyond the lens"
         );
     }
+}
+
+#[test]
+fn the_power_error_is_off_in_every_version_and_last_after_the_others() {
+    for version in 1..=3 {
+        for task in [Task::Cadence, Task::Shift, Task::Ride] {
+            assert!(
+                !EnvConfig::for_version(task, version).observe_power_error,
+                "{task:?} v{version}"
+            );
+        }
+        let off = env(&format!(r#"{{"version": {version}}}"#));
+        let all = env(&format!(
+            r#"{{"version": {version}, "observe_error_integral": true, "observe_fine_error": true,
+                "observe_power_error": true}}"#
+        ));
+        assert_eq!(all.observation_dim(), off.observation_dim() + 3);
+        let layout = all.observation_layout();
+        let n = layout.len();
+        assert_eq!(
+            layout.names[n - 3..],
+            [ERROR_INTEGRAL_NAME, FINE_ERROR_NAME, POWER_ERROR_NAME]
+        );
+        assert_eq!(layout.names[..n - 3], off.observation_layout().names[..]);
+        assert_eq!([layout.low[n - 1], layout.high[n - 1]], POWER_ERROR_BOUNDS);
+    }
+}
+
+#[test]
+fn the_power_error_is_the_rider_power_against_the_target_and_changes_nothing_else() {
+    let [lo, hi] = POWER_ERROR_BOUNDS;
+    for normalize in [false, true] {
+        let json =
+            |on: bool| format!(r#"{{"version": 3, "normalize": {normalize}, "observe_power_error": {on}}}"#);
+        let (mut on, mut off) = (env(&json(true)), env(&json(false)));
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let (mut inside, mut above, mut none) = (false, false, false);
+        for episode in 0..3u64 {
+            on.reset(Some(episode), &ResetOptions::default()).unwrap();
+            off.reset(Some(episode), &ResetOptions::default()).unwrap();
+            let target = on.scenario().unwrap().target_power_w;
+            for step in 0..2000 {
+                let power = on.info().unwrap().rider_power_w;
+                let seen = *observation(&on).last().unwrap();
+                let expected = (((power - target) / target) as f32).clamp(lo, hi);
+                assert_eq!(seen, expected, "normalize {normalize}");
+                inside |= expected > lo && expected < hi && expected != 0.0;
+                above |= expected == hi;
+                none |= expected == lo;
+                // Push the force up for a while, then let it fall to nothing.
+                let push = if step % 600 < 300 { 0.1 } else { -0.1 };
+                let action = Action {
+                    force_change: push * rng.random_range(0.5..=1.0),
+                    shift: random_shift(&mut rng, 0.02),
+                };
+                let (a, _) = step_both(&mut on, &mut off, action);
+                if a.terminated || a.truncated {
+                    break;
+                }
+            }
+        }
+        assert!(
+            inside && above && none,
+            "the rides cover no power, power near the target and beyond the bound"
+        );
+    }
+}
+
+#[test]
+fn every_optional_entry_and_the_most_look_aheads_fit_the_largest_observation() {
+    let ahead: Vec<String> = (0..64).map(|k| format!("{k}.0")).collect();
+    let mut all = env(&format!(
+        r#"{{"version": 3, "lookahead_m": [{}], "observe_error_integral": true,
+            "observe_fine_error": true, "observe_power_error": true}}"#,
+        ahead.join(", ")
+    ));
+    assert_eq!(all.observation_dim(), MAX_DIM);
+    all.reset(Some(0), &ResetOptions::default()).unwrap();
+    let obs = observation(&all);
+    assert!(obs.iter().all(|x| x.is_finite()));
 }

@@ -199,6 +199,13 @@ pub struct EnvConfig {
     /// last: the first rpm of error as a network with inputs scaled by their
     /// spread can tell it apart. Default false in every version.
     pub observe_fine_error: bool,
+    /// Observe the rider's power against the target, as a power meter shows
+    /// it: `(P_rider − P_target) / P_target` (`power_error`,
+    /// [`super::observation::POWER_ERROR_BOUNDS`]), last. The reward's power
+    /// term is a function of it; without it the power is hidden behind the
+    /// rider's weight, which no other entry shows. Default false in every
+    /// version.
+    pub observe_power_error: bool,
     /// Map each observation affinely from its bounds to [−1, 1] (the Python
     /// side then declares the Box as [−1, 1]). Default false (raw units).
     pub normalize: bool,
@@ -237,6 +244,7 @@ impl Default for EnvConfig {
             observe_shift_history: false,
             observe_error_integral: false,
             observe_fine_error: false,
+            observe_power_error: false,
             normalize: false,
             min_shift_interval_s: 0.0,
             reward: RewardConfig::default(),
@@ -455,14 +463,15 @@ impl EnvConfig {
     }
 
     /// Values in one observation: 9, + 2 with `observe_shift_history`, +
-    /// `lookahead_m.len()`, + 1 with `observe_error_integral`, + 1 with
-    /// `observe_fine_error`.
+    /// `lookahead_m.len()`, + 1 each with `observe_error_integral`,
+    /// `observe_fine_error` and `observe_power_error`.
     pub fn observation_dim(&self) -> usize {
         super::observation::BASE_DIM
             + self.shift_history_dim()
             + self.lookahead_m.len()
             + usize::from(self.observe_error_integral)
             + usize::from(self.observe_fine_error)
+            + usize::from(self.observe_power_error)
     }
 
     /// Observation entries of the shift history: 2 or 0.

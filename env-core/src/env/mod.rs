@@ -26,9 +26,10 @@
 //! | `reward.gate_power_by_cadence` | false | false | true |
 //!
 //! Every version offers the minimum dwell ([`EnvConfig::min_shift_interval_s`],
-//! with [`Env::write_action_mask`]), the observed error integral and fine
-//! error ([`EnvConfig::observe_error_integral`],
-//! [`EnvConfig::observe_fine_error`]), the step's constrained-RL `cost`,
+//! with [`Env::write_action_mask`]), the observed error integral, fine
+//! error and power error ([`EnvConfig::observe_error_integral`],
+//! [`EnvConfig::observe_fine_error`], [`EnvConfig::observe_power_error`]),
+//! the step's constrained-RL `cost`,
 //! `shift_blocked` and `target_feasible` ([`StepInfo`]), and every episode
 //! statistic. A v1 episode is what it was before v2 existed, bit for bit
 //! (`tests/recorded_versions.rs`), and a v2 episode what it was before v3
@@ -994,10 +995,16 @@ impl Env {
                 norm,
             );
         }
+        let mut at = next + ahead + usize::from(self.config.observe_error_integral);
         if self.config.observe_fine_error {
-            let at = next + ahead + usize::from(self.config.observe_error_integral);
             let fine = (ep.info.cadence_error_rpm / observation::FINE_ERROR_SCALE_RPM).tanh();
             out[at] = encode(fine, -1.0, 1.0, 0.0, 1.0, norm);
+            at += 1;
+        }
+        if self.config.observe_power_error {
+            let target = ep.scenario.target_power_w;
+            let [lo, hi] = observation::POWER_ERROR_BOUNDS;
+            out[at] = encode((ep.info.rider_power_w - target) / target, lo, hi, 0.0, 1.0, norm);
         }
         Ok(())
     }

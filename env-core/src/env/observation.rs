@@ -15,7 +15,8 @@
 //! | 10 | `last_shift_direction` (v2) | +1 harder, −1 easier, 0 none yet | −1 | 1 | 0 | 1 |
 //! | 9 (+ 2) + k | `grade_ahead_{k+1}` | rise/run | −0.5 | 0.5 | 0 | 0.05 |
 //! | next | `cadence_error_integral_rpm_s` (optional) | rpm·s | −300 | 300 | 0 | 30 |
-//! | last | `cadence_error_fine` (optional) | 1 | −1 | 1 | 0 | 1 |
+//! | next | `cadence_error_fine` (optional) | 1 | −1 | 1 | 0 | 1 |
+//! | last | `power_error` (optional) | (P − P_target) / P_target | −1 | 3 | 0 | 1 |
 //!
 //! The two shift-history entries are there with
 //! [`super::EnvConfig::observe_shift_history`] (v2's default), and the
@@ -28,11 +29,18 @@
 //! holds the target does not fill it): the memory a PID's integral term
 //! keeps, so that a memoryless policy can act on it and hold a steady state
 //! with no offset. With [`super::EnvConfig::observe_fine_error`] (off in
-//! every version) the last entry is `tanh(e / FINE_ERROR_SCALE_RPM)`, the
+//! every version) the next entry is `tanh(e / FINE_ERROR_SCALE_RPM)`, the
 //! cadence error seen through a lens that keeps its first rpm apart: a
 //! network whose inputs are scaled by their spread over the rides (for the
 //! error most of it from descents no gear holds) sees 1 rpm as a small
 //! fraction of a unit in `cadence_error_rpm`, and here 1 rpm reads 0.46.
+//! With [`super::EnvConfig::observe_power_error`] (off in every version) the
+//! last entry is the rider's power against the target,
+//! `(P_rider − P_target) / P_target` clipped into [`POWER_ERROR_BOUNDS`]:
+//! what a power meter shows, and the error the reward's power term prices
+//! (`P_rider` is the step's `info.rider_power_w`). The base entries show the
+//! force as a fraction of the rider's weight, which they do not show, so
+//! without it a policy cannot tell how far the power is from the target.
 //! `time_since_shift_s` is the time since the last gear
 //! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
 //! also reads before the first shift: with it, v2's recency and reversal
@@ -57,9 +65,13 @@ use serde::{Deserialize, Serialize};
 /// Number of observation entries before the grade look-ahead.
 pub const BASE_DIM: usize = 9;
 
-/// Largest observation: the base values, the shift history and the most
-/// grade look-aheads.
-pub const MAX_DIM: usize = BASE_DIM + SHIFT_HISTORY_DIM + super::config::MAX_LOOKAHEAD;
+/// Entries a configuration may add last: the error integral, the fine
+/// error and the power error.
+pub const OPTIONAL_DIM: usize = 3;
+
+/// Largest observation: the base values, the shift history, the most grade
+/// look-aheads and every optional entry.
+pub const MAX_DIM: usize = BASE_DIM + SHIFT_HISTORY_DIM + super::config::MAX_LOOKAHEAD + OPTIONAL_DIM;
 /// Largest cassette the observation bounds allow.
 pub const MAX_GEARS: usize = 64;
 
@@ -148,6 +160,13 @@ pub const FINE_ERROR_NAME: &str = "cadence_error_fine";
 /// 2 rpm 0.76, and 5 rpm and more are all near ±1.
 pub const FINE_ERROR_SCALE_RPM: f64 = 2.0;
 
+/// Name of the optional power error entry.
+pub const POWER_ERROR_NAME: &str = "power_error";
+/// Bounds of the power error `(P − P_target) / P_target`: −1 is no power,
+/// 3 four times the target (the reward's power quality is 0 from ±1 on
+/// with its default scale). Normalized with center 0 and scale 1.
+pub const POWER_ERROR_BOUNDS: [f32; 2] = [-1.0, 3.0];
+
 /// Bounds of every `grade_ahead_k`.
 pub const GRADE_AHEAD_BOUNDS: [f32; 2] = [-0.5, 0.5];
 
@@ -177,8 +196,8 @@ pub struct ObservationLayout {
 
 impl ObservationLayout {
     /// The layout of `config` with `gear_count` cogs: the base entries,
-    /// then the shift history, the grade look-ahead, the error integral and
-    /// the fine error, each if the configuration observes it.
+    /// then the shift history, the grade look-ahead, the error integral, the
+    /// fine error and the power error, each if the configuration observes it.
     pub fn new(config: &super::EnvConfig, gear_count: usize) -> Self {
         let mut names: Vec<String> = BASE_NAMES.iter().map(|s| (*s).to_owned()).collect();
         let mut units: Vec<String> = BASE_UNITS.iter().map(|s| (*s).to_owned()).collect();
@@ -219,6 +238,14 @@ impl ObservationLayout {
             units.push("1".to_owned());
             low.push(-1.0);
             high.push(1.0);
+            center.push(0.0);
+            scale.push(1.0);
+        }
+        if config.observe_power_error {
+            names.push(POWER_ERROR_NAME.to_owned());
+            units.push("1".to_owned());
+            low.push(POWER_ERROR_BOUNDS[0]);
+            high.push(POWER_ERROR_BOUNDS[1]);
             center.push(0.0);
             scale.push(1.0);
         }

@@ -52,7 +52,8 @@ _COMMON_DOC = """
     | 9(+2)+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 | 0 | 0.05 |
 
     v2 observes the shift history and the grade 10, 30, 60 and 120 m ahead: 15
-    entries (v1: 9); ``observe_error_integral`` and ``observe_fine_error`` add one each, last.
+    entries (v1: 9); ``observe_error_integral``, ``observe_fine_error`` and
+    ``observe_power_error`` add one each, last.
 
     ## Rewards
 
@@ -141,6 +142,7 @@ _COMMON_DOC = """
     | ``observe_shift_history`` | v1 False, v2 True | observe the time since the last shift and its direction |
     | ``observe_error_integral`` | False | observe ``cadence_error_integral_rpm_s``, the cadence error summed over the episode's steps within ±10 rpm (rpm·s, clipped at ±300): a PID's integral term as an observation |
     | ``observe_fine_error`` | False | observe ``cadence_error_fine = tanh(error / 2 rpm)``, in [-1, 1]: the first rpm of error stands out after scaling by the spread |
+    | ``observe_power_error`` | False | observe ``power_error = (P_rider - P_target) / P_target``, in [-1, 3]: a power meter; the force fraction alone hides the rider's weight |
     | ``min_shift_interval_s`` | 0 | minimum dwell between shifts (s, 0-60; tasks with shifts) |
     | ``max_force_change`` | 0.1 | the force change of action 1 (the thesis's fuzzy controllers use 1.0) |
     | ``force_levels`` | 21 | MultiDiscrete force levels over [-max, max] |
@@ -387,6 +389,7 @@ class VelogymEnv(gym.Env):
         observe_shift_history: bool | None = None,
         observe_error_integral: bool | None = None,
         observe_fine_error: bool | None = None,
+        observe_power_error: bool | None = None,
         min_shift_interval_s: float | None = None,
         max_force_change: float | None = None,
         force_levels: int | None = None,
@@ -409,7 +412,7 @@ class VelogymEnv(gym.Env):
             self.task, version=version, action_mode=action_mode, normalize=normalize,
             lookahead_m=lookahead_m, observe_shift_history=observe_shift_history,
             observe_error_integral=observe_error_integral, observe_fine_error=observe_fine_error,
-            min_shift_interval_s=min_shift_interval_s,
+            observe_power_error=observe_power_error, min_shift_interval_s=min_shift_interval_s,
             max_force_change=max_force_change, force_levels=force_levels, reward=reward,
             episode=episode, stats=stats, randomization=randomization, rider_model=rider_model,
             drivetrain=drivetrain, sim=sim, max_episode_steps=max_episode_steps,

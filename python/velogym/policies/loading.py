@@ -36,9 +36,8 @@ The evaluation contract: a benchmark scores every policy on the task's own
 reward, episode rules, rider, bike and physics. A policy chooses only how it
 sees and acts, the env kwargs of :data:`~velogym.policies.source.POLICY_ENV_KWARGS`
 (``action_mode``, ``force_levels``, ``max_force_change``, ``lookahead_m``,
-``normalize``, ``observe_error_integral``, ``observe_fine_error``, and the dwell
-``min_shift_interval_s``, which only
-takes shifts away). What the env kwargs of any kind of policy (an ``.npz``
+``normalize``, ``observe_error_integral``, ``observe_fine_error``, ``observe_power_error``,
+and the dwell ``min_shift_interval_s``, which only takes shifts away). What the env kwargs of any kind of policy (an ``.npz``
 header, ``velogym.json``, a user's ``env_kwargs``) set besides
 (``reward``, ``episode``, ``max_episode_steps``, ``randomization``, ...)
 is set aside when the policy is loaded (:func:`~velogym.policies.source.split_policy_env_kwargs`,

@@ -14,13 +14,14 @@ from velogym.policies.errors import PolicyLoadError
 from velogym.policies.model_files import ModelOptions
 
 #: The env kwargs a policy may choose: how it sees (observation options, the error
-#: integral and the fine error among them: functions of what it saw), how it
+#: integral and the fine error among them: functions of what it saw; the power error,
+#: what a power meter shows), how it
 #: acts (the action mode and its scales) and a dwell it holds itself to
 #: (``min_shift_interval_s``: a shift asked for inside it becomes no shift, at no cost,
 #: as pid-both's own 1.1 s; it only takes actions away). The task fixes all others.
 POLICY_ENV_KWARGS = ("action_mode", "force_levels", "max_force_change", "lookahead_m",
                      "normalize", "observe_error_integral", "observe_fine_error",
-                     "min_shift_interval_s")  # fmt: skip
+                     "observe_power_error", "min_shift_interval_s")  # fmt: skip
 
 
 def split_policy_env_kwargs(
