@@ -853,7 +853,7 @@ def _fine_error_figures() -> list[tuple[str, str]]:
     return [("docs/tasks/index.md", f"`cadence_error_fine = {lens}`"),
             ("docs/tasks/index.md", f"about {spread:.0f} rpm for the cadence error"),
             ("docs/training.md", f"fine cadence error instead (`observe_fine_error`, `{lens}`)"),
-            ("docs/agents.md", f"`{lens}` in its observation"),
+            ("docs/agents.md", f"the fine cadence error `{lens}`"),
             ("docs/changelog.md", f"`cadence_error_fine = {lens}`")]  # fmt: skip
 
 

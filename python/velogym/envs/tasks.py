@@ -52,8 +52,7 @@ _COMMON_DOC = """
     | 9(+2)+k | grade ``lookahead_m[k]`` metres ahead | rise/run | -0.5 | 0.5 | 0 | 0.05 |
 
     v2 observes the shift history and the grade 10, 30, 60 and 120 m ahead: 15
-    entries (v1: 9); ``observe_error_integral``, ``observe_fine_error`` and
-    ``observe_power_error`` add one each, last.
+    entries (v1: 9); the three optional error observations below add one each, last.
 
     ## Rewards
 
@@ -93,10 +92,9 @@ _COMMON_DOC = """
     env's, an ``(N, K)`` array; sb3-contrib's ``MaskablePPO`` calls it) gives
     the allowed actions as int8, each discrete component's choices in order
     (Ride ``multi_discrete``: 21 force levels, then 5 shifts); with a dwell on,
-    ``info["action_mask"]`` holds it too, as Taxi-v3 does. ``info["cost"]``
-    is the step's constrained-RL cost (Safety-Gymnasium's convention): 1 for
-    a shift less than 1 s after the previous one (chatter) plus 1 for a
-    reversal within 2 s. ``info["target_feasible"]`` says whether some gear
+    ``info["action_mask"]`` holds it too, as Taxi-v3 does. ``info["cost"]`` is
+    the step's constrained-RL cost (Safety-Gymnasium's): 1 for a shift less
+    than 1 s after the previous one (chatter) plus 1 for a reversal in 2 s. ``info["target_feasible"]`` says whether some gear
     could hold the target at that grade and wind with at most full force.
 
     ## Starting state
@@ -108,9 +106,8 @@ _COMMON_DOC = """
     a roadster, sports or racing bike, chainring 32 or 42, a start speed of
     2-8 m/s, the gear nearest the target cadence and the force of a rider
     holding the target power. ``reset(options=...)`` fixes any part:
-    ``course`` (a scenario-file course: constant, ramp, profile or gpx),
-    ``wind`` (a scenario-file wind), ``rider_mass_kg``,
-    ``target_cadence_rpm``, ``target_power_w``, ``preset``,
+    ``course`` (a scenario-file course: constant, ramp, profile or gpx), ``wind``
+    (a scenario-file wind), ``rider_mass_kg``, ``target_cadence_rpm``, ``target_power_w``, ``preset``,
     ``initial_speed_mps``, ``gear``, ``force_fraction``, ``front_teeth``.
     Unknown keys raise ValueError. ``reset(seed=s)`` reseeds the env's Rust
     stream from ``s``; ``reset()`` continues it.
