@@ -95,6 +95,72 @@ def test_train_reward_is_for_training_only(tmp_path, capsys):
     assert not other.exists() or not any(other.iterdir())
 
 
+def test_reward_until_switches_the_training_reward_to_the_tasks_own(tmp_path, capsys):
+    """--reward-until N trains on --reward up to env-step N, then on the task's own reward:
+    the switch is noted once, at the first rollout from N on, and recorded; the training
+    episodes' returns after it are the task's; a resume with another N, an N without
+    --reward or beyond --steps, and the RLlib backend are refused, writing nothing."""
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    # Shifts cost almost nothing until step 1024 (rollouts of 4 x 32 = 128 steps).
+    cheap = '{"shift_cost": 0.0, "shift_recency_cost": 0, "reversal_cost": 0}'
+    loud = [a for a in FAST if a != "--quiet"]
+    assert main(["train", "--task", "shift", "--task-version", "3", "--algo", "ppo", "--steps",
+                 "2048", "--eval-every", "512", "--out", str(out), "--reward", cheap,
+                 "--reward-until", "1024", *loud]) == 0  # fmt: skip
+    captured = capsys.readouterr()
+    notes = [
+        line for line in (captured.out + captured.err).splitlines() if "--reward-until" in line
+    ]
+    assert notes == ["step 1,024: training on the task's own reward from here on "
+                     "(--reward-until 1024)"]  # fmt: skip
+    meta = json.loads((out / "velogym.json").read_text())
+    assert (meta["train_reward"], meta["train_reward_until"]) == (json.loads(cheap), 1024)
+    ckpt = json.loads((out / "checkpoints" / "step-000000002048" / "checkpoint.json").read_text())
+    assert ckpt["train_reward_until"] == 1024
+    before = snapshot(out)
+    assert train(out, "--resume", "--reward-until", "512", task="shift", steps=4096) == 2
+    assert "--reward-until 512 (the checkpoint: 1024)" in capsys.readouterr().err
+    assert snapshot(out) == before
+    other = tmp_path / "other"
+    for extra, says in ((["--reward-until", "512"], "give the reward to train with"),
+                        (["--reward", cheap, "--reward-until", "4096"], "[1, --steps = 2048]"),
+                        (["--reward", cheap, "--reward-until", "0"], "[1, --steps = 2048]")):  # fmt: skip
+        assert train(other, *extra, task="shift", steps=2048) == 2
+        assert says in capsys.readouterr().err
+    assert main(["train", "--task", "shift", "--algo", "ppo", "--backend", "rllib", "--quiet",
+                 "--out", str(other), "--reward", cheap, "--reward-until", "512"]) == 2  # fmt: skip
+    assert "only the sb3 and sbx backends" in capsys.readouterr().err
+    assert not other.exists() or not any(other.iterdir())
+
+
+def test_the_sb3_batch_switches_its_reward_mid_episode():
+    """``VelogymSB3VecEnv.set_reward``: the ride goes on, and the steps after the switch earn
+    what a batch on the new reward earns; a bad field is refused and changes nothing."""
+    pytest.importorskip("stable_baselines3")
+    import velogym
+    from velogym.sb3 import make_sb3_vec_env
+
+    cheap = {"shift_cost": 0.0, "shift_recency_cost": 0.0, "reversal_cost": 0.0}
+    switched = make_sb3_vec_env("velogym/Shift-v3", num_envs=3, reward=cheap)
+    task = make_sb3_vec_env("velogym/Shift-v3", num_envs=3)
+    for venv in (switched, task):
+        venv.seed(5)
+        venv.reset()
+    shifts = np.array([[4, 2, 0], [2, 2, 2], [0, 4, 2]] * 20)
+    with pytest.raises(velogym.EnvError, match="shift_cost"):
+        switched.set_reward({"shift_cost": -1})
+    for k, actions in enumerate(shifts):
+        if k == 30:
+            switched.set_reward(None)
+        (o1, r1, *_), (o2, r2, *_) = (v.step(actions) for v in (switched, task))
+        np.testing.assert_array_equal(o1, o2)
+        if k >= 30:
+            np.testing.assert_array_equal(r1, r2)
+        elif np.any(actions != 2):
+            assert np.any(r1 > r2), "before the switch shifts cost nothing"
+
+
 def test_train_profile_randomizes_the_training_envs_only(tmp_path, capsys, monkeypatch):
     """--profile harsh gives the training envs the stress distributions; validation, the
     final evaluation and the exported policy keep the env's own, and a resume with another

@@ -43,21 +43,22 @@ def draw(name: str, out: Path = OUT) -> Path:
 
 
 def draw_sweeps(out: Path = OUT) -> list[Path]:
-    """``out/sweep-v<N>-<k>.png``: every seed's validation curves of the k-th
-    sweep recorded in ``docs/training/sweeps-v<N>.json`` (those that hold the
+    """``out/sweep-v<N>-<k>.png`` (``sweep-<task>-v<N>-<k>.png`` but for Ride): every
+    seed's validation curves of the k-th sweep recorded in ``docs/training/sweeps-v<N>.json``
+    (``sweeps-<task>-v<N>.json``; those that hold the
     seeds' logs), as ``velogym train --seeds`` draws them."""
     import json
 
     from velogym.train.sweep import sweep_curves
 
     paths = []
-    for record in sorted((OUT.parent / "training").glob("sweeps-v*.json")):
-        version = record.stem.removeprefix("sweeps-v")
+    for record in sorted((OUT.parent / "training").glob("sweeps-*.json")):
+        kind = record.stem.removeprefix("sweeps-")  # v3, shift-v3
         for k, entry in enumerate(json.loads(record.read_text(encoding="utf-8"))["sweeps"]):
             if "logs" not in entry:
                 continue
             summary = entry["summary"]
-            path = out / f"sweep-v{version}-{k}.png"
+            path = out / f"sweep-{kind}-{k}.png"
             sweep_curves({int(s): rows for s, rows in entry["logs"].items()}, path,
                          title=f"{summary['env_id']}: {entry['name']}, every seed's validation",
                          reference=summary["reference"])  # fmt: skip

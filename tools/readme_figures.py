@@ -12,9 +12,10 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``thesis-table`` | the reproduction's checks (``velogym.reproduce.compute()``, as ``velogym reproduce`` writes them to metrics.json) |
 | ``measured-figures`` | the accuracy runs of the thesis's uncontrolled ride through ``velogym.simulate`` |
 | ``agent-ride`` | ``velogym evaluate`` of agent-ride and fuzzy-both on the suite (per course too) and ``velogym stress`` of both on 2000 harsh rides (about 20 s) |
-| ``training-v2``, ``training-v3`` | ``docs/training/sweeps-v2.json`` and ``sweeps-v3.json``, finished ``velogym train --seeds`` sweeps on the v2 and v3 tasks recorded by ``tools/record_sweeps.py``: every seed's selected checkpoint on the test seeds beside the baselines on the same episodes |
+| ``training-v2``, ``training-v3``, ``training-shift-v3`` | ``docs/training/sweeps-v2.json``, ``sweeps-v3.json`` and ``sweeps-shift-v3.json``, finished ``velogym train --seeds`` sweeps on the v2 and v3 tasks recorded by ``tools/record_sweeps.py``: every seed's selected checkpoint on the test seeds beside the baselines on the same episodes |
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
 | ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
+| ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
 | ``bench-env-2026-12-18`` | the same table from ``docs/benchmarks/bench-env-2026-12-18-avx2.json``, the measurement of 2026-12-18 on an AVX2 machine, kept as the record |
@@ -133,7 +134,7 @@ POLICIES_V2 = {
 #: The v3 tasks' baselines, the fuzzy reference first, with the classical shifter.
 POLICIES_V3 = {
     "cadence": ["fuzzy-force", "pid", "constant"],
-    "shift": ["fuzzy-shift", "threshold-shift", "constant"],
+    "shift": ["fuzzy-shift", "threshold-shift", "agent-shift-v3", "constant"],
     "ride": ["fuzzy-both", "pid-both", "agent-ride-v3", "fuzzy-force", "pid", "constant"],
 }
 
@@ -554,7 +555,10 @@ def bench_goals() -> str:
 
 
 #: The recorded sweeps of each task version (``tools/record_sweeps.py --json``).
-SWEEPS = {v: README.parent / "docs" / "training" / f"sweeps-v{v}.json" for v in (2, 3)}
+#: The recorded sweeps by (task, version) (``tools/record_sweeps.py``).
+SWEEPS = {("ride", 2): README.parent / "docs" / "training" / "sweeps-v2.json",
+          ("ride", 3): README.parent / "docs" / "training" / "sweeps-v3.json",
+          ("shift", 3): README.parent / "docs" / "training" / "sweeps-shift-v3.json"}  # fmt: skip
 #: The columns of the sweeps' tables: (title, test metric, format).
 SWEEP_V2_COLUMNS = (("\\|error\\| rpm", "mean_abs_cadence_error_rpm", ".2f"),
                     ("shifts/km", "shifts_per_km", ".2f"), ("reversals", "reversals", ".1f"),
@@ -573,13 +577,14 @@ def _machine_text(m: dict) -> str:
     return f"{m['cpu']} ({m['instruction_set']}, {m['cores']} cores)"
 
 
-def training_sweeps(version: int) -> str:
-    """Each recorded sweep of task version ``version``: its seeds, their selected
+def training_sweeps(version: int, task: str = "ride") -> str:
+    """Each recorded sweep of ``task`` version ``version``: its seeds, their selected
     checkpoints on the test seeds beside the baselines on the same episodes
-    (``docs/training/sweeps-v<version>.json``)."""
-    doc = json.loads(SWEEPS[version].read_text(encoding="utf-8"))
+    (:data:`SWEEPS`)."""
+    doc = json.loads(SWEEPS[task, version].read_text(encoding="utf-8"))
     head = " | ".join(t for t, _, _ in SWEEP_V2_COLUMNS)
-    rows = [f"| run | seed | env-steps | wall-clock s | s to fuzzy-both's val. error | "
+    ref = reference(task, version)
+    rows = [f"| run | seed | env-steps | wall-clock s | s to {ref}'s val. error | "
             f"chosen step | score | {head} |",
             "| --- " * (7 + len(SWEEP_V2_COLUMNS)) + "|"]  # fmt: skip
     for entry in doc["sweeps"]:
@@ -607,9 +612,11 @@ def training_sweeps(version: int) -> str:
     note = (f"The test seeds of `{doc['sweeps'][0]['summary']['suite']}` on "
             f"`{doc['sweeps'][0]['summary']['env_id']}`, 95 % intervals (stratified bootstrap); "
             f"score: the mean over scenarios of the normalized score (0 = constant, 100 = "
-            f"fuzzy-both). Each seed's checkpoint chosen by the rule {rule!r}, fixed before "
+            f"{ref}). Each seed's checkpoint chosen by the rule {rule!r}, fixed before "
             f"training. {trained}, recorded with `python tools/record_sweeps.py`.")  # fmt: skip
-    begin, end = markers(f"training-v{version}")
+    begin, end = markers(
+        f"training-v{version}" if task == "ride" else f"training-{task}-v{version}"
+    )
     return "\n".join([begin, "", *rows, "", note, "", *sweep_stress(doc), end])
 
 
@@ -669,16 +676,13 @@ def feasible_error_row(mean: Callable[[str, str], float], diff: Callable[..., st
     )
 
 
-def agent_goals() -> str:
-    """Issue 20's goals for agent-ride-v3 on Ride-v3: the suite's test seeds
-    (each metric against the better of pid-both and fuzzy-both, with the paired
-    bootstrap interval of the per-episode difference), the force variation
-    against fuzzy-both's, the score against pid-both's, and velogym stress
-    (2000 harsh rides, failures on feasible time) against pid-both."""
-    ev = evaluate("ride", [AGENT_V3, *BASELINES_V3], quiet=True, version=3)
-    res = ev.results
-    suite = {n: res["policies"][n]["suite"] for n in (AGENT_V3, *BASELINES_V3)}
-    pairs = {p["y"]: p["mean_difference"] for p in res["paired_differences"] if p["x"] == AGENT_V3}
+def _paired(task: str, names: tuple[str, ...]) -> tuple[dict, Callable, Callable, dict]:
+    """``velogym evaluate`` of ``names`` (the agent first) on the v3 task: each policy's
+    suite block, ``mean(name, key)`` and ``diff(against, key, fmt)``, the agent's paired
+    per-episode difference with its interval."""
+    res = evaluate(task, list(names), quiet=True, version=3).results
+    suite = {n: res["policies"][n]["suite"] for n in names}
+    pairs = {p["y"]: p["mean_difference"] for p in res["paired_differences"] if p["x"] == names[0]}
 
     def mean(name: str, key: str) -> float:
         return suite[name]["metrics"][key]["mean"]["point"]
@@ -687,50 +691,112 @@ def agent_goals() -> str:
         d = pairs[against][key]
         return f"{d['point']:+{fmt}} [{d['lo']:+{fmt}}, {d['hi']:+{fmt}}]"
 
+    return suite, mean, diff, pairs
+
+
+def _goal_row(names: tuple[str, ...], title: str, key: str, factor: float, fmt: str,
+              against: str, mean: Callable, diff: Callable, pairs: dict) -> str:  # fmt: skip
+    """A goal: the agent's mean at most ``factor`` x ``against``'s (and, for a ratio, the
+    paired interval of the difference below 0)."""
+    agent = mean(names[0], key)
+    met = agent <= factor * mean(against, key) + 1e-12 and (
+        factor == 1.0 or pairs[against][key]["hi"] < 0
+    )
+    sign = "≤" if factor == 1.0 else f"≤ {factor:g} x"
+    cells = " | ".join(format(mean(n, key), fmt) for n in names)
+    return (f"| {title} {sign} {against}'s | {cells} | {diff(against, key, fmt)} "
+            f"| {'yes' if met else '**no**'} |")  # fmt: skip
+
+
+def _score_row(names: tuple[str, ...], suite: dict, against: str, diff: Callable) -> str:
+    score = {n: suite[n]["normalized_score_iqm"] for n in names}
+    cells = " | ".join(f"{score[n]:.1f}" for n in names)
+    return (f"| score above {against}'s | {cells} | return {diff(against, 'return', '.0f')} "
+            f"| {'yes' if score[names[0]] > score[against] else '**no**'} |")  # fmt: skip
+
+
+def _stress_rows(task: str, agent: str, baseline: str) -> list[str]:
+    """``velogym stress`` of the agent and the classical baseline: each failure kind with its
+    Wilson interval, met when the agent's interval reaches down to the baseline's."""
+    failures = {n: failures_of(stress(task, n, STRESS_RIDES, quiet=True, version=3).report)
+                for n in (agent, baseline)}  # fmt: skip
+    rows = ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
+            f"| {agent} | {baseline} | met |", "| --- | --- | --- | --- |"]  # fmt: skip
+    for kind in STRESS_KINDS:
+        a, b = (failures[n][kind] for n in (agent, baseline))
+        met = a["lo"] <= b["hi"] and (kind != "fail_chatter" or a["rate"] <= 0.01)
+        label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
+        label += " (all time)" if kind == "stalled" else ""
+        rows.append(f"| {label} | {_wilson(a)} | {_wilson(b)} | {'yes' if met else '**no**'} |")
+    return rows
+
+
+def _goals_note(task: str, names: tuple[str, ...], baseline: str) -> str:
+    return (f"`velogym evaluate --task {task} --policy {names[0]} --compare {' '.join(names[1:])}` "
+            "(suite `standard-v1`, 4 test seeds per scenario, `--seed 0`) and `velogym stress "
+            f"--task {task} --task-version 3 --policy NAME --rides {STRESS_RIDES}`. The paired "
+            "interval is the stratified bootstrap of the per-episode difference "
+            "(`paired_differences` in `results.json`); a ratio goal also needs its interval "
+            "below 0. Stress intervals: 95 % Wilson; a failure kind is met when the agent's "
+            f"interval reaches down to {baseline}'s.")  # fmt: skip
+
+
+def agent_goals() -> str:
+    """Issue 20's goals for agent-ride-v3 on Ride-v3: the suite's test seeds
+    (each metric against the better of pid-both and fuzzy-both, with the paired
+    bootstrap interval of the per-episode difference), the force variation
+    against fuzzy-both's, the score against pid-both's, and velogym stress
+    (2000 harsh rides, failures on feasible time) against pid-both."""
+    names = (AGENT_V3, *BASELINES_V3)
+    suite, mean, diff, pairs = _paired("ride", names)
     rows = [f"| goal on the suite's test seeds | {AGENT_V3} | pid-both | fuzzy-both | "
             "agent - better baseline [95 % paired CI] | met |",
             "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for title, key, factor, fmt in SUITE_GOALS:
         better = min(BASELINES_V3, key=lambda n, key=key: mean(n, key))
-        bound = factor * mean(better, key)
-        agent = mean(AGENT_V3, key)
-        d = pairs[better][key]
-        met = agent <= bound + 1e-12 and (factor == 1.0 or d["hi"] < 0)
-        sign = "≤" if factor == 1.0 else f"≤ {factor:g} x"
-        cells = " | ".join(format(mean(n, key), fmt) for n in (AGENT_V3, *BASELINES_V3))
-        rows.append(f"| {title} {sign} {better}'s | {cells} | {diff(better, key, fmt)} "
-                    f"| {'yes' if met else '**no**'} |")  # fmt: skip
+        rows.append(_goal_row(names, title, key, factor, fmt, better, mean, diff, pairs))
         if key == "mean_abs_cadence_error_rpm":
             rows.append(feasible_error_row(mean, diff))
-    key = "force_variation_per_s"
-    agent, fuzzy = mean(AGENT_V3, key), mean("fuzzy-both", key)
-    cells = " | ".join(format(mean(n, key), ".3f") for n in (AGENT_V3, *BASELINES_V3))
-    rows.append(f"| force variation /s ≤ fuzzy-both's | {cells} | "
-                f"{diff('fuzzy-both', key, '.3f')} | {'yes' if agent <= fuzzy else '**no**'} |")  # fmt: skip
-    score = {n: suite[n]["normalized_score_iqm"] for n in (AGENT_V3, *BASELINES_V3)}
-    best = max(BASELINES_V3, key=score.get)
-    cells = " | ".join(f"{score[n]:.1f}" for n in (AGENT_V3, *BASELINES_V3))
-    rows.append(f"| score above {best}'s | {cells} | return {diff(best, 'return', '.0f')} "
-                f"| {'yes' if score[AGENT_V3] > score[best] else '**no**'} |")  # fmt: skip
-    failures = {n: failures_of(stress("ride", n, STRESS_RIDES, quiet=True, version=3).report)
-                for n in (AGENT_V3, "pid-both")}  # fmt: skip
-    rows += ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
-             f"| {AGENT_V3} | pid-both | met |", "| --- | --- | --- | --- |"]  # fmt: skip
-    for kind in STRESS_KINDS:
-        a, b = (failures[n][kind] for n in (AGENT_V3, "pid-both"))
-        met = a["lo"] <= b["hi"] and (kind != "fail_chatter" or a["rate"] <= 0.01)
-        label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
-        label += " (all time)" if kind == "stalled" else ""
-        rows.append(f"| {label} | {_wilson(a)} | {_wilson(b)} | {'yes' if met else '**no**'} |")
-    note = (f"`velogym evaluate --task ride --policy {AGENT_V3} --compare pid-both fuzzy-both` "
-            "(suite `standard-v1`, 4 test seeds per scenario, `--seed 0`) and `velogym stress "
-            f"--task ride --task-version 3 --policy NAME --rides {STRESS_RIDES}`. The paired "
-            "interval is the stratified bootstrap of the per-episode difference "
-            "(`paired_differences` in `results.json`); a ratio goal also needs its interval "
-            "below 0. Stress intervals: 95 % Wilson; a failure kind is met when the agent's "
-            "interval reaches down to pid-both's.")  # fmt: skip
+    rows.append(_goal_row(names, "force variation /s", "force_variation_per_s", 1.0, ".3f",
+                          "fuzzy-both", mean, diff, pairs))  # fmt: skip
+    best = max(BASELINES_V3, key=lambda n: suite[n]["normalized_score_iqm"])
+    rows.append(_score_row(names, suite, best, diff))
+    rows += _stress_rows("ride", AGENT_V3, "pid-both")
     begin, end = markers("agent-ride-v3")
-    return "\n".join([begin, "", *rows, "", note, "", end])
+    return "\n".join([begin, "", *rows, "", _goals_note("ride", names, "pid-both"), "", end])
+
+
+#: The Shift-v3 agent, the baseline of issue 20's goals and the classical shifter.
+AGENT_SHIFT_V3 = "agent-shift-v3"
+SHIFT_BASELINES_V3 = ("fuzzy-shift", "threshold-shift")
+#: (title, metric, factor, format) of agent-shift's goals against fuzzy-shift (issue 20);
+#: the same rows against threshold-shift at factor 1 follow.
+SHIFT_GOALS = (
+    ("mean \\|cadence error\\| rpm", "mean_abs_cadence_error_rpm", 0.9, ".2f"),
+    ("shifts/km", "shifts_per_km", 0.3, ".2f"),
+    ("chatter/h", "chatter_per_hour", 1.0, ".1f"),
+)
+
+
+def agent_shift_goals() -> str:
+    """Issue 20's goals for agent-shift-v3 on Shift-v3 against fuzzy-shift (cadence error
+    at most 0.9 x, shifts per km at most 0.3 x, no chatter), the same metrics against
+    threshold-shift, the stronger classical shifter, the score against threshold-shift's
+    (the task's reference), and velogym stress against threshold-shift."""
+    names = (AGENT_SHIFT_V3, *SHIFT_BASELINES_V3)
+    suite, mean, diff, pairs = _paired("shift", names)
+    rows = [f"| goal on the suite's test seeds | {AGENT_SHIFT_V3} | fuzzy-shift | "
+            "threshold-shift | agent - baseline [95 % paired CI] | met |",
+            "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for against, goals in (("fuzzy-shift", SHIFT_GOALS),
+                           ("threshold-shift", [(*g[:2], 1.0, g[3]) for g in SHIFT_GOALS])):  # fmt: skip
+        rows += [_goal_row(names, title, key, factor, fmt, against, mean, diff, pairs)
+                 for title, key, factor, fmt in goals]  # fmt: skip
+    rows.append(_score_row(names, suite, "threshold-shift", diff))
+    rows += _stress_rows("shift", AGENT_SHIFT_V3, "threshold-shift")
+    begin, end = markers("agent-shift-v3")
+    return "\n".join([begin, "", *rows, "", _goals_note("shift", names, "threshold-shift"),
+                      "", end])  # fmt: skip
 
 
 #: Every block: its name and the function writing it.
@@ -745,7 +811,9 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "training-table": training_table,
     "training-v2": functools.partial(training_sweeps, 2),
     "training-v3": functools.partial(training_sweeps, 3),
+    "training-shift-v3": functools.partial(training_sweeps, 3, "shift"),
     "agent-ride-v3": agent_goals,
+    "agent-shift-v3": agent_shift_goals,
     "bench-env-2026-12-18": functools.partial(
         bench_env_table, BENCH_EARLIER, "bench-env-2026-12-18"
     ),

@@ -32,9 +32,11 @@ from machine import cpu_model, instruction_set
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def json_path(version: int) -> Path:
-    """The record of the sweeps of task version ``version``."""
-    return ROOT / "docs" / "training" / f"sweeps-v{version}.json"
+def json_path(version: int, task: str = "ride") -> Path:
+    """The record of the sweeps of ``task`` version ``version``: ``sweeps-v<N>.json`` for
+    Ride, ``sweeps-<task>-v<N>.json`` for the others."""
+    stem = f"sweeps-v{version}" if task == "ride" else f"sweeps-{task}-v{version}"
+    return ROOT / "docs" / "training" / f"{stem}.json"
 
 
 def machine() -> dict:
@@ -92,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         "--json",
         type=Path,
         default=None,
-        help="the record to write (default: docs/training/sweeps-v<N>.json)",
+        help="the record to write (default: docs/training/sweeps-v<N>.json for Ride, "
+        "sweeps-<task>-v<N>.json for the others)",
     )
     parser.add_argument("--append", action="store_true",
                         help="keep the sweeps already recorded and add these after them")  # fmt: skip
@@ -105,12 +108,12 @@ def main(argv: list[str] | None = None) -> int:
         if not sep or not (Path(out) / "summary.json").is_file():
             parser.error(f"{item!r}: expected NAME=OUT with OUT a finished sweep's folder")
         rows.append(record(name, Path(out), args.stress))
-    versions = {int(r["summary"].get("task_version", 1)) for r in rows}
-    if len(versions) != 1:
-        parser.error(
-            f"the sweeps are of task versions {sorted(versions)}; record one version at a time"
-        )
-    path = args.json or json_path(versions.pop())
+    kinds = {(r["summary"]["task"], int(r["summary"].get("task_version", 1))) for r in rows}
+    if len(kinds) != 1:
+        parser.error(f"the sweeps are of tasks and versions {sorted(kinds)}; record one task "
+                     "version at a time")  # fmt: skip
+    task, version = kinds.pop()
+    path = args.json or json_path(version, task)
     if args.append and path.is_file():
         old = json.loads(path.read_text(encoding="utf-8"))
         new = {r["name"]: r for r in rows}

@@ -401,6 +401,14 @@ impl Batch {
         serde_json::to_string(self.inner.config()).map_err(|e| errors::EnvError::new_err(e.to_string()))
     }
 
+    /// Rewards every env's steps from the next one on with the reward of
+    /// `config_json` (the batch's own EnvConfig but for its reward), episodes
+    /// going on: a training curriculum's switch.
+    fn set_reward(&mut self, config_json: &str) -> PyResult<()> {
+        let config = EnvConfig::from_json(config_json).map_err(env_error)?;
+        self.inner.set_reward(&config).map_err(env_error)
+    }
+
     /// (names, units, low, high) of one env's observation vector.
     fn observation_layout<'py>(&self, py: Python<'py>) -> PyResult<Layout<'py>> {
         let env = self

@@ -228,6 +228,32 @@ impl Batch {
         })
     }
 
+    /// Rewards every env's steps from the next one on with the reward of
+    /// `config`, episodes going on ([`Env::set_reward`]: a training
+    /// curriculum's switch). `config` must be the batch's own but for its
+    /// reward; on an error nothing changes.
+    pub fn set_reward(&mut self, config: &EnvConfig) -> Result<(), EnvError> {
+        let rest = EnvConfig {
+            reward: self.config.reward,
+            ..config.clone()
+        };
+        if rest != self.config {
+            return Err(EnvError::Invalid {
+                field: "reward".into(),
+                message: "set_reward takes the batch's own configuration with another reward, \
+                          and this one differs beyond its reward"
+                    .into(),
+            });
+        }
+        config.validate()?;
+        let shared = Arc::new(config.clone());
+        for slot in &mut self.slots {
+            slot.env.share_reward(Arc::clone(&shared));
+        }
+        self.config.reward = config.reward;
+        Ok(())
+    }
+
     /// Number of envs.
     pub fn num_envs(&self) -> usize {
         self.slots.len()

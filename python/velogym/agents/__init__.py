@@ -4,6 +4,7 @@
 | --- | --- | --- | --- |
 | ``agent-shift`` | Shift-v1 | ``shift-ppo.npz`` | SB3 PPO, 16 envs, seed 0: the checkpoint at 2 252 800 env-steps (about 6 minutes on the 2-core machine) of a 3 M-step run, chosen by its score on the validation seeds |
 | ``agent-ride-v3`` | Ride-v3 | ``ride-v3-ppo.npz`` | SB3 PPO at ``velogym train``'s defaults (512 envs x 32 steps, batch 8192, 2 epochs) but GAE lambda 0.99, warm-started from ``pid-both``, learning rate 1e-3 decaying linearly to 0, 16 M env-steps (under 3 minutes a seed on the 2-core machine), the task's own reward, holding itself to pid-both's 1.1 s dwell between shifts (``min_shift_interval_s``), observing the fine cadence error and the power error (``observe_fine_error``, ``observe_power_error``) and trained with a cost for steps at full force (``--reward '{"force_ceiling_cost": 0.3}'``): seed 0 of a 3-seed sweep (the best validation score of the three selected checkpoints), its checkpoint at 13 008 896 env-steps chosen by the sweep's rule |
+| ``agent-shift-v3`` | Shift-v3 | ``shift-v3-ppo.npz`` | SB3 PPO at ``velogym train``'s defaults, trained with shifts at almost no cost for 8 M env-steps, then on the task's own reward (``--reward-until``), holding threshold-shift's 1.1 s dwell: seed 1 of a 3-seed sweep (the best validation score), its checkpoint at 19 513 344 env-steps chosen by the sweep's rule |
 | ``agent-ride`` | Ride-v1 | ``ride-ppo.npz`` | SB3 PPO, 16 envs, seed 0, grade look-ahead at 50-400 m, force changes of up to 0.3 a step in 31 levels, a training reward with costlier shifts and less weight on power, a linearly decaying learning rate: the checkpoint at 9 502 720 env-steps (19 minutes) of a 10 M-step run, the lowest validation cadence error among those shifting at most 70 % as often as fuzzy-both |
 
 Use them by name anywhere a policy is taken::
@@ -11,6 +12,7 @@ Use them by name anywhere a policy is taken::
     velogym evaluate --task shift --policy agent-shift --compare fuzzy-shift
     velogym evaluate --task ride --policy agent-ride --compare fuzzy-both
     velogym evaluate --task ride --policy agent-ride-v3 --compare pid-both fuzzy-both
+    velogym evaluate --task shift --policy agent-shift-v3 --compare threshold-shift fuzzy-shift
 
 ``<name>-recorded.npz`` holds observations and the actions the trained SB3
 model took on them (the shipped policy must act identically;
@@ -29,6 +31,7 @@ AGENTS: dict[str, tuple[str, str]] = {
     "agent-shift": ("shift", "shift-ppo.npz"),
     "agent-ride": ("ride", "ride-ppo.npz"),
     "agent-ride-v3": ("ride", "ride-v3-ppo.npz"),
+    "agent-shift-v3": ("shift", "shift-v3-ppo.npz"),
 }
 
 #: The env-step of the training run's checkpoint each agent is (a row of its log).
@@ -36,6 +39,7 @@ SELECTED_AT: dict[str, int] = {
     "agent-shift": 2_252_800,
     "agent-ride": 9_502_720,
     "agent-ride-v3": 13_008_896,
+    "agent-shift-v3": 19_513_344,
 }
 
 

@@ -221,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--reward", default=None, metavar="JSON",
                     help='reward terms for the training env only, e.g. \'{"shift_cost": 0.3}\' '
                     "(validation and the final evaluation keep the task's reward)")  # fmt: skip
+    tr.add_argument("--reward-until", type=int, default=None, metavar="N",
+                    help="train on --reward up to env-step N, then on the task's own reward "
+                    "(a curriculum, e.g. cheap shifts first; sb3 and sbx backends)")  # fmt: skip
     tr.add_argument("--profile", default=None,
                     help="randomization profile of the training envs (default: default; also "
                     "harsh, the distributions of velogym stress); validation and the final "

@@ -139,6 +139,9 @@ def check_dir(cfg: TrainConfig, default_env_kwargs: dict[str, Any]) -> Checkpoin
     if cfg.reward is not None and cfg.reward != meta.get("train_reward", {}):
         changed.append(f"--reward {json.dumps(cfg.reward)} (the checkpoint: "
                        f"{json.dumps(meta.get('train_reward', {}))})")  # fmt: skip
+    if cfg.reward_until is not None and cfg.reward_until != meta.get("train_reward_until"):
+        changed.append(f"--reward-until {cfg.reward_until} (the checkpoint: "
+                       f"{meta.get('train_reward_until')})")  # fmt: skip
     if cfg.profile is not None and cfg.profile != meta.get("train_profile", DEFAULT_PROFILE):
         changed.append(f"--profile {cfg.profile} (the checkpoint: "
                        f"{meta.get('train_profile', DEFAULT_PROFILE)})")  # fmt: skip

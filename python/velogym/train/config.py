@@ -358,6 +358,11 @@ class TrainConfig:
     #: Reward terms (``RewardConfig`` fields) for the training env only; validation, the final
     #: evaluation and the exported policy keep the task's own reward, so scores stay comparable.
     reward: dict[str, Any] | None = None
+    #: ``--reward-until``: train on ``reward`` up to this env-step, then on the task's own
+    #: reward (a curriculum: cheap shifts first, so that exploring a shift costs little until
+    #: the agent knows when one pays); None: ``reward`` throughout. Recorded as
+    #: ``train_reward_until``.
+    reward_until: int | None = None
     #: The randomization profile of the training envs (``velogym._core.randomization_profile``:
     #: ``default`` or ``harsh``); None: ``default``. Validation and the final evaluation ride the
     #: suite's scenarios, whatever the profile; recorded as ``train_profile``.

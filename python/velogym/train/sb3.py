@@ -105,6 +105,7 @@ class VelogymSB3VecEnv(VecEnv):
         **kwargs: Any,
     ):
         self.task = task
+        self._kwargs = dict(kwargs)
         config = build_config(task, **kwargs)
         num_envs = check_count(num_envs, "num_envs")
         self._batch = _core.Batch(config, num_envs, check_count(threads, "threads"), "same_step")
@@ -124,6 +125,14 @@ class VelogymSB3VecEnv(VecEnv):
     def config_json(self) -> str:
         """The full core EnvConfig (JSON) of every sub-env."""
         return self._batch.config_json
+
+    def set_reward(self, reward: dict[str, Any] | None = None) -> None:
+        """Reward every sub-env's steps from the next one on with ``reward``
+        (``RewardConfig`` fields over the task version's own, as the ``reward``
+        kwarg; None: the task's own reward), episodes going on: the switch of a
+        training curriculum. A bad field raises :class:`velogym.EnvError` and
+        changes nothing."""
+        self._batch.set_reward(build_config(self.task, **{**self._kwargs, "reward": reward}))
 
     def reset(self) -> np.ndarray:
         seed = self._seeds[0] if any(s is not None for s in self._seeds) else self._seed

@@ -27,6 +27,7 @@ class SB3Trainer(Trainer):
     """Stable-Baselines3 PPO / SAC on the native batch (see the module docs)."""
 
     backend = "sb3"
+    switches_reward = True
 
     def configure(self, meta: Mapping[str, Any] | None) -> None:
         cfg = self.cfg
@@ -185,6 +186,8 @@ class SB3Trainer(Trainer):
             def _on_rollout_start(self) -> None:
                 # After the previous update: the checkpoint has trained on every step it counts.
                 steps = int(self.model.num_timesteps)
+                if trainer.reward_due(steps):
+                    trainer.switch_reward()
                 if steps // trainer.eval_every > trainer.done_evals:
                     trainer.done_evals = steps // trainer.eval_every
                     trainer.evaluate_and_checkpoint()
@@ -194,6 +197,11 @@ class SB3Trainer(Trainer):
         if remaining > 0:
             self.model.learn(remaining, callback=Callback(), reset_num_timesteps=(self.done == 0),
                              progress_bar=False)  # fmt: skip
+
+    def switch_reward(self) -> None:
+        self.base.set_reward(None)
+        self.note(f"step {self.steps():,}: training on the task's own reward from here on "
+                  f"(--reward-until {self.train_reward_until})")  # fmt: skip
 
     def export_policy(self, path: Path) -> None:
         from velogym import mlp_policy

@@ -132,7 +132,8 @@ def sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
             "task_version": cfg.task_version, "algorithm": cfg.algo.upper(),
             "backend": cfg.backend, "seeds": list(seeds), "steps": cfg.steps,
             "envs": cfg.envs, "eval_every": cfg.eval_every, "overrides": cfg.overrides or {},
-            "env_kwargs": cfg.env_kwargs, "reward": cfg.reward, "profile": cfg.profile,
+            "env_kwargs": cfg.env_kwargs, "reward": cfg.reward,
+            "reward_until": cfg.reward_until, "profile": cfg.profile,
             "selection": rule.to_json(), "ray": ray}  # fmt: skip
 
 
@@ -304,7 +305,7 @@ def summary_table(summary: Mapping[str, Any]) -> str:
     lines = [f"Sweep of {summary.get('env_id', summary['task'])} {summary['algorithm']} "
              f"({summary['backend']}), "
              f"{len(summary['per_seed'])} seeds; selection: {summary['selection']['text']}.", "",
-             "| seed | env-steps/s | s to fuzzy's val. error | chosen step | met rule | val. "
+             f"| seed | env-steps/s | s to {ref['name']}'s val. error | chosen step | met rule | val. "
              f"score | test |error| rpm [95% CI] | {titles} | test score |",
              "| --- " * (8 + len(TABLE_METRICS)) + "|"]  # fmt: skip
     for s in summary["per_seed"]:
@@ -336,7 +337,7 @@ def summary_table(summary: Mapping[str, Any]) -> str:
         score = b.get("normalized_score")
         lines.append(f"| {name} (baseline) | | | | | | {_fmt(err['point'])} [{_fmt(err['lo'])}, "
                      f"{_fmt(err['hi'])}] | {cells} | {_fmt(score, '.1f')} |")  # fmt: skip
-    lines += ["", f"Fuzzy baseline ({ref['name']}) on the validation split: |error| "
+    lines += ["", f"Reference baseline ({ref['name']}) on the validation split: |error| "
               f"{ref['val_mean_abs_cadence_error_rpm']:.2f} rpm, "
               f"{ref['val_shifts_per_min']:.2f} shifts/min."]  # fmt: skip
     return "\n".join(lines) + "\n"

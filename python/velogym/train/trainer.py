@@ -102,6 +102,8 @@ class Trainer(abc.ABC):
 
     #: ``--backend`` (recorded in the checkpoints and ``velogym.json``).
     backend = ""
+    #: Whether the backend can switch its training envs' reward (:meth:`switch_reward`).
+    switches_reward = False
 
     def __init__(self, cfg: TrainConfig, say: Callable[[str], None]) -> None:
         self.cfg = cfg
@@ -116,6 +118,7 @@ class Trainer(abc.ABC):
         self.last_plot = -math.inf
         self.plotted_rows = -1
         self.envs = 0
+        self.reward_switched = False
         #: Ctrl-C / SIGTERM asked for a stop (:func:`velogym.train.run.train` sets its :class:`Stop`).
         self.stop: Callable[[], bool] = lambda: False
 
@@ -193,6 +196,7 @@ class Trainer(abc.ABC):
             )
             self.env_kwargs = {**self.default_env_kwargs(cfg), **(cfg.env_kwargs or {})}
             self.train_reward = dict(cfg.reward or {})
+            self.train_reward_until = cfg.reward_until
             self.train_profile = cfg.profile or DEFAULT_PROFILE
             self.warm_start = warm_start_settings(cfg)
             self.done = 0
@@ -205,6 +209,7 @@ class Trainer(abc.ABC):
             self.task_version = int(m.get("task_version", 1))
             self.env_kwargs = dict(m["env_kwargs"])
             self.train_reward = dict(m.get("train_reward", {}))
+            self.train_reward_until = m.get("train_reward_until")
             self.train_profile = str(m.get("train_profile", DEFAULT_PROFILE))
             self.warm_start = m.get("warm_start")
             self.done, self.wall_base = int(m["steps"]), float(m["wall_s"])
@@ -225,9 +230,43 @@ class Trainer(abc.ABC):
             raise TrainingError("--env-kwargs: give the randomization to train with as --profile "
                                 "(default or harsh), so that it stays out of the exported "
                                 "policy's env kwargs")  # fmt: skip
+        self.check_reward_until()
         self.train_randomization = randomization(self.train_profile)
         self.build(ckpt)
         self.validation = Validation.build(cfg.task, self.env_kwargs, self.task_version)
+
+    def check_reward_until(self) -> None:
+        """``--reward-until``: with ``--reward``, within ``--steps``, and a backend that can
+        switch the reward of its training envs (:meth:`switch_reward`)."""
+        until = self.train_reward_until
+        if until is None:
+            return
+        if not self.train_reward:
+            raise TrainingError(f"--reward-until {until}: give the reward to train with until "
+                                "then as --reward")  # fmt: skip
+        if (
+            isinstance(until, bool)
+            or not isinstance(until, int)
+            or not 1 <= until <= self.cfg.steps
+        ):
+            raise TrainingError(f"--reward-until = {until!r} must be an env-step in "
+                                f"[1, --steps = {self.cfg.steps}]")  # fmt: skip
+        if not self.switches_reward:
+            raise TrainingError(f"--reward-until with --backend {self.backend}: only the sb3 "
+                                "and sbx backends switch the training reward; leave it out")  # fmt: skip
+
+    def switch_reward(self) -> None:
+        """Train on the task's own reward from the next step on (``--reward-until``)."""
+        raise NotImplementedError
+
+    def reward_due(self, steps: int) -> bool:
+        """Whether the training reward is to be switched now, at ``steps``: once, at the first
+        rollout from ``--reward-until`` on (at once on a resume past it)."""
+        until = self.train_reward_until
+        if until is None or self.reward_switched or steps < until:
+            return False
+        self.reward_switched = True
+        return True
 
     def env_id(self) -> str:
         """The Gymnasium id trained on: ``velogym/<Task>-v<task version>``."""
@@ -380,6 +419,7 @@ class Trainer(abc.ABC):
             "backend": self.backend,
             "env_kwargs": self.env_kwargs,
             "train_reward": self.train_reward,
+            "train_reward_until": self.train_reward_until,
             "train_profile": self.train_profile,
             "warm_start": self.warm_start,
             "hyperparameters": self.hp,
