@@ -270,19 +270,25 @@ def test_the_error_integral_a_policy_chooses_is_what_it_saw():
         assert vobs[0, -1] == obs[-1]
 
 
+def _ride_v3_with(**options):
+    """Ride-v3 with the observation ``options`` (multi_discrete actions), as an env and as a
+    vector env of two, reset with seeds 4 and 5; the env's observation names."""
+    kwargs = {**options, "action_mode": "multi_discrete"}
+    env = gym.make("velogym/Ride-v3", **kwargs)
+    vec = gym.make_vec("velogym/Ride-v3", num_envs=2, **kwargs)
+    env.reset(seed=4)
+    vec.reset(seed=[4, 5])
+    return env, vec, env.unwrapped.observation_names
+
+
 def test_the_fine_error_a_policy_chooses_is_the_error_it_sees():
     """``observe_fine_error`` is a policy's choice: the last entry is
     ``tanh(cadence_error_rpm / 2)``, after the error integral when both are on,
     in the env and the vector env."""
     assert "observe_fine_error" in POLICY_ENV_KWARGS
-    kwargs = {"observe_error_integral": True, "observe_fine_error": True,
-              "action_mode": "multi_discrete"}  # fmt: skip
-    env = gym.make("velogym/Ride-v3", **kwargs)
-    vec = gym.make_vec("velogym/Ride-v3", num_envs=2, **kwargs)
-    names = env.unwrapped.observation_names
+    env, vec, names = _ride_v3_with(observe_error_integral=True, observe_fine_error=True)
     assert names[-2:] == ["cadence_error_integral_rpm_s", "cadence_error_fine"]
     assert env.observation_space.shape == vec.single_observation_space.shape == (17,)
-    (obs, _), _ = env.reset(seed=4), vec.reset(seed=[4, 5])
     for k in range(200):
         obs, *_ = env.step(np.array([15 if k < 50 else 10, 2]))
         vobs, *_ = vec.step(np.array([[15 if k < 50 else 10, 2]] * 2))
@@ -297,14 +303,9 @@ def test_the_power_error_a_policy_chooses_is_the_power_meter_it_sees():
     fine error when both are on, in the env and the vector env; it reaches both
     bounds when the rider pedals hard and then not at all."""
     assert "observe_power_error" in POLICY_ENV_KWARGS
-    kwargs = {"observe_fine_error": True, "observe_power_error": True,
-              "action_mode": "multi_discrete"}  # fmt: skip
-    env = gym.make("velogym/Ride-v3", **kwargs)
-    vec = gym.make_vec("velogym/Ride-v3", num_envs=2, **kwargs)
-    names = env.unwrapped.observation_names
+    env, vec, names = _ride_v3_with(observe_fine_error=True, observe_power_error=True)
     assert names[-2:] == ["cadence_error_fine", "power_error"]
     assert (env.observation_space.low[-1], env.observation_space.high[-1]) == (-1.0, 3.0)
-    (obs, _), _ = env.reset(seed=4), vec.reset(seed=[4, 5])
     seen = []
     for k in range(300):
         action = [20 if k < 150 else 0, 2]  # the most force, then none, in the same gear
