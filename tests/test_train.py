@@ -122,6 +122,15 @@ def test_reward_until_switches_the_training_reward_to_the_tasks_own(tmp_path, ca
     assert train(out, "--resume", "--reward-until", "512", task="shift", steps=4096) == 2
     assert "--reward-until 512 (the checkpoint: 1024)" in capsys.readouterr().err
     assert snapshot(out) == before
+    # A resume past the switch trains on the task's reward from its first rollout.
+    assert main(["train", "--task", "shift", "--algo", "ppo", "--steps", "2560", "--eval-every",
+                 "512", "--out", str(out), "--resume", *loud]) == 0  # fmt: skip
+    captured = capsys.readouterr()
+    notes = [
+        line for line in (captured.out + captured.err).splitlines() if "--reward-until" in line
+    ]
+    assert notes == ["step 2,048: training on the task's own reward from here on "
+                     "(--reward-until 1024)"]  # fmt: skip
     other = tmp_path / "other"
     for extra, says in ((["--reward-until", "512"], "give the reward to train with"),
                         (["--reward", cheap, "--reward-until", "4096"], "[1, --steps = 2048]"),

@@ -71,3 +71,18 @@ def test_an_sbx_run_resumes_and_its_model_zip_points_to_its_policy(tmp_path, cap
     err = capsys.readouterr().err
     assert "SBX (JAX) model" in err and str(cfg.out / "policy.npz") in err
     assert not (tmp_path / "ev").exists()
+
+
+def test_an_sbx_run_switches_to_the_tasks_reward_at_reward_until(tmp_path):
+    """``--reward-until`` works for SBX as for SB3: the note once, at the first rollout from
+    the step on, and the step recorded."""
+    import dataclasses
+
+    cfg = dataclasses.replace(tiny(tmp_path, "shift", "ppo"), task_version=3, quiet=False,
+                              reward={"shift_cost": 0.0}, reward_until=256)  # fmt: skip
+    notes: list[str] = []
+    assert train.train(cfg, say=notes.append).stopped_by is None
+    assert [n for n in notes if "--reward-until" in n] == [
+        "step 256: training on the task's own reward from here on (--reward-until 256)"
+    ]
+    assert json.loads((cfg.out / "velogym.json").read_text())["train_reward_until"] == 256
