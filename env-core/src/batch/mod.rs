@@ -229,9 +229,10 @@ impl Batch {
     }
 
     /// Rewards every env's steps from the next one on with the reward of
-    /// `config`, episodes going on ([`Env::set_reward`]: a training
-    /// curriculum's switch). `config` must be the batch's own but for its
-    /// reward; on an error nothing changes.
+    /// `config`, episodes going on: a training curriculum's switch (cheap
+    /// shifts first, then the task's own costs). `config` must be the
+    /// batch's own but for its reward, and is checked whole; on an error
+    /// nothing changes.
     pub fn set_reward(&mut self, config: &EnvConfig) -> Result<(), EnvError> {
         let rest = EnvConfig {
             reward: self.config.reward,

@@ -527,22 +527,10 @@ impl Env {
         &self.config
     }
 
-    /// Rewards the steps from the next one on with `reward`, the episode
-    /// going on: a training curriculum's switch (cheap shifts first, then
-    /// the task's own costs). Checked as the configuration's reward; on an
-    /// error nothing changes.
-    pub fn set_reward(&mut self, reward: RewardConfig) -> Result<(), EnvError> {
-        let config = EnvConfig {
-            reward,
-            ..(*self.config).clone()
-        };
-        config.validate()?;
-        self.config = Arc::new(config);
-        Ok(())
-    }
-
-    /// [`Env::set_reward`] for a batch: `config`, already checked, is this
-    /// env's own but for its reward, and shared by every env of the batch.
+    /// Rewards the steps from the next one on with the reward of `config`,
+    /// the episode going on ([`crate::batch::Batch::set_reward`], which
+    /// checks it): `config` is this env's own but for its reward, and shared
+    /// by every env of the batch.
     pub(crate) fn share_reward(&mut self, config: Arc<EnvConfig>) {
         debug_assert!(
             EnvConfig {

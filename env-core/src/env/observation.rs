@@ -39,8 +39,8 @@
 //! `(P_rider − P_target) / P_target` clipped into [`POWER_ERROR_BOUNDS`]:
 //! what a power meter shows, and the error the reward's power term prices
 //! (`P_rider` is the step's `info.rider_power_w`). The base entries show the
-//! force as a fraction of the rider's weight, which they do not show, so
-//! without it a policy cannot tell how far the power is from the target.
+//! force as a fraction of the rider's weight but not the weight, so without
+//! it a policy cannot tell how far the power is from the target.
 //! `time_since_shift_s` is the time since the last gear
 //! change, clipped at [`super::shift_history::SHIFT_CLOCK_MAX_S`], which it
 //! also reads before the first shift: with it, v2's recency and reversal

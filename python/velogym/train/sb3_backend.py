@@ -186,8 +186,7 @@ class SB3Trainer(Trainer):
             def _on_rollout_start(self) -> None:
                 # After the previous update: the checkpoint has trained on every step it counts.
                 steps = int(self.model.num_timesteps)
-                if trainer.reward_due(steps):
-                    trainer.switch_reward()
+                trainer.switch_reward_when_due(steps)
                 if steps // trainer.eval_every > trainer.done_evals:
                     trainer.done_evals = steps // trainer.eval_every
                     trainer.evaluate_and_checkpoint()

@@ -259,14 +259,14 @@ class Trainer(abc.ABC):
         """Train on the task's own reward from the next step on (``--reward-until``)."""
         raise NotImplementedError
 
-    def reward_due(self, steps: int) -> bool:
-        """Whether the training reward is to be switched now, at ``steps``: once, at the first
+    def switch_reward_when_due(self, steps: int) -> None:
+        """At a rollout's start, ``steps`` trained: :meth:`switch_reward` once, at the first
         rollout from ``--reward-until`` on (at once on a resume past it)."""
         until = self.train_reward_until
         if until is None or self.reward_switched or steps < until:
-            return False
+            return
         self.reward_switched = True
-        return True
+        self.switch_reward()
 
     def env_id(self) -> str:
         """The Gymnasium id trained on: ``velogym/<Task>-v<task version>``."""
