@@ -151,6 +151,31 @@ def test_toml_and_json_blocks_parse():
             json.loads(body)
 
 
+#: A TOML line of a scenario example whose comment states the field's allowed range:
+#: ``field = value  # [lo, hi] unit`` (an upper bound that is a number).
+RANGE_COMMENT = re.compile(r"^(\w+)\s*=\s*[^#\n]+#\s*([\[(][\w.]+, [-\d.]+[\])](?: [\w/]+)?)",
+                           re.MULTILINE)  # fmt: skip
+
+
+def test_the_ranges_the_scenario_example_states_are_the_ones_the_core_reports():
+    """Each range comment of the scenario page's example (``duration_s = 300.0 #
+    [control_period_s, 86400] s``) is the range that the error for a value beyond it
+    names, on both sides where the lower bound is a number."""
+    body = next(b for page, lang, b in blocks("toml") if page == "docs/scenarios.md")
+    example = tomllib.loads(body)
+    stated = RANGE_COMMENT.findall(body)
+    assert {field for field, _ in stated} >= {"duration_s", "initial_speed_mps"}, stated
+    for field, text in stated:
+        low, high = (part.strip("[](), ") for part in text.split(" ")[0:2])
+        beyond = [float(high) * 10 + 1]
+        if re.fullmatch(r"-?[\d.]+", low):
+            beyond.append(float(low) - 1)
+        for value in beyond:
+            with pytest.raises(velogym.ScenarioError) as err:
+                velogym.simulate({**example, field: value})
+            assert f"{field} = " in str(err.value) and text in str(err.value), (field, value, err)
+
+
 #: How the README's quickstart commands are shortened to run in the tests:
 #: fewer stress rides, a tiny training run (4 envs, 32-step rollouts, one
 #: epoch, 150-step episodes) and fewer bootstrap resamples; every other
@@ -979,12 +1004,9 @@ def _typed_prose_figures() -> list[tuple[str, str]]:
     }
     small = [(e, e / largest[re.search(r"Ride-v(\d+)", n)[1]]) for n, e in above
              if n.startswith("random")]  # fmt: skip
-    for name, _ in above:  # "no start from rest": those episodes start moving
-        if name.startswith("random"):
-            version, seed = map(int, re.fullmatch(r"random Ride-v(\d+) episode, seed (\d+)",
-                                                  name).groups())  # fmt: skip
-            ride = gym.make(f"velogym/Ride-v{version}", action_mode="box").unwrapped
-            assert ride.reset(seed=seed)[1]["speed_mps"] > 0, name
+    # "no start from rest, and at most one profile point crossed, with a grade step under a
+    # percent": the_cases_above_the_bound_are_the_spin_up_and_rides_without_a_grade_jump
+    # (env-core/tests/integration_accuracy.rs) replays those episodes' actions
     exponent = int(np.ceil(np.log10(max(e for e, _ in small))))
     part = max(n for n in (10, 20, 50, 100) if max(s for _, s in small) <= 1 / n)
     fraction = {10: "a tenth", 20: "a twentieth", 50: "a fiftieth", 100: "a hundredth"}[part]

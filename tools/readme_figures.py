@@ -15,6 +15,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``training-v2``, ``training-v3``, ``training-shift-v3`` | ``docs/training/sweeps-v2.json``, ``sweeps-v3.json`` and ``sweeps-shift-v3.json``, finished ``velogym train --seeds`` sweeps on the v2 and v3 tasks recorded by ``tools/record_sweeps.py``: every seed's selected checkpoint on the test seeds beside the baselines on the same episodes |
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
 | ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
+| ``cadence-by-scenario`` | the same evaluation of agent-ride-v3, per scenario: the cadence error over all and over feasible time, the share of infeasible time, and what the 0.9 x goal asks of the scenarios other than the fast descent |
 | ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
@@ -175,8 +176,9 @@ def table_version(version: int, policies_by_task: dict[str, list[str]]) -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
-#: The controllers of the stress block and its rides.
+#: The controllers of the stress block.
 STRESS_V2 = ("fuzzy-both", "pid-both")
+#: The harsh rides of every stress comparison.
 STRESS_RIDES = 2000
 
 
@@ -296,10 +298,6 @@ def measured_figures() -> str:
     ]
     begin, end = markers("measured-figures")
     return "\n".join([begin, "", *rows, "", end])
-
-
-#: The rides of the stress comparison of agent-ride and fuzzy-both.
-STRESS_RIDES = 2000
 
 
 def agent_ride() -> str:
@@ -676,11 +674,18 @@ def feasible_error_row(mean: Callable[[str, str], float], diff: Callable[..., st
     )
 
 
+@functools.cache
+def _results_v3(task: str, names: tuple[str, ...]) -> dict:
+    """``velogym evaluate``'s results of ``names`` (the agent first) on the v3 task, run
+    once however many blocks read them."""
+    return evaluate(task, list(names), quiet=True, version=3).results
+
+
 def _paired(task: str, names: tuple[str, ...]) -> tuple[dict, Callable, Callable, dict]:
     """``velogym evaluate`` of ``names`` (the agent first) on the v3 task: each policy's
     suite block, ``mean(name, key)`` and ``diff(against, key, fmt)``, the agent's paired
     per-episode difference with its interval."""
-    res = evaluate(task, list(names), quiet=True, version=3).results
+    res = _results_v3(task, names)
     suite = {n: res["policies"][n]["suite"] for n in names}
     pairs = {p["y"]: p["mean_difference"] for p in res["paired_differences"] if p["x"] == names[0]}
 
@@ -766,6 +771,68 @@ def agent_goals() -> str:
     return "\n".join([begin, "", *rows, "", _goals_note("ride", names, "pid-both"), "", end])
 
 
+def cadence_by_scenario() -> str:
+    """Where the suite's mean cadence error comes from, for agent-ride-v3 and the two
+    baselines on Ride-v3: per scenario the mean |error| over all the time and over feasible
+    time, and the share of time on which no gear could hold the target; then what the
+    0.9 x goal asks of the scenarios other than the one with the most infeasible time."""
+    names = (AGENT_V3, *BASELINES_V3)
+    res = _results_v3("ride", names)
+
+    def value(name: str, scenario: str | None, key: str) -> float:
+        block = res["policies"][name]
+        block = block["suite"] if scenario is None else block["scenarios"][scenario]
+        return block["metrics"][key]["mean"]["point"]
+
+    error, feasible = "mean_abs_cadence_error_rpm", "mean_abs_cadence_error_feasible_rpm"
+    scenarios = list(res["policies"][AGENT_V3]["scenarios"])
+    head = " | ".join([*names, *(f"{n}, feasible time" for n in names)])
+    rows = [f"| scenario | time infeasible: {' / '.join(names)} | {head} |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for sc in scenarios:
+        cells = [f"{value(n, sc, error):.2f}" for n in names]
+        cells += [f"{value(n, sc, feasible):.2f}" for n in names]
+        infeasible = " / ".join(f"{value(n, sc, 'infeasible_fraction'):.0%}" for n in names)
+        rows.append(f"| {sc} | {infeasible} | " + " | ".join(cells) + " |")
+    worst = max(scenarios, key=lambda sc: value("fuzzy-both", sc, "infeasible_fraction"))
+    others = [sc for sc in scenarios if sc != worst]
+
+    def rest(name: str) -> float:
+        return statistics.fmean(value(name, sc, error) for sc in others)
+
+    share = value("fuzzy-both", worst, error) / len(scenarios)
+    total = value("fuzzy-both", None, error)
+    needed = (0.9 * total * len(scenarios) - value(AGENT_V3, worst, error)) / len(others)
+    note = (
+        f"Means over each scenario's 4 test episodes (`velogym evaluate --task ride --policy "
+        f"{AGENT_V3} --compare {' '.join(BASELINES_V3)}`); infeasible: no gear holds the "
+        f"target with a force between none and the cap (`target_feasible`). {worst} gives "
+        f"{share:.2f} of fuzzy-both's {total:.2f} rpm over the suite ({share / total:.0%}), "
+        f"{value('fuzzy-both', worst, 'infeasible_fraction'):.0%} of its time infeasible. On "
+        f"the other {len(others)} scenarios the mean \\|error\\| is "
+        + ", ".join(f"{rest(n):.2f} ({n})" for n in names)
+        + f". With its own error on {worst}, {AGENT_V3} meets the 0.9 x goal only at "
+        f"{needed:.2f} rpm on those {len(others)}: "
+        f"{1 - needed / rest('fuzzy-both'):.0%} below fuzzy-both's there."
+    )
+    worse = [
+        sc for sc in scenarios if value(AGENT_V3, sc, feasible) > value("fuzzy-both", sc, feasible)
+    ]
+    note += (f" On feasible time {AGENT_V3}'s error is above fuzzy-both's on {len(worse)} of the "
+             f"{len(scenarios)} scenarios ({', '.join(worse) or 'none'}).")  # fmt: skip
+    behind = max(others, key=lambda sc: value(AGENT_V3, sc, error) - value("fuzzy-both", sc, error))
+    power, distance = "mean_rider_power_w", "distance_m"
+    note += (
+        f" Where {AGENT_V3} is furthest behind fuzzy-both, {behind}, it rides at "
+        f"{value(AGENT_V3, behind, power):.0f} W on average against fuzzy-both's "
+        f"{value('fuzzy-both', behind, power):.0f} W and covers "
+        f"{value(AGENT_V3, behind, distance) / 1000:.2f} km of the course in the ride's time "
+        f"against {value('fuzzy-both', behind, distance) / 1000:.2f} km."
+    )
+    begin, end = markers("cadence-by-scenario")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: The Shift-v3 agent, the baseline of issue 20's goals and the classical shifter.
 AGENT_SHIFT_V3 = "agent-shift-v3"
 SHIFT_BASELINES_V3 = ("fuzzy-shift", "threshold-shift")
@@ -813,6 +880,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "training-v3": functools.partial(training_sweeps, 3),
     "training-shift-v3": functools.partial(training_sweeps, 3, "shift"),
     "agent-ride-v3": agent_goals,
+    "cadence-by-scenario": cadence_by_scenario,
     "agent-shift-v3": agent_shift_goals,
     "bench-env-2026-12-18": functools.partial(
         bench_env_table, BENCH_EARLIER, "bench-env-2026-12-18"

@@ -61,6 +61,9 @@ pub struct Samples {
     pub speed_mps: Vec<f64>,
     /// Cadence, rpm.
     pub cadence_rpm: Vec<f64>,
+    /// Grade under the bike, rise over run: on a profile course it changes
+    /// only where the ride crosses a profile point.
+    pub grade: Vec<f64>,
 }
 
 /// Relative errors of a run against the reference.
@@ -126,6 +129,7 @@ impl Case {
                 Samples {
                     speed_mps: trace.samples.iter().map(|x| x.speed_mps).collect(),
                     cadence_rpm: trace.samples.iter().map(|x| x.cadence_rpm).collect(),
+                    grade: trace.samples.iter().map(|x| x.grade).collect(),
                 }
             }
             Case::Episode {
@@ -149,6 +153,7 @@ impl Case {
                     let info = env.info().expect("an info");
                     samples.speed_mps.push(info.speed_mps);
                     samples.cadence_rpm.push(info.cadence_rpm);
+                    samples.grade.push(info.grade);
                     if r.terminated || r.truncated {
                         break;
                     }

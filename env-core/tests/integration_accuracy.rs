@@ -49,6 +49,49 @@ fn fitted_step_is_within_the_bound_on_random_v2_episodes() {
 }
 
 #[test]
+fn the_cases_above_the_bound_are_the_spin_up_and_rides_without_a_grade_jump() {
+    // docs/integration.md: the cases whose fitted error is above 1.5 x v1's are
+    // the 22/32 spin-up and random episodes that cross at most one profile
+    // point, with a grade step under a percent, and never start from rest,
+    // where v1's error is small.
+    let all: Vec<_> = groups().into_iter().flat_map(|(_, cases)| cases).collect();
+    let above: Vec<_> = rows(&all, fitted_sim())
+        .into_iter()
+        .filter(|row| row.ratio() > 1.5)
+        .collect();
+    assert!(
+        above.iter().any(|row| row.name.contains("22/32")),
+        "the spin-up is above"
+    );
+    for row in above.iter().filter(|row| !row.name.contains("22/32")) {
+        assert!(row.name.starts_with("random Ride-v"), "{}", row.name);
+        let (_, case) = all.iter().find(|(name, _)| *name == row.name).unwrap();
+        let ride = case.run(v1_sim());
+        let steps: Vec<f64> = ride
+            .grade
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| *d != 0.0)
+            .collect();
+        assert!(
+            steps.len() <= 1 && steps.iter().all(|d| d.abs() < 0.01),
+            "{} crosses more than one profile point or a grade step of a percent: {steps:?}",
+            row.name
+        );
+        // No start from rest: it starts moving, and once at rest (a stall) it stays there.
+        let stopped = ride.speed_mps.iter().position(|v| *v <= 0.0);
+        assert!(stopped != Some(0), "{} starts at rest", row.name);
+        if let Some(k) = stopped {
+            assert!(
+                ride.speed_mps[k..].iter().all(|v| *v <= 0.0),
+                "{} starts again from rest",
+                row.name
+            );
+        }
+    }
+}
+
+#[test]
 fn the_bound_is_on_the_steps_the_tasks_take() {
     for task in [Task::Cadence, Task::Shift, Task::Ride] {
         assert_eq!(EnvConfig::for_version(task, 1).sim, v1_sim());
