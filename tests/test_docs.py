@@ -177,13 +177,14 @@ def test_the_ranges_the_scenario_example_states_are_the_ones_the_core_reports():
 
 
 #: How the README's quickstart commands are shortened to run in the tests:
-#: fewer stress rides, a tiny training run (4 envs, 32-step rollouts, one
-#: epoch, 150-step episodes) and fewer bootstrap resamples; every other
-#: argument is the README's.
+#: fewer stress rides, a tiny training run (512 steps of 4 envs, 32-step rollouts, one
+#: epoch, 150-step episodes, a short warm start) and fewer bootstrap resamples; every
+#: other argument is the README's (a recipe's options but those).
 SHORTEN = {
     "evaluate": ["--reps", "200"],
     "stress": [],
-    "train": ["--envs", "4", "--set", "n_steps=32", "--set", "n_epochs=1", "--eval-every", "256",
+    "train": ["--steps", "512", "--envs", "4", "--set", "n_steps=32", "--set", "n_epochs=1",
+              "--eval-every", "256", "--warm-start-steps", "256",
               "--env-kwargs", '{"max_episode_steps": 150}', "--quiet"],
 }  # fmt: skip
 SHORT_VALUES = {"--rides": "20", "--steps": "512"}
@@ -203,7 +204,7 @@ def test_the_readme_quickstart_commands_run_shortened(tmp_path, monkeypatch, cap
         args = [SHORT_VALUES.get(prev, a) for prev, a in zip(["", *args], args, strict=False)]
         assert main([*args, *SHORTEN[args[0]]]) == 0, args
     capsys.readouterr()
-    assert (tmp_path / "out" / "train" / "ride-ppo" / "policy.npz").is_file()
+    assert (tmp_path / "out" / "train" / "ride-v3" / "policy.npz").is_file()
     assert (tmp_path / "out" / "stress" / "report.json").is_file()
 
 

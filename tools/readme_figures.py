@@ -661,16 +661,19 @@ SUITE_GOALS = (
 )
 
 
-def feasible_error_row(mean: Callable[[str, str], float], diff: Callable[..., str]) -> str:
-    """The goals table's row of the cadence error on feasible time, no goal of its own:
-    the error a controller answers for, beside the goal's, which includes the descents
-    on which no gear holds the target."""
+def feasible_error_row(mean: Callable[[str, str], float], diff: Callable[..., str],
+                       pairs: dict) -> str:  # fmt: skip
+    """The goals table's row of the cadence error on feasible time, the error a controller
+    answers for, beside the goal's, which includes the descents on which no gear holds the
+    target: the goal's test (at most 0.9 x the better baseline's, the paired interval below
+    0), marked as not the goal."""
     key = "mean_abs_cadence_error_feasible_rpm"
     better = min(BASELINES_V3, key=lambda n: mean(n, key))
     cells = " | ".join(f"{mean(n, key):.2f}" for n in (AGENT_V3, *BASELINES_V3))
+    met = mean(AGENT_V3, key) <= 0.9 * mean(better, key) and pairs[better][key]["hi"] < 0
     return (
-        f"| (no goal) the same on feasible time only, against {better} | {cells} | "
-        f"{diff(better, key, '.2f')} | |"
+        f"| (not the goal) the same on feasible time, ≤ 0.9 x {better}'s | {cells} | "
+        f"{diff(better, key, '.2f')} | ({'yes' if met else 'no'}) |"
     )
 
 
@@ -761,7 +764,7 @@ def agent_goals() -> str:
         better = min(BASELINES_V3, key=lambda n, key=key: mean(n, key))
         rows.append(_goal_row(names, title, key, factor, fmt, better, mean, diff, pairs))
         if key == "mean_abs_cadence_error_rpm":
-            rows.append(feasible_error_row(mean, diff))
+            rows.append(feasible_error_row(mean, diff, pairs))
     rows.append(_goal_row(names, "force variation /s", "force_variation_per_s", 1.0, ".3f",
                           "fuzzy-both", mean, diff, pairs))  # fmt: skip
     best = max(BASELINES_V3, key=lambda n: suite[n]["normalized_score_iqm"])

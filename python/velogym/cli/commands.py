@@ -400,9 +400,52 @@ def _parse_seeds(text: str | None) -> list[int] | None:
     return values
 
 
-def cmd_train(args: argparse.Namespace) -> int:
+#: ``velogym train``'s env-steps without ``--steps`` or a recipe.
+DEFAULT_TRAIN_STEPS = 1_000_000
+
+
+def apply_recipe(args: argparse.Namespace) -> None:
+    """``args`` of ``velogym train`` with ``--recipe``'s options where none was given
+    (``--set``, ``--env-kwargs`` and ``--reward`` key by key), the defaults without one;
+    :class:`UsageError` for a ``--task``, ``--task-version`` or ``--algo`` other than the
+    recipe's, or for a missing ``--task`` / ``--algo`` without a recipe."""
+    from velogym.train.recipes import RECIPES
+
+    if args.recipe is None:
+        for option, value in (("--task", args.task), ("--algo", args.algo)):
+            if value is None:
+                raise UsageError(f"{option} is required without --recipe (recipes: "
+                                 f"{', '.join(RECIPES)})")  # fmt: skip
+        args.steps = DEFAULT_TRAIN_STEPS if args.steps is None else args.steps
+        return
+    recipe = RECIPES[args.recipe]
+    for option, name in (
+        ("--task", "task"),
+        ("--task-version", "task_version"),
+        ("--algo", "algo"),
+    ):
+        given, wanted = getattr(args, name), getattr(recipe, name)
+        if given is not None and given != wanted:
+            raise UsageError(f"{option} {given} with --recipe {args.recipe}, which trains "
+                             f"{option} {wanted}: drop {option} or the recipe")  # fmt: skip
+        setattr(args, name, wanted)
+    for name in ("steps", "reward_until", "warm_start"):
+        if getattr(args, name) is None:
+            setattr(args, name, getattr(recipe, name))
+    args.set = [f"{key}={json.dumps(value)}" for key, value in recipe.overrides.items()] + args.set
+    for option, name in (("--env-kwargs", "env_kwargs"), ("--reward", "reward")):
+        given = _json_object(option, getattr(args, name)) or {}
+        merged = {**getattr(recipe, name), **given}
+        setattr(args, name, json.dumps(merged) if merged else None)
+
+
+def train_config(args: argparse.Namespace) -> tuple[Any, list[int] | None, bool]:
+    """The run ``velogym train``'s ``args`` ask for, checked: its
+    :class:`~velogym.train.config.TrainConfig`, the seeds of ``--seeds`` (None for one run) and
+    whether they run as Ray tasks. Nothing is written."""
     from velogym import train
 
+    apply_recipe(args)
     check_int("--steps", args.steps, 1, train.MAX_STEPS)
     check_int("--torch-threads", args.torch_threads, 1, 256)
     if args.envs is not None:
@@ -425,7 +468,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     env_kwargs = _json_object("--env-kwargs", args.env_kwargs)
     reward = _json_object("--reward", args.reward)
     suffix = "-rllib" if args.backend == "rllib" else ""
-    out = args.out or f"out/train/{args.task}-{args.algo}{suffix}"
+    out = args.out or f"out/train/{args.recipe or f'{args.task}-{args.algo}'}{suffix}"
     # The folder is added to, never replaced: only its name and place are checked here.
     output.check_folder("--out", out, command="velogym train")
     if args.ray is not None and args.backend != "rllib" and seeds is None:
@@ -446,11 +489,21 @@ def cmd_train(args: argparse.Namespace) -> int:
                             ray_address=ray_address, profile=args.profile,
                             task_version=args.task_version, warm_start=args.warm_start,
                             warm_start_steps=args.warm_start_steps)  # fmt: skip
-    if seeds is not None:
-        return _train_sweep(args, cfg, seeds, sweep_ray)
-    if args.select_shift_ratio is not None or args.select_stall_rate is not None:
+    if seeds is None and (
+        args.select_shift_ratio is not None or args.select_stall_rate is not None
+    ):
         raise UsageError("--select-shift-ratio / --select-stall-rate choose each seed's "
                          "checkpoint of a sweep: give them with --seeds")  # fmt: skip
+    return cfg, seeds, sweep_ray
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from velogym import train
+
+    cfg, seeds, sweep_ray = train_config(args)
+    if seeds is not None:
+        return _train_sweep(args, cfg, seeds, sweep_ray)
+    out = cfg.out
     result = train.train(cfg)
     if result.stopped_by is not None:
         return _stopped(result.stopped_by, f"at step {result.steps:,}; checkpoint written in "

@@ -85,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(run=cmd_reproduce)
 
     from velogym.train import config as train_config
+    from velogym.train import recipes as train_recipes
 
     tasks = list(train_config.TASKS)
     ev = sub.add_parser(
@@ -170,12 +171,18 @@ def build_parser() -> argparse.ArgumentParser:
         "(--env-runners, --envs-per-runner), the same folder without model.zip and "
         "vecnormalize.pkl (the checkpoints hold RLlib's state); needs pip install 'velogym[ray]'.",
     )
-    tr.add_argument("--task", required=True, choices=tasks,
-                    help="the task (velogym/<Task>-v<--task-version>)")  # fmt: skip
+    tr.add_argument("--recipe", default=None, choices=list(train_recipes.RECIPES),
+                    help="train as a shipped agent was trained: the recipe's task, version, "
+                    "algorithm, steps, --set, --env-kwargs, --reward, --reward-until and "
+                    "--warm-start; options given here win (see velogym.train.recipes)")  # fmt: skip
+    tr.add_argument("--task", default=None, choices=tasks,
+                    help="the task (velogym/<Task>-v<--task-version>); required without --recipe")  # fmt: skip
     _add_task_version(tr, f"{train_config.DEFAULT_TASK_VERSION}; on --resume the checkpoint's")
-    tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm")
-    tr.add_argument("--steps", type=int, default=1_000_000,
-                    help="total env-steps, counting those of a resumed run (default 1000000)")  # fmt: skip
+    tr.add_argument("--algo", default=None, choices=["ppo", "sac"],
+                    help="the algorithm; required without --recipe")  # fmt: skip
+    tr.add_argument("--steps", type=int, default=None,
+                    help="total env-steps, counting those of a resumed run (default 1000000, "
+                    "or the recipe's)")  # fmt: skip
     tr.add_argument("--backend", choices=["sb3", "sbx", "rllib"], default=None,
                     help="sb3: Stable-Baselines3 on PyTorch; sbx: SBX, Stable-Baselines in JAX; "
                     "rllib: RLlib PPO on Ray (the ray extra); default "

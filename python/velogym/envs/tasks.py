@@ -216,7 +216,7 @@ def _space_from_layout(
     )
 
 
-_CORE_FLOATS = (np.dtype(np.float64), np.dtype(np.float32))
+_CORE_FLOATS = (_F64, _F32) = (np.dtype(np.float64), np.dtype(np.float32))
 
 #: dtype kinds an action array may have: real floats, signed and unsigned integers.
 _REAL_KINDS = "fiu"
@@ -239,16 +239,15 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
     if type(action) is np.ndarray and action.dtype.kind == "f":
         shape = space.shape
         if shape is not None and action.shape == lead + shape:
-            # Fast path: a float array of exactly the space's shape (the core
-            # copies what it reads, as float64, from float64 or float32).
-            flat = action if action.dtype in _CORE_FLOATS else action.astype(np.float64)
-            # C order and aligned, else copied (flags first: np.require costs 1 us).
-            flags = flat.flags
+            # Fast path: a float array of exactly the space's shape (the core copies what it
+            # reads from float64 or float32; identity first: builtin dtypes are singletons).
+            dtype = action.dtype
+            core = dtype is _F64 or dtype is _F32 or dtype in _CORE_FLOATS
+            flat = action if core else action.astype(np.float64)
+            flags = flat.flags  # C order and aligned, else copied (np.require costs 1 us)
             if not (flags.c_contiguous and flags.aligned):
                 flat = np.require(flat, requirements=("C", "A"))
-            if len(shape) == 1:
-                return flat
-            return flat.reshape((*lead, -1) if lead else (-1,))
+            return flat if len(shape) == 1 else flat.reshape((*lead, -1) if lead else (-1,))
     if isinstance(space, spaces.Dict):
         if not isinstance(action, Mapping) or set(action) != set(space.spaces):
             raise _core.EnvError(

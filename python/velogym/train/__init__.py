@@ -22,6 +22,7 @@ The package, a module an idea:
 | :mod:`~velogym.train.trainer` | what a run does whatever the library (:class:`~velogym.train.trainer.Trainer`), Ctrl-C |
 | :mod:`~velogym.train.sb3_backend`, :mod:`~velogym.train.sbx_backend`, :mod:`~velogym.train.rllib_backend` | one backend each |
 | :mod:`~velogym.train.run` | :func:`~velogym.train.run.train`: one run from start or resume to the final files |
+| :mod:`~velogym.train.recipes` | the shipped agents' training commands by name (``--recipe``) |
 | :mod:`~velogym.train.sweep` | :func:`~velogym.train.sweep.train_seeds`: several seeds, the selection rule, the summary |
 | :mod:`~velogym.train.bench` | ``velogym bench train`` |
 
