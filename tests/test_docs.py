@@ -854,7 +854,29 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
     bound = gym.make("velogym/Ride-v3", observe_error_integral=True).observation_space.high[-1]
     out.append(("docs/tasks/index.md", f"within ±{_g(config[3]['reward']['cadence_scale_rpm'])} "
                 f"rpm and clipped at ±{_g(float(bound))} rpm·s"))  # fmt: skip
-    return out + _fine_error_figures()
+    return out + _fine_error_figures() + _ride_v3_sweep_figures()
+
+
+def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
+    """The training page's words on the last two recorded Ride-v3 sweeps (their record,
+    ``docs/training/sweeps-v3.json``) and the recipe's training reward."""
+    from velogym.train.recipes import RECIPES
+
+    words = {1: "One", 2: "Two", 3: "Three"}
+    *_, before, last = json.loads(_read("docs/training/sweeps-v3.json"))["sweeps"]
+    costs = [s["sweep"]["reward"]["force_ceiling_cost"] for s in (before, last)]
+    recipe = RECIPES["agent-ride-v3"]
+    assert costs[1] == 1.0 == recipe.reward["force_ceiling_cost"]  # "a whole step's reward"
+    times = [[seed["wall_s_to_reference_error"] for seed in s["summary"]["per_seed"]]
+             for s in (before, last)]  # fmt: skip
+    fast = sum(t is not None and t <= 180 for t in times[1])  # "within three minutes"
+    assert all(t is not None for t in times[0])  # "every seed of the sweep before ... too"
+    return [("docs/training.md", f"The ninth raises the force-ceiling cost of training from "
+             f"{_g(costs[0])} to a whole step's reward"),
+            ("docs/training.md", f"{words[fast]} of the {words[len(times[1])].lower()} seeds of "
+             "`agent-ride-v3`'s sweep below reached fuzzy-both's validation cadence error within "
+             "three minutes"),
+            ("docs/agents.md", f"'{{\"force_ceiling_cost\": {recipe.reward['force_ceiling_cost']}}}'")]  # fmt: skip
 
 
 def _fine_error_figures() -> list[tuple[str, str]]:
