@@ -858,12 +858,14 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
 
 
 def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
-    """The training page's words on the last two recorded Ride-v3 sweeps (their record,
-    ``docs/training/sweeps-v3.json``) and the recipe's training reward."""
+    """The training page's words on the sweep of agent-ride-v3 and the one before it (their
+    record, ``docs/training/sweeps-v3.json``) and the recipe's training reward."""
     from velogym.train.recipes import RECIPES
 
     words = {1: "One", 2: "Two", 3: "Three"}
-    *_, before, last = json.loads(_read("docs/training/sweeps-v3.json"))["sweeps"]
+    sweeps = json.loads(_read("docs/training/sweeps-v3.json"))["sweeps"]
+    (shipped,) = (k for k, s in enumerate(sweeps) if s["name"].endswith("(agent-ride-v3)"))
+    before, last = sweeps[shipped - 1], sweeps[shipped]
     costs = [s["sweep"]["reward"]["force_ceiling_cost"] for s in (before, last)]
     recipe = RECIPES["agent-ride-v3"]
     assert costs[1] == 1.0 == recipe.reward["force_ceiling_cost"]  # "a whole step's reward"
