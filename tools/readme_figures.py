@@ -791,12 +791,15 @@ def cadence_by_scenario() -> str:
     scenarios = list(res["policies"][AGENT_V3]["scenarios"])
     head = " | ".join([*names, *(f"{n}, feasible time" for n in names)])
     rows = [f"| scenario | time infeasible: {' / '.join(names)} | {head} |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+            "|" + " --- |" * (2 + 2 * len(names))]  # fmt: skip
     for sc in scenarios:
         cells = [f"{value(n, sc, error):.2f}" for n in names]
         cells += [f"{value(n, sc, feasible):.2f}" for n in names]
         infeasible = " / ".join(f"{value(n, sc, 'infeasible_fraction'):.0%}" for n in names)
         rows.append(f"| {sc} | {infeasible} | " + " | ".join(cells) + " |")
+    # the goal is against the better baseline on the metric: the text below names fuzzy-both
+    assert min(BASELINES_V3, key=lambda n: value(n, None, error)) == "fuzzy-both"
+    episodes = res["policies"][AGENT_V3]["scenarios"][scenarios[0]]["metrics"][error]["mean"]["n"]
     worst = max(scenarios, key=lambda sc: value("fuzzy-both", sc, "infeasible_fraction"))
     others = [sc for sc in scenarios if sc != worst]
 
@@ -807,7 +810,7 @@ def cadence_by_scenario() -> str:
     total = value("fuzzy-both", None, error)
     needed = (0.9 * total * len(scenarios) - value(AGENT_V3, worst, error)) / len(others)
     note = (
-        f"Means over each scenario's 4 test episodes (`velogym evaluate --task ride --policy "
+        f"Means over each scenario's {episodes} test episodes (`velogym evaluate --task ride --policy "
         f"{AGENT_V3} --compare {' '.join(BASELINES_V3)}`); infeasible: no gear holds the "
         f"target with a force between none and the cap (`target_feasible`). {worst} gives "
         f"{share:.2f} of fuzzy-both's {total:.2f} rpm over the suite ({share / total:.0%}), "
