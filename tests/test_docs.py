@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import velogym  # registers the tasks
+from doc_figures import FENCE, PLAIN, RECORDS, benchmarks, interfaces, physics, training, unchecked
 from velogym import agents
 from velogym.cli.parser import build_parser
 from velogym.policies.loading import load_policy
@@ -33,7 +34,6 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 README = ROOT / "README.md"
 PAGES = [README, *sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)]
-FENCE = re.compile(r"^```([^\n`]*)\n(.*?)^```\s*$", re.S | re.M)
 #: The languages of the code blocks, and what checks them.
 CHECKED = {"python": "run by pytest-markdown-docs", "sh": "velogym commands parsed",
            "toml": "parsed", "json": "parsed"}  # fmt: skip
@@ -1307,14 +1307,37 @@ def _prose_pages(v1: dict) -> list[tuple[str, str]]:
     return out
 
 
-#: The pages' typography, read as the phrases above spell it (ASCII).
-PLAIN = str.maketrans({"\u2013": "-", "\u2212": "-", "\u00d7": "x", "\u03c3": "sigma"})
+def _checked_phrases() -> list[tuple[str, str]]:
+    """(page, phrase) of every figure of the pages' prose that a test rebuilds."""
+    out = [*_typed_figures(), *_typed_prose_figures()]
+    for group in (benchmarks, interfaces, physics, training):
+        out += group.phrases()
+    return out
 
 
-def test_the_typed_figures_of_the_pages_are_the_codes():
-    for page, phrase in [*_typed_figures(), *_typed_prose_figures()]:
+@pytest.fixture(scope="module")
+def checked_phrases():
+    return _checked_phrases()
+
+
+def test_the_typed_figures_of_the_pages_are_the_codes(checked_phrases):
+    for page, phrase in checked_phrases:
         text = " ".join((ROOT / page).read_text(encoding="utf-8").translate(PLAIN).split())
         assert " ".join(phrase.split()) in text, (page, phrase)
+
+
+def test_every_number_of_the_prose_is_a_checked_figure_a_dated_record_or_no_figure(
+    checked_phrases,
+):
+    by_page: dict[str, list[str]] = {}
+    for page, phrase in checked_phrases:
+        by_page.setdefault(page, []).append(phrase)
+    missing = []
+    for page in PAGES:
+        name = str(page.relative_to(ROOT))
+        if name not in RECORDS:
+            missing += [f"{name}: {number}" for number in unchecked(page, by_page.get(name, []))]
+    assert not missing, f"{len(missing)} numbers no test checks:\n" + "\n".join(missing)
 
 
 def test_the_error_messages_the_pages_quote_are_the_codes(tmp_path):
