@@ -3,7 +3,9 @@ warnings as errors (every reference, toctree entry and internal link
 resolves), the task pages' tables are the core's, the README stays short and
 its links resolve, and every code block is run or checked: Python blocks run
 under pytest-markdown-docs (``make test-docs``), shell blocks' ``velogym``
-commands parse with the CLI's own parser, TOML and JSON blocks parse."""
+commands parse with the CLI's own parser, TOML and JSON blocks parse; and
+every number of the pages' prose is a figure rebuilt from the code (the
+phrases below and ``tests/doc_figures/``), a dated record, or no figure."""
 
 import ast
 import csv
@@ -1424,3 +1426,18 @@ def test_every_table_of_measured_figures_is_generated_or_a_dated_record():
             assert re.search(r"\b20\d\d-\d\d-\d\d\b", caption), (where, "no date", caption)
             assert MACHINE.search(caption), (where, "no machine", caption)
     assert dated >= 6
+
+
+def test_the_prose_scanner_finds_figures_and_skips_what_is_not_one(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(
+        "A ride of 42 s, checked at 7 rpm.\n\n"
+        "Code `n = 5`, a block\n\n```python\nx = 6\n```\n\n| a table | 8 |\n| --- | --- |\n\n"
+        "<!-- block:begin (tools/readme_figures.py) -->\n9 rides\n<!-- block:end -->\n\n"
+        "Measured on 2026-12-24 on an AMD EPYC with AVX-512: 11 rides/s.\n\n"
+        "Ride-v3, issue 20, #22, thesis 4.1, eq. 3.2, Figure 4-3, commit 0ca2f3d, (1).\n\n"
+        "1. a numbered item\n",
+        encoding="utf-8",
+    )
+    found = unchecked(page, ["checked at 7 rpm"])
+    assert [f.split()[0] for f in found] == ["'42'"], found

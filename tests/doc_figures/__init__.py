@@ -36,7 +36,7 @@ NOT_A_FIGURE = re.compile(
     r"\b20\d\d-\d\d-\d\d\b"  # a date
     r"|\((?:CSU Sacramento, )?2010[;)]"  # the thesis's year
     r"|\b[Ii]ssues? \d+|#\d+"  # an issue
-    r"|\b(?:eqs?\.?|equations?|Table|Figure|[Ff]igures|[Cc]hapter|section|§) ?\d[\d.-]*"
+    r"|\b(?:eqs?\.?|equations?|Table|Figure|[Ff]igures|[Cc]hapter|section|thesis|§) ?\d[\d.-]*"
     r"|\((?:\d)\)"  # a reference to an item of a numbered list
     r"|\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*\d)[0-9a-f]{7,40}\b"  # a commit
 )

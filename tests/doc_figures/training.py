@@ -1,6 +1,336 @@
-"""The checked phrases of ... (see ``tests/doc_figures/__init__.py``)."""
+"""The checked phrases of the training page, the agents page and the README's words on
+``agent-ride-v3`` (see ``tests/doc_figures/__init__.py``).
+
+Each figure is rebuilt from where it is decided: ``velogym train``'s defaults
+(:mod:`velogym.train.config`, :mod:`velogym.train.warm_start`, the CLI's exit status, the
+RL Zoo files), the shipped agents' recipes (:data:`velogym.train.recipes.RECIPES`), their
+metadata (:data:`velogym.agents.SELECTED_AT`, the ``-recorded.npz`` files), the baselines'
+own dwell, the recorded sweeps (``docs/training/sweeps-v3.json``,
+``sweeps-shift-v3.json``, ``train-table.json``: which seed and sweep were shipped, what
+each sweep changed, the machine) and issue 20's goals (``tools/readme_figures.py``) with
+the generated goals blocks they are checked against.
+"""
+
+import ast
+import inspect
+import json
+import re
+import statistics
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
+ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
+            7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth"}  # fmt: skip
+WORDS = {3: "three", 10: "ten", 20: "twentieth"}
+
+
+def _read(path: str) -> str:
+    return (ROOT / path).read_text(encoding="utf-8")
+
+
+def _g(x: float) -> str:
+    return f"{x:g}"
+
+
+def _spaced(n: int) -> str:
+    """``n`` with its thousands apart, as the pages spell it (262 144)."""
+    return f"{n:,}".replace(",", " ")
+
+
+def _net(arch: list[int]) -> str:
+    return "-".join(map(str, arch))
+
+
+def _constant(path: str, name: str) -> object:
+    """The value of the module-level assignment ``name`` of the Python file ``path``."""
+    tree = ast.parse(_read(path))
+    (value,) = (ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+                and getattr(n.targets[0], "id", "") == name)  # fmt: skip
+    return value
+
+
+def _sweeps(name: str) -> list[dict]:
+    return json.loads(_read(f"docs/training/{name}.json"))["sweeps"]
+
+
+def _shipped(sweeps: list[dict], agent: str) -> tuple[int, dict, int]:
+    """(index, sweep, seed) of the shipped agent ``agent`` in its sweeps' record: the sweep
+    named after it, the seed whose selected checkpoint the agent is; asserted to be the
+    best validation score of its sweep's seeds."""
+    from velogym.agents import SELECTED_AT
+
+    (k,) = (k for k, s in enumerate(sweeps) if s["name"].endswith(f"({agent})"))
+    per_seed = sweeps[k]["summary"]["per_seed"]
+    (seed,) = (p["seed"] for p in per_seed if p["selected_step"] == SELECTED_AT[agent])
+    best = max(per_seed, key=lambda p: p["selected_validation"]["val_score"])
+    assert best["seed"] == seed, (agent, seed)  # "the seed by the best validation score"
+    return k, sweeps[k], seed
+
+
+def _median_score(sweep: dict) -> float:
+    return statistics.median(p["selected_validation"]["val_score"]
+                             for p in sweep["summary"]["per_seed"])  # fmt: skip
+
+
+def _curve_captions(page: str, stem: str) -> dict[int, str]:
+    """The alt text of each sweep's learning-curve figure on ``page``, by the sweep's index."""
+    found = re.findall(rf"!\[([^\]]*)\]\(learning-curves/{stem}-(\d+)\.png\)", _read(page))
+    return {int(k): alt for alt, k in found}
+
+
+def _goal_row(page: str, block: str, title: str) -> list[str]:
+    """The cells of the row ``title`` of the generated goals block ``block`` of ``page``."""
+    text = _read(page)
+    body = text[text.index(f"<!-- {block}:begin") : text.index(f"<!-- {block}:end -->")]
+    (row,) = (line for line in body.splitlines() if line.startswith(f"| {title} |"))
+    return [c.strip() for c in re.split(r"(?<!\\)\|", row.strip("|"))]
 
 
 def phrases() -> list[tuple[str, str]]:
     """(page, phrase) for each figure of these pages' prose, rebuilt from the code."""
-    return []
+    return [*_defaults(), *_ride_v3_sweeps(), *_shift_v3_sweeps(), *_agents(), *_goals()]
+
+
+def _defaults() -> list[tuple[str, str]]:
+    """``velogym train``'s defaults, limits and outputs as the training page states them."""
+    from velogym.cli.commands import EXIT_BAD_INPUT
+    from velogym.policies.loading import reference
+    from velogym.train import config, warm_start
+    from velogym.train.validation import Validation
+
+    ppo, envs, every = config.PPO_DEFAULTS, config.DEFAULT_ENVS, config.DEFAULT_EVAL_EVERY
+    # the validation seeds: 2^63 + offset + k
+    seeds = config.VALIDATION_SEEDS
+    power = seeds[0].bit_length() - 1
+    offset = seeds[0] - 2**power
+    assert seeds == tuple(2**power + offset + k for k in range(len(seeds)))
+    # the score: 0 at constant's returns, 100 at the task's reference baseline's
+    low, high = np.array([1.0, -3.0]), np.array([5.0, 7.0])
+    split = Validation("ride", {}, 1, [0, 1], [None, None], np.array([0, 1]), 2,
+                       ref_returns={reference("ride", 1): high, "constant": low})  # fmt: skip
+    zero, hundred = split.score(low), split.score(high)
+    # refused input: a TrainingError is a ValueError, which the CLI exits on with EXIT_BAD_INPUT
+    assert issubclass(config.TrainingError, ValueError)
+    assert "except (ValueError, OSError)" in _read("python/velogym/cli/parser.py")
+    config.hyperparameters("ppo", envs["ppo"], {"net_arch": [8] * config.MAX_LAYERS})
+    try:
+        config.hyperparameters("ppo", envs["ppo"], {"net_arch": [8] * (config.MAX_LAYERS + 1)})
+    except config.TrainingError:
+        pass
+    else:  # pragma: no cover
+        raise AssertionError("more than MAX_LAYERS layers accepted")
+    # "lin_<x>": SB3's LinearSchedule from x to its end at --steps
+    (end,) = re.findall(r"LinearSchedule\(learning_rate_start\(value\), ([\d.]+), 1\.0\)",
+                        inspect.getsource(config.schedule))  # fmt: skip
+    # the candidates' seeds, and the RL Zoo file's envs
+    candidates = json.loads(_read("docs/training/train-table.json"))["candidates"]
+    (n_seeds,) = {len(c["summary"]["per_seed"]) for c in candidates}
+    (zoo_envs,) = {
+        int(n) for n in re.findall(r"n_envs: (\d+)", _read("python/velogym/zoo/ppo.yml"))
+    }
+    assert zoo_envs == envs["ppo"]
+    return [
+        (TRAINING, f"by default: {envs['ppo']} envs of {ppo['n_steps']}-step rollouts, "
+         f"minibatches of {ppo['batch_size']}, {ppo['n_epochs']} epochs"),
+        (TRAINING, f"steps (PPO {_spaced(every['ppo'])}, SAC {_spaced(every['sac'])}) the "
+         "deterministic policy"),
+        (TRAINING, f"with their own seeds (2^{power} + {offset} + k)"),
+        (TRAINING, f"with the score ({zero:g} = constant, {hundred:g} = the task's reference "
+         "baseline"),
+        (TRAINING, f"These are refused with exit status {EXIT_BAD_INPUT} and a message"),
+        (TRAINING, f"a boolean for a number, more than {config.MAX_LAYERS} layers)"),
+        (TRAINING, f"decays it linearly to {float(end):g} at"),
+        (AGENTS, f"The learning rate decays linearly to {float(end):g}."),
+        (TRAINING, f"on each of {n_seeds} seeds, on the task's own reward"),
+        (TRAINING, f"env-steps (default {_spaced(warm_start.DEFAULT_STEPS)})"),
+        (TRAINING, f"the baseline's actions, {warm_start.DEFAULT_EPOCHS} passes in minibatches of "
+         f"{warm_start.MINIBATCH} with the model's own Adam"),
+        (TRAINING, f"each of its rare shifts counts {WORDS[round(warm_start.SHIFT_WEIGHT)]} times "
+         "a step it held the gear"),
+        (TRAINING, f"({zoo_envs} for PPO) rather than velogym's native batch"),
+    ]  # fmt: skip
+
+
+def _ride_v3_sweeps() -> list[tuple[str, str]]:
+    """The Ride-v3 sweeps as the training page tells them: what each changed (their
+    record's options), the baselines' dwell, the fine error's scale, the figures' captions."""
+    from velogym import agents
+    from velogym.policies import baselines
+    from velogym.policies.loading import load_policy
+    from velogym.train.config import PPO_DEFAULTS
+
+    sweeps = _sweeps("sweeps-v3")
+    options = [s["sweep"] for s in sweeps]
+    shipped, last, _ = _shipped(sweeps, "agent-ride-v3")
+    # the second sweep: pid-both's own dwell
+    dwell = baselines.PidBothPolicy(gym.make("velogym/Ride-v3")).config["min_interval_s"]
+    assert options[0]["env_kwargs"] is None
+    assert options[1]["env_kwargs"]["min_shift_interval_s"] == dwell
+    # the third: GAE's lambda
+    lam = options[2]["overrides"]["gae_lambda"]
+    assert "gae_lambda" not in options[1]["overrides"]
+    # the sixth: the force-ceiling cost
+    assert options[4]["reward"] is None
+    cost = options[5]["reward"]["force_ceiling_cost"]
+    # the eighth: the wider network, at about half the env-steps a second
+    net = options[7]["overrides"]["net_arch"]
+    assert "net_arch" not in options[6]["overrides"]
+    rate = [statistics.median(p["steps_per_s"] for p in sweeps[k]["summary"]["per_seed"])
+            for k in (6, 7)]  # fmt: skip
+    assert 0.4 < rate[1] / rate[0] < 0.6, rate
+    # the shipped sweep: the best median validation score; its machine's cores
+    assert max(range(len(sweeps)), key=lambda k: _median_score(sweeps[k])) == shipped
+    cores = last["machine"]["cores"]
+    # the fine error: 1 rpm is a twentieth of the spread the agents' inputs are scaled by
+    agent = np.load(agents.path("agent-ride-v3"))
+    seen = gym.make("velogym/Ride-v3", **load_policy("agent-ride-v3", "ride").env_kwargs)
+    index = seen.unwrapped.observation_names.index("cadence_error_rpm")
+    spread = round(float(np.sqrt(agent["obs_var"][index])), -1)
+    # the learning curves' captions, one per sweep in the record's order
+    captions = _curve_captions(TRAINING, "sweep-v3")
+    assert sorted(captions) == list(range(len(sweeps)))
+    costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (shipped, shipped + 1)}
+    want = {
+        2: f"every seed with the dwell and lambda {_g(lam)}",
+        7: f"every seed with a {_net(net)} network",
+        shipped: f"every seed with a force-ceiling cost of {_g(costs[shipped])} (agent-ride-v3)",
+        shipped + 1: f"every seed with a force-ceiling cost of {_g(costs[shipped + 1])}",
+    }
+    assert sweeps[shipped + 1]["name"].endswith(f"cost of {_g(costs[shipped + 1])}")
+    for k, alt in want.items():
+        assert captions[k] == alt, (k, captions[k], alt)
+    return [
+        (TRAINING, f"within three minutes of training on {cores} cores"),
+        (TRAINING, f"'s own {_g(dwell)} s dwell between shifts"),
+        (TRAINING, f"the third also sets GAE's λ to {_g(lam)}"),
+        (TRAINING, f"because 1 rpm is a {WORDS[round(spread)]} of the spread of the cadence error"),
+        (TRAINING, f"The sixth trains the fifth's agent with a cost of {_g(cost)} of a step's "
+         "reward for each step at full force"),
+        (TRAINING, f"The eighth trains the seventh's agent with a {_net(net)} network instead of "
+         f"the default {_net(PPO_DEFAULTS['net_arch'])}"),
+        *((TRAINING, alt) for alt in want.values()),
+    ]  # fmt: skip
+
+
+def _shift_v3_sweeps() -> list[tuple[str, str]]:
+    """The Shift-v3 curriculum and its sweeps, from the recipe, the record and the task."""
+    from velogym.policies import baselines
+    from velogym.train.config import PPO_DEFAULTS
+    from velogym.train.recipes import RECIPES
+
+    recipe = RECIPES["agent-shift-v3"]
+    sweeps = _sweeps("sweeps-shift-v3")
+    options = [s["sweep"] for s in sweeps]
+    k, first, _ = _shipped(sweeps, "agent-shift-v3")
+    assert k == 0 and first["sweep"]["reward_until"] == recipe.reward_until
+    dwell = baselines.ThresholdShiftPolicy(gym.make("velogym/Shift-v3")).config["min_interval_s"]
+    assert recipe.env_kwargs["min_shift_interval_s"] == dwell
+    # the second sweep's gamma and its horizon, a control period / (1 - gamma)
+    period = json.loads(gym.make("velogym/Shift-v3").unwrapped._core.config_json)["sim"][
+        "control_period_s"
+    ]
+    gamma, default = options[1]["overrides"]["gamma"], PPO_DEFAULTS["gamma"]
+    net = options[2]["overrides"]["net_arch"]
+    captions = _curve_captions(TRAINING, "sweep-shift-v3")
+    want = {1: f"every seed of the curriculum with gamma {_g(gamma)}",
+            2: f"every seed of the curriculum with a {_net(net)} network"}  # fmt: skip
+    for i, alt in want.items():
+        assert captions[i] == alt, (i, captions[i], alt)
+    return [
+        (TRAINING, f"from env-step {recipe.reward_until / 1e6:.0f} M on trains on the task's "
+         "own reward"),
+        (TRAINING, f"'s {_g(dwell)} s dwell, a policy's choice"),
+        (TRAINING, f"the same with \u03b3 {_g(gamma)} (a horizon of about "
+         f"{period / (1 - gamma):.0f} s instead of {period / (1 - default):.0f} s"),
+        (TRAINING, f"The third, the first with a {_net(net)} network"),
+        *((TRAINING, alt) for alt in want.values()),
+    ]  # fmt: skip
+
+
+def _agents() -> list[tuple[str, str]]:
+    """The shipped agents as the agents page describes them: their recipes, the sweeps they
+    were chosen from, the recorded observations the tests check them on."""
+    from velogym.policies import baselines
+    from velogym.train.config import PPO_CLASSIC, PPO_DEFAULTS
+    from velogym.train.recipes import RECIPES
+
+    # the recorded observations of every shipped agent
+    recorded = _constant("tools/ship_agent.py", "RECORDED")
+    files = sorted((ROOT / "python/velogym/agents").glob("*-recorded.npz"))
+    assert files and {len(np.load(f)["observations"]) for f in files} == {recorded}
+    # agent-ride-v3's recipe and sweep
+    ride = RECIPES["agent-ride-v3"]
+    dwell = baselines.PidBothPolicy(gym.make("velogym/Ride-v3")).config["min_interval_s"]
+    assert ride.env_kwargs["min_shift_interval_s"] == dwell
+    lr = ride.overrides["learning_rate"].removeprefix("lin_")
+    k, sweep, seed = _shipped(_sweeps("sweeps-v3"), "agent-ride-v3")
+    assert {key: sweep["sweep"]["overrides"][key] for key in ride.overrides} == ride.overrides
+    n_seeds = len(sweep["summary"]["per_seed"])
+    rides = _constant("tools/readme_figures.py", "STRESS_RIDES")
+    assert sweep["stress"]["rides"] == rides
+    # agent-shift-v3's
+    shift = RECIPES["agent-shift-v3"]
+    _, shift_sweep, shift_seed = _shipped(_sweeps("sweeps-shift-v3"), "agent-shift-v3")
+    assert shift_sweep["sweep"]["steps"] == shift.steps
+    threshold = baselines.ThresholdShiftPolicy(gym.make("velogym/Shift-v3"))
+    assert shift.env_kwargs["min_shift_interval_s"] == threshold.config["min_interval_s"]
+    # agent-ride: the classic settings' envs, as the table's classic candidate ran them
+    candidates = json.loads(_read("docs/training/train-table.json"))["candidates"]
+    (classic,) = (c for c in candidates if c["overrides"]
+                  == {key: PPO_CLASSIC[key] for key in c["overrides"]} != {})  # fmt: skip
+    assert re.search(rf"--envs {classic['envs']} --set n_steps={PPO_CLASSIC['n_steps']} ",
+                     _read(AGENTS))  # fmt: skip
+    return [
+        (AGENTS, f"actions on {recorded} recorded observations"),
+        (AGENTS, f"with the learning rate decaying linearly from {lr}, GAE's λ at "
+         f"{_g(ride.overrides['gae_lambda'])},"),
+        (AGENTS, f"'s own {_g(dwell)} s dwell between shifts, and the fine cadence"),
+        (AGENTS, f"a {_net(ride.overrides['net_arch'])} network instead of the default "
+         f"{_net(PPO_DEFAULTS['net_arch'])}, and trained"),
+        (AGENTS, f"It is seed {seed} of the {ORDINALS[k + 1]} {WORDS[n_seeds]}-seed sweep"),
+        (AGENTS, f"on the suite's test seeds and on {rides} harsh rides"),
+        (AGENTS, f"shifts at almost no cost for the first {shift.reward_until / 1e6:.0f} M "
+         "env-steps"),
+        (AGENTS, f"then the task's own reward up to {shift.steps / 1e6:.0f} M, holding"),
+        (AGENTS, f"'s {_g(shift.env_kwargs['min_shift_interval_s'])} s dwell. Without the "
+         "curriculum"),
+        (AGENTS, f"It is seed {shift_seed} of a {WORDS[len(shift_sweep['summary']['per_seed'])]}"
+         "-seed sweep"),
+        (AGENTS, f": {classic['envs']} envs) and five changes"),
+    ]  # fmt: skip
+
+
+def _goals() -> list[tuple[str, str]]:
+    """Issue 20's cadence-error goal (``tools/readme_figures.py``) as the README and the
+    agents page measure the agents against it, from their generated goals blocks."""
+    error = "mean_abs_cadence_error_rpm"
+    (ride,) = (g[2] for g in _constant("tools/readme_figures.py", "SUITE_GOALS") if g[1] == error)
+    (shift,) = (g[2] for g in _constant("tools/readme_figures.py", "SHIFT_GOALS") if g[1] == error)
+    # agent-ride-v3: closer than fuzzy-both (the better baseline), by the goal's margin only on
+    # feasible time
+    title = r"mean \|cadence error\| rpm ≤ {} x {}'s"
+    row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "fuzzy-both"))
+    agent, pid, fuzzy = map(float, row[1:4])
+    assert fuzzy < pid and ride * fuzzy < agent < fuzzy, row
+    row = _goal_row(README, "agent-ride-v3",
+                    f"(not the goal) the same on feasible time, ≤ {_g(ride)} x fuzzy-both's")  # fmt: skip
+    agent, pid, fuzzy = map(float, row[1:4])
+    assert agent <= ride * fuzzy and fuzzy < pid, row
+    # agent-shift-v3: above threshold-shift's beyond the noise, below fuzzy-shift's, but not by
+    # the goal's margin
+    row = _goal_row(AGENTS, "agent-shift-v3", title.format(_g(shift), "fuzzy-shift"))
+    agent, fuzzy, threshold = map(float, row[1:4])
+    assert shift * fuzzy < agent < fuzzy and agent > threshold, row
+    row = _goal_row(AGENTS, "agent-shift-v3", title.format(1, "threshold-shift").replace(
+        "≤ 1 x threshold-shift's", "≤ threshold-shift's"))  # fmt: skip
+    low = float(re.search(r"\[([+-][\d.]+),", row[4])[1])
+    assert low > 0, row  # beyond the noise
+    return [
+        (README, f"It holds the cadence more closely than fuzzy-both, by "
+         f"{100 * (1 - ride):.0f} % only on feasible time"),
+        (AGENTS, f"'s but not {100 * (1 - shift):.0f} % lower"),
+    ]  # fmt: skip
