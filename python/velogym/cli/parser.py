@@ -28,7 +28,7 @@ temporary files, print one line and exit with 130 / 143; previous outputs
 are left as they were. ``stress`` writes a partial report first (if a
 ride finished; a policy blocked in ``predict`` holds it at most
 ``velogym.stress.STOP_GRACE_S``); ``train`` finishes the update in progress
-and writes a checkpoint first (about a second on 2 cores).
+and writes a checkpoint first.
 """
 
 from __future__ import annotations
