@@ -866,15 +866,18 @@ def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
 
     words = {1: "One", 2: "Two", 3: "Three"}
     sweeps = json.loads(_read("docs/training/sweeps-v3.json"))["sweeps"]
-    (shipped,) = (k for k, s in enumerate(sweeps) if s["name"].endswith("(agent-ride-v3)"))
-    before, last = sweeps[shipped - 1], sweeps[shipped]
-    costs = [s["sweep"]["reward"]["force_ceiling_cost"] for s in (before, last)]
+    (shipped,) = (k for k, s in enumerate(sweeps)
+                  if s["name"].endswith("(agent-ride-v3, by the stress-aware choice)"))  # fmt: skip
+    eighth, before, last = sweeps[shipped - 2], sweeps[shipped - 1], sweeps[shipped]
+    costs = [s["sweep"]["reward"]["force_ceiling_cost"] for s in (eighth, before, last)]
     recipe = RECIPES["agent-ride-v3"]
-    assert costs[1] == 1.0 == recipe.reward["force_ceiling_cost"]  # "a whole step's reward"
+    assert costs[1] == 1.0  # "a whole step's reward"
+    assert costs[0] < costs[1] < costs[2] == recipe.reward["force_ceiling_cost"]
     times = [[seed["wall_s_to_reference_error"] for seed in s["summary"]["per_seed"]]
              for s in (before, last)]  # fmt: skip
     fast = sum(t is not None and t <= 180 for t in times[1])  # "within three minutes"
-    assert all(t is not None for t in times[0])  # "every seed of the sweep before ... too"
+    assert fast == len(times[1]) - 1 and times[1].count(None) == 1  # "the third never did"
+    assert times[0].count(None) == 1  # "nor did one seed of the sweep before it"
     return [("docs/training.md", f"The ninth raises the force-ceiling cost of training from "
              f"{_g(costs[0])} to a whole step's reward"),
             ("docs/training.md", f"{words[fast]} of the {words[len(times[1])].lower()} seeds of "

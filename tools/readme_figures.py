@@ -48,12 +48,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import velogym
-from record_sweeps import STRESS_KINDS, failures_of
 from velogym import bench
 from velogym.evaluation import evaluate
 from velogym.policies import reference
 from velogym.reproduce import compute
 from velogym.stress import stress
+from velogym.train.stress_selection import STRESS_KINDS, failures_of
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -647,6 +647,67 @@ def sweep_stress(doc: dict) -> list[str]:
     return [*rows, "", note, ""]
 
 
+RESELECTION = README.parent / "docs" / "training" / "reselection-v3.json"
+
+
+def _count(f: dict, rides: int) -> str:
+    return f"{f['count']}/{rides}"
+
+
+def reselection() -> str:
+    """The stress-aware choice over the recorded Ride-v3 sweeps
+    (``tools/reselect_by_stress.py``): per seed, its candidates, how many are eligible,
+    its choice's validation score and stress-validation failures, test results and
+    stress test failures; the baseline's on the same rides."""
+    doc = json.loads(RESELECTION.read_text(encoding="utf-8"))
+    rule, rides = doc["rule"], doc["rule"]["rides"]
+    from velogym.train.stress_selection import eligible
+
+    rows = ["| run | seed | eligible | chosen step | val. score | force limit (val.) | "
+            "cadence band (val.) | test \\|error\\| rpm | force var/s | test score | "
+            "stress: cadence band | stress: force limit |",
+            "| --- " * 12 + "|"]  # fmt: skip
+    for sweep in doc["sweeps"]:
+        base = sweep["baseline"]["failures"]
+        for seed in sweep["per_seed"]:
+            good = [c for c in seed["candidates"] if eligible(c["failures"], base)]
+            head = (
+                f"| {sweep['name']} | {seed['seed']} | {len(good)} of {len(seed['candidates'])} |"
+            )
+            if seed["chosen_step"] is None:
+                rows.append(head + " none |" + " |" * 8)
+                continue
+            (c,) = (c for c in seed["candidates"] if c["step"] == seed["chosen_step"])
+            t, st = seed["test"], seed.get("stress", {})
+            stress_cells = " | ".join(_wilson(st[k]) if k in st else "n/a"
+                                      for k in ("fail_cadence", "fail_force_saturated"))  # fmt: skip
+            rows.append(f"{head} {c['step']:,} | {c['val_score']:.1f} | "
+                        f"{_count(c['failures']['fail_force_saturated'], rides)} | "
+                        f"{_count(c['failures']['fail_cadence'], rides)} | "
+                        f"{_with_interval(t['mean_abs_cadence_error_rpm'], '.2f')} | "
+                        f"{t['force_variation_per_s']['point']:.3f} | "
+                        f"{t['normalized_score']:.1f} | {stress_cells} |")  # fmt: skip
+    sweep = doc["sweeps"][-1]
+    base, name = sweep["baseline"]["failures"], sweep["baseline"]["name"]
+    test = next(s["test"][name] for w in doc["sweeps"] for s in w["per_seed"] if "test" in s)
+    ((_, tested),) = sweep["stress"]["baseline"].items()
+    rows.append(f"| {name} (baseline) | | | | | {_count(base['fail_force_saturated'], rides)} | "
+                f"{_count(base['fail_cadence'], rides)} | "
+                f"{_with_interval(test['mean_abs_cadence_error_rpm'], '.2f')} | "
+                f"{test['force_variation_per_s']['point']:.3f} | {test['normalized_score']:.1f} | "
+                f"{_wilson(tested['fail_cadence'])} | {_wilson(tested['fail_force_saturated'])} |")  # fmt: skip
+    chosen = doc["chosen"]
+    note = (f"The rule: {rule['text']}. Force limit and cadence band (val.): failures on "
+            f"feasible time on those {rides} rides. Test: the suite's test seeds, 95 % "
+            f"intervals; stress: `velogym stress`, {sweep['stress']['rides']} harsh rides "
+            f"(seeds 0 on), 95 % Wilson intervals. The choice over all seeds: "
+            f"{chosen['sweep']!r}, seed {chosen['seed']}. Computed on "
+            f"{_machine_text(doc['machine'])} with "
+            "`python tools/reselect_by_stress.py --stress 2000`.")  # fmt: skip
+    begin, end = markers("reselection-v3")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: The v3 agent issue 20's goals are checked for, and the baselines it must beat.
 AGENT_V3 = "agent-ride-v3"
 BASELINES_V3 = ("pid-both", "fuzzy-both")
@@ -716,11 +777,17 @@ def _goal_row(names: tuple[str, ...], title: str, key: str, factor: float, fmt: 
             f"| {'yes' if met else '**no**'} |")  # fmt: skip
 
 
-def _score_row(names: tuple[str, ...], suite: dict, against: str, diff: Callable) -> str:
+def _score_row(names: tuple[str, ...], suite: dict, against: str, diff: Callable,
+               pairs: dict) -> str:  # fmt: skip
+    """The score goal: met when the agent's score is the higher and the interval of its
+    paired return difference lies above 0 (beyond the noise)."""
     score = {n: suite[n]["normalized_score_iqm"] for n in names}
     cells = " | ".join(f"{score[n]:.1f}" for n in names)
+    higher = score[names[0]] > score[against]
+    beyond = pairs[against]["return"]["lo"] > 0
+    met = "yes" if higher and beyond else "**no** (within the noise)" if higher else "**no**"
     return (f"| score above {against}'s | {cells} | return {diff(against, 'return', '.0f')} "
-            f"| {'yes' if score[names[0]] > score[against] else '**no**'} |")  # fmt: skip
+            f"| {met} |")  # fmt: skip
 
 
 def _stress_rows(task: str, agent: str, baseline: str) -> list[str]:
@@ -768,7 +835,7 @@ def agent_goals() -> str:
     rows.append(_goal_row(names, "force variation /s", "force_variation_per_s", 1.0, ".3f",
                           "fuzzy-both", mean, diff, pairs))  # fmt: skip
     best = max(BASELINES_V3, key=lambda n: suite[n]["normalized_score_iqm"])
-    rows.append(_score_row(names, suite, best, diff))
+    rows.append(_score_row(names, suite, best, diff, pairs))
     rows += _stress_rows("ride", AGENT_V3, "pid-both")
     begin, end = markers("agent-ride-v3")
     return "\n".join([begin, "", *rows, "", _goals_note("ride", names, "pid-both"), "", end])
@@ -865,7 +932,7 @@ def agent_shift_goals() -> str:
                            ("threshold-shift", [(*g[:2], 1.0, g[3]) for g in SHIFT_GOALS])):  # fmt: skip
         rows += [_goal_row(names, title, key, factor, fmt, against, mean, diff, pairs)
                  for title, key, factor, fmt in goals]  # fmt: skip
-    rows.append(_score_row(names, suite, "threshold-shift", diff))
+    rows.append(_score_row(names, suite, "threshold-shift", diff, pairs))
     rows += _stress_rows("shift", AGENT_SHIFT_V3, "threshold-shift")
     begin, end = markers("agent-shift-v3")
     return "\n".join([begin, "", *rows, "", _goals_note("shift", names, "threshold-shift"),
@@ -885,6 +952,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "training-v2": functools.partial(training_sweeps, 2),
     "training-v3": functools.partial(training_sweeps, 3),
     "training-shift-v3": functools.partial(training_sweeps, 3, "shift"),
+    "reselection-v3": reselection,
     "agent-ride-v3": agent_goals,
     "cadence-by-scenario": cadence_by_scenario,
     "agent-shift-v3": agent_shift_goals,

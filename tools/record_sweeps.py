@@ -28,6 +28,7 @@ import os
 from pathlib import Path
 
 from machine import cpu_model, instruction_set
+from velogym.train.stress_selection import STRESS_BASELINE, stress_failures
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -42,26 +43,6 @@ def json_path(version: int, task: str = "ride") -> Path:
 def machine() -> dict:
     """This machine, as a sweep's record holds it."""
     return {"cpu": cpu_model(), "instruction_set": instruction_set(), "cores": os.cpu_count()}
-
-
-#: The classical baseline each task's stress failures are set beside.
-STRESS_BASELINE = {"ride": "pid-both", "shift": "threshold-shift", "cadence": "pid"}
-#: The failure kinds recorded: on feasible time, but ``stalled`` (over all the time).
-STRESS_KINDS = ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated")
-
-
-def failures_of(report: dict) -> dict:
-    """Each of :data:`STRESS_KINDS` of a ``velogym stress`` report: its rate with the
-    95 % Wilson interval, on feasible time where the report counts it there."""
-    return {kind: report["failures_feasible"].get(kind) or report["failures"][kind]
-            for kind in STRESS_KINDS}  # fmt: skip
-
-
-def stress_failures(task: str, policy: str, rides: int, version: int) -> dict:
-    """:func:`failures_of` ``velogym stress`` of ``policy`` (harsh profile, seed 0)."""
-    from velogym.stress import stress
-
-    return failures_of(stress(task, policy, rides, quiet=True, version=version).report)
 
 
 def record(name: str, out: Path, stress_rides: int = 0) -> dict:

@@ -26,6 +26,7 @@ TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth"}  # fmt: skip
 WORDS = {3: "three", 10: "ten", 20: "twentieth"}
+NUMBERS = {5: "Five", 9: "Nine"}
 
 
 def _read(path: str) -> str:
@@ -59,11 +60,25 @@ def _sweeps(name: str) -> list[dict]:
 
 def _shipped(sweeps: list[dict], agent: str) -> tuple[int, dict, int]:
     """(index, sweep, seed) of the shipped agent ``agent`` in its sweeps' record: the sweep
-    named after it, the seed whose selected checkpoint the agent is; asserted to be the
-    best validation score of its sweep's seeds."""
+    named after it, the seed whose chosen checkpoint the agent is, asserted to be the best
+    validation score of the seeds with a choice. The choice is the sweep's own rule's, or,
+    for a sweep named "(agent, by the stress-aware choice)", the stress-aware rule's
+    (``docs/training/reselection-v3.json``), over that record's sweeps."""
     from velogym.agents import SELECTED_AT
 
-    (k,) = (k for k, s in enumerate(sweeps) if s["name"].endswith(f"({agent})"))
+    (k,) = (k for k, s in enumerate(sweeps) if s["name"].endswith(f"({agent})")
+            or s["name"].endswith(f"({agent}, by the stress-aware choice)"))  # fmt: skip
+    if sweeps[k]["name"].endswith("stress-aware choice)"):
+        record = json.loads(_read("docs/training/reselection-v3.json"))
+        chosen = {(w["name"], p["seed"]): p for w in record["sweeps"] for p in w["per_seed"]
+                  if p["chosen_step"] is not None}  # fmt: skip
+        score = {key: next(c["val_score"] for c in p["candidates"] if c["step"] == p["chosen_step"])
+                 for key, p in chosen.items()}  # fmt: skip
+        best = max(score, key=score.get)
+        assert best == (record["chosen"]["sweep"], record["chosen"]["seed"]) and best[0] == (
+            sweeps[k]["name"]), best  # fmt: skip
+        assert chosen[best]["chosen_step"] == SELECTED_AT[agent]
+        return k, sweeps[k], best[1]
     per_seed = sweeps[k]["summary"]["per_seed"]
     (seed,) = (p["seed"] for p in per_seed if p["selected_step"] == SELECTED_AT[agent])
     best = max(per_seed, key=lambda p: p["selected_validation"]["val_score"])
@@ -92,7 +107,14 @@ def _goal_row(page: str, block: str, title: str) -> list[str]:
 
 def phrases() -> list[tuple[str, str]]:
     """(page, phrase) for each figure of these pages' prose, rebuilt from the code."""
-    return [*_defaults(), *_ride_v3_sweeps(), *_shift_v3_sweeps(), *_agents(), *_goals()]
+    return [
+        *_defaults(),
+        *_ride_v3_sweeps(),
+        *_shift_v3_sweeps(),
+        *_agents(),
+        *_goals(),
+        *_stress_choice(),
+    ]
 
 
 def _defaults() -> list[tuple[str, str]]:
@@ -182,8 +204,11 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     rate = [statistics.median(p["steps_per_s"] for p in sweeps[k]["summary"]["per_seed"])
             for k in (6, 7)]  # fmt: skip
     assert 0.4 < rate[1] / rate[0] < 0.6, rate
-    # the shipped sweep: the best median validation score; its machine's cores
-    assert max(range(len(sweeps)), key=lambda k: _median_score(sweeps[k])) == shipped
+    # the ninth: the best median validation score (the rule of the agents shipped before the
+    # stress-aware choice); the shipped sweep's machine's cores
+    ninth = max(range(len(sweeps)), key=lambda k: _median_score(sweeps[k]))
+    assert sweeps[ninth]["name"].endswith("(agent-ride-v3 before the stress-aware choice)")
+    assert ninth == shipped - 1
     cores = last["machine"]["cores"]
     # the fine error: 1 rpm is a twentieth of the spread the agents' inputs are scaled by
     agent = np.load(agents.path("agent-ride-v3"))
@@ -193,14 +218,14 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     # the learning curves' captions, one per sweep in the record's order
     captions = _curve_captions(TRAINING, "sweep-v3")
     assert sorted(captions) == list(range(len(sweeps)))
-    costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (shipped, shipped + 1)}
+    costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, shipped)}
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
         7: f"every seed with a {_net(net)} network",
+        ninth: f"every seed with a force-ceiling cost of {_g(costs[ninth])}",
         shipped: f"every seed with a force-ceiling cost of {_g(costs[shipped])} (agent-ride-v3)",
-        shipped + 1: f"every seed with a force-ceiling cost of {_g(costs[shipped + 1])}",
     }
-    assert sweeps[shipped + 1]["name"].endswith(f"cost of {_g(costs[shipped + 1])}")
+    assert f"cost of {_g(costs[shipped])} (agent-ride-v3" in sweeps[shipped]["name"]
     for k, alt in want.items():
         assert captions[k] == alt, (k, captions[k], alt)
     return [
@@ -334,3 +359,55 @@ def _goals() -> list[tuple[str, str]]:
          f"{100 * (1 - ride):.0f} % only on feasible time"),
         (AGENTS, f"'s but not {100 * (1 - shift):.0f} % lower"),
     ]  # fmt: skip
+
+
+def _stress_choice() -> list[tuple[str, str]]:
+    """The stress-aware choice as the training and agents pages tell it, from its record
+    (``docs/training/reselection-v3.json``) and the sweeps' (``sweeps-v3.json``)."""
+    from velogym.evaluation import CONFIDENCE
+    from velogym.train.stress_selection import eligible
+
+    record = json.loads(_read("docs/training/reselection-v3.json"))
+    sweeps = {s["name"]: s for s in _sweeps("sweeps-v3")}
+    (net,) = {_net(sweeps[w["name"]]["sweep"]["overrides"]["net_arch"]) for w in record["sweeps"]}
+    names = [w["name"] for w in record["sweeps"]]
+    ninth, tenth = (list(sweeps).index(n) for n in names[-2:])
+    assert (ORDINALS[ninth + 1], ORDINALS[tenth + 1]) == ("ninth", "tenth")
+    # the seeds without an eligible checkpoint; the tenth's all have one
+    seeds = [(w["name"], p) for w in record["sweeps"] for p in w["per_seed"]]
+    without = sum(p["chosen_step"] is None for _, p in seeds)
+    assert all(p["chosen_step"] is not None for n, p in seeds if n == names[-1])
+    chosen = record["chosen"]["seed"]
+    # on the stress test's rides: every choice reaches down to pid-both's force limit interval;
+    # one, the tenth's seed 0, not to its cadence band
+    tested = record["sweeps"][-1]["stress"]["baseline"]["pid-both"]
+    above = [(n, p["seed"]) for n, p in seeds if p["chosen_step"] is not None
+             and not eligible(p["stress"], tested)]  # fmt: skip
+    ((where, worse),) = above
+    assert where == names[-1]
+    (fails,) = {k for k in ("fail_cadence", "fail_force_saturated")
+                if p_stress(record, where, worse)[k]["lo"] > tested[k]["hi"]}  # fmt: skip
+    assert fails == "fail_cadence"
+    # the agent shipped before: the ninth's best seed by validation
+    before = max(sweeps[names[-2]]["summary"]["per_seed"],
+                 key=lambda p: p["selected_validation"]["val_score"])["seed"]  # fmt: skip
+    return [
+        (AGENTS, f"of the checkpoints of the {WORDS[len(names)]} {net} sweeps' seeds that"),
+        (TRAINING, f"beyond the {100 * CONFIDENCE:.0f} % Wilson intervals, and takes the one"),
+        (TRAINING, f"applied without training to the {WORDS[len(names)]} {net} sweeps' saved"),
+        (
+            TRAINING,
+            f"{NUMBERS[without]} of the {NUMBERS[len(seeds)].lower()} seeds have no "
+            "eligible checkpoint",
+        ),
+        (TRAINING, f"tenth sweep has one, and its seed {chosen} has the best validation score"),
+        (TRAINING, f"other seeds' choices but the tenth's seed {worse}, which leaves the cadence"),
+        (TRAINING, f"where the ninth's seed {before}, shipped before, scored above it"),
+    ]
+
+
+def p_stress(record: dict, sweep: str, seed: int) -> dict:
+    """The stress test's failures of ``seed``'s choice in ``sweep`` of the record."""
+    (w,) = (w for w in record["sweeps"] if w["name"] == sweep)
+    (p,) = (p for p in w["per_seed"] if p["seed"] == seed)
+    return p["stress"]

@@ -61,7 +61,7 @@ RECIPES: dict[str, Recipe] = {
             "observe_fine_error": True,
             "observe_power_error": True,
         },
-        reward={"force_ceiling_cost": 1.0},
+        reward={"force_ceiling_cost": 3.0},
         warm_start="pid-both",
     ),
     "agent-shift-v3": Recipe(

@@ -214,32 +214,42 @@ def _interval(block: Mapping[str, Any]) -> dict[str, Any]:
 
 def _evaluate_selected(cfg: TrainConfig, folder: Path, step: int) -> dict[str, Any]:
     """Copy the chosen checkpoint's ``policy.npz`` to ``selected/`` and evaluate
-    it there on the suite's test seeds; its suite metrics with intervals."""
-    from velogym import evaluation
-    from velogym.policies.loading import REFERENCES, reference
-
+    it there on the suite's test seeds (:func:`test_results`)."""
     source = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
     if not source.is_file():
         raise TrainingError(f"{source} is missing: the checkpoint chosen by the selection rule "
                             "has no policy (written by a velogym without sweeps?)")  # fmt: skip
     selected = folder / "selected"
     copy_atomic(source, selected / "policy.npz")
-    # The fuzzy baseline, the version's reference (run_sweep resolved the version) and the
-    # classical ones, each once.
-    baselines = list(dict.fromkeys([REFERENCES[cfg.task], reference(cfg.task, cfg.task_version),
-                                    *COMPARED[cfg.task]]))  # fmt: skip
-    ev = evaluation.evaluate(cfg.task, [str(selected / "policy.npz"), *baselines, "constant"],
-                             quiet=True, version=cfg.task_version)  # fmt: skip
-    evaluation.write_outputs(ev, selected / "evaluate")
-    mine = ev.results["policies"][str(selected / "policy.npz")]
-    out: dict[str, Any] = {"normalized_score": mine["suite"]["normalized_score"]}
+    return test_results(cfg.task, cfg.task_version, selected / "policy.npz", selected / "evaluate")
+
+
+def test_results(task: str, version: int, policy: Path, out: Path | None = None
+                 ) -> dict[str, Any]:  # fmt: skip
+    """The ``policy.npz`` ``policy`` on the suite's test seeds beside the task's fuzzy
+    baseline, the version's reference and the classical ones (:data:`COMPARED`): its
+    normalized score and :data:`TEST_METRICS` with their 95 % intervals, and the
+    baselines' (a seed's ``test`` in ``summary.json``); ``velogym evaluate``'s outputs
+    written into ``out`` if given."""
+    from velogym import evaluation
+    from velogym.policies.loading import REFERENCES, reference
+
+    # The fuzzy baseline, the version's reference and the classical ones, each once.
+    baselines = list(dict.fromkeys([REFERENCES[task], reference(task, version),
+                                    *COMPARED[task]]))  # fmt: skip
+    ev = evaluation.evaluate(task, [str(policy), *baselines, "constant"], quiet=True,
+                             version=version)  # fmt: skip
+    if out is not None:
+        evaluation.write_outputs(ev, out)
+    mine = ev.results["policies"][str(policy)]
+    results: dict[str, Any] = {"normalized_score": mine["suite"]["normalized_score"]}
     for name in baselines:
         ref = ev.results["policies"][name]["suite"]
-        out[name] = {"normalized_score": ref["normalized_score"],
-                     **{k: _interval(ref["metrics"][k]["mean"]) for k in TEST_METRICS}}  # fmt: skip
+        results[name] = {"normalized_score": ref["normalized_score"],
+                         **{k: _interval(ref["metrics"][k]["mean"]) for k in TEST_METRICS}}  # fmt: skip
     for k in TEST_METRICS:
-        out[k] = _interval(mine["suite"]["metrics"][k]["mean"])
-    return out
+        results[k] = _interval(mine["suite"]["metrics"][k]["mean"])
+    return results
 
 
 def summarize_seed(cfg: TrainConfig, folder: Path, rule: SelectionRule,

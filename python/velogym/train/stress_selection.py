@@ -1,0 +1,154 @@
+"""Choosing each seed's checkpoint by validation *and* by stress validation.
+
+A sweep's :class:`~velogym.train.sweep.SelectionRule` looks only at validation
+rides of the training distribution, so the checkpoint it chooses may fail
+under ``velogym stress`` more often than the task's classical baseline.
+:class:`StressRule` looks at harsh rides too, on seeds apart from the stress
+test's (``velogym stress`` rides seeds 0, 1, ...; these start at
+:data:`STRESS_VALIDATION_SEED`):
+
+1. the candidates are a seed's saved checkpoints from ``from_fraction`` of
+   its training on;
+2. each candidate and the classical baseline (:data:`STRESS_BASELINE`) ride the
+   same ``rides`` harsh rides; a candidate is *eligible* when it never
+   chatters and, for holding the force limit and the cadence band on feasible
+   time, its 95 % Wilson interval reaches down to the baseline's interval
+   or below it (:func:`eligible`);
+3. the seed's choice is its eligible checkpoint with the highest validation
+   score; a seed with none has no choice, and the sweep's choice is the seed
+   choice with the highest validation score.
+
+:func:`reselect` applies the rule to a finished sweep folder (its checkpoints
+and logs) without training; ``tools/reselect_by_stress.py`` records the result
+for the docs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from velogym.train.checkpoints import checkpoint_name
+from velogym.train.config import TrainingError
+
+#: The classical baseline each task's stress failures are set beside.
+STRESS_BASELINE = {"ride": "pid-both", "shift": "threshold-shift", "cadence": "pid"}
+#: The failure kinds compared: on feasible time, but ``stalled`` (over all the time).
+STRESS_KINDS = ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated")
+#: The first seed of the stress validation's rides: far from the stress test's 0, 1, ...
+STRESS_VALIDATION_SEED = 1_000_000
+
+
+def failures_of(report: Mapping[str, Any]) -> dict[str, Any]:
+    """Each of :data:`STRESS_KINDS` of a ``velogym stress`` report: its count and rate
+    with the 95 % Wilson interval, on feasible time where the report counts it there."""
+    return {kind: report["failures_feasible"].get(kind) or report["failures"][kind]
+            for kind in STRESS_KINDS}  # fmt: skip
+
+
+def stress_failures(task: str, policy: str, rides: int, version: int, seed: int = 0
+                    ) -> dict[str, Any]:  # fmt: skip
+    """:func:`failures_of` ``velogym stress`` of ``policy`` (harsh profile, rides from
+    ``seed`` on)."""
+    from velogym.evaluation.stress import stress
+
+    report = stress(task, policy, rides, seed=seed, quiet=True, version=version).report
+    return failures_of(report)
+
+
+def eligible(failures: Mapping[str, Any], baseline: Mapping[str, Any]) -> bool:
+    """No chatter, and for the force limit and the cadence band a 95 % interval whose
+    low end is at most the baseline's high end: not more frequent than the baseline's
+    beyond the intervals."""
+    if failures["fail_chatter"]["count"] > 0:
+        return False
+    return all(failures[kind]["lo"] <= baseline[kind]["hi"]
+               for kind in ("fail_force_saturated", "fail_cadence"))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StressRule:
+    """The stress-aware choice of a checkpoint (module docs)."""
+
+    #: Harsh rides of the stress validation, for each candidate and the baseline.
+    rides: int = 1000
+    #: The first ride's seed (ride k: ``seed + k``).
+    seed: int = STRESS_VALIDATION_SEED
+    #: The candidates: the checkpoints from this share of a seed's env-steps on.
+    from_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.rides <= 100_000:
+            raise TrainingError(f"stress validation rides {self.rides}: expected 1 to 100000")
+        if not (math.isfinite(self.from_fraction) and 0 <= self.from_fraction <= 1):
+            raise TrainingError(f"stress validation from_fraction {self.from_fraction}: "
+                                "expected a number in [0, 1]")  # fmt: skip
+
+    def describe(self) -> str:
+        return (f"the highest validation score among the checkpoints from "
+                f"{100 * self.from_fraction:g} % of training on that never chatter and hold the "
+                f"force limit and the cadence band not more often than the classical baseline "
+                f"beyond the 95 % intervals on {self.rides} harsh rides (seeds {self.seed} on, "
+                "apart from the stress test's)")  # fmt: skip
+
+    def to_json(self) -> dict[str, Any]:
+        return {**asdict(self), "text": self.describe()}
+
+
+def choose(candidates: list[Mapping[str, Any]], baseline: Mapping[str, Any]
+           ) -> Mapping[str, Any] | None:  # fmt: skip
+    """The eligible candidate (``{"step", "val_score", "failures"}``) with the highest
+    validation score (the earlier of equal ones); None when none is eligible."""
+    good = [c for c in candidates if eligible(c["failures"], baseline)]
+    return max(good, key=lambda c: (c["val_score"], -c["step"])) if good else None
+
+
+def reselect(out: Path, rule: StressRule, say: Callable[[str], None] = print) -> dict[str, Any]:
+    """:class:`StressRule` applied to the finished sweep in ``out``: per seed, every
+    candidate's validation score and stress failures and the choice (with its test
+    results on the suite, :func:`~velogym.train.sweep.test_results`); the baseline's
+    failures on the same rides; the sweep's choice."""
+    from velogym.train.sweep import read_log, seed_folder, test_results
+
+    summary_path = out / "summary.json"
+    if not summary_path.is_file():
+        raise TrainingError(f"{out}: not a finished sweep (no summary.json)")
+    summary = json.loads(summary_path.read_text(encoding="utf-8"))
+    task, version = summary["task"], int(summary.get("task_version", 1))
+    baseline_name = STRESS_BASELINE[task]
+    baseline = stress_failures(task, baseline_name, rule.rides, version, rule.seed)
+    per_seed = []
+    for entry in summary["per_seed"]:
+        folder = seed_folder(out, entry["seed"])
+        first = rule.from_fraction * entry["steps_trained"]
+        candidates = []
+        for row in read_log(folder):
+            step = int(row["steps"])
+            policy = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
+            if step > 0 and step >= first and policy.is_file():
+                failures = stress_failures(task, str(policy), rule.rides, version, rule.seed)
+                candidates.append({"step": step, "val_score": row["val_score"],
+                                   "failures": failures})  # fmt: skip
+        chosen = choose(candidates, baseline)
+        say(f"{out} seed {entry['seed']}: {len(candidates)} candidates, "
+            + (f"chose step {chosen['step']:,}" if chosen else "none eligible"))  # fmt: skip
+        seed_doc: dict[str, Any] = {"seed": entry["seed"], "candidates": candidates,
+                                    "chosen_step": chosen and chosen["step"]}  # fmt: skip
+        if chosen is not None:
+            policy = folder / "checkpoints" / checkpoint_name(chosen["step"]) / "policy.npz"
+            seed_doc["test"] = test_results(task, version, policy)
+        per_seed.append(seed_doc)
+    chosen_seeds = [s for s in per_seed if s["chosen_step"] is not None]
+    best = max(chosen_seeds, key=lambda s: _score_of(s), default=None)
+    return {"task": task, "task_version": version, "rule": rule.to_json(),
+            "baseline": {"name": baseline_name, "failures": baseline}, "per_seed": per_seed,
+            "chosen_seed": best and best["seed"]}  # fmt: skip
+
+
+def _score_of(seed_doc: Mapping[str, Any]) -> float:
+    (row,) = (c for c in seed_doc["candidates"] if c["step"] == seed_doc["chosen_step"])
+    return float(row["val_score"])
