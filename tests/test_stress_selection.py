@@ -8,13 +8,13 @@ import json
 import pytest
 from velogym.cli import main
 from velogym.train.config import TrainingError
+from velogym.train.reselection import reselect
 from velogym.train.stress_selection import (
     STRESS_BASELINE,
     StressRule,
     choose,
     eligible,
     failures_of,
-    reselect,
     stress_failures,
 )
 from velogym.train.sweep import read_log
@@ -53,11 +53,16 @@ def test_the_choice_is_the_eligible_candidate_with_the_best_validation_score():
     assert choose([], BASELINE) is None
 
 
-@pytest.mark.parametrize("kwargs", [{"rides": 0}, {"rides": 100_001}, {"from_fraction": -0.1},
-                                    {"from_fraction": 1.5}, {"from_fraction": float("nan")}])  # fmt: skip
-def test_a_bad_rule_is_refused_naming_the_field_and_range(kwargs):
-    (field,) = kwargs
-    with pytest.raises(TrainingError, match=field.replace("_", " ") if field == "rides" else field):
+@pytest.mark.parametrize(("kwargs", "names"), [
+    ({"rides": 0}, r"--select-stress 0: .*\[1, 100000\]"),
+    ({"rides": 100_001}, r"--select-stress 100001: .*\[1, 100000\]"),
+    ({"rides": 2.5}, r"--select-stress 2\.5: expected a whole number"),
+    ({"from_fraction": -0.1}, r"from_fraction -0\.1: .*\[0, 1\]"),
+    ({"from_fraction": 1.5}, r"from_fraction 1\.5: .*\[0, 1\]"),
+    ({"from_fraction": float("nan")}, r"from_fraction nan: .*\[0, 1\]"),
+])  # fmt: skip
+def test_a_bad_rule_is_refused_naming_the_field_and_range(kwargs, names):
+    with pytest.raises(TrainingError, match=names):
         StressRule(**kwargs)
 
 
@@ -70,40 +75,58 @@ def test_failures_of_reads_feasible_time_but_for_stalls():
     assert counts == {"stalled": 5, "fail_cadence": 3, "fail_chatter": 2, "fail_force_saturated": 1}
 
 
-def test_reselect_a_sweep_rides_every_candidate_and_chooses_by_the_rule(tmp_path):
+def test_a_sweep_with_select_stress_and_reselect_ride_every_candidate_and_agree(tmp_path, capsys):
+    """``velogym train --seeds 2 --select-stress 8`` as a user runs it: each seed's
+    candidates are its second half's checkpoints with their logged validation score and
+    what ``velogym stress`` says of them; its choice is the rule's (the sweep's own rule's
+    where none is eligible); and :func:`reselect` of the finished sweep chooses the same."""
     pytest.importorskip("stable_baselines3")
     out = tmp_path / "sweep"
     args = ["train", "--task", "ride", "--task-version", "3", "--algo", "ppo", "--steps", "1024",
             "--eval-every", "256", "--out", str(out), "--envs", "4", "--set", "n_steps=32",
-            "--set", "n_epochs=1", "--env-kwargs", '{"max_episode_steps": 150}', "--quiet",
-            "--seeds", "2"]  # fmt: skip
+            "--set", "n_epochs=1", "--quiet", "--seeds", "2", "--select-stress", "8",
+            # the dwell: no chatter, so that some checkpoint of so short a run is eligible
+            "--env-kwargs", '{"max_episode_steps": 150, "min_shift_interval_s": 1.1}']  # fmt: skip
     assert main(args) == 0
-    rule = StressRule(rides=8, seed=12_345, from_fraction=0.5)
+    capsys.readouterr()
+    rule = StressRule(rides=8)
+    assert json.loads((out / "sweep.json").read_text())["stress_selection"] == rule.to_json()
+    summary = json.loads((out / "summary.json").read_text())
+    baseline = stress_failures("ride", STRESS_BASELINE["ride"], 8, 3, rule.seed)
+    assert summary["selection"]["stress_baseline"] == {"name": "pid-both", "failures": baseline}
+    assert summary["selection"]["text"].startswith(rule.describe())
     said = []
     doc = reselect(out, rule, say=said.append)
-    assert doc["rule"] == {
-        "rides": 8,
-        "seed": 12_345,
-        "from_fraction": 0.5,
-        "text": rule.describe(),
-    }
-    baseline = stress_failures("ride", STRESS_BASELINE["ride"], 8, 3, 12_345)
-    assert doc["baseline"] == {"name": "pid-both", "failures": baseline}
-    summary = json.loads((out / "summary.json").read_text())
+    assert doc["rule"] == rule.to_json() and doc["baseline"]["failures"] == baseline
     assert [s["seed"] for s in doc["per_seed"]] == [0, 1] and len(said) == 2
     for seed_doc, entry in zip(doc["per_seed"], summary["per_seed"], strict=True):
         rows = read_log(out / f"seed-{entry['seed']}")
         steps = [int(r["steps"]) for r in rows if r["steps"] >= 0.5 * entry["steps_trained"]]
-        assert [c["step"] for c in seed_doc["candidates"]] == steps
-        last = seed_doc["candidates"][-1]
+        mine = entry["stress_validation"]
+        assert [c["step"] for c in mine["candidates"]] == steps
+        assert mine["candidates"] == seed_doc["candidates"]  # the sweep and reselect agree
+        last = mine["candidates"][-1]
         policy = out / f"seed-{entry['seed']}" / "checkpoints" / f"step-{last['step']:012d}"
         assert last["failures"] == stress_failures("ride", str(policy / "policy.npz"), 8, 3,
-                                                   12_345)  # fmt: skip
+                                                   rule.seed)  # fmt: skip
         assert last["val_score"] == rows[-1]["val_score"]
-        want = choose(seed_doc["candidates"], baseline)
-        assert seed_doc["chosen_step"] == (want and want["step"])
-        assert ("test" in seed_doc) == (want is not None)
+        want = choose(mine["candidates"], baseline)
+        assert mine["chosen_step"] == seed_doc["chosen_step"] == (want and want["step"])
+        assert entry["selected_met_rule"] == (want is not None)
         if want is not None:
+            assert entry["selected_step"] == want["step"]
             assert seed_doc["test"]["pid-both"]["normalized_score"] > 0
+    assert any(s["chosen_step"] is not None for s in doc["per_seed"])  # the rule's branch ran
     with pytest.raises(TrainingError, match="not a finished sweep"):
         reselect(tmp_path, rule)
+
+
+def test_select_stress_needs_seeds_and_a_whole_number_of_rides(tmp_path, capsys):
+    base = ["train", "--task", "ride", "--algo", "ppo", "--steps", "64", "--out",
+            str(tmp_path / "run")]  # fmt: skip
+    assert main([*base, "--select-stress", "8"]) == 2
+    assert "give them with --seeds" in capsys.readouterr().err
+    assert main([*base, "--seeds", "2", "--select-stress", "0"]) == 2
+    assert "--select-stress 0: expected a whole number of rides in [1, 100000]" in (
+        capsys.readouterr().err)  # fmt: skip
+    assert not (tmp_path / "run").exists()

@@ -24,6 +24,13 @@ def config_of(command: str, out: Path):
     return train_config(args)
 
 
+def selection_of(command: str, out: Path) -> tuple:
+    """How the sweep a command line asks for chooses each seed's checkpoint."""
+    args = build_parser().parse_args([*shlex.split(command)[1:], "--out", str(out)])
+    train_config(args)
+    return args.select_shift_ratio, args.select_stall_rate, args.select_stress
+
+
 def trained_with(agent: str) -> tuple[str, str]:
     """The recipe's command and the command written out, from the agent's "Trained with"
     line of AGENTS.md."""
@@ -41,6 +48,17 @@ def test_each_recipe_is_the_command_its_agent_says_it_was_trained_with(agent, tm
     short, written = trained_with(agent)
     assert short == f"velogym train --recipe {agent} --seeds 3"
     assert config_of(short, tmp_path / "run") == config_of(written, tmp_path / "run")
+    assert selection_of(short, tmp_path / "run") == selection_of(written, tmp_path / "run")
+
+
+def test_a_recipes_checkpoint_choice_applies_to_its_sweeps_only(tmp_path):
+    sweep = selection_of("velogym train --recipe agent-ride-v3 --seeds 3", tmp_path / "run")
+    assert sweep[2] == RECIPES["agent-ride-v3"].select_stress == 1000
+    assert selection_of("velogym train --recipe agent-ride-v3", tmp_path / "run")[2] is None
+    given = "velogym train --recipe agent-ride-v3 --seeds 3 --select-stress 50"
+    assert selection_of(given, tmp_path / "run")[2] == 50
+    shift = selection_of("velogym train --recipe agent-shift-v3 --seeds 3", tmp_path / "run")
+    assert shift[2] is None
 
 
 def test_options_given_win_over_the_recipes_key_by_key(tmp_path):

@@ -20,7 +20,8 @@ from pathlib import Path
 
 from record_sweeps import ROOT, machine
 from velogym.train.checkpoints import checkpoint_name
-from velogym.train.stress_selection import STRESS_BASELINE, StressRule, reselect, stress_failures
+from velogym.train.reselection import reselect
+from velogym.train.stress_selection import STRESS_BASELINE, StressRule, stress_failures
 
 
 def json_path(version: int) -> Path:

@@ -429,7 +429,7 @@ def apply_recipe(args: argparse.Namespace) -> None:
             raise UsageError(f"{option} {given} with --recipe {args.recipe}, which trains "
                              f"{option} {wanted}: drop {option} or the recipe")  # fmt: skip
         setattr(args, name, wanted)
-    for name in ("steps", "reward_until", "warm_start"):
+    for name in ("steps", "reward_until", "warm_start") + ("select_stress",) * bool(args.seeds):
         if getattr(args, name) is None:
             setattr(args, name, getattr(recipe, name))
     args.set = [f"{key}={json.dumps(value)}" for key, value in recipe.overrides.items()] + args.set
@@ -489,11 +489,10 @@ def train_config(args: argparse.Namespace) -> tuple[Any, list[int] | None, bool]
                             ray_address=ray_address, profile=args.profile,
                             task_version=args.task_version, warm_start=args.warm_start,
                             warm_start_steps=args.warm_start_steps)  # fmt: skip
-    if seeds is None and (
-        args.select_shift_ratio is not None or args.select_stall_rate is not None
-    ):
-        raise UsageError("--select-shift-ratio / --select-stall-rate choose each seed's "
-                         "checkpoint of a sweep: give them with --seeds")  # fmt: skip
+    selects = (args.select_shift_ratio, args.select_stall_rate, args.select_stress)
+    if seeds is None and any(x is not None for x in selects):
+        raise UsageError("--select-shift-ratio / --select-stall-rate / --select-stress choose "
+                         "each seed's checkpoint of a sweep: give them with --seeds")  # fmt: skip
     return cfg, seeds, sweep_ray
 
 
@@ -536,7 +535,8 @@ def _train_sweep(args: argparse.Namespace, cfg: Any, seeds: list[int], ray: bool
         max_shift_ratio=1.0 if args.select_shift_ratio is None else args.select_shift_ratio,
         max_stall_rate=0.0 if args.select_stall_rate is None else args.select_stall_rate,
     )
-    result = train.train_seeds(cfg, seeds, rule=rule, ray=ray,
+    stress = None if args.select_stress is None else train.StressRule(rides=args.select_stress)
+    result = train.train_seeds(cfg, seeds, rule=rule, stress=stress, ray=ray,
                                ray_address=(args.ray or None) if ray else None)  # fmt: skip
     if result.stopped_by is not None:
         seed = "" if result.stopped_seed is None else f"while training seed {result.stopped_seed} "

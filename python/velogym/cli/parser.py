@@ -210,6 +210,11 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--select-stall-rate", type=float, default=None, metavar="R",
                     help="with --seeds: ... and stalls in at most this share of the validation "
                     "episodes (default 0)")  # fmt: skip
+    tr.add_argument("--select-stress", type=int, default=None, metavar="RIDES",
+                    help="with --seeds: choose each seed's checkpoint by stress validation too: "
+                    "the best validation score among the second half's checkpoints that fail no "
+                    "more often than the classical baseline on RIDES harsh rides apart from the "
+                    "stress test's (velogym.train.stress_selection)")  # fmt: skip
     tr.add_argument("--seed", type=int, default=None,
                     help="sub-env i is seeded with seed + i (default 0)")  # fmt: skip
     tr.add_argument("--out", default=None,

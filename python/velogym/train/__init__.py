@@ -102,6 +102,7 @@ from velogym.train.config import (
 )
 from velogym.train.curves import learning_curve
 from velogym.train.run import train
+from velogym.train.stress_selection import StressRule
 from velogym.train.sweep import MAX_SEEDS, SelectionRule, SweepResult, train_seeds
 from velogym.train.validation import Validation
 
@@ -124,6 +125,7 @@ __all__ = [
     "TASKS",
     "VALIDATION_SEEDS",
     "SelectionRule",
+    "StressRule",
     "SweepResult",
     "TrainConfig",
     "TrainResult",

@@ -3,8 +3,9 @@
 ``velogym train --recipe agent-ride-v3`` runs ``velogym train`` with every option the
 recipe sets (:data:`RECIPES`): the task and its version, the algorithm, the env-steps,
 the hyperparameters (``--set``), the env kwargs the policy chooses, the training reward,
-the curriculum's switch and the warm start. An option given on the command line wins
-over the recipe's: ``--steps``, ``--reward-until`` and ``--warm-start`` replace it,
+the curriculum's switch and the warm start, and with ``--seeds`` how each seed's
+checkpoint is chosen (``--select-stress``). An option given on the command line wins
+over the recipe's: ``--steps``, ``--reward-until``, ``--warm-start`` and ``--select-stress`` replace it,
 ``--set``, ``--env-kwargs`` and ``--reward`` replace it key by key. ``--task``,
 ``--task-version`` and ``--algo`` may be given only as the recipe has them. Everything
 else (``--seeds``, ``--out``, ``--envs``, ``--backend``, ...) is the command line's.
@@ -45,6 +46,9 @@ class Recipe:
     reward_until: int | None = None
     #: ``--warm-start``: the baseline the model is fitted to before its first update.
     warm_start: str | None = None
+    #: ``--select-stress``: with ``--seeds``, the harsh rides of each checkpoint's stress
+    #: validation (``velogym.train.stress_selection``); None: validation alone.
+    select_stress: int | None = None
 
 
 #: Each shipped agent's recipe, by the agent's name (``python/velogym/agents/AGENTS.md``
@@ -63,6 +67,7 @@ RECIPES: dict[str, Recipe] = {
         },
         reward={"force_ceiling_cost": 3.0},
         warm_start="pid-both",
+        select_stress=1000,
     ),
     "agent-shift-v3": Recipe(
         task="shift",

@@ -18,16 +18,18 @@ test's (``velogym stress`` rides seeds 0, 1, ...; these start at
    score; a seed with none has no choice, and the sweep's choice is the seed
    choice with the highest validation score.
 
-:func:`reselect` applies the rule to a finished sweep folder (its checkpoints
-and logs) without training; ``tools/reselect_by_stress.py`` records the result
-for the docs.
+``velogym train --seeds N --select-stress RIDES`` applies the rule in each seed
+(:func:`~velogym.train.sweep.train_seeds`; a seed with no eligible checkpoint keeps
+the sweep's rule's choice, marked as not meeting the rule);
+:func:`velogym.train.reselection.reselect` applies it to a finished sweep folder
+(its checkpoints and logs) without training, and ``tools/reselect_by_stress.py``
+records that for the docs.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +43,8 @@ STRESS_BASELINE = {"ride": "pid-both", "shift": "threshold-shift", "cadence": "p
 STRESS_KINDS = ("stalled", "fail_cadence", "fail_chatter", "fail_force_saturated")
 #: The first seed of the stress validation's rides: far from the stress test's 0, 1, ...
 STRESS_VALIDATION_SEED = 1_000_000
+#: The most stress-validation rides a checkpoint may ride.
+MAX_RIDES = 100_000
 
 
 def failures_of(report: Mapping[str, Any]) -> dict[str, Any]:
@@ -82,8 +86,13 @@ class StressRule:
     from_fraction: float = 0.5
 
     def __post_init__(self) -> None:
-        if not 1 <= self.rides <= 100_000:
-            raise TrainingError(f"stress validation rides {self.rides}: expected 1 to 100000")
+        if (
+            isinstance(self.rides, bool)
+            or not isinstance(self.rides, int)
+            or not (1 <= self.rides <= MAX_RIDES)
+        ):
+            raise TrainingError(f"--select-stress {self.rides!r}: expected a whole number of "
+                                f"rides in [1, {MAX_RIDES}]")  # fmt: skip
         if not (math.isfinite(self.from_fraction) and 0 <= self.from_fraction <= 1):
             raise TrainingError(f"stress validation from_fraction {self.from_fraction}: "
                                 "expected a number in [0, 1]")  # fmt: skip
@@ -107,48 +116,22 @@ def choose(candidates: list[Mapping[str, Any]], baseline: Mapping[str, Any]
     return max(good, key=lambda c: (c["val_score"], -c["step"])) if good else None
 
 
-def reselect(out: Path, rule: StressRule, say: Callable[[str], None] = print) -> dict[str, Any]:
-    """:class:`StressRule` applied to the finished sweep in ``out``: per seed, every
-    candidate's validation score and stress failures and the choice (with its test
-    results on the suite, :func:`~velogym.train.sweep.test_results`); the baseline's
-    failures on the same rides; the sweep's choice."""
-    from velogym.train.sweep import read_log, seed_folder, test_results
-
-    summary_path = out / "summary.json"
-    if not summary_path.is_file():
-        raise TrainingError(f"{out}: not a finished sweep (no summary.json)")
-    summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    task, version = summary["task"], int(summary.get("task_version", 1))
-    baseline_name = STRESS_BASELINE[task]
-    baseline = stress_failures(task, baseline_name, rule.rides, version, rule.seed)
-    per_seed = []
-    for entry in summary["per_seed"]:
-        folder = seed_folder(out, entry["seed"])
-        first = rule.from_fraction * entry["steps_trained"]
-        candidates = []
-        for row in read_log(folder):
-            step = int(row["steps"])
-            policy = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
-            if step > 0 and step >= first and policy.is_file():
-                failures = stress_failures(task, str(policy), rule.rides, version, rule.seed)
-                candidates.append({"step": step, "val_score": row["val_score"],
-                                   "failures": failures})  # fmt: skip
-        chosen = choose(candidates, baseline)
-        say(f"{out} seed {entry['seed']}: {len(candidates)} candidates, "
-            + (f"chose step {chosen['step']:,}" if chosen else "none eligible"))  # fmt: skip
-        seed_doc: dict[str, Any] = {"seed": entry["seed"], "candidates": candidates,
-                                    "chosen_step": chosen and chosen["step"]}  # fmt: skip
-        if chosen is not None:
-            policy = folder / "checkpoints" / checkpoint_name(chosen["step"]) / "policy.npz"
-            seed_doc["test"] = test_results(task, version, policy)
-        per_seed.append(seed_doc)
-    chosen_seeds = [s for s in per_seed if s["chosen_step"] is not None]
-    best = max(chosen_seeds, key=lambda s: _score_of(s), default=None)
-    return {"task": task, "task_version": version, "rule": rule.to_json(),
-            "baseline": {"name": baseline_name, "failures": baseline}, "per_seed": per_seed,
-            "chosen_seed": best and best["seed"]}  # fmt: skip
+def candidates_of(folder: Path, rows: list[Mapping[str, float]], steps_trained: int, task: str,
+                  version: int, rule: StressRule) -> list[dict[str, Any]]:  # fmt: skip
+    """The candidates of the seed trained in ``folder`` (validation log ``rows``): each saved
+    checkpoint from ``rule.from_fraction`` of ``steps_trained`` on, with its validation score
+    and its stress-validation failures."""
+    candidates = []
+    for row in rows:
+        step = int(row["steps"])
+        policy = folder / "checkpoints" / checkpoint_name(step) / "policy.npz"
+        if step > 0 and step >= rule.from_fraction * steps_trained and policy.is_file():
+            failures = stress_failures(task, str(policy), rule.rides, version, rule.seed)
+            candidates.append({"step": step, "val_score": row["val_score"], "failures": failures})
+    return candidates
 
 
-def _score_of(seed_doc: Mapping[str, Any]) -> float:
-    (row,) = (c for c in seed_doc["candidates"] if c["step"] == seed_doc["chosen_step"])
-    return float(row["val_score"])
+def baseline_failures(task: str, version: int, rule: StressRule) -> dict[str, Any]:
+    """The classical baseline's name and stress-validation failures on ``rule``'s rides."""
+    name = STRESS_BASELINE[task]
+    return {"name": name, "failures": stress_failures(task, name, rule.rides, version, rule.seed)}

@@ -47,6 +47,7 @@ from velogym.train.config import (
     env_id,
 )
 from velogym.train.files import atomic_file, copy_atomic, write_json
+from velogym.train.stress_selection import StressRule, baseline_failures, candidates_of, choose
 
 __all__ = ["MAX_SEEDS", "SelectionRule", "SweepResult", "train_seeds"]
 
@@ -127,8 +128,11 @@ def seed_folder(out: Path, seed: int) -> Path:
 
 
 def sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
-                    ray: bool) -> dict[str, Any]:  # fmt: skip
-    return {"format": SWEEP_FORMAT, "version": 1, "task": cfg.task,
+                   ray: bool, stress: StressRule | None = None) -> dict[str, Any]:  # fmt: skip
+    """``sweep.json``; the stress rule only when there is one, so that the sweeps written
+    before it existed resume."""
+    extra = {} if stress is None else {"stress_selection": stress.to_json()}
+    return {**extra, "format": SWEEP_FORMAT, "version": 1, "task": cfg.task,
             "task_version": cfg.task_version, "algorithm": cfg.algo.upper(),
             "backend": cfg.backend, "seeds": list(seeds), "steps": cfg.steps,
             "envs": cfg.envs, "eval_every": cfg.eval_every, "overrides": cfg.overrides or {},
@@ -253,12 +257,25 @@ def test_results(task: str, version: int, policy: Path, out: Path | None = None
 
 
 def summarize_seed(cfg: TrainConfig, folder: Path, rule: SelectionRule,
-                   reference: Mapping[str, float]) -> dict[str, Any]:  # fmt: skip
-    """A seed's line of ``summary.json`` (its checkpoint chosen and evaluated)."""
+                   reference: Mapping[str, float], stress: StressRule | None = None,
+                   baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    """A seed's line of ``summary.json`` (its checkpoint chosen and evaluated); with
+    ``stress``, chosen by it against ``baseline``'s stress-validation failures where a
+    checkpoint is eligible, the candidates recorded."""
     rows = read_log(folder)
     row, met = rule.select(rows, reference["val_shifts_per_min"])
-    step = int(row["steps"])
     meta = json.loads((folder / "velogym.json").read_text(encoding="utf-8"))
+    extra: dict[str, Any] = {}
+    if stress is not None and baseline is not None:
+        candidates = candidates_of(folder, rows, int(meta["steps"]), cfg.task,
+                                   int(cfg.task_version or 1), stress)  # fmt: skip
+        chosen = choose(candidates, baseline["failures"])
+        if chosen is not None:
+            (row,) = (r for r in rows if int(r["steps"]) == chosen["step"])
+        met = chosen is not None
+        extra["stress_validation"] = {"candidates": candidates,
+                                      "chosen_step": chosen and chosen["step"]}  # fmt: skip
+    step = int(row["steps"])
     return {
         "seed": int(meta["seed"]),
         "folder": folder.name,
@@ -273,6 +290,7 @@ def summarize_seed(cfg: TrainConfig, folder: Path, rule: SelectionRule,
             rows, "val_mean_abs_cadence_error_rpm", reference["val_mean_abs_cadence_error_rpm"]
         ),
         "test": _evaluate_selected(cfg, folder, step),
+        **extra,
     }
 
 
@@ -482,7 +500,8 @@ def _replace_folder(folder: Path, data: bytes) -> None:
 
 
 def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
-                rule: SelectionRule | None = None, ray: bool = False,
+                rule: SelectionRule | None = None, stress: StressRule | None = None,
+                ray: bool = False,
                 ray_address: str | None = None,
                 say: Callable[[str], None] = print) -> SweepResult:  # fmt: skip
     """Train every seed of ``seeds`` into ``cfg.out / seed-<s>`` (see the
@@ -505,7 +524,7 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
     )  # the task, algorithm, backend and extras, checked before anything is written
     version = DEFAULT_TASK_VERSION if cfg.task_version is None else cfg.task_version
     cfg = dataclasses.replace(cfg, task_version=check_task_version(version))
-    doc = sweep_document(cfg, seeds, rule, ray)
+    doc = sweep_document(cfg, seeds, rule, ray, stress)
     _check_sweep_dir(cfg, doc)
     cfg.out.mkdir(parents=True, exist_ok=True)
     if not (cfg.out / "sweep.json").exists():
@@ -533,10 +552,16 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
                 result.stopped_by, result.stopped_seed = run.stopped_by, c.seed
                 return result
     reference = _reference(cfg.task, cfg.task_version)
-    per_seed = [summarize_seed(cfg, seed_folder(cfg.out, s), rule, reference) for s in seeds]
+    baseline = None if stress is None else baseline_failures(cfg.task, cfg.task_version, stress)
+    per_seed = [summarize_seed(cfg, seed_folder(cfg.out, s), rule, reference, stress, baseline)
+                for s in seeds]  # fmt: skip
+    selection = rule.to_json()
+    if stress is not None:  # the stress rule first, the sweep's where no checkpoint is eligible
+        selection = {**selection, "stress": stress.to_json(), "stress_baseline": baseline,
+                     "text": f"{stress.describe()}; else {selection['text']}"}  # fmt: skip
     summary = {"format": SWEEP_FORMAT, "task": cfg.task, "task_version": cfg.task_version,
                "env_id": env_id(cfg.task, cfg.task_version), "algorithm": cfg.algo.upper(),
-               "backend": cfg.backend, "suite": SUITE, "selection": rule.to_json(),
+               "backend": cfg.backend, "suite": SUITE, "selection": selection,
                "reference": reference, "per_seed": per_seed, "over_seeds": over_seeds(per_seed),
                "sweep_wall_s": time.perf_counter() - start}  # fmt: skip
     write_json(cfg.out / "summary.json", summary)
