@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from velogym.evaluation.basics import CONFIDENCE
 from velogym.train.checkpoints import checkpoint_name
 from velogym.train.config import TrainingError
 
@@ -99,9 +100,10 @@ class StressRule:
 
     def describe(self) -> str:
         return (f"the highest validation score among the checkpoints from "
-                f"{100 * self.from_fraction:g} % of training on that never chatter and hold the "
-                f"force limit and the cadence band not more often than the classical baseline "
-                f"beyond the 95 % intervals on {self.rides} harsh rides (seeds {self.seed} on, "
+                f"{100 * self.from_fraction:g} % of training on that never chatter and reach the "
+                f"force limit and leave the cadence band no more often than the classical "
+                f"baseline beyond the {100 * CONFIDENCE:g} % intervals on {self.rides} harsh "
+                f"rides (seeds {self.seed} on, "
                 "apart from the stress test's)")  # fmt: skip
 
     def to_json(self) -> dict[str, Any]:
