@@ -3,7 +3,10 @@ the classical baseline's, the choice among the eligible by validation score, the
 refusals, and a re-selection of a real (tiny) sweep whose every figure is what
 ``velogym stress`` and the seeds' logs say."""
 
+import importlib.util
 import json
+import sys
+from pathlib import Path
 
 import pytest
 from velogym.cli import main
@@ -11,6 +14,7 @@ from velogym.train.config import TrainingError
 from velogym.train.reselection import reselect
 from velogym.train.stress_selection import (
     STRESS_BASELINE,
+    STRESS_KINDS,
     StressRule,
     choose,
     eligible,
@@ -75,20 +79,28 @@ def test_failures_of_reads_feasible_time_but_for_stalls():
     assert counts == {"stalled": 5, "fail_cadence": 3, "fail_chatter": 2, "fail_force_saturated": 1}
 
 
-def test_a_sweep_with_select_stress_and_reselect_ride_every_candidate_and_agree(tmp_path, capsys):
-    """``velogym train --seeds 2 --select-stress 8`` as a user runs it: each seed's
-    candidates are its second half's checkpoints with their logged validation score and
-    what ``velogym stress`` says of them; its choice is the rule's (the sweep's own rule's
-    where none is eligible); and :func:`reselect` of the finished sweep chooses the same."""
+@pytest.fixture(scope="module")
+def tiny_sweep(tmp_path_factory):
+    """``velogym train --seeds 2 --select-stress 8`` of a few hundred env-steps, as a user
+    runs it."""
     pytest.importorskip("stable_baselines3")
-    out = tmp_path / "sweep"
+    out = tmp_path_factory.mktemp("sweep")
     args = ["train", "--task", "ride", "--task-version", "3", "--algo", "ppo", "--steps", "1024",
             "--eval-every", "256", "--out", str(out), "--envs", "4", "--set", "n_steps=32",
             "--set", "n_epochs=1", "--quiet", "--seeds", "2", "--select-stress", "8",
             # the dwell: no chatter, so that some checkpoint of so short a run is eligible
             "--env-kwargs", '{"max_episode_steps": 150, "min_shift_interval_s": 1.1}']  # fmt: skip
     assert main(args) == 0
-    capsys.readouterr()
+    return out
+
+
+def test_a_sweep_with_select_stress_and_reselect_ride_every_candidate_and_agree(tiny_sweep,
+                                                                               tmp_path):  # fmt: skip
+    """Each seed's candidates are its second half's checkpoints with their logged
+    validation score and what ``velogym stress`` says of them; its choice is the rule's
+    (the sweep's own rule's where none is eligible); and :func:`reselect` of the finished
+    sweep chooses the same."""
+    out = tiny_sweep
     rule = StressRule(rides=8)
     assert json.loads((out / "sweep.json").read_text())["stress_selection"] == rule.to_json()
     summary = json.loads((out / "summary.json").read_text())
@@ -130,3 +142,33 @@ def test_select_stress_needs_seeds_and_a_whole_number_of_rides(tmp_path, capsys)
     assert "--select-stress 0: expected a whole number of rides in [1, 100000]" in (
         capsys.readouterr().err)  # fmt: skip
     assert not (tmp_path / "run").exists()
+
+
+def test_the_reselection_tool_records_every_seeds_choice_and_the_best(tiny_sweep, tmp_path):
+    """``tools/reselect_by_stress.py``: the record holds the rule, each seed's candidates
+    and choice as :func:`reselect` gives them, each choice's stress test failures, and the
+    choice over seeds by validation score."""
+    tools = Path(__file__).resolve().parent.parent / "tools"
+    sys.path.insert(0, str(tools))
+    try:
+        spec = importlib.util.spec_from_file_location("reselect_by_stress",
+                                                      tools / "reselect_by_stress.py")  # fmt: skip
+        tool = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(tool)
+    finally:
+        sys.path.remove(str(tools))
+    path = tmp_path / "record.json"
+    argv = ["--rides", "8", "--stress", "4", "--json", str(path), f"tiny={tiny_sweep}"]
+    assert tool.main(argv) == 0
+    doc = json.loads(path.read_text())
+    rule = StressRule(rides=8)
+    assert doc["rule"] == rule.to_json() and {"cpu", "cores"} <= set(doc["machine"])
+    ((sweep),) = doc["sweeps"]
+    again = reselect(tiny_sweep, rule, say=lambda _: None)
+    assert sweep["per_seed"][0]["candidates"] == again["per_seed"][0]["candidates"]
+    chosen = [p for p in sweep["per_seed"] if p["chosen_step"] is not None]
+    assert chosen and all(set(p["stress"]) == set(STRESS_KINDS) for p in chosen)
+    score = {p["seed"]: next(c["val_score"] for c in p["candidates"] if c["step"] == p["chosen_step"])
+             for p in chosen}  # fmt: skip
+    assert doc["chosen"] == {"sweep": "tiny", "seed": max(score, key=score.get)}
+    assert sweep["stress"]["rides"] == 4 and set(sweep["stress"]["baseline"]) == {"pid-both"}

@@ -6,7 +6,7 @@ each seed's choice with its test results on the suite and, with ``--stress``, it
 choice over all the sweeps' seeds. ``tools/readme_figures.py`` renders the record
 (``docs/training/reselection-v<N>.json``) in ``docs/training.md``.
 
-    python tools/reselect_by_stress.py [--rides 1000] [--stress 2000] NAME=OUT [NAME=OUT ...]
+    python tools/reselect_by_stress.py [--rides 1000] [--stress 2000] [--json PATH] NAME=OUT ...
 
 ``NAME`` is a sweep's name in ``docs/training/sweeps-v<N>.json``, ``OUT`` its
 ``--out`` folder, which must still hold every seed's checkpoints.
@@ -35,13 +35,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="stress-validation rides per candidate (default %(default)s)")  # fmt: skip
     parser.add_argument("--stress", type=int, default=0, metavar="RIDES",
                         help="also stress-test every seed's choice on the stress test's rides")  # fmt: skip
+    parser.add_argument("--json", type=Path, default=None,
+                        help="the record to write (default: docs/training/reselection-v<N>.json)")  # fmt: skip
     args = parser.parse_args(argv)
     rule = StressRule(rides=args.rides)
-    sweeps = []
+    sweeps, folders = [], {}
     for item in args.sweeps:
         name, sep, out = item.partition("=")
         if not sep or not (Path(out) / "summary.json").is_file():
             parser.error(f"{item!r}: expected NAME=OUT with OUT a finished sweep's folder")
+        folders[name] = Path(out)
         sweeps.append({"name": name, **reselect(Path(out), rule)})
     kinds = {(s["task"], s["task_version"]) for s in sweeps}
     if len(kinds) != 1:
@@ -51,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         from velogym.train.sweep import seed_folder
 
         for sweep in sweeps:
-            out = Path(dict(i.partition("=")[::2] for i in args.sweeps)[sweep["name"]])
+            out = folders[sweep["name"]]
             for seed in sweep["per_seed"]:
                 if seed["chosen_step"] is not None:
                     policy = (seed_folder(out, seed["seed"]) / "checkpoints"
@@ -67,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = {"rule": rule.to_json(), "sweeps": sweeps,
            "chosen": best and {"sweep": best[1], "seed": best[2]},
            "machine": machine()}  # fmt: skip
-    path = json_path(version)
+    path = args.json or json_path(version)
     path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     print(f"wrote {path}")
     return 0
