@@ -53,7 +53,7 @@ from velogym.evaluation import evaluate
 from velogym.policies import reference
 from velogym.reproduce import compute
 from velogym.stress import stress
-from velogym.train.stress_selection import STRESS_KINDS, failures_of
+from velogym.train.stress_selection import STRESS_KINDS, eligible, failures_of
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -661,8 +661,6 @@ def reselection() -> str:
     stress test failures; the baseline's on the same rides."""
     doc = json.loads(RESELECTION.read_text(encoding="utf-8"))
     rule, rides = doc["rule"], doc["rule"]["rides"]
-    from velogym.train.stress_selection import eligible
-
     rows = ["| run | seed | eligible | chosen step | val. score | force limit (val.) | "
             "cadence band (val.) | test \\|error\\| rpm | force var/s | test score | "
             "stress: cadence band | stress: force limit |",

@@ -53,6 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.stress:
         from velogym.train.sweep import seed_folder
 
+        name = STRESS_BASELINE[task]  # the same rides for every sweep: ridden once
+        baseline = {"rides": args.stress,
+                    "baseline": {name: stress_failures(task, name, args.stress, version)}}  # fmt: skip
         for sweep in sweeps:
             out = folders[sweep["name"]]
             for seed in sweep["per_seed"]:
@@ -60,9 +63,7 @@ def main(argv: list[str] | None = None) -> int:
                     policy = (seed_folder(out, seed["seed"]) / "checkpoints"
                               / checkpoint_name(seed["chosen_step"]) / "policy.npz")  # fmt: skip
                     seed["stress"] = stress_failures(task, str(policy), args.stress, version)
-            baseline = STRESS_BASELINE[task]
-            sweep["stress"] = {"rides": args.stress, "baseline": {
-                baseline: stress_failures(task, baseline, args.stress, version)}}  # fmt: skip
+            sweep["stress"] = baseline
     scores = [(c["val_score"], sweep["name"], seed["seed"]) for sweep in sweeps
               for seed in sweep["per_seed"] for c in seed["candidates"]
               if c["step"] == seed["chosen_step"]]  # fmt: skip
