@@ -17,6 +17,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
 | ``cadence-by-scenario`` | the same evaluation of agent-ride-v3, per scenario: the cadence error over all and over feasible time, the share of infeasible time, and what the 0.9 x goal asks of the scenarios other than the fast descent |
 | ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
+| ``shift-floor`` | ``docs/baselines/shift-floor-v3.json`` (``tools/shift_floor.py``: a grid of threshold shifters on Shift-v3's test seeds, the lowest cadence error in hindsight) beside the same evaluation's agent-shift-v3 and baselines |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
 | ``bench-env-2026-12-18`` | the same table from ``docs/benchmarks/bench-env-2026-12-18-avx2.json``, the measurement of 2026-12-18 on an AVX2 machine, kept as the record |
@@ -40,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import itertools
 import json
 import re
 import statistics
@@ -47,10 +49,12 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import gymnasium as gym
 import velogym
 from velogym import bench
 from velogym.evaluation import evaluate
 from velogym.policies import reference
+from velogym.policies.baselines import ThresholdShiftPolicy
 from velogym.reproduce import compute
 from velogym.stress import stress
 from velogym.train.stress_selection import STRESS_KINDS, eligible, failures_of
@@ -937,6 +941,82 @@ def agent_shift_goals() -> str:
                       "", end])  # fmt: skip
 
 
+SHIFT_FLOOR = DOCS / "baselines" / "shift-floor-v3.json"
+
+
+def shift_floor() -> str:
+    """How low a classical shifter's cadence error goes on Shift-v3 beside issue 20's goal
+    for agent-shift-v3: ``docs/baselines/shift-floor-v3.json`` (``tools/shift_floor.py``,
+    a grid of threshold shifters on the suite's test seeds, the best chosen in hindsight)
+    with the agent and the baselines from the goals table's evaluation."""
+    doc = json.loads(SHIFT_FLOOR.read_text(encoding="utf-8"))
+    points = doc["points"]
+    names = (AGENT_SHIFT_V3, *SHIFT_BASELINES_V3)
+    _, mean, _, _ = _paired("shift", names)
+    keys = ("mean_abs_cadence_error_rpm", "mean_abs_cadence_error_feasible_rpm",
+            "shifts_per_km", "chatter_per_hour")  # fmt: skip
+    fmts = (".2f", ".2f", ".2f", ".0f")
+
+    def cells(values: list[float]) -> str:
+        return " | ".join(f"{v:{f}}" for v, f in zip(values, fmts, strict=True))
+
+    def point_row(title: str, p: dict) -> str:
+        params = (f"T = {p['threshold_rpm']:g} rpm, P = {p['persistence_s']:g} s, "
+                  f"I = {p['min_interval_s']:g} s")  # fmt: skip
+        return f"| {title} ({params}) | " + cells([p[k] for k in keys]) + " |"
+
+    goal = 0.9 * mean("fuzzy-shift", keys[0])
+    default = ThresholdShiftPolicy(env_config={"task": "shift"}).config
+    rows = ["| shifter, Shift-v3, the suite's test seeds | mean \\|cadence error\\| rpm | "
+            "on feasible time | shifts/km | chatter/h |",
+            "| --- | --- | --- | --- | --- |",
+            f"| issue 20's goal: 0.9 x fuzzy-shift's | {goal:.2f} | | | |"]  # fmt: skip
+    for name in names:
+        title = name
+        if name == "threshold-shift":
+            title += (f" (its defaults: {default['down_threshold_rpm']:g} rpm below, "
+                      f"{default['up_threshold_rpm']:g} above, {default['persistence_s']:g} s, "
+                      f"{default['min_interval_s']:g} s)")  # fmt: skip
+        rows.append(f"| {title} | " + cells([mean(name, k) for k in keys]) + " |")
+    lowest = min(points, key=lambda p: p[keys[0]])
+    dwell = min((p for p in points if p["min_interval_s"] > 0), key=lambda p: p[keys[0]])
+    agent_shifts = mean(AGENT_SHIFT_V3, "shifts_per_km")
+    sparing = [p for p in points if p["shifts_per_km"] <= agent_shifts]
+    rows.append(point_row("the grid's lowest", lowest))
+    rows.append(point_row("the grid's lowest with a minimum interval", dwell))
+    if sparing:
+        rows.append(point_row(f"the grid's lowest shifting at most as often as {AGENT_SHIFT_V3}",
+                              min(sparing, key=lambda p: p[keys[0]])))  # fmt: skip
+    grid = doc["grid"]
+    note = (
+        f"The grid: `threshold-shift` with the same threshold T below and above the target, "
+        f"T in {{{', '.join(f'{t:g}' for t in grid['threshold_rpm'])}}} rpm, persistence P in "
+        f"{{{', '.join(f'{t:g}' for t in grid['persistence_s'])}}} s, minimum interval I in "
+        f"{{{', '.join(f'{t:g}' for t in grid['min_interval_s'])}}} s: {len(points)} shifters, "
+        f"each evaluated on the test seeds of the goals table and the lowest chosen on them, "
+        f"in hindsight (`python tools/shift_floor.py`, recorded in "
+        f"`docs/baselines/shift-floor-v3.json`). The lowest of all is "
+        f"{lowest[keys[0]] - goal:.2f} rpm above the goal "
+        f"({lowest[keys[0]] / goal - 1:.0%}), shifting "
+        f"{lowest['shifts_per_km'] / agent_shifts:.0f} times as often as {AGENT_SHIFT_V3}; "
+        f"{sum(p[keys[0]] <= goal for p in points)} of the {len(points)} reach the goal."
+    )
+    # The page's prose says so: the agent is less than two tenths of an rpm above the lowest.
+    assert mean(AGENT_SHIFT_V3, keys[0]) - lowest[keys[0]] < 0.2
+    config = json.loads(
+        gym.make(f"velogym/Shift-v{doc['task_version']}").unwrapped._core.config_json
+    )
+    drivetrain = config["drivetrain"]
+    cogs = drivetrain["cassette"]
+    steps = [b / a - 1 for a, b in itertools.pairwise(cogs)]
+    note += (
+        f" The cassette's neighbouring cogs ({drivetrain['front_teeth']} x {cogs[0]}-{cogs[-1]}) "
+        f"differ by {min(steps):.0%} to {max(steps):.0%}: a shift changes the cadence by as much."
+    )
+    begin, end = markers("shift-floor")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
@@ -954,6 +1034,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "agent-ride-v3": agent_goals,
     "cadence-by-scenario": cadence_by_scenario,
     "agent-shift-v3": agent_shift_goals,
+    "shift-floor": shift_floor,
     "bench-env-2026-12-18": functools.partial(
         bench_env_table, BENCH_EARLIER, "bench-env-2026-12-18"
     ),
