@@ -18,6 +18,7 @@ from velogym.baselines import (
     FuzzyForcePolicy,
     FuzzyShiftPolicy,
     PidBothPolicy,
+    PidBothV3Policy,
     PidPolicy,
     PolicyError,
     ThresholdShiftPolicy,
@@ -35,6 +36,7 @@ APPLIES = {
     "fuzzy_both": {"ride"},
     "pid": {"cadence", "ride"},
     "pid_both": {"ride"},
+    "pid_both_v3": {"ride"},
     "threshold_shift": {"shift", "ride"},
     "constant": {"cadence", "shift", "ride"},
 }
@@ -65,7 +67,7 @@ HILLY = {
 def test_every_policy_gives_actions_in_the_action_space(task, mode, kind):
     env = gym.make(TASKS[task], action_mode=mode)
     if task not in APPLIES[kind]:
-        with pytest.raises(PolicyError, match=rf"{kind}.*{task}"):
+        with pytest.raises(PolicyError, match=rf"{POLICIES[kind].kind}.*{task}"):
             make_policy(kind, env)
         return
     policy = make_policy(kind, env)
@@ -348,6 +350,29 @@ def test_the_cores_pid_both_defaults_are_the_tuning_record():
                                                                  **record["result"]}  # fmt: skip
 
 
+RECORD_V3 = ROOT / "docs" / "baselines" / "pid-both-v3-tuning.json"
+
+
+def test_pid_both_v3_is_pid_both_with_the_ride_v3_tuning_record():
+    """``pid-both-v3``: the core's ``pid_both`` with ``PID_BOTH_RIDE_V3``, the result of
+    the Ride-v3 tuning record (tuned on training episodes, never the suite's); a
+    parameter given replaces the tuned one; it loads by its command-line name."""
+    from velogym.policies import load_policy
+
+    record = json.loads(RECORD_V3.read_text())
+    assert record["env_id"] == "velogym/Ride-v3"
+    assert record["seeds"]["start"] + record["seeds"]["count"] <= 2**62
+    assert PidBothV3Policy(env_config={"task": "ride"}).config == {"kind": "pid_both",
+                                                                   **record["result"]}  # fmt: skip
+    assert record["result"] != {k: v for k, v in PidBothPolicy(env_config={"task": "ride"})
+                                .config.items() if k != "kind"}  # fmt: skip
+    assert make_policy("pid_both_v3", env_config={"task": "ride"}, kp=0.5).config["kp"] == 0.5
+    with pytest.raises(PolicyError, match=r"pid_both.*shift"):
+        PidBothV3Policy(env_config={"task": "shift"})
+    source = load_policy("pid-both-v3", "ride")
+    assert source.kind == "baseline" and source.details == {"baseline": "pid_both_v3"}
+
+
 def test_the_tuning_check_fails_when_the_record_differs(tmp_path):
     record = json.loads(RECORD.read_text())
     record["result"]["up_threshold_rpm"] += 1
@@ -358,3 +383,11 @@ def test_the_tuning_check_fails_when_the_record_differs(tmp_path):
     assert result.returncode == 1
     assert "pid_both.up_threshold_rpm" in result.stderr
     assert "DEFAULT_UP_THRESHOLD_RPM" in result.stderr
+    record = json.loads(RECORD_V3.read_text())
+    record["result"]["ki"] *= 2
+    path.write_text(json.dumps(record))
+    result = subprocess.run([sys.executable, str(TUNE), "--check", "--out", str(path)],
+                            capture_output=True, text=True, check=False)  # fmt: skip
+    assert result.returncode == 1
+    assert "pid_both.ki: the core's value for velogym/Ride-v3" in result.stderr
+    assert "PID_BOTH_RIDE_V3" in result.stderr

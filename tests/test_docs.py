@@ -541,9 +541,9 @@ def _typed_figures() -> list[tuple[str, str]]:
     from velogym.sim.reproduce import compute
 
     out.append(("docs/getting-started.md", f"drawing the {len(compute()['figures'])} figures"))
-    # agent-shift against the fuzzy shifter: the generated suite table's rows
+    # agent-shift against the fuzzy shifter: the generated suite table's rows (evaluating page)
     rows, ride = {}, {}
-    for line in README.read_text(encoding="utf-8").splitlines():
+    for line in (ROOT / "docs/evaluating.md").read_text(encoding="utf-8").splitlines():
         cells = [c.strip() for c in line.strip("|").split("|")]
         if len(cells) == 8 and cells[0] == "Shift-v1":
             rows[cells[1]] = cells

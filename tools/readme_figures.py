@@ -140,7 +140,15 @@ POLICIES_V2 = {
 POLICIES_V3 = {
     "cadence": ["fuzzy-force", "pid", "constant"],
     "shift": ["fuzzy-shift", "threshold-shift", "agent-shift-v3", "constant"],
-    "ride": ["fuzzy-both", "pid-both", "agent-ride-v3", "fuzzy-force", "pid", "constant"],
+    "ride": [
+        "fuzzy-both",
+        "pid-both",
+        "pid-both-v3",
+        "agent-ride-v3",
+        "fuzzy-force",
+        "pid",
+        "constant",
+    ],
 }
 
 
@@ -549,8 +557,8 @@ def bench_goals() -> str:
         mark = "" if g["met"] else " (not met)"
         rows.append(f"| {g['goal']} | {g['value']:,.2f}{mark} | {sign} {g['bound']:g} |")
     note = (f"{doc['machine']['cpu']} ({doc['machine']['simd']}), {doc['date']}, "
-            f"`{doc['command']}`; random actions, `make_vec` with its default (full) infos; "
-            "the whole table is in [benchmarks](docs/benchmarks.md). " + _accuracy()
+            f"`{doc['command']}`; random actions, `make_vec` with its default (full) "
+            "infos. " + _accuracy()
             .replace("](integration.md)", "](docs/integration.md)"))  # fmt: skip
     begin, end = markers("bench-goals")
     return "\n".join([begin, "", *rows, "", note, "", end])
@@ -712,7 +720,9 @@ def reselection() -> str:
 
 #: The v3 agent issue 20's goals are checked for, and the baselines it must beat.
 AGENT_V3 = "agent-ride-v3"
-BASELINES_V3 = ("pid-both", "fuzzy-both")
+BASELINES_V3 = ("pid-both", "pid-both-v3", "fuzzy-both")
+#: The classical controllers the score and the stress test are compared with: the PIDs.
+STRESS_BASELINES_V3 = ("pid-both", "pid-both-v3")
 #: (title, metric, the goal's bound as a function of the better baseline's mean, lower
 #: is better, format) of the suite goals; the better baseline is the lower mean.
 SUITE_GOALS = (
@@ -786,49 +796,56 @@ def _score_row(names: tuple[str, ...], suite: dict, against: str, diff: Callable
     score = {n: suite[n]["normalized_score_iqm"] for n in names}
     cells = " | ".join(f"{score[n]:.1f}" for n in names)
     higher = score[names[0]] > score[against]
-    beyond = pairs[against]["return"]["lo"] > 0
-    met = "yes" if higher and beyond else "**no** (within the noise)" if higher else "**no**"
+    interval = pairs[against]["return"]
+    if higher and interval["lo"] > 0:
+        met = "yes"
+    elif interval["hi"] < 0:
+        met = "**no** (its return is lower beyond the noise)"
+    else:
+        met = "**no** (within the noise)" if higher else "**no**"
     return (f"| score above {against}'s | {cells} | return {diff(against, 'return', '.0f')} "
             f"| {met} |")  # fmt: skip
 
 
-def _stress_rows(task: str, agent: str, baseline: str) -> list[str]:
-    """``velogym stress`` of the agent and the classical baseline: each failure kind with its
-    Wilson interval, met when the agent's interval reaches down to the baseline's."""
+def _stress_rows(task: str, agent: str, baselines: tuple[str, ...]) -> list[str]:
+    """``velogym stress`` of the agent and the classical baselines: each failure kind with
+    its Wilson interval, met when the agent's interval reaches down to every baseline's."""
     failures = {n: failures_of(stress(task, n, STRESS_RIDES, quiet=True, version=3).report)
-                for n in (agent, baseline)}  # fmt: skip
+                for n in (agent, *baselines)}  # fmt: skip
     rows = ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
-            f"| {agent} | {baseline} | met |", "| --- | --- | --- | --- |"]  # fmt: skip
+            f"| {' | '.join((agent, *baselines))} | met |",
+            "|" + " --- |" * (len(baselines) + 3)]  # fmt: skip
     for kind in STRESS_KINDS:
-        a, b = (failures[n][kind] for n in (agent, baseline))
-        met = a["lo"] <= b["hi"] and (kind != "fail_chatter" or a["rate"] <= 0.01)
+        a = failures[agent][kind]
+        met = all(a["lo"] <= failures[b][kind]["hi"] for b in baselines) and (
+            kind != "fail_chatter" or a["rate"] <= 0.01
+        )
         label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
         label += " (all time)" if kind == "stalled" else ""
-        rows.append(f"| {label} | {_wilson(a)} | {_wilson(b)} | {'yes' if met else '**no**'} |")
+        cells = " | ".join(_wilson(failures[n][kind]) for n in (agent, *baselines))
+        rows.append(f"| {label} | {cells} | {'yes' if met else '**no**'} |")
     return rows
 
 
-def _goals_note(task: str, names: tuple[str, ...], baseline: str) -> str:
+def _goals_note(task: str, names: tuple[str, ...], baselines: tuple[str, ...]) -> str:
     return (f"`velogym evaluate --task {task} --policy {names[0]} --compare {' '.join(names[1:])}` "
-            "(suite `standard-v1`, 4 test seeds per scenario, `--seed 0`) and `velogym stress "
-            f"--task {task} --task-version 3 --policy NAME --rides {STRESS_RIDES}`. The paired "
-            "interval is the stratified bootstrap of the per-episode difference "
-            "(`paired_differences` in `results.json`); a ratio goal also needs its interval "
-            "below 0. Stress intervals: 95 % Wilson; a failure kind is met when the agent's "
-            f"interval reaches down to {baseline}'s.")  # fmt: skip
+            f"(4 test seeds per scenario) and `velogym stress --task {task} --task-version 3 "
+            f"--policy NAME --rides {STRESS_RIDES}`. Paired CI: the stratified bootstrap of the "
+            "per-episode difference; a ratio goal needs it below 0. Stress: 95 % Wilson "
+            f"intervals, met when the agent's reaches down to {' and '.join(baselines)}'s.")  # fmt: skip
 
 
 def agent_goals() -> str:
-    """Issue 20's goals for agent-ride-v3 on Ride-v3: the suite's test seeds
-    (each metric against the better of pid-both and fuzzy-both, with the paired
-    bootstrap interval of the per-episode difference), the force variation
-    against fuzzy-both's, the score against pid-both's, and velogym stress
-    (2000 harsh rides, failures on feasible time) against pid-both."""
+    """Issue 20's goals for agent-ride-v3 on Ride-v3: the suite's test seeds (each metric
+    against the best of pid-both, pid-both-v3 and fuzzy-both, with the paired bootstrap
+    interval of the per-episode difference), the force variation against fuzzy-both's, the
+    score against each PID's, and velogym stress (2000 harsh rides, failures on feasible
+    time) against both PIDs."""
     names = (AGENT_V3, *BASELINES_V3)
     suite, mean, diff, pairs = _paired("ride", names)
-    rows = [f"| goal on the suite's test seeds | {AGENT_V3} | pid-both | fuzzy-both | "
+    rows = [f"| goal on the suite's test seeds | {' | '.join(names)} | "
             "agent - better baseline [95 % paired CI] | met |",
-            "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+            "|" + " --- |" * (len(names) + 3)]  # fmt: skip
     for title, key, factor, fmt in SUITE_GOALS:
         better = min(BASELINES_V3, key=lambda n, key=key: mean(n, key))
         rows.append(_goal_row(names, title, key, factor, fmt, better, mean, diff, pairs))
@@ -836,15 +853,15 @@ def agent_goals() -> str:
             rows.append(feasible_error_row(mean, diff, pairs))
     rows.append(_goal_row(names, "force variation /s", "force_variation_per_s", 1.0, ".3f",
                           "fuzzy-both", mean, diff, pairs))  # fmt: skip
-    best = max(BASELINES_V3, key=lambda n: suite[n]["normalized_score_iqm"])
-    rows.append(_score_row(names, suite, best, diff, pairs))
-    rows += _stress_rows("ride", AGENT_V3, "pid-both")
+    rows += [_score_row(names, suite, pid, diff, pairs) for pid in STRESS_BASELINES_V3]
+    rows += _stress_rows("ride", AGENT_V3, STRESS_BASELINES_V3)
     begin, end = markers("agent-ride-v3")
-    return "\n".join([begin, "", *rows, "", _goals_note("ride", names, "pid-both"), "", end])
+    return "\n".join([begin, "", *rows, "", _goals_note("ride", names, STRESS_BASELINES_V3), "",
+                      end])  # fmt: skip
 
 
 def cadence_by_scenario() -> str:
-    """Where the suite's mean cadence error comes from, for agent-ride-v3 and the two
+    """Where the suite's mean cadence error comes from, for agent-ride-v3 and the
     baselines on Ride-v3: per scenario the mean |error| over all the time and over feasible
     time, and the share of time on which no gear could hold the target; then what the
     0.9 x goal asks of the scenarios other than the one with the most infeasible time."""
@@ -866,43 +883,41 @@ def cadence_by_scenario() -> str:
         cells += [f"{value(n, sc, feasible):.2f}" for n in names]
         infeasible = " / ".join(f"{value(n, sc, 'infeasible_fraction'):.0%}" for n in names)
         rows.append(f"| {sc} | {infeasible} | " + " | ".join(cells) + " |")
-    # the goal is against the better baseline on the metric: the text below names fuzzy-both
-    assert min(BASELINES_V3, key=lambda n: value(n, None, error)) == "fuzzy-both"
+    # the goal is against the better baseline on the metric
+    best = min(BASELINES_V3, key=lambda n: value(n, None, error))
     episodes = res["policies"][AGENT_V3]["scenarios"][scenarios[0]]["metrics"][error]["mean"]["n"]
-    worst = max(scenarios, key=lambda sc: value("fuzzy-both", sc, "infeasible_fraction"))
+    worst = max(scenarios, key=lambda sc: value(best, sc, "infeasible_fraction"))
     others = [sc for sc in scenarios if sc != worst]
 
     def rest(name: str) -> float:
         return statistics.fmean(value(name, sc, error) for sc in others)
 
-    share = value("fuzzy-both", worst, error) / len(scenarios)
-    total = value("fuzzy-both", None, error)
+    share = value(best, worst, error) / len(scenarios)
+    total = value(best, None, error)
     needed = (0.9 * total * len(scenarios) - value(AGENT_V3, worst, error)) / len(others)
     note = (
         f"Means over each scenario's {episodes} test episodes (`velogym evaluate --task ride --policy "
         f"{AGENT_V3} --compare {' '.join(BASELINES_V3)}`); infeasible: no gear holds the "
         f"target with a force between none and the cap (`target_feasible`). {worst} gives "
-        f"{share:.2f} of fuzzy-both's {total:.2f} rpm over the suite ({share / total:.0%}), "
-        f"{value('fuzzy-both', worst, 'infeasible_fraction'):.0%} of its time infeasible. On "
+        f"{share:.2f} of {best}'s {total:.2f} rpm over the suite ({share / total:.0%}), "
+        f"{value(best, worst, 'infeasible_fraction'):.0%} of its time infeasible. On "
         f"the other {len(others)} scenarios the mean \\|error\\| is "
         + ", ".join(f"{rest(n):.2f} ({n})" for n in names)
         + f". With its own error on {worst}, {AGENT_V3} meets the 0.9 x goal only at "
         f"{needed:.2f} rpm on those {len(others)}: "
-        f"{1 - needed / rest('fuzzy-both'):.0%} below fuzzy-both's there."
+        f"{1 - needed / rest(best):.0%} below {best}'s there."
     )
-    worse = [
-        sc for sc in scenarios if value(AGENT_V3, sc, feasible) > value("fuzzy-both", sc, feasible)
-    ]
-    note += (f" On feasible time {AGENT_V3}'s error is above fuzzy-both's on {len(worse)} of the "
+    worse = [sc for sc in scenarios if value(AGENT_V3, sc, feasible) > value(best, sc, feasible)]
+    note += (f" On feasible time {AGENT_V3}'s error is above {best}'s on {len(worse)} of the "
              f"{len(scenarios)} scenarios ({', '.join(worse) or 'none'}).")  # fmt: skip
-    behind = max(others, key=lambda sc: value(AGENT_V3, sc, error) - value("fuzzy-both", sc, error))
+    behind = max(others, key=lambda sc: value(AGENT_V3, sc, error) - value(best, sc, error))
     power, distance = "mean_rider_power_w", "distance_m"
     note += (
-        f" Where {AGENT_V3} is furthest behind fuzzy-both, {behind}, it rides at "
-        f"{value(AGENT_V3, behind, power):.0f} W on average against fuzzy-both's "
-        f"{value('fuzzy-both', behind, power):.0f} W and covers "
+        f" Where {AGENT_V3} is furthest behind {best}, {behind}, it rides at "
+        f"{value(AGENT_V3, behind, power):.0f} W on average against {best}'s "
+        f"{value(best, behind, power):.0f} W and covers "
         f"{value(AGENT_V3, behind, distance) / 1000:.2f} km of the course in the ride's time "
-        f"against {value('fuzzy-both', behind, distance) / 1000:.2f} km."
+        f"against {value(best, behind, distance) / 1000:.2f} km."
     )
     begin, end = markers("cadence-by-scenario")
     return "\n".join([begin, "", *rows, "", note, "", end])
@@ -935,9 +950,9 @@ def agent_shift_goals() -> str:
         rows += [_goal_row(names, title, key, factor, fmt, against, mean, diff, pairs)
                  for title, key, factor, fmt in goals]  # fmt: skip
     rows.append(_score_row(names, suite, "threshold-shift", diff, pairs))
-    rows += _stress_rows("shift", AGENT_SHIFT_V3, "threshold-shift")
+    rows += _stress_rows("shift", AGENT_SHIFT_V3, ("threshold-shift",))
     begin, end = markers("agent-shift-v3")
-    return "\n".join([begin, "", *rows, "", _goals_note("shift", names, "threshold-shift"),
+    return "\n".join([begin, "", *rows, "", _goals_note("shift", names, ("threshold-shift",)),
                       "", end])  # fmt: skip
 
 

@@ -3,7 +3,7 @@
 against the core (``--check``, run by ``tests/test_baselines.py``).
 
 The objective is the task's own mean episode return over ``--episodes``
-random episodes of ``--env-id`` (default ``velogym/Ride-v1``; any registered
+random episodes of ``--env-id`` (default ``velogym/Ride-v2``; any registered
 Ride task id works unchanged), reset with the fixed seeds ``--seed-start``,
 ``--seed-start + 1``, ... in one native vector env (``gym.make_vec``) with
 the env kwargs every baseline is evaluated with
@@ -21,15 +21,18 @@ search stops after ``--rounds`` rounds or when no step is left above its
 floor. The best parameters are rounded to 3 significant digits,
 re-evaluated, and written with the search space, the seeds, the metrics of
 ``pid-both``, ``fuzzy-both`` and ``pid`` on the same episodes (mean return,
-mean |cadence error|, shifts per minute) and the command to
-``docs/baselines/pid-both-tuning.json``. The result becomes the defaults of
-``velogym_core::policy::pid_both`` (the script prints the Rust constants):
-the core is the one source of truth, and ``--check`` fails while the two
-differ.
+mean |cadence error|, shifts per minute) and the command to the record of the
+task tuned on: ``docs/baselines/pid-both-tuning.json`` for Ride-v2, whose
+result is the defaults of ``velogym_core::policy::pid_both``, and
+``docs/baselines/pid-both-v3-tuning.json`` for Ride-v3, whose result is
+``velogym_core::policy::PID_BOTH_RIDE_V3``, the ``pid-both-v3`` baseline (the
+script prints the Rust constants). The core is the one source of truth, and
+``--check`` fails while a record and the core differ.
 
-    python tools/tune_pid_both.py                 # tune on velogym/Ride-v1, write the record
-    python tools/tune_pid_both.py --env-id velogym/Ride-v2 --out /tmp/v2.json
-    python tools/tune_pid_both.py --check         # the core's defaults == the record's result
+    python tools/tune_pid_both.py                            # tune on velogym/Ride-v2, write its record
+    python tools/tune_pid_both.py --env-id velogym/Ride-v3   # pid-both-v3's record
+    python tools/tune_pid_both.py --env-id velogym/Ride-v1 --out /tmp/v1.json
+    python tools/tune_pid_both.py --check                    # the core == every record's result
 """
 
 from __future__ import annotations
@@ -47,6 +50,13 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 RECORD = ROOT / "docs" / "baselines" / "pid-both-tuning.json"
+#: Each tuned parameter set's record, by the task it was tuned on: the ``pid_both``
+#: defaults on Ride-v2, the ``pid-both-v3`` baseline (the core's ``PID_BOTH_RIDE_V3``) on
+#: Ride-v3.
+RECORDS = {
+    "velogym/Ride-v2": RECORD,
+    "velogym/Ride-v3": ROOT / "docs" / "baselines" / "pid-both-v3-tuning.json",
+}
 #: First reset seed of the tuning episodes: far below the suite's seeds (>= 2**63).
 TUNING_SEED_START = 2**40
 DEFAULT_EPISODES = 128
@@ -179,8 +189,12 @@ def coordinate_descent(objective: Objective, rounds: int, log: Any) -> tuple[dic
     return best, best_value, trace
 
 
-def rust_constants(params: Mapping[str, float]) -> str:
-    """The defaults as the lines of ``env-core/src/policy/pid_both.rs``."""
+def rust_constants(params: Mapping[str, float], env_id: str = "velogym/Ride-v2") -> str:
+    """The parameters as the lines of ``env-core/src/policy/pid_both.rs``: the defaults'
+    constants for Ride-v2's record, ``PID_BOTH_RIDE_V3``'s fields for Ride-v3's."""
+    if env_id == "velogym/Ride-v3":
+        fields = "\n".join(f"    {k}: {float(v)!r}," for k, v in params.items())
+        return f"pub const PID_BOTH_RIDE_V3: PidBothParams = PidBothParams {{\n{fields}\n}};"
     names = {"kp": "DEFAULT_PID_BOTH_KP", "ki": "DEFAULT_PID_BOTH_KI",
              "kd": "DEFAULT_PID_BOTH_KD", "down_threshold_rpm": "DEFAULT_DOWN_THRESHOLD_RPM",
              "up_threshold_rpm": "DEFAULT_UP_THRESHOLD_RPM",
@@ -189,36 +203,40 @@ def rust_constants(params: Mapping[str, float]) -> str:
     return "\n".join(f"pub const {names[k]}: f64 = {float(v)!r};" for k, v in params.items())
 
 
-def core_defaults() -> dict[str, float]:
-    """The ``pid_both`` defaults of the core, read through the bindings."""
-    from velogym.baselines import PidBothPolicy
+def core_parameters(env_id: str) -> dict[str, float]:
+    """The core's ``pid_both`` parameters tuned on ``env_id``, read through the bindings:
+    the defaults (Ride-v2), or ``pid-both-v3``'s (Ride-v3)."""
+    from velogym.baselines import PidBothPolicy, PidBothV3Policy
 
-    config = PidBothPolicy(env_config={"task": "ride"}).config
+    cls = PidBothV3Policy if env_id == "velogym/Ride-v3" else PidBothPolicy
+    config = cls(env_config={"task": "ride"}).config
     return {k: float(config[k]) for k in START}
 
 
 def check(record_path: Path) -> int:
-    """0 if the core's defaults equal the record's result, else 1 (and says which differ)."""
+    """0 if the core's parameters tuned on the record's task equal the record's result,
+    else 1 (and says which differ)."""
     try:
         record = json.loads(record_path.read_text(encoding="utf-8"))
         result = record["result"]
+        env_id = record["env_id"]
     except (OSError, ValueError, KeyError) as err:
         print(f"cannot read the tuning record {record_path}: {err}", file=sys.stderr)
         return 1
-    core = core_defaults()
+    core = core_parameters(env_id)
     wrong = {k: (core[k], result.get(k)) for k in START if result.get(k) != core[k]}
     extra = sorted(set(result) - set(START))
     if wrong or extra:
         for k, (c, r) in wrong.items():
-            print(f"pid_both.{k}: the core's default is {c}, {record_path.name} says {r}",
-                  file=sys.stderr)  # fmt: skip
+            print(f"pid_both.{k}: the core's value for {env_id} is {c}, {record_path.name} "
+                  f"says {r}", file=sys.stderr)  # fmt: skip
         if extra:
             print(f"{record_path.name} has unknown parameters {extra}", file=sys.stderr)
-        print(f"rerun the tuning or set the core's defaults to:\n{rust_constants(result)}",
-              file=sys.stderr)  # fmt: skip
+        print(f"rerun the tuning or set the core's parameters to:\n"
+              f"{rust_constants(result, env_id)}", file=sys.stderr)  # fmt: skip
         return 1
-    print(f"the core's pid_both defaults are {record_path.name}'s result "
-          f"(tuned on {record['env_id']}, {record['episodes']} episodes)")  # fmt: skip
+    print(f"the core's pid_both parameters for {env_id} are {record_path.name}'s result "
+          f"({record['episodes']} episodes)")  # fmt: skip
     return 0
 
 
@@ -269,12 +287,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed-start", type=int, default=TUNING_SEED_START,
                         help="first reset seed (below 2**62: training episodes)")  # fmt: skip
     parser.add_argument("--rounds", type=int, default=DEFAULT_ROUNDS, help="rounds at most")
-    parser.add_argument("--out", type=Path, default=RECORD, help="the record to write")
+    parser.add_argument("--out", type=Path,
+                        help="the record to write (default: --env-id's in docs/baselines, "
+                        "if it has one) or, with --check, to check")  # fmt: skip
     parser.add_argument("--check", action="store_true",
-                        help="only check that the core's defaults are the record's result")  # fmt: skip
+                        help="only check that the core's parameters are the records' results "
+                        "(every record of docs/baselines, or --out)")  # fmt: skip
     args = parser.parse_args(argv)
     if args.check:
-        return check(args.out)
+        paths = [args.out] if args.out else list(RECORDS.values())
+        return max(check(path) for path in paths)
+    if args.out is None:
+        if args.env_id not in RECORDS:
+            parser.error(f"--env-id {args.env_id} has no record in docs/baselines: give --out")
+        args.out = RECORDS[args.env_id]
     if args.episodes < 1 or args.rounds < 1:
         parser.error("--episodes and --rounds must be at least 1")
     if args.seed_start < 0 or args.seed_start + args.episodes > 2**62:
@@ -290,8 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(f"tuned parameters ({record['evaluations']} evaluations, {record['seconds']} s), "
           f"written to {args.out}:\n{json.dumps(record['result'])}\n"
-          f"the core's defaults (env-core/src/policy/pid_both.rs):\n"
-          f"{rust_constants(record['result'])}")  # fmt: skip
+          f"the core's parameters (env-core/src/policy/pid_both.rs):\n"
+          f"{rust_constants(record['result'], args.env_id)}")  # fmt: skip
     return 0
 
 

@@ -93,7 +93,7 @@ use crate::fuzzy::{thesis_force_controller, thesis_gear_shifter, FuzzySystem};
 
 pub mod pid_both;
 use pid_both::ThresholdShifter;
-pub use pid_both::{PidBothParams, ThresholdShiftParams};
+pub use pid_both::{PidBothParams, ThresholdShiftParams, PID_BOTH_RIDE_V3};
 
 /// Default proportional gain of the PID policy, force fraction per rpm of
 /// cadence error.

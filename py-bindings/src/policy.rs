@@ -162,9 +162,14 @@ impl Policy {
     }
 }
 
-/// Adds `Policy` and `PolicyError` to the module.
+/// Adds `Policy`, `PolicyError` and `PID_BOTH_RIDE_V3` (the core's
+/// [`policy::PID_BOTH_RIDE_V3`] as the JSON text of `pid_both`'s parameters)
+/// to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Policy>()?;
     m.add("PolicyError", m.py().get_type::<PolicyError>())?;
+    let tuned = serde_json::to_string(&policy::PID_BOTH_RIDE_V3)
+        .map_err(|e| PyValueError::new_err(format!("PID_BOTH_RIDE_V3: {e}")))?;
+    m.add("PID_BOTH_RIDE_V3", tuned)?;
     Ok(())
 }

@@ -12,6 +12,7 @@ __all__ = [
     "EPISODE_STAT_KEYS",
     "FORCE_CONTROLLER_FIS",
     "GEAR_SHIFTER_FIS",
+    "PID_BOTH_RIDE_V3",
     "PRESETS",
     "RANDOMIZATION_PROFILES",
     "TASK_VERSIONS",
@@ -46,6 +47,8 @@ EPISODE_STAT_KEYS: list[str]
 END_REASONS: list[str]
 RANDOMIZATION_PROFILES: list[str]
 DEFAULT_MAX_EPISODE_STEPS: int
+#: ``pid_both``'s parameters tuned on Ride-v3, as JSON text (the ``pid-both-v3`` baseline).
+PID_BOTH_RIDE_V3: str
 TASK_VERSIONS: list[int]
 FORCE_CONTROLLER_FIS: str
 GEAR_SHIFTER_FIS: str

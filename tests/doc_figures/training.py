@@ -335,16 +335,23 @@ def _goals() -> list[tuple[str, str]]:
     error = "mean_abs_cadence_error_rpm"
     (ride,) = (g[2] for g in _constant("tools/readme_figures.py", "SUITE_GOALS") if g[1] == error)
     (shift,) = (g[2] for g in _constant("tools/readme_figures.py", "SHIFT_GOALS") if g[1] == error)
-    # agent-ride-v3: closer than fuzzy-both (the better baseline), by the goal's margin only on
-    # feasible time
+    # agent-ride-v3 (README): "shifts less than half as often as either PID", "holds the
+    # cadence more closely than every baseline on feasible time, over all the time only as
+    # closely as pid-both-v3", "its return is below pid-both-v3's"
     title = r"mean \|cadence error\| rpm ≤ {} x {}'s"
-    row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "fuzzy-both"))
-    agent, pid, fuzzy = map(float, row[1:4])
-    assert fuzzy < pid and ride * fuzzy < agent < fuzzy, row
+    row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "pid-both-v3"))
+    agent, pid, pid_v3, fuzzy = map(float, row[1:5])
+    low, high = map(float, re.search(r"\[([+-][\d.]+), ([+-][\d.]+)\]", row[5]).groups())
+    assert pid_v3 < min(pid, fuzzy) and low < 0 < high, row
     row = _goal_row(README, "agent-ride-v3",
-                    f"(not the goal) the same on feasible time, ≤ {_g(ride)} x fuzzy-both's")  # fmt: skip
-    agent, pid, fuzzy = map(float, row[1:4])
-    assert agent <= ride * fuzzy and fuzzy < pid, row
+                    f"(not the goal) the same on feasible time, ≤ {_g(ride)} x pid-both-v3's")  # fmt: skip
+    agent, *baselines = map(float, row[1:5])
+    assert agent < min(baselines) and re.search(r"\[-[\d.]+, -[\d.]+\]", row[5]), row
+    row = _goal_row(README, "agent-ride-v3", "shifts/km ≤ 0.5 x pid-both-v3's")
+    agent, pid, pid_v3 = map(float, row[1:4])
+    assert agent < 0.5 * min(pid, pid_v3), row
+    row = _goal_row(README, "agent-ride-v3", "score above pid-both-v3's")
+    assert re.search(r"return -\d+ \[-\d+, -\d+\]", row[5]), row
     # agent-shift-v3: above threshold-shift's beyond the noise, below fuzzy-shift's, but not by
     # the goal's margin
     row = _goal_row(AGENTS, "agent-shift-v3", title.format(_g(shift), "fuzzy-shift"))
@@ -354,11 +361,7 @@ def _goals() -> list[tuple[str, str]]:
         "≤ 1 x threshold-shift's", "≤ threshold-shift's"))  # fmt: skip
     low = float(re.search(r"\[([+-][\d.]+),", row[4])[1])
     assert low > 0, row  # beyond the noise
-    return [
-        (README, f"It holds the cadence more closely than fuzzy-both, by "
-         f"{100 * (1 - ride):.0f} % only on feasible time"),
-        (AGENTS, f"'s but not {100 * (1 - shift):.0f} % lower"),
-    ]  # fmt: skip
+    return [(AGENTS, f"'s but not {100 * (1 - shift):.0f} % lower")]
 
 
 def _stress_choice() -> list[tuple[str, str]]:

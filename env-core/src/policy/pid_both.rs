@@ -57,6 +57,23 @@ pub const DEFAULT_PERSISTENCE_S: f64 = 0.5;
 /// of harsh rides.
 pub const DEFAULT_MIN_INTERVAL_S: f64 = 1.1;
 
+/// `pid_both` tuned on random `velogym/Ride-v3` training episodes for v3's
+/// return, as the defaults were on Ride-v2's (`tools/tune_pid_both.py --env-id
+/// velogym/Ride-v3`, recorded in `docs/baselines/pid-both-v3-tuning.json`; its
+/// `--check` fails while they differ): the `pid-both-v3` baseline, the
+/// strongest classical controller of Ride-v3. v3's exponential cadence quality
+/// pays for every rpm near the target, so the search took a much larger
+/// integral gain; the minimum interval stays above 1 s as the defaults' does.
+pub const PID_BOTH_RIDE_V3: PidBothParams = PidBothParams {
+    kp: 0.012,
+    ki: 0.16,
+    kd: 0.000281,
+    down_threshold_rpm: 2.5,
+    up_threshold_rpm: 10.0,
+    persistence_s: 0.5,
+    min_interval_s: 1.75,
+};
+
 /// Largest allowed shift threshold, rpm (each of up and down).
 pub const MAX_THRESHOLD_RPM: f64 = 100.0;
 /// Largest allowed persistence time, s.
@@ -307,6 +324,19 @@ mod tests {
                 k
             })
             .collect()
+    }
+
+    #[test]
+    fn the_ride_v3_tuning_is_valid_and_differs_from_the_defaults_only_where_tuned() {
+        PID_BOTH_RIDE_V3.validate().unwrap();
+        let d = PidBothParams::default();
+        assert!(PID_BOTH_RIDE_V3 != d);
+        // A production shifter's dwell, as the defaults': above 1 s.
+        assert!(PID_BOTH_RIDE_V3.min_interval_s > 1.0 && d.min_interval_s > 1.0);
+        // Through JSON, the constant is a `pid_both` configuration like any other.
+        let text = serde_json::to_string(&PID_BOTH_RIDE_V3).unwrap();
+        let back: PidBothParams = crate::json::from_str(&text).unwrap();
+        assert_eq!(back, PID_BOTH_RIDE_V3);
     }
 
     #[test]

@@ -86,6 +86,7 @@ from velogym.evaluation.stress_report import (
     worst_scenario,
     write_outputs,
 )
+from velogym.policies.baselines import make_policy
 from velogym.policies.loading import PolicySource, load_policy
 from velogym.policies.model_files import ModelOptions
 
@@ -181,7 +182,10 @@ class _Rider:
         self.rollout = None
         if source.kind == "baseline":
             self.probe = make_vec_env(task, 1, kwargs, source.name, version)
-            policy_json = json.dumps({"kind": source.details["baseline"]})
+            # The core's whole configuration (kind and every parameter): pid-both-v3 is
+            # the core's pid_both with its own parameters.
+            baseline = make_policy(source.details["baseline"], self.probe)
+            policy_json = json.dumps(baseline.config)
             self.rollout = _core.Rollout(self.probe.config_json, policy_json, int(threads))
         else:
             source.actor(self.vec(1))  # a policy that does not fit fails here, before any ride

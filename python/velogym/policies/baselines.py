@@ -14,6 +14,7 @@ released. ``predict`` follows Stable-Baselines3's signature and returns
 | :class:`FuzzyBothPolicy` | Ride | fuzzy force controller | fuzzy shifter |
 | :class:`PidPolicy` | Cadence, Ride | PID on the cadence error | none |
 | :class:`PidBothPolicy` | Ride | PID on the cadence error (own gains) | thresholds with hysteresis, persistence and a minimum interval |
+| :class:`PidBothV3Policy` | Ride | as :class:`PidBothPolicy`, tuned on Ride-v3 | as :class:`PidBothPolicy`, tuned on Ride-v3 |
 | :class:`ThresholdShiftPolicy` | Shift, Ride | none (holds the force) | :class:`PidBothPolicy`'s shifter |
 | :class:`ConstantPolicy` | all | fixed (default 0: hold) | fixed (default 0) |
 
@@ -46,6 +47,7 @@ from velogym import _core
 from velogym._jsonsafe import dumps
 
 __all__ = [
+    "PID_BOTH_RIDE_V3",
     "POLICIES",
     "BaselinePolicy",
     "ConstantPolicy",
@@ -53,6 +55,7 @@ __all__ = [
     "FuzzyForcePolicy",
     "FuzzyShiftPolicy",
     "PidBothPolicy",
+    "PidBothV3Policy",
     "PidPolicy",
     "PolicyError",
     "ThresholdShiftPolicy",
@@ -348,6 +351,26 @@ class PidBothPolicy(BaselinePolicy):
         )
 
 
+#: :class:`PidBothV3Policy`'s parameters: ``pid_both`` tuned on Ride-v3 (the core's
+#: ``velogym_core::policy::PID_BOTH_RIDE_V3``).
+PID_BOTH_RIDE_V3: dict[str, float] = json.loads(_core.PID_BOTH_RIDE_V3)
+
+
+class PidBothV3Policy(PidBothPolicy):
+    """:class:`PidBothPolicy` with the parameters tuned on random Ride-v3 training
+    episodes for v3's return, as :class:`PidBothPolicy`'s defaults were on Ride-v2's
+    (:data:`PID_BOTH_RIDE_V3`; ``tools/tune_pid_both.py --env-id velogym/Ride-v3``,
+    ``docs/baselines/pid-both-v3-tuning.json``): the ``pid-both-v3`` baseline, the
+    strongest classical controller of Ride-v3. It rides any Ride version; a parameter
+    given here replaces the tuned one."""
+
+    name_kind = "pid_both_v3"
+
+    def __init__(self, env: Any = None, **kwargs: Any):
+        given = {k: v for k, v in kwargs.items() if v is not None}
+        super().__init__(env, **{**PID_BOTH_RIDE_V3, **given})
+
+
 class ThresholdShiftPolicy(BaselinePolicy):
     """:class:`PidBothPolicy`'s threshold shifter alone, the force held: a
     classical shifter for the Shift task beside the thesis's fuzzy one
@@ -396,15 +419,17 @@ class ConstantPolicy(BaselinePolicy):
         super().__init__(env, force_change=force_change, shift=shift, **kwargs)
 
 
-#: Policy classes by kind.
+#: Policy classes by kind (a class's ``name_kind`` where it differs from the core's
+#: ``kind``: ``pid_both_v3`` is the core's ``pid_both`` with other parameters).
 POLICIES: dict[str, type[BaselinePolicy]] = {
-    cls.kind: cls
+    getattr(cls, "name_kind", cls.kind): cls
     for cls in (
         FuzzyForcePolicy,
         FuzzyShiftPolicy,
         FuzzyBothPolicy,
         PidPolicy,
         PidBothPolicy,
+        PidBothV3Policy,
         ThresholdShiftPolicy,
         ConstantPolicy,
     )
@@ -413,7 +438,8 @@ POLICIES: dict[str, type[BaselinePolicy]] = {
 
 def make_policy(kind: str, env: Any = None, **kwargs: Any) -> BaselinePolicy:
     """A baseline policy by kind (``fuzzy_force``, ``fuzzy_shift``,
-    ``fuzzy_both``, ``pid``, ``pid_both``, ``threshold_shift``, ``constant``)."""
+    ``fuzzy_both``, ``pid``, ``pid_both``, ``pid_both_v3``, ``threshold_shift``,
+    ``constant``)."""
     try:
         cls = POLICIES[kind]
     except KeyError:

@@ -98,6 +98,7 @@ BASELINES = {
     "fuzzy-both": "fuzzy_both",
     "pid": "pid",
     "pid-both": "pid_both",
+    "pid-both-v3": "pid_both_v3",
     "threshold-shift": "threshold_shift",
     "constant": "constant",
 }

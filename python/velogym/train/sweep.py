@@ -57,8 +57,13 @@ MAX_SEEDS = 64
 TEST_METRICS = ("mean_abs_cadence_error_rpm", "shifts_per_min", "stalled", "return",
                 "shifts_per_km", "reversals", "chatter_per_hour", "force_variation_per_s")  # fmt: skip
 #: Baselines evaluated beside the task's fuzzy one on the test seeds (the strongest
-#: classical controller of each task that has one besides the thesis's).
-COMPARED = {"cadence": ("pid",), "shift": ("threshold-shift",), "ride": ("pid-both",)}
+#: classical controllers of each task besides the thesis's; on Ride the PID tuned on
+#: Ride-v2 and the one tuned on Ride-v3).
+COMPARED = {
+    "cadence": ("pid",),
+    "shift": ("threshold-shift",),
+    "ride": ("pid-both", "pid-both-v3"),
+}
 
 
 @dataclass(frozen=True)
