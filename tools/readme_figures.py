@@ -1018,9 +1018,7 @@ def shift_floor() -> str:
     )
     # The page's prose says so: the agent is less than two tenths of an rpm above the lowest.
     assert mean(AGENT_SHIFT_V3, keys[0]) - lowest[keys[0]] < 0.2
-    config = json.loads(
-        gym.make(f"velogym/Shift-v{doc['task_version']}").unwrapped._core.config_json
-    )
+    config = json.loads(gym.make(f"velogym/Shift-v{doc['task_version']}").unwrapped.config_json)
     drivetrain = config["drivetrain"]
     cogs = drivetrain["cassette"]
     steps = [b / a - 1 for a, b in itertools.pairwise(cogs)]

@@ -35,6 +35,9 @@ fn env_error(e: EnvError) -> PyErr {
 fn read_actions(actions: &Bound<'_, PyAny>, ndim: usize) -> PyResult<Vec<f64>> {
     if let Ok(a) = actions.cast::<PyArrayDyn<f64>>() {
         check_ndim(a.ndim(), ndim)?;
+        if !is_aligned(a) {
+            return read_actions(&actions.call_method0("copy")?, ndim);
+        }
         // A C-contiguous array is copied without numpy's borrow bookkeeping;
         // any other layout (Fortran order, transposed, strided) is read in
         // logical row-major order through its strides, never in memory order.
@@ -47,6 +50,9 @@ fn read_actions(actions: &Bound<'_, PyAny>, ndim: usize) -> PyResult<Vec<f64>> {
     }
     if let Ok(a) = actions.cast::<PyArrayDyn<f32>>() {
         check_ndim(a.ndim(), ndim)?;
+        if !is_aligned(a) {
+            return read_actions(&actions.call_method0("copy")?, ndim);
+        }
         if a.is_c_contiguous() {
             if let Ok(values) = a.to_vec() {
                 return Ok(values.iter().map(|&x| f64::from(x)).collect());
@@ -62,6 +68,13 @@ fn read_actions(actions: &Bound<'_, PyAny>, ndim: usize) -> PyResult<Vec<f64>> {
     Err(errors::EnvError::new_err(
         "actions must be a numpy array of float64 or float32",
     ))
+}
+
+/// Whether `a`'s data is aligned for its element type, as its reads need; an
+/// unaligned array (a view at an odd byte offset into a buffer) is read from
+/// numpy's aligned copy of it instead.
+fn is_aligned<T: numpy::Element>(a: &Bound<'_, PyArrayDyn<T>>) -> bool {
+    (a.data() as usize) % std::mem::align_of::<T>() == 0
 }
 
 fn check_ndim(got: usize, ndim: usize) -> PyResult<()> {

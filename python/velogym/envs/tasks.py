@@ -231,22 +231,20 @@ def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -
     the space's shape (with the batch dimension first); the one exception is
     a single number (a Python or numpy scalar, or a 0-d array) for a single
     env's one-element space, e.g. ``2`` for ``Discrete(5)`` or ``0.3`` for
-    ``Box(-1, 1, (1,))``. Any memory layout is accepted: the result is
-    C-contiguous, with the values of the contiguous float64 array. Errors
+    ``Box(-1, 1, (1,))``. Any memory layout is accepted: the core reads the
+    result through its strides (an unaligned one from numpy's copy), so it
+    gives the values of the contiguous float64 array. Errors
     are :class:`velogym.EnvError` (a ValueError).
     """
     lead = () if batch is None else (batch,)
-    if type(action) is np.ndarray and action.dtype.kind == "f":
-        shape = space.shape
-        if shape is not None and action.shape == lead + shape:
-            # Fast path: a float array of exactly the space's shape (the core copies what it
-            # reads from float64 or float32; identity first: builtin dtypes are singletons).
-            dtype = action.dtype
-            core = dtype is _F64 or dtype is _F32 or dtype in _CORE_FLOATS
+    if type(action) is np.ndarray:
+        # Fast path: a float array of exactly the space's shape, in any memory layout (the
+        # core copies what it reads from float64 or float32 through the strides, and from
+        # numpy's copy of an unaligned array; identity first: builtin dtypes are singletons).
+        dtype, shape = action.dtype, space.shape
+        core = dtype is _F64 or dtype is _F32 or dtype in _CORE_FLOATS
+        if (core or dtype.kind == "f") and shape is not None and action.shape == lead + shape:
             flat = action if core else action.astype(np.float64)
-            flags = flat.flags  # C order and aligned, else copied (np.require costs 1 us)
-            if not (flags.c_contiguous and flags.aligned):
-                flat = np.require(flat, requirements=("C", "A"))
             return flat if len(shape) == 1 else flat.reshape((*lead, -1) if lead else (-1,))
     if isinstance(space, spaces.Dict):
         if not isinstance(action, Mapping) or set(action) != set(space.spaces):
