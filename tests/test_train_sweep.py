@@ -4,6 +4,7 @@ per-seed logs', resume after an interruption, the refusals; the checks of
 the hyperparameters; the fast default learning on Cadence-v1 as a user runs it."""
 
 import csv
+import dataclasses
 import hashlib
 import json
 import math
@@ -14,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from processes import interrupt_when
+from velogym import train
 from velogym.cli import main
+from velogym.train.sweep import SelectionRule, sweep_document
 
 pytest.importorskip("stable_baselines3")
 
@@ -197,3 +200,26 @@ def test_the_fast_default_learns_cadence_in_seconds_as_a_user_runs_it(tmp_path):
     assert last["val_mean_abs_cadence_error_rpm"] < 0.6 * first["val_mean_abs_cadence_error_rpm"]
     meta = json.loads((tmp_path / "run" / "velogym.json").read_text())
     assert meta["envs"] == 512 and meta["hyperparameters"]["n_steps"] == 32
+
+
+def test_sweep_json_records_the_warm_start_and_older_sweeps_resume(tmp_path):
+    """``sweep.json`` names the warm start's teacher and env-steps when there is one; a sweep
+    folder written before it was recorded still resumes with the same options, and one with
+    another teacher does not."""
+    from velogym.train.sweep import _check_sweep_dir
+
+    out = tmp_path / "sweep"
+    cfg = train.TrainConfig(task="ride", algo="ppo", out=out, steps=512, warm_start="pid-both-v3")
+    rule = SelectionRule()
+    doc = sweep_document(cfg, [0, 1], rule, ray=False)
+    assert doc["warm_start"] == {"teacher": "pid-both-v3", "steps": None}
+    assert "warm_start" not in sweep_document(dataclasses.replace(cfg, warm_start=None), [0, 1],
+                                              rule, ray=False)  # fmt: skip
+    out.mkdir()
+    older = {k: v for k, v in doc.items() if k != "warm_start"}
+    (out / "sweep.json").write_text(json.dumps(older))
+    _check_sweep_dir(dataclasses.replace(cfg, resume=True), doc)
+    (out / "sweep.json").write_text(json.dumps({**doc, "warm_start": {"teacher": "pid-both",
+                                                                      "steps": None}}))  # fmt: skip
+    with pytest.raises(train.TrainingError, match="warm_start"):
+        _check_sweep_dir(dataclasses.replace(cfg, resume=True), doc)

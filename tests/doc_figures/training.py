@@ -13,6 +13,7 @@ the generated goals blocks they are checked against.
 
 import ast
 import inspect
+import itertools
 import json
 import re
 import statistics
@@ -25,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth"}  # fmt: skip
-WORDS = {3: "three", 10: "ten", 20: "twentieth"}
+WORDS = {3: "three", 10: "ten", 12: "twelve", 20: "twentieth"}
 NUMBERS = {5: "Five", 9: "Nine"}
 
 
@@ -84,6 +85,65 @@ def _shipped(sweeps: list[dict], agent: str) -> tuple[int, dict, int]:
     best = max(per_seed, key=lambda p: p["selected_validation"]["val_score"])
     assert best["seed"] == seed, (agent, seed)  # "the seed by the best validation score"
     return k, sweeps[k], seed
+
+
+def _drops(sweep: dict, after: float = 4e6) -> list[float]:
+    """Each seed's largest fall of the validation score below its best so far, from
+    ``after`` env-steps on (past the warm start's dip)."""
+    drops = []
+    for log in sweep["logs"].values():
+        scores = [r["val_score"] for r in log if r["steps"] >= after]
+        best = list(itertools.accumulate(scores, max))
+        drops.append(max(b - x for b, x in zip(best, scores, strict=True)))
+    return drops
+
+
+def _after_the_shipped(sweeps: list[dict], shipped: int) -> tuple[tuple[str, int], str]:
+    """The two sweeps after the shipped one, as the training page tells them: the eleventh's
+    learning rate and env-steps, the twelfth's teacher; each claim of the page asserted."""
+    tenth, eleventh, twelfth = sweeps[shipped], sweeps[shipped + 1], sweeps[shipped + 2]
+    record = json.loads(_read("docs/training/reselection-v3.json"))
+    chosen = record["chosen"]
+    (shipped_score,) = (c["val_score"] for w in record["sweeps"] if w["name"] == chosen["sweep"]
+                        for p in w["per_seed"] if p["seed"] == chosen["seed"]
+                        for c in p["candidates"] if c["step"] == p["chosen_step"])  # fmt: skip
+
+    def admitted(sweep: dict) -> list[float]:
+        return [p["selected_validation"]["val_score"] for p in sweep["summary"]["per_seed"]
+                if p["selected_met_rule"]]  # fmt: skip
+
+    # the eleventh: the tenth's command but for the learning rate and the env-steps
+    a, b = tenth["sweep"], eleventh["sweep"]
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"overrides", "steps",
+                                                                        "stress_selection"}  # fmt: skip
+    # "its seeds' scores fell as far, one of them further"; "the best of its stress-aware
+    # choices scored below agent-ride-v3 on validation"
+    assert max(_drops(eleventh)) > max(_drops(tenth)) and min(_drops(eleventh)) > 0.5 * max(
+        _drops(tenth))  # fmt: skip
+    assert max(admitted(eleventh)) < shipped_score
+    lr = b["overrides"]["learning_rate"].removeprefix("lin_")
+    # the twelfth: the tenth's command started from another teacher
+    teacher = twelfth["sweep"]["warm_start"]["teacher"]
+    start = [
+        next(r["val_score"] for r in log if r["steps"] == 0) for log in twelfth["logs"].values()
+    ]
+    before = [
+        next(r["val_score"] for r in log if r["steps"] == 0) for log in tenth["logs"].values()
+    ]
+    assert min(start) > max(before)  # "start from a better clone"
+    assert max(_drops(twelfth)) < min(_drops(tenth))  # "climb without the falls"
+    err = "mean_abs_cadence_error_rpm"
+    mine = [p["test"][err]["point"] for p in twelfth["summary"]["per_seed"]]
+    earlier = [
+        p["test"][err]["point"] for s in sweeps[: shipped + 2] for p in s["summary"]["per_seed"]
+    ]
+    baseline = twelfth["summary"]["per_seed"][0]["test"][teacher][err]["point"]
+    assert max(mine) < min(earlier) and max(mine) < baseline
+    pid = twelfth["stress"]["baseline"]["pid-both"]["fail_cadence"]["hi"]
+    far = [f for f in twelfth["stress"]["per_seed"].values() if f["fail_cadence"]["lo"] > pid]
+    assert len(far) == 2  # "two of them leave the cadence band far more often than pid-both"
+    assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < shipped_score
+    return (lr, b["steps"] // 10**6), teacher
 
 
 def _median_score(sweep: dict) -> float:
@@ -206,7 +266,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     assert 0.4 < rate[1] / rate[0] < 0.6, rate
     # the ninth: the best median validation score (the rule of the agents shipped before the
     # stress-aware choice); the shipped sweep's machine's cores
-    ninth = max(range(len(sweeps)), key=lambda k: _median_score(sweeps[k]))
+    ninth = max(range(shipped + 1), key=lambda k: _median_score(sweeps[k]))
     assert sweeps[ninth]["name"].endswith("(agent-ride-v3 before the stress-aware choice)")
     assert ninth == shipped - 1
     cores = last["machine"]["cores"]
@@ -219,16 +279,27 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     captions = _curve_captions(TRAINING, "sweep-v3")
     assert sorted(captions) == list(range(len(sweeps)))
     costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, shipped)}
+    eleventh, twelfth = _after_the_shipped(sweeps, shipped)
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
         7: f"every seed with a {_net(net)} network",
         ninth: f"every seed with a force-ceiling cost of {_g(costs[ninth])}",
         shipped: f"every seed with a force-ceiling cost of {_g(costs[shipped])} (agent-ride-v3)",
+        shipped + 1: f"every seed with the learning rate from {eleventh[0]} over {eleventh[1]} M "
+        "env-steps",
+        shipped + 2: f"every seed started from {twelfth}'s rides",
     }
     assert f"cost of {_g(costs[shipped])} (agent-ride-v3" in sweeps[shipped]["name"]
     for k, alt in want.items():
         assert captions[k] == alt, (k, captions[k], alt)
+    tenth = (options[shipped]["overrides"]["learning_rate"].removeprefix("lin_"),
+             options[shipped]["steps"] // 10**6)  # fmt: skip
     return [
+        (TRAINING, f"The eleventh trains the tenth's command with the learning rate decaying from "
+         f"{eleventh[0]} over {eleventh[1]} M env-steps instead of from {tenth[0]} over "
+         f"{tenth[1]} M"),
+        (TRAINING, f"because the tenth's validation scores fell by up to "
+         f"{WORDS[round(max(_drops(sweeps[shipped])))]} points"),
         (TRAINING, f"within three minutes of training on {cores} cores"),
         (TRAINING, f"'s own {_g(dwell)} s dwell between shifts"),
         (TRAINING, f"the third also sets GAE's λ to {_g(lam)}"),

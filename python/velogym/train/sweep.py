@@ -134,9 +134,11 @@ def seed_folder(out: Path, seed: int) -> Path:
 
 def sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
                    ray: bool, stress: StressRule | None = None) -> dict[str, Any]:  # fmt: skip
-    """``sweep.json``; the stress rule only when there is one, so that the sweeps written
-    before it existed resume."""
-    extra = {} if stress is None else {"stress_selection": stress.to_json()}
+    """``sweep.json``; the stress rule and the warm start only when there is one, so that
+    the sweeps written before they were recorded resume."""
+    extra: dict[str, Any] = {} if stress is None else {"stress_selection": stress.to_json()}
+    if cfg.warm_start is not None:
+        extra["warm_start"] = {"teacher": cfg.warm_start, "steps": cfg.warm_start_steps}
     return {**extra, "format": SWEEP_FORMAT, "version": 1, "task": cfg.task,
             "task_version": cfg.task_version, "algorithm": cfg.algo.upper(),
             "backend": cfg.backend, "seeds": list(seeds), "steps": cfg.steps,
@@ -170,6 +172,8 @@ def _check_sweep_dir(cfg: TrainConfig, doc: Mapping[str, Any]) -> None:
     theirs = (_without_rule_text({k: v for k, v in old.items() if k != "ray"})
               if isinstance(old, dict) else {})  # fmt: skip
     theirs.setdefault("task_version", DEFAULT_TASK_VERSION)  # a sweep from before task versions
+    if "warm_start" not in theirs:  # a sweep from before sweep.json recorded the warm start
+        mine.pop("warm_start", None)
     changed = sorted(k for k in mine.keys() | theirs.keys() if mine.get(k) != theirs.get(k))
     if changed:
         shown = "; ".join(f"{k}: {json.dumps(theirs.get(k))} in the folder, "
