@@ -373,21 +373,20 @@ def test_pid_both_v3_is_pid_both_with_the_ride_v3_tuning_record():
     assert source.kind == "baseline" and source.details == {"baseline": "pid_both_v3"}
 
 
-def test_the_tuning_check_fails_when_the_record_differs(tmp_path):
-    record = json.loads(RECORD.read_text())
-    record["result"]["up_threshold_rpm"] += 1
+@pytest.mark.parametrize(("record_path", "field", "names"), [
+    (RECORD, "up_threshold_rpm", ("pid_both.up_threshold_rpm", "DEFAULT_UP_THRESHOLD_RPM")),
+    (RECORD_V3, "ki", ("pid_both.ki: the core's value for velogym/Ride-v3", "PID_BOTH_RIDE_V3")),
+])  # fmt: skip
+def test_the_tuning_check_fails_when_the_record_differs(tmp_path, record_path, field, names):
+    """A record whose result is not the core's parameters fails the check, naming the
+    parameter and the Rust constant to set (the defaults' for Ride-v2, ``PID_BOTH_RIDE_V3``
+    for Ride-v3)."""
+    record = json.loads(record_path.read_text())
+    record["result"][field] *= 2
     path = tmp_path / "record.json"
     path.write_text(json.dumps(record))
     result = subprocess.run([sys.executable, str(TUNE), "--check", "--out", str(path)],
                             capture_output=True, text=True, check=False)  # fmt: skip
     assert result.returncode == 1
-    assert "pid_both.up_threshold_rpm" in result.stderr
-    assert "DEFAULT_UP_THRESHOLD_RPM" in result.stderr
-    record = json.loads(RECORD_V3.read_text())
-    record["result"]["ki"] *= 2
-    path.write_text(json.dumps(record))
-    result = subprocess.run([sys.executable, str(TUNE), "--check", "--out", str(path)],
-                            capture_output=True, text=True, check=False)  # fmt: skip
-    assert result.returncode == 1
-    assert "pid_both.ki: the core's value for velogym/Ride-v3" in result.stderr
-    assert "PID_BOTH_RIDE_V3" in result.stderr
+    for name in names:
+        assert name in result.stderr
