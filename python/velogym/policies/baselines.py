@@ -119,6 +119,8 @@ class BaselinePolicy:
     """
 
     kind: ClassVar[str] = ""
+    #: The kind :func:`make_policy` knows it by, where it is not the core's ``kind`` (None).
+    name_kind: ClassVar[str | None] = None
 
     def __init__(
         self,
@@ -422,7 +424,7 @@ class ConstantPolicy(BaselinePolicy):
 #: Policy classes by kind (a class's ``name_kind`` where it differs from the core's
 #: ``kind``: ``pid_both_v3`` is the core's ``pid_both`` with other parameters).
 POLICIES: dict[str, type[BaselinePolicy]] = {
-    getattr(cls, "name_kind", cls.kind): cls
+    cls.name_kind or cls.kind: cls
     for cls in (
         FuzzyForcePolicy,
         FuzzyShiftPolicy,
