@@ -17,6 +17,7 @@ import itertools
 import json
 import re
 import statistics
+from collections.abc import Callable
 from pathlib import Path
 
 import gymnasium as gym
@@ -99,7 +100,7 @@ def _drops(sweep: dict, after: float = 4e6) -> list[float]:
 
 
 def _after_the_shipped(sweeps: list[dict], shipped: int) -> tuple[tuple[str, int], str]:
-    """The two sweeps after the shipped one, as the training page tells them: the eleventh's
+    """The sweeps after the shipped one, as the training page tells them: the eleventh's
     learning rate and env-steps, the twelfth's teacher; each claim of the page asserted."""
     tenth, eleventh, twelfth = sweeps[shipped], sweeps[shipped + 1], sweeps[shipped + 2]
     record = json.loads(_read("docs/training/reselection-v3.json"))
@@ -143,7 +144,47 @@ def _after_the_shipped(sweeps: list[dict], shipped: int) -> tuple[tuple[str, int
     far = [f for f in twelfth["stress"]["per_seed"].values() if f["fail_cadence"]["lo"] > pid]
     assert len(far) == 2  # "two of them leave the cadence band far more often than pid-both"
     assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < shipped_score
+    _thirteenth(twelfth, sweeps[shipped + 3], admitted, shipped_score, teacher)
     return (lr, b["steps"] // 10**6), teacher
+
+
+def _thirteenth(
+    twelfth: dict,
+    thirteenth: dict,
+    admitted: Callable[[dict], list[float]],
+    shipped_score: float,
+    teacher: str,
+) -> None:
+    """The training page's thirteenth sweep: the twelfth's command with the error integral
+    observed; two seeds admitted by the stress-aware rule, the best above agent-ride-v3 and
+    the teacher on validation; under the stress test that seed leaves the cadence band more
+    often than pid-both beyond the intervals, and the shipped agent does not."""
+    from velogym.baselines import make_policy
+    from velogym.evaluation.runner import make_vec_env
+    from velogym.policies import BASELINE_ENV_KWARGS
+    from velogym.policies.loading import BASELINES
+    from velogym.train.validation import Validation
+
+    a, b = twelfth["sweep"], thirteenth["sweep"]
+    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"env_kwargs"}
+    assert b["env_kwargs"] == {**a["env_kwargs"], "observe_error_integral": True}
+    scores = admitted(thirteenth)
+    split = Validation.build("ride", BASELINE_ENV_KWARGS, version=3)
+    split.run_references()
+    split.vec = make_vec_env("ride", len(split.seeds), split.env_kwargs, version=3)
+    pid = make_policy(BASELINES[teacher], split.vec)
+    theirs = split.evaluate(lambda obs: pid.predict(obs)[0])["val_score"]
+    split.vec.close()
+    assert len(scores) == 2 and max(scores) > max(shipped_score, theirs), (scores, theirs)
+    per_seed = thirteenth["summary"]["per_seed"]
+    best = max((p for p in per_seed if p["selected_met_rule"]),
+               key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
+    assert best["seed"] == 0  # "its first seed"
+    stress = thirteenth["stress"]
+    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
+    assert stress["per_seed"][str(best["seed"])]["fail_cadence"]["lo"] > pid_hi
+    row = _goal_row(README, "agent-ride-v3", "fail_cadence")
+    assert row[-1] == "yes", row  # the shipped agent's, against both PIDs
 
 
 def _median_score(sweep: dict) -> float:
