@@ -50,6 +50,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import gymnasium as gym
+import shift_floor as shift_floor_tool  # tools/shift_floor.py: the grid and its choice
 import velogym
 from velogym import bench
 from velogym.evaluation import evaluate
@@ -721,8 +722,8 @@ def reselection() -> str:
 #: The v3 agent issue 20's goals are checked for, and the baselines it must beat.
 AGENT_V3 = "agent-ride-v3"
 BASELINES_V3 = ("pid-both", "pid-both-v3", "fuzzy-both")
-#: The classical controllers the score and the stress test are compared with: the PIDs.
-STRESS_BASELINES_V3 = ("pid-both", "pid-both-v3")
+#: The PIDs of Ride-v3, the score's and the stress test's classical controllers.
+PIDS_V3 = ("pid-both", "pid-both-v3")
 #: (title, metric, the goal's bound as a function of the better baseline's mean, lower
 #: is better, format) of the suite goals; the better baseline is the lower mean.
 SUITE_GOALS = (
@@ -853,10 +854,10 @@ def agent_goals() -> str:
             rows.append(feasible_error_row(mean, diff, pairs))
     rows.append(_goal_row(names, "force variation /s", "force_variation_per_s", 1.0, ".3f",
                           "fuzzy-both", mean, diff, pairs))  # fmt: skip
-    rows += [_score_row(names, suite, pid, diff, pairs) for pid in STRESS_BASELINES_V3]
-    rows += _stress_rows("ride", AGENT_V3, STRESS_BASELINES_V3)
+    rows += [_score_row(names, suite, pid, diff, pairs) for pid in PIDS_V3]
+    rows += _stress_rows("ride", AGENT_V3, PIDS_V3)
     begin, end = markers("agent-ride-v3")
-    return "\n".join([begin, "", *rows, "", _goals_note("ride", names, STRESS_BASELINES_V3), "",
+    return "\n".join([begin, "", *rows, "", _goals_note("ride", names, PIDS_V3), "",
                       end])  # fmt: skip
 
 
@@ -968,8 +969,7 @@ def shift_floor() -> str:
     points = doc["points"]
     names = (AGENT_SHIFT_V3, *SHIFT_BASELINES_V3)
     _, mean, _, _ = _paired("shift", names)
-    keys = ("mean_abs_cadence_error_rpm", "mean_abs_cadence_error_feasible_rpm",
-            "shifts_per_km", "chatter_per_hour")  # fmt: skip
+    keys = shift_floor_tool.METRICS
     fmts = (".2f", ".2f", ".2f", ".0f")
 
     def cells(values: list[float]) -> str:
@@ -980,7 +980,8 @@ def shift_floor() -> str:
                   f"I = {p['min_interval_s']:g} s")  # fmt: skip
         return f"| {title} ({params}) | " + cells([p[k] for k in keys]) + " |"
 
-    goal = 0.9 * mean("fuzzy-shift", keys[0])
+    (factor,) = (g[2] for g in SHIFT_GOALS if g[1] == keys[0])
+    goal = factor * mean("fuzzy-shift", keys[0])
     default = ThresholdShiftPolicy(env_config={"task": "shift"}).config
     rows = ["| shifter, Shift-v3, the suite's test seeds | mean \\|cadence error\\| rpm | "
             "on feasible time | shifts/km | chatter/h |",
@@ -993,15 +994,15 @@ def shift_floor() -> str:
                       f"{default['up_threshold_rpm']:g} above, {default['persistence_s']:g} s, "
                       f"{default['min_interval_s']:g} s)")  # fmt: skip
         rows.append(f"| {title} | " + cells([mean(name, k) for k in keys]) + " |")
-    lowest = min(points, key=lambda p: p[keys[0]])
-    dwell = min((p for p in points if p["min_interval_s"] > 0), key=lambda p: p[keys[0]])
+    best = shift_floor_tool.best
+    lowest = best(points)
     agent_shifts = mean(AGENT_SHIFT_V3, "shifts_per_km")
-    sparing = [p for p in points if p["shifts_per_km"] <= agent_shifts]
     rows.append(point_row("the grid's lowest", lowest))
-    rows.append(point_row("the grid's lowest with a minimum interval", dwell))
-    if sparing:
+    rows.append(point_row("the grid's lowest with a minimum interval",
+                          best([p for p in points if p["min_interval_s"] > 0])))  # fmt: skip
+    if any(p["shifts_per_km"] <= agent_shifts for p in points):
         rows.append(point_row(f"the grid's lowest shifting at most as often as {AGENT_SHIFT_V3}",
-                              min(sparing, key=lambda p: p[keys[0]])))  # fmt: skip
+                              best(points, max_shifts_per_km=agent_shifts)))  # fmt: skip
     grid = doc["grid"]
     note = (
         f"The grid: `threshold-shift` with the same threshold T below and above the target, "
