@@ -460,6 +460,11 @@ def test_randomization_profiles():
     assert harsh["rider_mass_kg"] == [45.0, 130.0]
     assert harsh["target_cadence_rpm"] == [50.0, 130.0]
     assert default == json.loads(velogym.RideEnv().config_json)["randomization"]
+    riders = json.loads(velogym._core.randomization_profile("harsh_riders"))
+    assert (riders["course"], riders["wind"]) == (default["course"], default["wind"])
+    assert {k: riders[k] for k in ("rider_mass_kg", "target_cadence_rpm", "presets")} == {
+        k: harsh[k] for k in ("rider_mass_kg", "target_cadence_rpm", "presets")
+    }
     env = gym.make("velogym/Ride-v1", randomization=harsh)
     assert json.loads(env.unwrapped.config_json)["randomization"] == harsh
     outside = 0

@@ -175,6 +175,54 @@ fn randomized_episodes_cover_the_documented_ranges() {
 }
 
 #[test]
+fn the_harsh_riders_profile_is_the_default_roads_with_the_harsh_riders() {
+    let default = RandomizationConfig::default();
+    let harsh = RandomizationConfig::harsh();
+    let riders = RandomizationConfig::profile("harsh_riders").unwrap();
+    assert_eq!(riders, RandomizationConfig::harsh_riders());
+    assert_eq!(riders.course, default.course);
+    assert_eq!(riders.wind, default.wind);
+    assert_eq!(
+        (
+            riders.rider_mass_kg,
+            riders.target_cadence_rpm,
+            riders.target_power_w
+        ),
+        (
+            harsh.rider_mass_kg,
+            harsh.target_cadence_rpm,
+            harsh.target_power_w
+        )
+    );
+    assert_eq!(riders.presets, Preset::ALL.to_vec());
+    assert_eq!(harsh.course.max_abs_grade, 0.20);
+    assert!(PROFILES.contains(&"harsh_riders"));
+    let mut e = Env::new(EnvConfig {
+        task: Task::Ride,
+        randomization: riders,
+        ..EnvConfig::default()
+    })
+    .unwrap();
+    let (mut outside, mut presets) = (0, std::collections::HashSet::new());
+    for k in 0..200 {
+        e.reset(Some(k), &no_options()).unwrap();
+        let s = e.scenario().unwrap();
+        assert!((50.0..=130.0).contains(&s.target_cadence_rpm));
+        assert!((-4.0..=4.0).contains(&s.wind.mean_mps));
+        outside += usize::from(!(70.0..=110.0).contains(&s.target_cadence_rpm));
+        presets.insert(s.preset);
+        let ride = e.ride().unwrap();
+        let mut d = 0.0;
+        while d < s.course_length_m.unwrap() {
+            assert!(ride.course().grade(d, 0.0).abs() <= 0.12 + 1e-12);
+            d += 7.0;
+        }
+    }
+    assert!(outside > 0, "targets beyond the default range are drawn");
+    assert_eq!(presets.len(), Preset::ALL.len());
+}
+
+#[test]
 fn reset_options_fix_each_part_without_changing_the_others() {
     let mut e = env(Task::Ride, ActionMode::Native);
     e.reset(Some(11), &no_options()).unwrap();

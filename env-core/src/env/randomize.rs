@@ -25,7 +25,9 @@
 //! table above, for training) and `harsh` (for stress tests: climbs and
 //! descents to 20 %, rollers to 10 %, steady wind −6..6 m/s, gusts σ up to
 //! 5 m/s, drift σ up to 2 m/s, riders of 45–130 kg, targets of 50–130 rpm
-//! and 80–400 W, all five bike presets).
+//! and 80–400 W, all five bike presets) and `harsh_riders` (the default
+//! roads and winds with the harsh riders, targets and bikes: a training
+//! distribution that reaches the stress tests' targets without their roads).
 //!
 //! Every random profile starts at distance 0 and elevation 0 and is built
 //! with [`crate::course::Course::from_profile`]: a piece of road length `Δd`
@@ -211,10 +213,11 @@ impl Default for RandomizationConfig {
 }
 
 /// Names of [`RandomizationConfig::profile`].
-pub const PROFILES: [&str; 2] = ["default", "harsh"];
+pub const PROFILES: [&str; 3] = ["default", "harsh", "harsh_riders"];
 
 impl RandomizationConfig {
-    /// The `harsh` distributions of stress tests (module docs' "Profiles").
+    /// The `harsh` distributions of stress tests (module docs' "Profiles"):
+    /// [`RandomizationConfig::harsh_riders`] on steeper roads in stronger winds.
     pub fn harsh() -> Self {
         RandomizationConfig {
             course: CourseRandomization {
@@ -228,6 +231,15 @@ impl RandomizationConfig {
                 drift_sigma_mps: [0.0, 2.0],
                 ..WindRandomization::default()
             },
+            ..RandomizationConfig::harsh_riders()
+        }
+    }
+
+    /// The `harsh_riders` distributions: the default roads and winds with the
+    /// harsh profile's riders (45–130 kg), targets (50–130 rpm, 80–400 W) and
+    /// all five bike presets.
+    pub fn harsh_riders() -> Self {
+        RandomizationConfig {
             rider_mass_kg: [45.0, 130.0],
             target_cadence_rpm: [50.0, 130.0],
             target_power_w: [80.0, 400.0],
@@ -236,11 +248,12 @@ impl RandomizationConfig {
         }
     }
 
-    /// The named distributions: `default` or `harsh` ([`PROFILES`]).
+    /// The named distributions: `default`, `harsh` or `harsh_riders` ([`PROFILES`]).
     pub fn profile(name: &str) -> Result<Self, EnvError> {
         match name {
             "default" => Ok(RandomizationConfig::default()),
             "harsh" => Ok(RandomizationConfig::harsh()),
+            "harsh_riders" => Ok(RandomizationConfig::harsh_riders()),
             other => Err(EnvError::Invalid {
                 field: "randomization profile".into(),
                 message: format!("{other:?} is not one of {PROFILES:?}"),

@@ -144,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--policy", required=True, help=f"the policy: {policy_help}")
     st.add_argument("--rides", type=int, required=True, help="number of rides")
     st.add_argument("--profile", default="harsh",
-                    help="randomization profile (default harsh; also: default)")  # fmt: skip
+                    help="randomization profile (default harsh; also: default, harsh_riders)")  # fmt: skip
     st.add_argument("--seed", type=int, default=0, help="ride k is reset with seed + k (default 0)")
     st.add_argument("--worst", type=int, default=5,
                     help="worst rides (lowest return) written as scenario files (default 5)")  # fmt: skip
@@ -238,7 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "(a curriculum, e.g. cheap shifts first; sb3 and sbx backends)")  # fmt: skip
     tr.add_argument("--profile", default=None,
                     help="randomization profile of the training envs (default: default; also "
-                    "harsh, the distributions of velogym stress); validation and the final "
+                    "harsh, the distributions of velogym stress, and harsh_riders, the default roads "
+                    "with their riders, targets and bikes); validation and the final "
                     "evaluation ride the suite either way")  # fmt: skip
     tr.add_argument("--warm-start", default=None, metavar="BASELINE",
                     help="fit the new PPO model to a baseline's rides (pid-both, fuzzy-both, "

@@ -228,7 +228,7 @@ class Trainer(abc.ABC):
                                 "the final evaluation keep the task's own reward")  # fmt: skip
         if "randomization" in self.env_kwargs:
             raise TrainingError("--env-kwargs: give the randomization to train with as --profile "
-                                "(default or harsh), so that it stays out of the exported "
+                                "(default, harsh or harsh_riders), so that it stays out of the exported "
                                 "policy's env kwargs")  # fmt: skip
         self.check_reward_until()
         self.train_randomization = randomization(self.train_profile)
