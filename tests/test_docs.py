@@ -860,15 +860,16 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
 
 
 def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
-    """The training page's words on the sweep of agent-ride-v3 and the one before it (their
-    record, ``docs/training/sweeps-v3.json``) and the recipe's training reward."""
+    """The training page's words on the tenth Ride-v3 sweep (agent-ride-v3 before pid-both-v3's
+    start) and the one before it (their record, ``docs/training/sweeps-v3.json``) and the
+    recipe's training reward."""
     from velogym.train.recipes import RECIPES
 
     words = {1: "One", 2: "Two", 3: "Three"}
     sweeps = json.loads(_read("docs/training/sweeps-v3.json"))["sweeps"]
-    (shipped,) = (k for k, s in enumerate(sweeps)
-                  if s["name"].endswith("(agent-ride-v3, by the stress-aware choice)"))  # fmt: skip
-    eighth, before, last = sweeps[shipped - 2], sweeps[shipped - 1], sweeps[shipped]
+    (tenth,) = (k for k, s in enumerate(sweeps)
+                if s["name"].endswith("(agent-ride-v3 before pid-both-v3's start)"))  # fmt: skip
+    eighth, before, last = sweeps[tenth - 2], sweeps[tenth - 1], sweeps[tenth]
     costs = [s["sweep"]["reward"]["force_ceiling_cost"] for s in (eighth, before, last)]
     recipe = RECIPES["agent-ride-v3"]
     assert costs[1] == 1.0  # "a whole step's reward"
@@ -881,7 +882,7 @@ def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
     return [("docs/training.md", f"The ninth raises the force-ceiling cost of training from "
              f"{_g(costs[0])} to a whole step's reward"),
             ("docs/training.md", f"{words[fast]} of the {words[len(times[1])].lower()} seeds of "
-             "`agent-ride-v3`'s sweep below reached fuzzy-both's validation cadence error within "
+             "the tenth sweep below reached fuzzy-both's validation cadence error within "
              "three minutes"),
             ("docs/agents.md", f"'{{\"force_ceiling_cost\": {recipe.reward['force_ceiling_cost']}}}'")]  # fmt: skip
 
@@ -900,10 +901,10 @@ def _fine_error_figures() -> list[tuple[str, str]]:
     index = seen.unwrapped.observation_names.index  # the agent's own layout
     spread = float(np.sqrt(agent["obs_var"][index("cadence_error_rpm")]))
     fine = float(np.tanh(1 / scale) / np.sqrt(agent["obs_var"][index("cadence_error_fine")]))
-    assert round(spread, -1) == 20 and 0.6 < fine < 0.73, (
+    assert round(spread, -1) == 20 and 0.7 < fine < 0.82, (
         spread,
         fine,
-    )  # "a twentieth", "two thirds"
+    )  # "a twentieth", "three quarters"
     lens = f"tanh(error / {_g(round(scale, 6))} rpm)"
     return [("docs/tasks/index.md", f"`cadence_error_fine = {lens}`"),
             ("docs/tasks/index.md", f"about {spread:.0f} rpm for the cadence error"),

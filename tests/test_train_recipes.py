@@ -128,7 +128,9 @@ def test_a_recipe_trains_as_a_user_runs_it(tmp_path):
     assert meta["task_version"] == 3 and meta["hyperparameters"]["net_arch"] == [128, 128]
     assert meta["hyperparameters"]["gae_lambda"] == recipe.overrides["gae_lambda"]
     assert {k: meta["env_kwargs"][k] for k in recipe.env_kwargs} == recipe.env_kwargs
-    assert meta["train_reward"] == recipe.reward and meta["warm_start"]["teacher"] == "pid-both"
+    assert (
+        meta["train_reward"] == recipe.reward and meta["warm_start"]["teacher"] == recipe.warm_start
+    )
     first = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[1]
     header = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[0]
     row = dict(zip(header.split(","), map(float, first.split(",")), strict=True))

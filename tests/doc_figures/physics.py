@@ -87,7 +87,7 @@ def _tasks_index(v1: dict) -> list[tuple[str, str]]:
     coarse = error / float(np.sqrt(agent["obs_var"][index("cadence_error_rpm")]))
     fine = float(np.tanh(error / scale) / np.sqrt(agent["obs_var"][index("cadence_error_fine")]))
     part = {10: "a tenth", 20: "a twentieth", 30: "a thirtieth"}[round(1 / coarse, -1)]
-    assert 0.6 < fine < 0.73, fine  # "about two thirds of a unit"
+    assert 0.7 < fine < 0.82, fine  # "about three quarters of a unit"
     out.append((page, f"sees {_g(error)} rpm of error as {part} of a unit in"))
     # v1's reward floor: q >= 0 times (1 - the largest control cost, at most 1), no stall penalty
     r1 = v1["reward"]

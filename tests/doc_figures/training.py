@@ -26,7 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
-            7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth"}  # fmt: skip
+            7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
+            12: "twelfth", 13: "thirteenth"}  # fmt: skip
 WORDS = {3: "three", 10: "ten", 12: "twelve", 20: "twentieth"}
 NUMBERS = {5: "Five", 9: "Nine"}
 
@@ -63,29 +64,24 @@ def _sweeps(name: str) -> list[dict]:
 def _shipped(sweeps: list[dict], agent: str) -> tuple[int, dict, int]:
     """(index, sweep, seed) of the shipped agent ``agent`` in its sweeps' record: the sweep
     named after it, the seed whose chosen checkpoint the agent is, asserted to be the best
-    validation score of the seeds with a choice. The choice is the sweep's own rule's, or,
-    for a sweep named "(agent, by the stress-aware choice)", the stress-aware rule's
-    (``docs/training/reselection-v3.json``), over that record's sweeps."""
+    validation score of the seeds whose choice met the sweep's rule."""
     from velogym.agents import SELECTED_AT
 
-    (k,) = (k for k, s in enumerate(sweeps) if s["name"].endswith(f"({agent})")
-            or s["name"].endswith(f"({agent}, by the stress-aware choice)"))  # fmt: skip
-    if sweeps[k]["name"].endswith("stress-aware choice)"):
-        record = json.loads(_read("docs/training/reselection-v3.json"))
-        chosen = {(w["name"], p["seed"]): p for w in record["sweeps"] for p in w["per_seed"]
-                  if p["chosen_step"] is not None}  # fmt: skip
-        score = {key: next(c["val_score"] for c in p["candidates"] if c["step"] == p["chosen_step"])
-                 for key, p in chosen.items()}  # fmt: skip
-        best = max(score, key=score.get)
-        assert best == (record["chosen"]["sweep"], record["chosen"]["seed"]) and best[0] == (
-            sweeps[k]["name"]), best  # fmt: skip
-        assert chosen[best]["chosen_step"] == SELECTED_AT[agent]
-        return k, sweeps[k], best[1]
-    per_seed = sweeps[k]["summary"]["per_seed"]
+    (k,) = (k for k, s in enumerate(sweeps) if s["name"].endswith(f"({agent})"))
+    per_seed = [p for p in sweeps[k]["summary"]["per_seed"] if p["selected_met_rule"]]
     (seed,) = (p["seed"] for p in per_seed if p["selected_step"] == SELECTED_AT[agent])
     best = max(per_seed, key=lambda p: p["selected_validation"]["val_score"])
     assert best["seed"] == seed, (agent, seed)  # "the seed by the best validation score"
     return k, sweeps[k], seed
+
+
+def _tenth(sweeps: list[dict]) -> int:
+    """The index of the tenth Ride-v3 sweep, whose stress-aware choice
+    (``docs/training/reselection-v3.json``) was agent-ride-v3 before the thirteenth's."""
+    (k,) = (k for k, s in enumerate(sweeps)
+            if s["name"].endswith("(agent-ride-v3 before pid-both-v3's start)"))  # fmt: skip
+    assert ORDINALS[k + 1] == "tenth"
+    return k
 
 
 def _drops(sweep: dict, after: float = 4e6) -> list[float]:
@@ -99,15 +95,16 @@ def _drops(sweep: dict, after: float = 4e6) -> list[float]:
     return drops
 
 
-def _after_the_shipped(sweeps: list[dict], shipped: int) -> tuple[tuple[str, int], str]:
-    """The sweeps after the shipped one, as the training page tells them: the eleventh's
-    learning rate and env-steps, the twelfth's teacher; each claim of the page asserted."""
-    tenth, eleventh, twelfth = sweeps[shipped], sweeps[shipped + 1], sweeps[shipped + 2]
+def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
+    """The sweeps after the tenth (index ``k``), as the training page tells them: the
+    eleventh's learning rate and env-steps, the twelfth's teacher; each claim of the page
+    asserted."""
+    tenth, eleventh, twelfth = sweeps[k], sweeps[k + 1], sweeps[k + 2]
     record = json.loads(_read("docs/training/reselection-v3.json"))
     chosen = record["chosen"]
-    (shipped_score,) = (c["val_score"] for w in record["sweeps"] if w["name"] == chosen["sweep"]
-                        for p in w["per_seed"] if p["seed"] == chosen["seed"]
-                        for c in p["candidates"] if c["step"] == p["chosen_step"])  # fmt: skip
+    (tenth_score,) = (c["val_score"] for w in record["sweeps"] if w["name"] == chosen["sweep"]
+                      for p in w["per_seed"] if p["seed"] == chosen["seed"]
+                      for c in p["candidates"] if c["step"] == p["chosen_step"])  # fmt: skip
 
     def admitted(sweep: dict) -> list[float]:
         return [p["selected_validation"]["val_score"] for p in sweep["summary"]["per_seed"]
@@ -118,10 +115,10 @@ def _after_the_shipped(sweeps: list[dict], shipped: int) -> tuple[tuple[str, int
     assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"overrides", "steps",
                                                                         "stress_selection"}  # fmt: skip
     # "its seeds' scores fell as far, one of them further"; "the best of its stress-aware
-    # choices scored below agent-ride-v3 on validation"
+    # choices scored below the tenth's choice on validation"
     assert max(_drops(eleventh)) > max(_drops(tenth)) and min(_drops(eleventh)) > 0.5 * max(
         _drops(tenth))  # fmt: skip
-    assert max(admitted(eleventh)) < shipped_score
+    assert max(admitted(eleventh)) < tenth_score
     lr = b["overrides"]["learning_rate"].removeprefix("lin_")
     # the twelfth: the tenth's command started from another teacher
     teacher = twelfth["sweep"]["warm_start"]["teacher"]
@@ -135,36 +132,36 @@ def _after_the_shipped(sweeps: list[dict], shipped: int) -> tuple[tuple[str, int
     assert max(_drops(twelfth)) < min(_drops(tenth))  # "climb without the falls"
     err = "mean_abs_cadence_error_rpm"
     mine = [p["test"][err]["point"] for p in twelfth["summary"]["per_seed"]]
-    earlier = [
-        p["test"][err]["point"] for s in sweeps[: shipped + 2] for p in s["summary"]["per_seed"]
-    ]
+    earlier = [p["test"][err]["point"] for s in sweeps[: k + 2] for p in s["summary"]["per_seed"]]
     baseline = twelfth["summary"]["per_seed"][0]["test"][teacher][err]["point"]
     assert max(mine) < min(earlier) and max(mine) < baseline
     pid = twelfth["stress"]["baseline"]["pid-both"]["fail_cadence"]["hi"]
     far = [f for f in twelfth["stress"]["per_seed"].values() if f["fail_cadence"]["lo"] > pid]
     assert len(far) == 2  # "two of them leave the cadence band far more often than pid-both"
-    assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < shipped_score
-    _thirteenth(twelfth, sweeps[shipped + 3], admitted, shipped_score, teacher)
+    assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < tenth_score
+    _thirteenth(sweeps, k + 3, admitted, tenth_score, teacher)
     return (lr, b["steps"] // 10**6), teacher
 
 
 def _thirteenth(
-    twelfth: dict,
-    thirteenth: dict,
+    sweeps: list[dict],
+    k: int,
     admitted: Callable[[dict], list[float]],
-    shipped_score: float,
+    tenth_score: float,
     teacher: str,
 ) -> None:
-    """The training page's thirteenth sweep: the twelfth's command with the error integral
-    observed; two seeds admitted by the stress-aware rule, the best above agent-ride-v3 and
-    the teacher on validation; under the stress test that seed leaves the cadence band more
-    often than pid-both beyond the intervals, and the shipped agent does not."""
+    """The training page's thirteenth sweep (index ``k``): the twelfth's command with the
+    error integral observed; two seeds admitted by the stress-aware rule, the best above the
+    tenth's choice and the teacher on validation, so it is agent-ride-v3 now; under the
+    stress test that seed leaves the cadence band more often than pid-both beyond the
+    intervals, and the tenth's choice does not."""
     from velogym.baselines import make_policy
     from velogym.evaluation.runner import make_vec_env
     from velogym.policies import BASELINE_ENV_KWARGS
     from velogym.policies.loading import BASELINES
     from velogym.train.validation import Validation
 
+    twelfth, thirteenth = sweeps[k - 1], sweeps[k]
     a, b = twelfth["sweep"], thirteenth["sweep"]
     assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"env_kwargs"}
     assert b["env_kwargs"] == {**a["env_kwargs"], "observe_error_integral": True}
@@ -175,16 +172,18 @@ def _thirteenth(
     pid = make_policy(BASELINES[teacher], split.vec)
     theirs = split.evaluate(lambda obs: pid.predict(obs)[0])["val_score"]
     split.vec.close()
-    assert len(scores) == 2 and max(scores) > max(shipped_score, theirs), (scores, theirs)
+    assert len(scores) == 2 and max(scores) > max(tenth_score, theirs), (scores, theirs)
     per_seed = thirteenth["summary"]["per_seed"]
     best = max((p for p in per_seed if p["selected_met_rule"]),
                key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
-    assert best["seed"] == 0  # "its first seed"
+    assert best["seed"] == 0  # "its first seed is agent-ride-v3 now"
+    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, best["seed"])
     stress = thirteenth["stress"]
     pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
     assert stress["per_seed"][str(best["seed"])]["fail_cadence"]["lo"] > pid_hi
-    row = _goal_row(README, "agent-ride-v3", "fail_cadence")
-    assert row[-1] == "yes", row  # the shipped agent's, against both PIDs
+    record = json.loads(_read("docs/training/reselection-v3.json"))
+    before = p_stress(record, record["chosen"]["sweep"], record["chosen"]["seed"])
+    assert before["fail_cadence"]["lo"] <= pid_hi  # "which the tenth's choice does not"
 
 
 def _median_score(sweep: dict) -> float:
@@ -289,6 +288,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     sweeps = _sweeps("sweeps-v3")
     options = [s["sweep"] for s in sweeps]
     shipped, last, _ = _shipped(sweeps, "agent-ride-v3")
+    tenth = _tenth(sweeps)
     # the second sweep: pid-both's own dwell
     dwell = baselines.PidBothPolicy(gym.make("velogym/Ride-v3")).config["min_interval_s"]
     assert options[0]["env_kwargs"] is None
@@ -305,11 +305,11 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     rate = [statistics.median(p["steps_per_s"] for p in sweeps[k]["summary"]["per_seed"])
             for k in (6, 7)]  # fmt: skip
     assert 0.4 < rate[1] / rate[0] < 0.6, rate
-    # the ninth: the best median validation score (the rule of the agents shipped before the
-    # stress-aware choice); the shipped sweep's machine's cores
-    ninth = max(range(shipped + 1), key=lambda k: _median_score(sweeps[k]))
+    # the ninth: the best median validation score of the first ten (the rule of the agents
+    # shipped before the stress-aware choice); the shipped sweep's machine's cores
+    ninth = max(range(tenth + 1), key=lambda k: _median_score(sweeps[k]))
     assert sweeps[ninth]["name"].endswith("(agent-ride-v3 before the stress-aware choice)")
-    assert ninth == shipped - 1
+    assert ninth == tenth - 1
     cores = last["machine"]["cores"]
     # the fine error: 1 rpm is a twentieth of the spread the agents' inputs are scaled by
     agent = np.load(agents.path("agent-ride-v3"))
@@ -319,28 +319,31 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     # the learning curves' captions, one per sweep in the record's order
     captions = _curve_captions(TRAINING, "sweep-v3")
     assert sorted(captions) == list(range(len(sweeps)))
-    costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, shipped)}
-    eleventh, twelfth = _after_the_shipped(sweeps, shipped)
+    costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, tenth)}
+    eleventh, twelfth = _after_the_tenth(sweeps, tenth)
+    assert shipped == tenth + 3
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
         7: f"every seed with a {_net(net)} network",
         ninth: f"every seed with a force-ceiling cost of {_g(costs[ninth])}",
-        shipped: f"every seed with a force-ceiling cost of {_g(costs[shipped])} (agent-ride-v3)",
-        shipped + 1: f"every seed with the learning rate from {eleventh[0]} over {eleventh[1]} M "
+        tenth: f"every seed with a force-ceiling cost of {_g(costs[tenth])}",
+        tenth + 1: f"every seed with the learning rate from {eleventh[0]} over {eleventh[1]} M "
         "env-steps",
-        shipped + 2: f"every seed started from {twelfth}'s rides",
+        tenth + 2: f"every seed started from {twelfth}'s rides",
+        shipped: f"every seed started from {twelfth}'s rides with the error integral observed "
+        "(agent-ride-v3)",
     }
-    assert f"cost of {_g(costs[shipped])} (agent-ride-v3" in sweeps[shipped]["name"]
+    assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
         assert captions[k] == alt, (k, captions[k], alt)
-    tenth = (options[shipped]["overrides"]["learning_rate"].removeprefix("lin_"),
-             options[shipped]["steps"] // 10**6)  # fmt: skip
+    lr = (options[tenth]["overrides"]["learning_rate"].removeprefix("lin_"),
+          options[tenth]["steps"] // 10**6)  # fmt: skip
     return [
         (TRAINING, f"The eleventh trains the tenth's command with the learning rate decaying from "
-         f"{eleventh[0]} over {eleventh[1]} M env-steps instead of from {tenth[0]} over "
-         f"{tenth[1]} M"),
+         f"{eleventh[0]} over {eleventh[1]} M env-steps instead of from {lr[0]} over "
+         f"{lr[1]} M"),
         (TRAINING, f"because the tenth's validation scores fell by up to "
-         f"{WORDS[round(max(_drops(sweeps[shipped])))]} points"),
+         f"{WORDS[round(max(_drops(sweeps[tenth])))]} points"),
         (TRAINING, f"within three minutes of training on {cores} cores"),
         (TRAINING, f"'s own {_g(dwell)} s dwell between shifts"),
         (TRAINING, f"the third also sets GAE's λ to {_g(lam)}"),
@@ -448,13 +451,14 @@ def _goals() -> list[tuple[str, str]]:
     (ride,) = (g[2] for g in _constant("tools/readme_figures.py", "SUITE_GOALS") if g[1] == error)
     (shift,) = (g[2] for g in _constant("tools/readme_figures.py", "SHIFT_GOALS") if g[1] == error)
     # agent-ride-v3 (README): "shifts less than half as often as either PID", "holds the
-    # cadence more closely than every baseline on feasible time, over all the time only as
-    # closely as pid-both-v3", "its return is below pid-both-v3's"
+    # cadence more closely than every baseline beyond the noise, but not by the goal's
+    # margin", "its return is above pid-both's and below pid-both-v3's", "on harsh rides it
+    # leaves the cadence band more often than either PID"
     title = r"mean \|cadence error\| rpm ≤ {} x {}'s"
     row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "pid-both-v3"))
     agent, pid, pid_v3, fuzzy = map(float, row[1:5])
-    low, high = map(float, re.search(r"\[([+-][\d.]+), ([+-][\d.]+)\]", row[5]).groups())
-    assert pid_v3 < min(pid, fuzzy) and low < 0 < high, row
+    high = float(re.search(r"\[[+-][\d.]+, ([+-][\d.]+)\]", row[5])[1])
+    assert pid_v3 < min(pid, fuzzy) and high < 0 and agent > ride * pid_v3, row
     row = _goal_row(README, "agent-ride-v3",
                     f"(not the goal) the same on feasible time, ≤ {_g(ride)} x pid-both-v3's")  # fmt: skip
     agent, *baselines = map(float, row[1:5])
@@ -464,6 +468,12 @@ def _goals() -> list[tuple[str, str]]:
     assert agent < 0.5 * min(pid, pid_v3), row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both-v3's")
     assert re.search(r"return -\d+ \[-\d+, -\d+\]", row[5]), row
+    row = _goal_row(README, "agent-ride-v3", "score above pid-both's")
+    assert re.search(r"return \+\d+ \[\+\d+, \+\d+\]", row[5]), row
+    row = _goal_row(README, "agent-ride-v3", "fail_cadence")
+    low = float(re.search(r"\[([\d.]+),", row[1])[1])
+    highs = [float(re.search(r", ([\d.]+)\]", cell)[1]) for cell in row[2:4]]
+    assert low > max(highs) and row[-1] == "**no**", row
     # agent-shift-v3: above threshold-shift's beyond the noise, below fuzzy-shift's, but not by
     # the goal's margin
     row = _goal_row(AGENTS, "agent-shift-v3", title.format(_g(shift), "fuzzy-shift"))
@@ -507,7 +517,6 @@ def _stress_choice() -> list[tuple[str, str]]:
     before = max(sweeps[names[-2]]["summary"]["per_seed"],
                  key=lambda p: p["selected_validation"]["val_score"])["seed"]  # fmt: skip
     return [
-        (AGENTS, f"of the checkpoints of the {WORDS[len(names)]} {net} sweeps' seeds that"),
         (TRAINING, f"beyond the {100 * CONFIDENCE:.0f} % Wilson intervals, and takes the one"),
         (TRAINING, f"applied without training to the {WORDS[len(names)]} {net} sweeps' saved"),
         (

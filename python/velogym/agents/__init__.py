@@ -38,7 +38,7 @@ AGENTS: dict[str, tuple[str, str]] = {
 SELECTED_AT: dict[str, int] = {
     "agent-shift": 2_252_800,
     "agent-ride": 9_502_720,
-    "agent-ride-v3": 13_008_896,
+    "agent-ride-v3": 12_500_992,
     "agent-shift-v3": 19_513_344,
 }
 

@@ -38,6 +38,7 @@ import os
 import sys
 
 from velogym import _core, output
+from velogym.agents import AGENTS
 from velogym.cli.commands import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -51,6 +52,7 @@ from velogym.cli.commands import (
     cmd_stress,
     cmd_train,
 )
+from velogym.policies.loading import BASELINES
 
 
 def _add_task_version(parser: argparse.ArgumentParser, default: str) -> None:
@@ -99,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
         "baseline (cadence: fuzzy-force, shift: fuzzy-shift, ride: fuzzy-both); both are run "
         "when not asked for.",
     )
-    policy_help = ("fuzzy-force, fuzzy-shift, fuzzy-both, pid, pid-both, threshold-shift, constant; a "
+    policy_help = (f"a baseline ({', '.join(BASELINES)}); a shipped agent ({', '.join(AGENTS)}); a "
                    "Stable-Baselines3 or sb3-contrib model path/model.zip (what it was trained with is found in "
                    "velogym train's and RL Zoo's folders: --vecnormalize, --env-kwargs); "
                    "or a policy of your own as module:attr or path/to/file.py:attr")  # fmt: skip
@@ -144,7 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--policy", required=True, help=f"the policy: {policy_help}")
     st.add_argument("--rides", type=int, required=True, help="number of rides")
     st.add_argument("--profile", default="harsh",
-                    help="randomization profile (default harsh; also: default, harsh_riders)")  # fmt: skip
+                    help="randomization profile: "
+                    f"{', '.join(_core.RANDOMIZATION_PROFILES)} (default harsh)")  # fmt: skip
     st.add_argument("--seed", type=int, default=0, help="ride k is reset with seed + k (default 0)")
     st.add_argument("--worst", type=int, default=5,
                     help="worst rides (lowest return) written as scenario files (default 5)")  # fmt: skip

@@ -64,9 +64,10 @@ RECIPES: dict[str, Recipe] = {
             "min_shift_interval_s": 1.1,
             "observe_fine_error": True,
             "observe_power_error": True,
+            "observe_error_integral": True,
         },
         reward={"force_ceiling_cost": 3.0},
-        warm_start="pid-both",
+        warm_start="pid-both-v3",
         select_stress=1000,
     ),
     "agent-shift-v3": Recipe(
