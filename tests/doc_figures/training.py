@@ -140,6 +140,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     assert len(far) == 2  # "two of them leave the cadence band far more often than pid-both"
     assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < tenth_score
     _thirteenth(sweeps, k + 3, admitted, tenth_score, teacher)
+    _fourteenth(sweeps, k + 4, admitted)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -184,6 +185,21 @@ def _thirteenth(
     record = json.loads(_read("docs/training/reselection-v3.json"))
     before = p_stress(record, record["chosen"]["sweep"], record["chosen"]["seed"])
     assert before["fail_cadence"]["lo"] <= pid_hi  # "which the tenth's choice does not"
+
+
+def _fourteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[float]]) -> None:
+    """The training page's fourteenth sweep (index ``k``): the thirteenth's command on the
+    ``harsh_riders`` profile; the best of its stress-aware choices below agent-ride-v3 on
+    validation; under stress two of its seeds leave the cadence band more often than
+    pid-both beyond the intervals."""
+    thirteenth, fourteenth = sweeps[k - 1], sweeps[k]
+    a, b = thirteenth["sweep"], fourteenth["sweep"]
+    assert {key for key in a.keys() | b.keys() if a.get(key) != b.get(key)} == {"profile"}
+    assert b["profile"] == "harsh_riders"
+    assert max(admitted(fourteenth)) < max(admitted(thirteenth))
+    stress = fourteenth["stress"]
+    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
+    assert sum(f["fail_cadence"]["lo"] > pid_hi for f in stress["per_seed"].values()) == 2
 
 
 def _median_score(sweep: dict) -> float:
@@ -332,6 +348,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         tenth + 2: f"every seed started from {twelfth}'s rides",
         shipped: f"every seed started from {twelfth}'s rides with the error integral observed "
         "(agent-ride-v3)",
+        shipped + 1: "every seed on the harsh riders' profile",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
