@@ -141,6 +141,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < tenth_score
     _thirteenth(sweeps, k + 3, admitted, tenth_score, teacher)
     _fourteenth(sweeps, k + 4, admitted)
+    _fifteenth(sweeps, k + 5, admitted)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -200,6 +201,33 @@ def _fourteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[floa
     stress = fourteenth["stress"]
     pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
     assert sum(f["fail_cadence"]["lo"] > pid_hi for f in stress["per_seed"].values()) == 2
+
+
+def _fifteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[float]]) -> None:
+    """The training page's fifteenth sweep (index ``k``): the recipe (the thirteenth's
+    command) with force changes priced at three steps' reward instead of the task's one;
+    every seed's test force variation below every seed's of the thirteenth, one about half
+    pid-both's; the best stress-aware choice below agent-ride-v3 on validation; under stress
+    every seed leaves the cadence band more often than pid-both beyond the intervals."""
+    from velogym.train.recipes import RECIPES
+
+    thirteenth, fifteenth = sweeps[k - 2], sweeps[k]
+    a, b = thirteenth["sweep"], fifteenth["sweep"]
+    assert {key for key in a.keys() | b.keys() if a.get(key) != b.get(key)} == {"reward"}
+    task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["force_cost"]
+    assert (task, b["reward"]) == (1, {**RECIPES["agent-ride-v3"].reward, "force_cost": 3})
+    var = "force_variation_per_s"
+
+    def variation(sweep: dict) -> list[float]:
+        return [p["test"][var]["point"] for p in sweep["summary"]["per_seed"]]
+
+    pid = fifteenth["summary"]["per_seed"][0]["test"]["pid-both"][var]["point"]
+    assert max(variation(fifteenth)) < min(variation(thirteenth))
+    assert [0.4 < v / pid < 0.6 for v in variation(fifteenth)].count(True) == 1
+    assert max(admitted(fifteenth)) < max(admitted(thirteenth))
+    stress = fifteenth["stress"]
+    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
+    assert all(f["fail_cadence"]["lo"] > pid_hi for f in stress["per_seed"].values())
 
 
 def _median_score(sweep: dict) -> float:
@@ -349,6 +377,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         shipped: f"every seed started from {twelfth}'s rides with the error integral observed "
         "(agent-ride-v3)",
         shipped + 1: "every seed on the harsh riders' profile",
+        shipped + 2: "every seed with force changes priced three times over",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():

@@ -413,6 +413,10 @@ class VelogymEnv(gym.Env):
         )  # fmt: skip
         self._core = _core.Env(config)
         self.observation_names, self.observation_space, self.action_space = core_spaces(self._core)
+        # The shape of an action the core reads as it is (flatten_action's fast path, inlined
+        # in step): a one-dimensional Box or MultiDiscrete; None for the other spaces.
+        shape = self.action_space.shape
+        self._flat_shape = shape if shape is not None and len(shape) == 1 else None
         self.observation_units = list(self._core.observation_layout()[1])
         self._masks_in_info = masks_in_info(self._core.config_json)
         self._started = False
@@ -473,7 +477,14 @@ class VelogymEnv(gym.Env):
         return self._core.action_mask()
 
     def step(self, action):
-        flat = flatten_action(self.action_space, action)
+        if (
+            type(action) is np.ndarray
+            and action.shape == self._flat_shape
+            and (action.dtype is _F32 or action.dtype is _F64)
+        ):
+            flat = action
+        else:
+            flat = flatten_action(self.action_space, action)
         try:
             if self._lean:
                 obs, reward, terminated, truncated = self._core.step_lean(flat)
