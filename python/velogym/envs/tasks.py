@@ -25,6 +25,7 @@ from gymnasium.error import ResetNeeded
 
 from velogym import _core
 from velogym._jsonsafe import dumps
+from velogym.envs.actions import F32, F64, flatten_action, short_repr
 
 RENDER_MODES = ["ansi", "rgb_array"]
 
@@ -216,86 +217,13 @@ def _space_from_layout(
     )
 
 
-_CORE_FLOATS = (_F64, _F32) = (np.dtype(np.float64), np.dtype(np.float32))
-
-#: dtype kinds an action array may have: real floats, signed and unsigned integers.
-_REAL_KINDS = "fiu"
-
-
-def flatten_action(space: spaces.Space, action: Any, batch: int | None = None) -> np.ndarray:
-    """The flat float64 (or float32) action(s) the core reads, with checks.
-
-    ``batch`` is the number of envs for batched actions (None for one env).
-    Actions must be real numbers (float or integer dtypes; bool, complex,
-    object and string arrays raise ValueError naming the dtype) of exactly
-    the space's shape (with the batch dimension first); the one exception is
-    a single number (a Python or numpy scalar, or a 0-d array) for a single
-    env's one-element space, e.g. ``2`` for ``Discrete(5)`` or ``0.3`` for
-    ``Box(-1, 1, (1,))``. Any memory layout is accepted: the core reads the
-    result through its strides (an unaligned one from numpy's copy), so it
-    gives the values of the contiguous float64 array. Errors
-    are :class:`velogym.EnvError` (a ValueError).
-    """
-    lead = () if batch is None else (batch,)
-    if type(action) is np.ndarray:
-        # Fast path: a float array of exactly the space's shape, in any memory layout (the
-        # core copies what it reads from float64 or float32 through the strides, and from
-        # numpy's copy of an unaligned array; identity first: builtin dtypes are singletons).
-        dtype, shape = action.dtype, space.shape
-        core = dtype is _F64 or dtype is _F32 or dtype in _CORE_FLOATS
-        if (core or dtype.kind == "f") and shape is not None and action.shape == lead + shape:
-            flat = action if core else action.astype(np.float64)
-            return flat if len(shape) == 1 else flat.reshape((*lead, -1) if lead else (-1,))
-    if isinstance(space, spaces.Dict):
-        if not isinstance(action, Mapping) or set(action) != set(space.spaces):
-            raise _core.EnvError(
-                f"action must be a dict with keys {sorted(space.spaces)}, got {_short(action)}"
-            )
-        parts = []
-        for key, sub in space.spaces.items():
-            width = int(np.prod(sub.shape)) if sub.shape else 1
-            parts.append(_as_array(action[key], lead + ((width,) if sub.shape else ()), key,
-                                   scalar_ok=batch is None)
-                         .reshape((*lead, width)))  # fmt: skip
-        return np.concatenate(parts, axis=-1)
-    shape = lead + (space.shape if space.shape else ())
-    flat = _as_array(action, shape, "action", scalar_ok=batch is None)
-    return flat.reshape((*lead, -1)) if lead else flat.reshape(-1)
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def _as_array(value: Any, shape: tuple[int, ...], name: str, *, scalar_ok: bool) -> np.ndarray:
-    """``value`` as a C-contiguous float64 array of exactly ``shape``; with
-    ``scalar_ok`` a single number (0-d) may stand for a one-element shape."""
-    try:
-        array = np.asarray(value)
-    except (TypeError, ValueError) as err:
-        raise _core.EnvError(f"{name} must be numeric, got {_short(value)} ({err})") from None
-    if array.dtype.kind not in _REAL_KINDS:
-        what = {"b": "booleans", "c": "complex numbers", "O": "Python objects",
-                "U": "strings", "S": "bytes"}.get(array.dtype.kind, "not real numbers")  # fmt: skip
-        raise _core.EnvError(
-            f"{name} must be real numbers (a float or integer dtype), got dtype "
-            f"{array.dtype} ({what})"
-        )
-    if array.shape != shape:
-        if not (scalar_ok and array.ndim == 0 and math.prod(shape) == 1):
-            raise _core.EnvError(f"{name} must have shape {shape}, got shape {array.shape}")
-        array = array.reshape(shape)
-    return np.ascontiguousarray(array, dtype=np.float64)
-
-
 def check_seed(seed: Any, name: str = "seed", count: int = 1) -> int:
     """``seed`` as a Python int in [0, 2**64 - count] (``count`` envs get
     ``seed``, ``seed + 1``, ...): an int or numpy integer; a float, a bool or
     anything else raises :class:`velogym.EnvError` (a ValueError)."""
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
         raise _core.EnvError(
-            f"{name} = {_short(seed)} must be an integer (an int or numpy integer), "
+            f"{name} = {short_repr(seed)} must be an integer (an int or numpy integer), "
             f"not {type(seed).__name__}"
         )
     value = int(seed)
@@ -314,7 +242,7 @@ INFO_MODES = ("full", "lean")
 def check_infos(value: Any) -> bool:
     """Whether info mode ``value`` (:data:`INFO_MODES`) is lean; else :class:`velogym.EnvError`."""
     if not isinstance(value, str) or value not in INFO_MODES:
-        raise _core.EnvError(f"infos = {_short(value)} is not one of 'full', 'lean'")
+        raise _core.EnvError(f"infos = {short_repr(value)} is not one of 'full', 'lean'")
     return value == "lean"
 
 
@@ -322,7 +250,7 @@ def check_count(value: Any, name: str) -> int:
     """``value`` as a Python int (an int or numpy integer, not a bool or a
     float), or :class:`velogym.EnvError`; the core checks the range."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise _core.EnvError(f"{name} = {_short(value)} must be an integer")
+        raise _core.EnvError(f"{name} = {short_repr(value)} must be an integer")
     return int(value)
 
 
@@ -330,7 +258,7 @@ def _check_steps(value: Any) -> int:
     if isinstance(value, (float, np.floating)) and math.isfinite(value) and value == int(value):
         value = int(value)
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise _core.EnvError(f"max_episode_steps = {_short(value)} must be an integer")
+        raise _core.EnvError(f"max_episode_steps = {short_repr(value)} must be an integer")
     return int(value)
 
 
@@ -480,7 +408,7 @@ class VelogymEnv(gym.Env):
         if (
             type(action) is np.ndarray
             and action.shape == self._flat_shape
-            and (action.dtype is _F32 or action.dtype is _F64)
+            and (action.dtype is F32 or action.dtype is F64)
         ):
             flat = action
         else:

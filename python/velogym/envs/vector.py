@@ -20,14 +20,13 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from velogym import _core
+from velogym.envs.actions import flatten_action, short_repr
 from velogym.envs.tasks import (
-    _short,
     build_config,
     check_count,
     check_infos,
     check_seed,
     core_spaces,
-    flatten_action,
     masks_in_info,
     options_json,
 )
@@ -180,7 +179,7 @@ class VectorEnv(gym.vector.VectorEnv):
         if isinstance(values, np.ndarray) and values.ndim == 1:
             values = list(values)
         if not isinstance(values, (list, tuple)):
-            raise _core.EnvError(f"{name} = {_short(values)} must be a list of {self.num_envs} "
+            raise _core.EnvError(f"{name} = {short_repr(values)} must be a list of {self.num_envs} "
                                  "entries (one per sub-env)")  # fmt: skip
         if len(values) != self.num_envs:
             raise _core.EnvError(f"{name} has {len(values)} entries; expected {self.num_envs} "
@@ -227,7 +226,7 @@ class VectorEnv(gym.vector.VectorEnv):
         ``gymnasium.error.ResetNeeded``."""
         if (isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer))
                 or not 0 <= int(index) < self.num_envs):  # fmt: skip
-            raise _core.EnvError(f"index = {_short(index)} must be an integer in [0, "
+            raise _core.EnvError(f"index = {short_repr(index)} must be an integer in [0, "
                                  f"{self.num_envs}) (a sub-env)")  # fmt: skip
         self._check_started(f"replay_options({int(index)})")
         return json.loads(self._batch.replay_options_json(int(index)))

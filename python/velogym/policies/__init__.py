@@ -7,7 +7,7 @@ model (:mod:`velogym.policies.model_files`). The shipped agents' data is in
 ``velogym.policies`` keeps every name the former module ``velogym/policies.py`` had.
 """
 
-from velogym.envs.tasks import flatten_action as flatten_action
+from velogym.envs.actions import flatten_action as flatten_action
 from velogym.policies.actor import Actor as Actor
 from velogym.policies.errors import PolicyError as PolicyError
 from velogym.policies.errors import PolicyLoadError as PolicyLoadError

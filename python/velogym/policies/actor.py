@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from velogym.envs.tasks import flatten_action
+from velogym.envs.actions import flatten_action
 from velogym.policies.errors import PolicyStepError, _space_text, _user_code_error
 
 

@@ -33,12 +33,12 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from velogym import MAX_EPISODE_STEPS, _core
+from velogym.envs.actions import flatten_action
 from velogym.envs.tasks import (
     build_config,
     check_count,
     check_seed,
     core_spaces,
-    flatten_action,
     options_json,
     stats_dict,
 )
