@@ -17,7 +17,6 @@ import itertools
 import json
 import re
 import statistics
-from collections.abc import Callable
 from pathlib import Path
 
 import gymnasium as gym
@@ -95,30 +94,51 @@ def _drops(sweep: dict, after: float = 4e6) -> list[float]:
     return drops
 
 
+def _changed(earlier: dict, later: dict) -> set[str]:
+    """The options of the sweep record ``later`` that differ from ``earlier``'s."""
+    a, b = earlier["sweep"], later["sweep"]
+    return {key for key in a.keys() | b.keys() if a.get(key) != b.get(key)}
+
+
+def _admitted(sweep: dict) -> list[float]:
+    """The validation scores of the seeds whose choice met the sweep's rule."""
+    return [p["selected_validation"]["val_score"] for p in sweep["summary"]["per_seed"]
+            if p["selected_met_rule"]]  # fmt: skip
+
+
+def _off_the_band(sweep: dict) -> dict[str, bool]:
+    """By seed: whether its choice leaves the cadence band under the stress test more often
+    than pid-both beyond the intervals."""
+    stress = sweep["stress"]
+    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
+    return {seed: f["fail_cadence"]["lo"] > pid_hi for seed, f in stress["per_seed"].items()}
+
+
+def _tenth_choice() -> tuple[float, dict]:
+    """The validation score and stress failures of the tenth sweep's stress-aware choice
+    (``docs/training/reselection-v3.json``), agent-ride-v3 before the thirteenth's."""
+    record = json.loads(_read("docs/training/reselection-v3.json"))
+    chosen = record["chosen"]
+    (p,) = (p for w in record["sweeps"] if w["name"] == chosen["sweep"]
+            for p in w["per_seed"] if p["seed"] == chosen["seed"])  # fmt: skip
+    (score,) = (c["val_score"] for c in p["candidates"] if c["step"] == p["chosen_step"])
+    return score, p["stress"]
+
+
 def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     """The sweeps after the tenth (index ``k``), as the training page tells them: the
     eleventh's learning rate and env-steps, the twelfth's teacher; each claim of the page
     asserted."""
     tenth, eleventh, twelfth = sweeps[k], sweeps[k + 1], sweeps[k + 2]
-    record = json.loads(_read("docs/training/reselection-v3.json"))
-    chosen = record["chosen"]
-    (tenth_score,) = (c["val_score"] for w in record["sweeps"] if w["name"] == chosen["sweep"]
-                      for p in w["per_seed"] if p["seed"] == chosen["seed"]
-                      for c in p["candidates"] if c["step"] == p["chosen_step"])  # fmt: skip
-
-    def admitted(sweep: dict) -> list[float]:
-        return [p["selected_validation"]["val_score"] for p in sweep["summary"]["per_seed"]
-                if p["selected_met_rule"]]  # fmt: skip
-
+    tenth_score, _ = _tenth_choice()
     # the eleventh: the tenth's command but for the learning rate and the env-steps
-    a, b = tenth["sweep"], eleventh["sweep"]
-    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"overrides", "steps",
-                                                                        "stress_selection"}  # fmt: skip
+    b = eleventh["sweep"]
+    assert _changed(tenth, eleventh) == {"overrides", "steps", "stress_selection"}
     # "its seeds' scores fell as far, one of them further"; "the best of its stress-aware
     # choices scored below the tenth's choice on validation"
     assert max(_drops(eleventh)) > max(_drops(tenth)) and min(_drops(eleventh)) > 0.5 * max(
         _drops(tenth))  # fmt: skip
-    assert max(admitted(eleventh)) < tenth_score
+    assert max(_admitted(eleventh)) < tenth_score
     lr = b["overrides"]["learning_rate"].removeprefix("lin_")
     # the twelfth: the tenth's command started from another teacher
     teacher = twelfth["sweep"]["warm_start"]["teacher"]
@@ -135,23 +155,16 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     earlier = [p["test"][err]["point"] for s in sweeps[: k + 2] for p in s["summary"]["per_seed"]]
     baseline = twelfth["summary"]["per_seed"][0]["test"][teacher][err]["point"]
     assert max(mine) < min(earlier) and max(mine) < baseline
-    pid = twelfth["stress"]["baseline"]["pid-both"]["fail_cadence"]["hi"]
-    far = [f for f in twelfth["stress"]["per_seed"].values() if f["fail_cadence"]["lo"] > pid]
-    assert len(far) == 2  # "two of them leave the cadence band far more often than pid-both"
-    assert len(admitted(twelfth)) == 1 and admitted(twelfth)[0] < tenth_score
-    _thirteenth(sweeps, k + 3, admitted, tenth_score, teacher)
-    _fourteenth(sweeps, k + 4, admitted)
-    _fifteenth(sweeps, k + 5, admitted)
+    # "two of them leave the cadence band far more often than pid-both"
+    assert sum(_off_the_band(twelfth).values()) == 2
+    assert len(_admitted(twelfth)) == 1 and _admitted(twelfth)[0] < tenth_score
+    _thirteenth(sweeps, k + 3, teacher)
+    _fourteenth(sweeps, k + 4)
+    _fifteenth(sweeps, k + 5)
     return (lr, b["steps"] // 10**6), teacher
 
 
-def _thirteenth(
-    sweeps: list[dict],
-    k: int,
-    admitted: Callable[[dict], list[float]],
-    tenth_score: float,
-    teacher: str,
-) -> None:
+def _thirteenth(sweeps: list[dict], k: int, teacher: str) -> None:
     """The training page's thirteenth sweep (index ``k``): the twelfth's command with the
     error integral observed; two seeds admitted by the stress-aware rule, the best above the
     tenth's choice and the teacher on validation, so it is agent-ride-v3 now; under the
@@ -164,10 +177,11 @@ def _thirteenth(
     from velogym.train.validation import Validation
 
     twelfth, thirteenth = sweeps[k - 1], sweeps[k]
-    a, b = twelfth["sweep"], thirteenth["sweep"]
-    assert {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)} == {"env_kwargs"}
-    assert b["env_kwargs"] == {**a["env_kwargs"], "observe_error_integral": True}
-    scores = admitted(thirteenth)
+    assert _changed(twelfth, thirteenth) == {"env_kwargs"}
+    integral = {**twelfth["sweep"]["env_kwargs"], "observe_error_integral": True}
+    assert thirteenth["sweep"]["env_kwargs"] == integral
+    tenth_score, tenth_stress = _tenth_choice()
+    scores = _admitted(thirteenth)
     split = Validation.build("ride", BASELINE_ENV_KWARGS, version=3)
     split.run_references()
     split.vec = make_vec_env("ride", len(split.seeds), split.env_kwargs, version=3)
@@ -180,30 +194,24 @@ def _thirteenth(
                key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
     assert best["seed"] == 0  # "its first seed is agent-ride-v3 now"
     assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, best["seed"])
-    stress = thirteenth["stress"]
-    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
-    assert stress["per_seed"][str(best["seed"])]["fail_cadence"]["lo"] > pid_hi
-    record = json.loads(_read("docs/training/reselection-v3.json"))
-    before = p_stress(record, record["chosen"]["sweep"], record["chosen"]["seed"])
-    assert before["fail_cadence"]["lo"] <= pid_hi  # "which the tenth's choice does not"
+    assert _off_the_band(thirteenth)[str(best["seed"])]
+    pid_hi = thirteenth["stress"]["baseline"]["pid-both"]["fail_cadence"]["hi"]
+    assert tenth_stress["fail_cadence"]["lo"] <= pid_hi  # "which the tenth's choice does not"
 
 
-def _fourteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[float]]) -> None:
+def _fourteenth(sweeps: list[dict], k: int) -> None:
     """The training page's fourteenth sweep (index ``k``): the thirteenth's command on the
     ``harsh_riders`` profile; the best of its stress-aware choices below agent-ride-v3 on
     validation; under stress two of its seeds leave the cadence band more often than
     pid-both beyond the intervals."""
     thirteenth, fourteenth = sweeps[k - 1], sweeps[k]
-    a, b = thirteenth["sweep"], fourteenth["sweep"]
-    assert {key for key in a.keys() | b.keys() if a.get(key) != b.get(key)} == {"profile"}
-    assert b["profile"] == "harsh_riders"
-    assert max(admitted(fourteenth)) < max(admitted(thirteenth))
-    stress = fourteenth["stress"]
-    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
-    assert sum(f["fail_cadence"]["lo"] > pid_hi for f in stress["per_seed"].values()) == 2
+    assert _changed(thirteenth, fourteenth) == {"profile"}
+    assert fourteenth["sweep"]["profile"] == "harsh_riders"
+    assert max(_admitted(fourteenth)) < max(_admitted(thirteenth))
+    assert sum(_off_the_band(fourteenth).values()) == 2
 
 
-def _fifteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[float]]) -> None:
+def _fifteenth(sweeps: list[dict], k: int) -> None:
     """The training page's fifteenth sweep (index ``k``): the recipe (the thirteenth's
     command) with force changes priced at three steps' reward instead of the task's one;
     every seed's test force variation below every seed's of the thirteenth, one about half
@@ -212,10 +220,10 @@ def _fifteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[float
     from velogym.train.recipes import RECIPES
 
     thirteenth, fifteenth = sweeps[k - 2], sweeps[k]
-    a, b = thirteenth["sweep"], fifteenth["sweep"]
-    assert {key for key in a.keys() | b.keys() if a.get(key) != b.get(key)} == {"reward"}
+    assert _changed(thirteenth, fifteenth) == {"reward"}
     task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["force_cost"]
-    assert (task, b["reward"]) == (1, {**RECIPES["agent-ride-v3"].reward, "force_cost": 3})
+    priced = {**RECIPES["agent-ride-v3"].reward, "force_cost": 3}
+    assert (task, fifteenth["sweep"]["reward"]) == (1, priced)
     var = "force_variation_per_s"
 
     def variation(sweep: dict) -> list[float]:
@@ -224,10 +232,8 @@ def _fifteenth(sweeps: list[dict], k: int, admitted: Callable[[dict], list[float
     pid = fifteenth["summary"]["per_seed"][0]["test"]["pid-both"][var]["point"]
     assert max(variation(fifteenth)) < min(variation(thirteenth))
     assert [0.4 < v / pid < 0.6 for v in variation(fifteenth)].count(True) == 1
-    assert max(admitted(fifteenth)) < max(admitted(thirteenth))
-    stress = fifteenth["stress"]
-    pid_hi = stress["baseline"]["pid-both"]["fail_cadence"]["hi"]
-    assert all(f["fail_cadence"]["lo"] > pid_hi for f in stress["per_seed"].values())
+    assert max(_admitted(fifteenth)) < max(_admitted(thirteenth))
+    assert all(_off_the_band(fifteenth).values())
 
 
 def _median_score(sweep: dict) -> float:

@@ -240,9 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="train on --reward up to env-step N, then on the task's own reward "
                     "(a curriculum, e.g. cheap shifts first; sb3 and sbx backends)")  # fmt: skip
     tr.add_argument("--profile", default=None,
-                    help="randomization profile of the training envs (default: default; also "
-                    "harsh, the distributions of velogym stress, and harsh_riders, the default roads "
-                    "with their riders, targets and bikes); validation and the final "
+                    help="randomization profile of the training envs: "
+                    f"{', '.join(_core.RANDOMIZATION_PROFILES)} (default: default; harsh: "
+                    "velogym stress's distributions; harsh_riders: the default roads and winds "
+                    "with harsh's riders, targets and bikes); validation and the final "
                     "evaluation ride the suite either way")  # fmt: skip
     tr.add_argument("--warm-start", default=None, metavar="BASELINE",
                     help="fit the new PPO model to a baseline's rides (pid-both, fuzzy-both, "
