@@ -465,6 +465,8 @@ def test_randomization_profiles():
     assert {k: riders[k] for k in ("rider_mass_kg", "target_cadence_rpm", "presets")} == {
         k: harsh[k] for k in ("rider_mass_kg", "target_cadence_rpm", "presets")
     }
+    wide = json.loads(velogym._core.randomization_profile("wide_cadence"))
+    assert wide == {**default, "target_cadence_rpm": harsh["target_cadence_rpm"]}
     env = gym.make("velogym/Ride-v1", randomization=harsh)
     assert json.loads(env.unwrapped.config_json)["randomization"] == harsh
     outside = 0

@@ -223,6 +223,39 @@ fn the_harsh_riders_profile_is_the_default_roads_with_the_harsh_riders() {
 }
 
 #[test]
+fn the_wide_cadence_profile_changes_only_the_target_cadences() {
+    let wide = RandomizationConfig::profile("wide_cadence").unwrap();
+    assert_eq!(wide, RandomizationConfig::wide_cadence());
+    assert_eq!(
+        RandomizationConfig {
+            target_cadence_rpm: RandomizationConfig::default().target_cadence_rpm,
+            ..wide.clone()
+        },
+        RandomizationConfig::default()
+    );
+    assert_eq!(wide.target_cadence_rpm, [50.0, 130.0]);
+    assert!(PROFILES.contains(&"wide_cadence"));
+    let mut e = Env::new(EnvConfig {
+        task: Task::Ride,
+        randomization: wide,
+        ..EnvConfig::default()
+    })
+    .unwrap();
+    let (mut below, mut above) = (0, 0);
+    for k in 0..200 {
+        e.reset(Some(k), &no_options()).unwrap();
+        let target = e.scenario().unwrap().target_cadence_rpm;
+        assert!((50.0..=130.0).contains(&target));
+        below += usize::from(target < 70.0);
+        above += usize::from(target > 110.0);
+    }
+    assert!(
+        below > 0 && above > 0,
+        "targets on both sides of the default range"
+    );
+}
+
+#[test]
 fn reset_options_fix_each_part_without_changing_the_others() {
     let mut e = env(Task::Ride, ActionMode::Native);
     e.reset(Some(11), &no_options()).unwrap();

@@ -27,7 +27,10 @@
 //! 5 m/s, drift σ up to 2 m/s, riders of 45–130 kg, targets of 50–130 rpm
 //! and 80–400 W, all five bike presets) and `harsh_riders` (the default
 //! roads and winds with the harsh riders, targets and bikes: a training
-//! distribution that reaches the stress tests' targets without their roads).
+//! distribution that reaches the stress tests' targets without their roads)
+//! and `wide_cadence` (the default distributions but for the harsh target
+//! cadences, 50–130 rpm: the stress tests' cadences and nothing else of
+//! theirs).
 //!
 //! Every random profile starts at distance 0 and elevation 0 and is built
 //! with [`crate::course::Course::from_profile`]: a piece of road length `Δd`
@@ -213,7 +216,7 @@ impl Default for RandomizationConfig {
 }
 
 /// Names of [`RandomizationConfig::profile`].
-pub const PROFILES: [&str; 3] = ["default", "harsh", "harsh_riders"];
+pub const PROFILES: [&str; 4] = ["default", "harsh", "harsh_riders", "wide_cadence"];
 
 impl RandomizationConfig {
     /// The `harsh` distributions of stress tests (module docs' "Profiles"):
@@ -248,12 +251,23 @@ impl RandomizationConfig {
         }
     }
 
-    /// The named distributions: `default`, `harsh` or `harsh_riders` ([`PROFILES`]).
+    /// The `wide_cadence` distributions: the default ones with the harsh
+    /// profile's target cadences (50–130 rpm) and nothing else of it.
+    pub fn wide_cadence() -> Self {
+        RandomizationConfig {
+            target_cadence_rpm: RandomizationConfig::harsh_riders().target_cadence_rpm,
+            ..RandomizationConfig::default()
+        }
+    }
+
+    /// The named distributions: `default`, `harsh`, `harsh_riders` or
+    /// `wide_cadence` ([`PROFILES`]).
     pub fn profile(name: &str) -> Result<Self, EnvError> {
         match name {
             "default" => Ok(RandomizationConfig::default()),
             "harsh" => Ok(RandomizationConfig::harsh()),
             "harsh_riders" => Ok(RandomizationConfig::harsh_riders()),
+            "wide_cadence" => Ok(RandomizationConfig::wide_cadence()),
             other => Err(EnvError::Invalid {
                 field: "randomization profile".into(),
                 message: format!("{other:?} is not one of {PROFILES:?}"),

@@ -18,6 +18,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from velogym import _core
 from velogym.train.checkpoints import Checkpoint, checkpoint_name
 from velogym.train.config import (
     CHECKPOINT_FORMAT,
@@ -228,8 +229,8 @@ class Trainer(abc.ABC):
                                 "the final evaluation keep the task's own reward")  # fmt: skip
         if "randomization" in self.env_kwargs:
             raise TrainingError("--env-kwargs: give the randomization to train with as --profile "
-                                "(default, harsh or harsh_riders), so that it stays out of the exported "
-                                "policy's env kwargs")  # fmt: skip
+                                f"({', '.join(_core.RANDOMIZATION_PROFILES)}), so that it stays out "
+                                "of the exported policy's env kwargs")  # fmt: skip
         self.check_reward_until()
         self.train_randomization = randomization(self.train_profile)
         self.build(ckpt)
