@@ -70,10 +70,10 @@ def _keep_prose_before_a_colon(app, what, name, obj, options, lines):
 
 def _figures(app):
     """Figures drawn by the build, never pasted: the example ride of
-    ``examples/hilly_ride.toml`` (``velogym simulate``), the thesis's power
-    curves (``velogym power-curve``), and the v3 agents beside their baselines
-    (``velogym evaluate``: the suite's Pareto plot, and one ride of the
-    climbing ``hohenzollern`` course), into docs/_generated/ (not committed)."""
+    ``examples/hilly_ride.toml`` (``velogym simulate``) and the thesis's power
+    curves (``velogym power-curve``), into docs/_generated/ (not committed). The
+    agents' figures, which the README shows too, are committed under
+    docs/figures/ by ``tools/agent_figures.py``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -86,31 +86,6 @@ def _figures(app):
     trace = velogym.simulate(str(root / "examples" / "hilly_ride.toml"))
     save_figure(trace_figure(trace, "examples/hilly_ride.toml"), out / "hilly_ride.png")
     save_figure(power_curve_figure(*velogym.power_curves()), out / "power_curves.png")
-    _agent_figures(out, root)
-
-
-#: Each v3 agent of the figures and the baselines beside it: on the Pareto plot, and in
-#: the ride (without fuzzy-shift, whose shifting many times a minute would hide the others).
-AGENT_FIGURES = {"ride": (["agent-ride-v3", "pid-both", "fuzzy-both"],) * 2,
-                 "shift": (["agent-shift-v3", "threshold-shift", "fuzzy-shift"],
-                           ["threshold-shift", "agent-shift-v3"])}  # fmt: skip
-
-
-def _agent_figures(out, root):
-    from velogym.evaluation import evaluate, pareto_points
-    from velogym.evaluation.report import example_ride_figure, pareto_figure
-
-    course = root / "python" / "velogym" / "suites" / "standard-v1" / "hohenzollern.toml"
-    for task, (policies, riders) in AGENT_FIGURES.items():
-        name = f"{task.capitalize()}-v3"
-        suite = evaluate(task, policies, quiet=True, reps=100)
-        pareto_figure({n: p for n, p in pareto_points(suite).items() if n in policies},
-                      out / f"pareto_{task}_v3.png",
-                      title=f"velogym/{name}, suite standard-v1: 36 episodes a policy")  # fmt: skip
-        ride = evaluate(task, riders, scenario_file=str(course), quiet=True, reps=100)
-        example_ride_figure({r.policy.name: r.trace for r in ride.runs if r.policy.name in riders},
-                            out / f"{task}_v3_hohenzollern.png",
-                            title=f"velogym/{name}: the hohenzollern course, its first seed")  # fmt: skip
 
 
 def setup(app):

@@ -80,7 +80,8 @@ def main(argv: list[str]) -> int:
                         sb3_actions=actions)  # fmt: skip
     shutil.copyfile(run / "log.csv", AGENTS / f"{stem}-log.csv")
     print(f"{out}, {stem}-recorded.npz ({len(observations)} observations) and {stem}-log.csv "
-          f"in {AGENTS}; now set SELECTED_AT[...] = {step:_} in velogym/agents/__init__.py")  # fmt: skip
+          f"in {AGENTS}; now set SELECTED_AT[...] = {step:_} in velogym/agents/__init__.py, "
+          "then run tools/readme_figures.py, tools/learning_curves.py and tools/agent_figures.py")  # fmt: skip
     return 0
 
 

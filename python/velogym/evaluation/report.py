@@ -157,8 +157,10 @@ def pareto_figure(
                      fontsize=8)  # fmt: skip
     ax1.set_xlabel("shifts per km")
     ax1.set_ylabel("mean |cadence error| (rpm)")
-    ax1.set_xlim(left=0)
-    ax1.set_ylim(bottom=0)
+    # Room above and right of the highest and rightmost points for their labels.
+    finite = [points[n][:2] for n in names]
+    ax1.set_xlim(0, max([x for x, _ in finite] + [0.0]) * 1.15 or None)
+    ax1.set_ylim(0, max([y for _, y in finite] + [0.0]) * 1.1 or None)
     ax1.grid(alpha=0.3)
     ax1.set_title("error against shifting (o: on the front, x: beaten on both)", fontsize=9)
     variation = [points[n][2] for n in points]
