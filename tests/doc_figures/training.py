@@ -161,6 +161,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _thirteenth(sweeps, k + 3, teacher)
     _fourteenth(sweeps, k + 4)
     _fifteenth(sweeps, k + 5)
+    _sixteenth(sweeps, k + 6)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -234,6 +235,23 @@ def _fifteenth(sweeps: list[dict], k: int) -> None:
     assert [0.4 < v / pid < 0.6 for v in variation(fifteenth)].count(True) == 1
     assert max(_admitted(fifteenth)) < max(_admitted(thirteenth))
     assert all(_off_the_band(fifteenth).values())
+
+
+def _sixteenth(sweeps: list[dict], k: int) -> None:
+    """The training page's sixteenth sweep (index ``k``): the recipe (the thirteenth's
+    command) on the ``wide_cadence`` profile, chosen on twice as many stress-validation rides;
+    no checkpoint admitted; under stress two of its seeds leave the cadence band more often
+    than pid-both beyond the intervals and none stalls more often."""
+    thirteenth, sixteenth = sweeps[k - 3], sweeps[k]
+    assert _changed(thirteenth, sixteenth) == {"profile", "stress_selection"}
+    assert sixteenth["sweep"]["profile"] == "wide_cadence"
+    rides = [s["sweep"]["stress_selection"]["rides"] for s in (thirteenth, sixteenth)]
+    assert rides[1] == 2 * rides[0] == sixteenth["stress"]["rides"]  # "as the stress test's"
+    assert _admitted(sixteenth) == []
+    assert sum(_off_the_band(sixteenth).values()) == 2
+    stress = sixteenth["stress"]
+    pid_hi = stress["baseline"]["pid-both"]["stalled"]["hi"]
+    assert all(f["stalled"]["lo"] <= pid_hi for f in stress["per_seed"].values())
 
 
 def _median_score(sweep: dict) -> float:
