@@ -1217,9 +1217,14 @@ def _prose_pages(v1: dict) -> list[tuple[str, str]]:
     out.append(("docs/thesis.md", f"it passes {_g(panel['set_point'])} rpm as the ramp begins (at "
                 f"{t[first_up + 1]:.1f} s), stays above it into the climb and falls below it for "
                 f"good at {t[last_down + 1]:.1f} s"))  # fmt: skip
-    # --- stress: the exit codes of a stop (128 + the signal), the stop's grace, the v2 table
+    # --- stress: the exit codes of a stop (128 + the signal), the stop's grace, the v2 table,
+    # the paired interval's level (Newcombe's, on stress_report's Wilson intervals)
+    from velogym.evaluation.stress_report import CONFIDENCE as STRESS_CONFIDENCE
+
     commands = _read("python/velogym/cli/commands.py")
     assert "return 128 + int(signum)" in commands
+    stress_command = _read("python/velogym/cli/stress_command.py")
+    assert stress_command.count("return 128 + int(flag.signum)") == 2  # in --policy, --compare
     assert STOP_GRACE_S < 1
     v2_page = " ".join(_read("docs/tasks/v2.md").split())
     v2_rides = re.search(r"`velogym stress --task ride --task-version 2 --profile harsh --rides "
@@ -1229,6 +1234,10 @@ def _prose_pages(v1: dict) -> list[tuple[str, str]]:
         ("docs/stress.md", f"marked `\"partial\": true` (exit {128 + signal.SIGINT} / "
          f"{128 + signal.SIGTERM})"),
         ("docs/stress.md", f"the table of Ride-v2's controllers on {v2_rides} harsh rides"),
+        ("docs/stress.md", f"the comparisons finished before it (exit {128 + signal.SIGINT} / "
+         f"{128 + signal.SIGTERM})"),
+        ("docs/stress.md", f"the difference of the two rates with its {_g(100 * STRESS_CONFIDENCE)} "
+         "% interval for paired"),
         ("docs/ray.md", f"report of the batches that finished from ride 0 (exit "
          f"{128 + signal.SIGINT})"),
     ]  # fmt: skip

@@ -54,6 +54,7 @@ import shift_floor as shift_floor_tool  # tools/shift_floor.py: the grid and its
 import velogym
 from velogym import bench
 from velogym.evaluation import evaluate
+from velogym.evaluation.stress_compare import paired_failures
 from velogym.policies import reference
 from velogym.policies.baselines import ThresholdShiftPolicy
 from velogym.reproduce import compute
@@ -809,31 +810,41 @@ def _score_row(names: tuple[str, ...], suite: dict, against: str, diff: Callable
 
 
 def _stress_rows(task: str, agent: str, baselines: tuple[str, ...]) -> list[str]:
-    """``velogym stress`` of the agent and the classical baselines: each failure kind with
-    its Wilson interval, met when the agent's interval reaches down to every baseline's."""
-    failures = {n: failures_of(stress(task, n, STRESS_RIDES, quiet=True, version=3).report)
-                for n in (agent, *baselines)}  # fmt: skip
+    """``velogym stress`` of the agent and the classical baselines on the same rides: each
+    failure kind with its Wilson interval, and the agent's difference from each baseline
+    with its paired interval; met when no paired interval lies above 0."""
+    runs = {n: stress(task, n, STRESS_RIDES, quiet=True, version=3) for n in (agent, *baselines)}
+    failures = {n: failures_of(run.report) for n, run in runs.items()}
+    paired = {b: paired_failures(runs[agent], runs[b]) for b in baselines}
     rows = ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
-            f"| {' | '.join((agent, *baselines))} | met |",
-            "|" + " --- |" * (len(baselines) + 3)]  # fmt: skip
+            f"| {' | '.join((agent, *baselines))} | "
+            + " | ".join(f"agent - {b} [paired CI]" for b in baselines) + " | met |",
+            "|" + " --- |" * (2 * len(baselines) + 3)]  # fmt: skip
     for kind in STRESS_KINDS:
         a = failures[agent][kind]
-        met = all(a["lo"] <= failures[b][kind]["hi"] for b in baselines) and (
+        met = not any(paired[b][kind]["more_often"] for b in baselines) and (
             kind != "fail_chatter" or a["rate"] <= 0.01
         )
         label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
         label += " (all time)" if kind == "stalled" else ""
         cells = " | ".join(_wilson(failures[n][kind]) for n in (agent, *baselines))
-        rows.append(f"| {label} | {cells} | {'yes' if met else '**no**'} |")
+        diffs = " | ".join(_paired_cell(paired[b][kind]) for b in baselines)
+        rows.append(f"| {label} | {cells} | {diffs} | {'yes' if met else '**no**'} |")
     return rows
+
+
+def _paired_cell(p: dict) -> str:
+    return f"{100 * p['difference']:+.1f} [{100 * p['lo']:+.1f}, {100 * p['hi']:+.1f}]"
 
 
 def _goals_note(task: str, names: tuple[str, ...], baselines: tuple[str, ...]) -> str:
     return (f"`velogym evaluate --task {task} --policy {names[0]} --compare {' '.join(names[1:])}` "
             f"(4 test seeds per scenario) and `velogym stress --task {task} --task-version 3 "
-            f"--policy NAME --rides {STRESS_RIDES}`. Paired CI: the stratified bootstrap of the "
-            "per-episode difference; a ratio goal needs it below 0. Stress: 95 % Wilson "
-            f"intervals, met when the agent's reaches down to {' and '.join(baselines)}'s.")  # fmt: skip
+            f"--policy {names[0]} --rides {STRESS_RIDES} --compare {' '.join(baselines)}`. "
+            "Paired CI: the stratified bootstrap of the per-episode difference; a ratio goal "
+            "needs it below 0. Stress: 95 % Wilson intervals; the differences in percentage "
+            "points on the same rides, with Newcombe's paired interval; met when none lies "
+            "above 0.")  # fmt: skip
 
 
 def agent_goals() -> str:

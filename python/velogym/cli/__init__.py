@@ -21,7 +21,6 @@ from velogym.cli.commands import cmd_evaluate as cmd_evaluate
 from velogym.cli.commands import cmd_power_curve as cmd_power_curve
 from velogym.cli.commands import cmd_reproduce as cmd_reproduce
 from velogym.cli.commands import cmd_simulate as cmd_simulate
-from velogym.cli.commands import cmd_stress as cmd_stress
 from velogym.cli.commands import cmd_train as cmd_train
 from velogym.cli.commands import curve_speeds as curve_speeds
 from velogym.cli.commands import model_option_inputs as model_option_inputs
@@ -33,3 +32,4 @@ from velogym.cli.commands import scenario_inputs as scenario_inputs
 from velogym.cli.commands import summarize as summarize
 from velogym.cli.parser import build_parser as build_parser
 from velogym.cli.parser import main as main
+from velogym.cli.stress_command import cmd_stress as cmd_stress

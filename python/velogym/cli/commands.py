@@ -322,49 +322,6 @@ def _connect_ray(address: str | None) -> None:
     cluster.connect(address or None)
 
 
-def _stress_started(text: str) -> None:
-    print(f"velogym stress: {text}; Ctrl-C stops with a partial report", file=sys.stderr,
-          flush=True)  # fmt: skip
-
-
-def cmd_stress(args: argparse.Namespace) -> int:
-    from velogym.evaluation import stress
-
-    check_int("--rides", args.rides, 1, MAX_RIDES)
-    check_int("--batch", args.batch, 1, MAX_BATCH)
-    check_int("--worst", args.worst, 0, MAX_WORST)
-    check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
-    options = model_options(args)
-    inputs = [*policy_inputs([args.policy], args.task), *model_option_inputs(options)]
-    output.check_folder("--out", args.out, inputs, command="velogym stress",
-                        owned=stress.OUTPUT_FILES)  # fmt: skip
-    out = Path(args.out)
-    _connect_ray(args.ray)
-    flag = stress.StopFlag()
-    with stress.stop_on_signals(flag):
-        result = stress.stress_stoppably(flag, _stress_started, task=args.task,
-                                         policy=args.policy, rides=args.rides,
-                                         profile=args.profile, seed=args.seed, worst=args.worst,
-                                         batch=args.batch, quiet=args.quiet,
-                                         ray=args.ray is not None, options=options,
-                                         version=args.task_version)  # fmt: skip
-        if flag.signum is not None and (result is None or result.rides == 0):
-            output.exit_interrupted(flag.signum)  # no ride finished: --out stays as it was
-        stress.write_outputs(result, out)
-    print(stress.summary(result))
-    print("\nreport.json, rides.csv" + (" and worst/" if result.worst else "") + f" in {out}")
-    if result.partial and flag.signum is not None:
-        left_out = (f"; {result.left_out} rides that finished after an unfinished one in the "
-                    "interrupted batch are left out") if result.left_out else ""  # fmt: skip
-        print(f"velogym: stopped by {stress.signal.Signals(flag.signum).name}; the partial report "
-              f"holds rides 0..{result.rides - 1} ({result.rides} rides){left_out}",
-              file=sys.stderr)  # fmt: skip
-        if result.abandoned:  # its policy is still blocked in predict
-            output.exit_now(128 + int(flag.signum))
-        return 128 + int(flag.signum)
-    return 0
-
-
 def _json_object(option: str, text: str | None) -> dict | None:
     """``text`` parsed as a JSON object, or None when the option was not given."""
     if text is None:

@@ -49,9 +49,9 @@ from velogym.cli.commands import (
     cmd_power_curve,
     cmd_reproduce,
     cmd_simulate,
-    cmd_stress,
     cmd_train,
 )
+from velogym.cli.stress_command import cmd_stress
 from velogym.policies.loading import BASELINES
 
 
@@ -137,7 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Ride N rides from a randomization profile (ride k reset with seed S + k), "
         "count failures by kind with 95 % Wilson intervals, give percentiles of every episode "
         "metric, and write the worst rides as scenario files that `velogym evaluate "
-        "--scenario` replays. Writes report.json, rides.csv and worst/ into --out. Ctrl-C or "
+        "--scenario` replays; --compare rides the same rides with other policies and pairs "
+        "them. Writes report.json, rides.csv and worst/ into --out. Ctrl-C or "
         "SIGTERM stops within a second with a partial report (exit 130 / 143).",
     )
     st.add_argument("--task", required=True, choices=tasks,
@@ -151,6 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=0, help="ride k is reset with seed + k (default 0)")
     st.add_argument("--worst", type=int, default=5,
                     help="worst rides (lowest return) written as scenario files (default 5)")  # fmt: skip
+    st.add_argument("--compare", nargs="+", default=[], metavar="POLICY",
+                    help="ride the same rides with each of these policies after --policy's, "
+                    "and give each failure kind's difference with its paired 95 %% interval "
+                    "(report.json: compared)")  # fmt: skip
     st.add_argument("--out", default="out/stress", help="output folder (default out/stress)")
     st.add_argument("--batch", type=int, default=512,
                     help="rides per vector env, and per Ray task with --ray (default 512; results "
