@@ -467,6 +467,8 @@ def test_randomization_profiles():
     }
     wide = json.loads(velogym._core.randomization_profile("wide_cadence"))
     assert wide == {**default, "target_cadence_rpm": harsh["target_cadence_rpm"]}
+    masses = json.loads(velogym._core.randomization_profile("wide_mass"))
+    assert masses == {**default, "rider_mass_kg": harsh["rider_mass_kg"]}
     env = gym.make("velogym/Ride-v1", randomization=harsh)
     assert json.loads(env.unwrapped.config_json)["randomization"] == harsh
     outside = 0

@@ -16,6 +16,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
 | ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
 | ``cadence-by-scenario`` | the same evaluation of agent-ride-v3, per scenario: the cadence error over all and over feasible time, the share of infeasible time, and what the 0.9 x goal asks of the scenarios other than the fast descent |
+| ``return-terms-v3`` | the same episodes of agent-ride-v3 and the baselines, stepped with their infos: the mean per episode of each reward term, and the rider's power against its target where the agent's shortfall is largest |
 | ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
 | ``shift-floor`` | ``docs/baselines/shift-floor-v3.json`` (``tools/shift_floor.py``: a grid of threshold shifters on Shift-v3's test seeds, the lowest cadence error in hindsight) beside the same evaluation's agent-shift-v3 and baselines |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
@@ -935,6 +936,92 @@ def cadence_by_scenario() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
+#: The reward terms of the v3 tasks as the infos carry them, in the reward table's order.
+REWARD_TERMS = ("cadence", "power", "shift", "shift_recency", "reversal", "force", "stall",
+                "finish")  # fmt: skip
+
+
+def _term_returns(names: tuple[str, ...]) -> tuple[dict, list[str], list]:
+    """Each policy's per-episode sums of every reward term (``reward_<term>`` in the infos)
+    and its episode stats on the suite's test episodes of Ride-v3, as ``velogym evaluate``
+    rides them; with each episode's scenario name and the scenarios."""
+    import numpy as np
+    from velogym.evaluation.runner import make_vec_env, prepare, run_first_episodes
+
+    ev, sources = prepare("ride", names, seed=0, reps=100, version=3)
+    seeds = [s for _, s in ev.episodes]
+    options = [ev.scenarios[j].options for j, _ in ev.episodes]
+    out = {}
+    for source, _ in sources:
+        vec = make_vec_env("ride", len(seeds), source.env_kwargs, source.name, 3)
+        sums = {term: np.zeros(len(seeds)) for term in REWARD_TERMS}
+
+        def on_step(infos: dict, running: np.ndarray, sums: dict = sums) -> None:
+            for term, total in sums.items():
+                total += np.where(running, infos[f"reward_{term}"], 0.0)
+
+        stats, _, _ = run_first_episodes(vec, source.actor(vec), seeds, options, on_step=on_step)
+        vec.close()
+        assert np.allclose(sum(sums.values()), stats["return"]), source.name  # the terms add up
+        out[source.name] = (sums, stats)
+    return out, [ev.scenarios[j].name for j, _ in ev.episodes], ev.scenarios
+
+
+def return_terms() -> str:
+    """Where agent-ride-v3's return goes beside the baselines': the mean per episode of each
+    reward term on the suite's test episodes, then the scenarios where the agent's return
+    is furthest below the best baseline's, with the rider's power against its target."""
+    import numpy as np
+
+    names = (AGENT_V3, *BASELINES_V3)
+    res, scenario_of, scenarios = _term_returns(names)
+    rows = [f"| reward term, mean per test episode | {' | '.join(names)} |",
+            "|" + " --- |" * (len(names) + 1)]  # fmt: skip
+    for term in (*REWARD_TERMS, "return"):
+        cells = [(res[n][1]["return"] if term == "return" else res[n][0][term]).mean()
+                 for n in names]  # fmt: skip
+        label = "**return**" if term == "return" else term.replace("_", " ")
+        rows.append(f"| {label} | " + " | ".join(f"{c:.1f}" for c in cells) + " |")
+    best = max(BASELINES_V3, key=lambda n: res[n][1]["return"].mean())
+    gap = {term: res[AGENT_V3][0][term].mean() - res[best][0][term].mean() for term in REWARD_TERMS}
+    worst_term = min(gap, key=gap.get)
+    by_scenario = {}
+    for sc in dict.fromkeys(scenario_of):
+        m = np.array([s == sc for s in scenario_of])
+        by_scenario[sc] = m
+    behind = sorted(by_scenario, key=lambda sc: (res[AGENT_V3][0][worst_term][by_scenario[sc]]
+                                                 - res[best][0][worst_term][by_scenario[sc]]).mean())[:2]  # fmt: skip
+    power = "mean_rider_power_w"
+    target = {sc.name: sc.options["target_power_w"] for sc in scenarios}
+
+    def shortfall(sc: str) -> float:
+        m = by_scenario[sc]
+        return (res[AGENT_V3][0][worst_term][m] - res[best][0][worst_term][m]).mean()
+
+    # "most of it": the two scenarios give more than half of the suite's mean shortfall
+    assert sum(shortfall(sc) for sc in behind) / len(by_scenario) < gap[worst_term] / 2
+    parts = [
+        f"{sc} ({target[sc]:.0f} W target: it rides at "
+        f"{res[AGENT_V3][1][power][by_scenario[sc]].mean():.0f} W, {best} at "
+        f"{res[best][1][power][by_scenario[sc]].mean():.0f} W; {shortfall(sc):+.0f} of {worst_term})"
+        for sc in behind
+    ]  # fmt: skip
+    note = (
+        f"Sums of each step's reward terms (`reward_<term>` in the infos, the Ride page's reward "
+        f"table) over each of the suite's test episodes, averaged over them; the terms add up "
+        f"to the return. {AGENT_V3}'s mean return is {sum(gap.values()):+.1f} from {best}'s, "
+        f"the best baseline's; its largest shortfall is the {worst_term} term "
+        f"({gap[worst_term]:+.1f}), most of it on " + " and on ".join(parts) + ". Both riders' "
+        "masses lie outside the default training distribution's ({doc}`training`: the "
+        "seventeenth sweep trains on masses that reach them)."
+    )
+    lo, hi = json.loads(velogym._core.randomization_profile("default"))["rider_mass_kg"]
+    mass = {sc.name: sc.options["rider_mass_kg"] for sc in scenarios}
+    assert all(not lo <= mass[sc] <= hi for sc in behind), (behind, mass)
+    begin, end = markers("return-terms-v3")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: The Shift-v3 agent, the baseline of issue 20's goals and the classical shifter.
 AGENT_SHIFT_V3 = "agent-shift-v3"
 SHIFT_BASELINES_V3 = ("fuzzy-shift", "threshold-shift")
@@ -1058,6 +1145,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "reselection-v3": reselection,
     "agent-ride-v3": agent_goals,
     "cadence-by-scenario": cadence_by_scenario,
+    "return-terms-v3": return_terms,
     "agent-shift-v3": agent_shift_goals,
     "shift-floor": shift_floor,
     "bench-env-2026-12-18": functools.partial(

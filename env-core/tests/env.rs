@@ -256,6 +256,36 @@ fn the_wide_cadence_profile_changes_only_the_target_cadences() {
 }
 
 #[test]
+fn the_wide_mass_profile_changes_only_the_rider_masses() {
+    let wide = RandomizationConfig::profile("wide_mass").unwrap();
+    assert_eq!(wide, RandomizationConfig::wide_mass());
+    assert_eq!(
+        RandomizationConfig {
+            rider_mass_kg: RandomizationConfig::default().rider_mass_kg,
+            ..wide.clone()
+        },
+        RandomizationConfig::default()
+    );
+    assert_eq!(wide.rider_mass_kg, [45.0, 130.0]);
+    assert!(PROFILES.contains(&"wide_mass"));
+    let mut e = Env::new(EnvConfig {
+        task: Task::Ride,
+        randomization: wide,
+        ..EnvConfig::default()
+    })
+    .unwrap();
+    let (mut light, mut heavy) = (0, 0);
+    for k in 0..200 {
+        e.reset(Some(k), &no_options()).unwrap();
+        let mass = e.scenario().unwrap().rider_mass_kg;
+        assert!((45.0..=130.0).contains(&mass));
+        light += usize::from(mass < 55.0);
+        heavy += usize::from(mass > 100.0);
+    }
+    assert!(light > 0 && heavy > 0, "masses on both sides of the default range");
+}
+
+#[test]
 fn reset_options_fix_each_part_without_changing_the_others() {
     let mut e = env(Task::Ride, ActionMode::Native);
     e.reset(Some(11), &no_options()).unwrap();

@@ -162,6 +162,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _fourteenth(sweeps, k + 4)
     _fifteenth(sweeps, k + 5)
     _sixteenth(sweeps, k + 6)
+    _seventeenth(sweeps, k + 7)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -252,6 +253,28 @@ def _sixteenth(sweeps: list[dict], k: int) -> None:
     stress = sixteenth["stress"]
     pid_hi = stress["baseline"]["pid-both"]["stalled"]["hi"]
     assert all(f["stalled"]["lo"] <= pid_hi for f in stress["per_seed"].values())
+
+
+def _seventeenth(sweeps: list[dict], k: int) -> None:
+    """The training page's seventeenth sweep (index ``k``): the recipe (the thirteenth's
+    command) on the ``wide_mass`` profile, the stress tests' rider masses, which reach the
+    suite's heavy and light riders and the default ones do not; one checkpoint admitted,
+    below agent-ride-v3 on validation; under stress two seeds leave the cadence band more
+    often than pid-both beyond the intervals."""
+    from velogym import _core, suites
+    from velogym.evaluation.basics import DEFAULT_SUITE
+
+    thirteenth, seventeenth = sweeps[k - 4], sweeps[k]
+    assert _changed(thirteenth, seventeenth) == {"profile"}
+    assert seventeenth["sweep"]["profile"] == "wide_mass"
+    lo, hi = json.loads(_core.randomization_profile("default"))["rider_mass_kg"]
+    wide = json.loads(_core.randomization_profile("wide_mass"))["rider_mass_kg"]
+    masses = {s.name: s.options["rider_mass_kg"] for s in suites.load(DEFAULT_SUITE).scenarios
+              if s.name in ("heavy-rider", "light-rider")}  # fmt: skip
+    assert all(not lo <= m <= hi and wide[0] <= m <= wide[1] for m in masses.values()), masses
+    assert len(_admitted(seventeenth)) == 1
+    assert max(_admitted(seventeenth)) < max(_admitted(thirteenth))
+    assert sum(_off_the_band(seventeenth).values()) == 2
 
 
 def _median_score(sweep: dict) -> float:

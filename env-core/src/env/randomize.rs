@@ -30,7 +30,9 @@
 //! distribution that reaches the stress tests' targets without their roads)
 //! and `wide_cadence` (the default distributions but for the harsh target
 //! cadences, 50–130 rpm: the stress tests' cadences and nothing else of
-//! theirs).
+//! theirs) and `wide_mass` (the default distributions but for the harsh
+//! riders' masses, 45–130 kg, which the suite's heavy and light riders,
+//! 110 and 52 kg, lie in and the default's 55–100 kg do not).
 //!
 //! Every random profile starts at distance 0 and elevation 0 and is built
 //! with [`crate::course::Course::from_profile`]: a piece of road length `Δd`
@@ -216,7 +218,7 @@ impl Default for RandomizationConfig {
 }
 
 /// Names of [`RandomizationConfig::profile`].
-pub const PROFILES: [&str; 4] = ["default", "harsh", "harsh_riders", "wide_cadence"];
+pub const PROFILES: [&str; 5] = ["default", "harsh", "harsh_riders", "wide_cadence", "wide_mass"];
 
 impl RandomizationConfig {
     /// The `harsh` distributions of stress tests (module docs' "Profiles"):
@@ -260,14 +262,24 @@ impl RandomizationConfig {
         }
     }
 
-    /// The named distributions: `default`, `harsh`, `harsh_riders` or
-    /// `wide_cadence` ([`PROFILES`]).
+    /// The `wide_mass` distributions: the default ones with the harsh
+    /// profile's rider masses (45–130 kg) and nothing else of it.
+    pub fn wide_mass() -> Self {
+        RandomizationConfig {
+            rider_mass_kg: RandomizationConfig::harsh_riders().rider_mass_kg,
+            ..RandomizationConfig::default()
+        }
+    }
+
+    /// The named distributions: `default`, `harsh`, `harsh_riders`,
+    /// `wide_cadence` or `wide_mass` ([`PROFILES`]).
     pub fn profile(name: &str) -> Result<Self, EnvError> {
         match name {
             "default" => Ok(RandomizationConfig::default()),
             "harsh" => Ok(RandomizationConfig::harsh()),
             "harsh_riders" => Ok(RandomizationConfig::harsh_riders()),
             "wide_cadence" => Ok(RandomizationConfig::wide_cadence()),
+            "wide_mass" => Ok(RandomizationConfig::wide_mass()),
             other => Err(EnvError::Invalid {
                 field: "randomization profile".into(),
                 message: format!("{other:?} is not one of {PROFILES:?}"),

@@ -248,8 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="randomization profile of the training envs: "
                     f"{', '.join(_core.RANDOMIZATION_PROFILES)} (default: default; harsh: "
                     "velogym stress's distributions; harsh_riders: the default roads and winds "
-                    "with harsh's riders, targets and bikes; wide_cadence: the default ones with "
-                    "harsh's target cadences); validation and the final "
+                    "with harsh's riders, targets and bikes; wide_cadence, wide_mass: the default "
+                    "ones with harsh's target cadences, rider masses); validation and the final "
                     "evaluation ride the suite either way")  # fmt: skip
     tr.add_argument("--warm-start", default=None, metavar="BASELINE",
                     help="fit the new PPO model to a baseline's rides (pid-both, fuzzy-both, "

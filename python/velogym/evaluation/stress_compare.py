@@ -44,8 +44,7 @@ __all__ = [
 
 #: The kinds compared: a stall over all time, the other failures on feasible time
 #: (``report.json``'s ``failures_feasible``), by kind: the per-ride stat.
-PAIRED_KINDS = {"stalled": "stalled", **{k: v for k, v in FEASIBLE_FAILURES.items() if k != "any"},
-                "any": FEASIBLE_FAILURES["any"]}  # fmt: skip
+PAIRED_KINDS = {"stalled": "stalled", **FEASIBLE_FAILURES}
 
 
 def paired_difference(both: int, only_a: int, only_b: int, n: int) -> tuple[float, float, float]:

@@ -364,7 +364,7 @@ class TrainConfig:
     #: ``train_reward_until``.
     reward_until: int | None = None
     #: The randomization profile of the training envs (``velogym._core.randomization_profile``:
-    #: ``default``, ``harsh``, ``harsh_riders`` or ``wide_cadence``); None: ``default``. Validation and the final evaluation ride the
+    #: ``default``, ``harsh``, ``harsh_riders``, ``wide_cadence`` or ``wide_mass``); None: ``default``. Validation and the final evaluation ride the
     #: suite's scenarios, whatever the profile; recorded as ``train_profile``.
     profile: str | None = None
     #: Rayon threads of the SB3 batch (0: one per CPU); RLlib's env runners use one each.
