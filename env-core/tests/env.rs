@@ -282,7 +282,10 @@ fn the_wide_mass_profile_changes_only_the_rider_masses() {
         light += usize::from(mass < 55.0);
         heavy += usize::from(mass > 100.0);
     }
-    assert!(light > 0 && heavy > 0, "masses on both sides of the default range");
+    assert!(
+        light > 0 && heavy > 0,
+        "masses on both sides of the default range"
+    );
 }
 
 #[test]
