@@ -985,19 +985,17 @@ def return_terms() -> str:
     best = max(BASELINES_V3, key=lambda n: res[n][1]["return"].mean())
     gap = {term: res[AGENT_V3][0][term].mean() - res[best][0][term].mean() for term in REWARD_TERMS}
     worst_term = min(gap, key=gap.get)
-    by_scenario = {}
-    for sc in dict.fromkeys(scenario_of):
-        m = np.array([s == sc for s in scenario_of])
-        by_scenario[sc] = m
-    behind = sorted(by_scenario, key=lambda sc: (res[AGENT_V3][0][worst_term][by_scenario[sc]]
-                                                 - res[best][0][worst_term][by_scenario[sc]]).mean())[:2]  # fmt: skip
-    power = "mean_rider_power_w"
-    target = {sc.name: sc.options["target_power_w"] for sc in scenarios}
+    by_scenario = {
+        sc: np.array([s == sc for s in scenario_of]) for sc in dict.fromkeys(scenario_of)
+    }
 
     def shortfall(sc: str) -> float:
         m = by_scenario[sc]
         return (res[AGENT_V3][0][worst_term][m] - res[best][0][worst_term][m]).mean()
 
+    behind = sorted(by_scenario, key=shortfall)[:2]
+    power = "mean_rider_power_w"
+    target = {sc.name: sc.options["target_power_w"] for sc in scenarios}
     # "most of it": the two scenarios give more than half of the suite's mean shortfall
     assert sum(shortfall(sc) for sc in behind) / len(by_scenario) < gap[worst_term] / 2
     parts = [
