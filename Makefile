@@ -52,7 +52,7 @@ demo: develop-core ## The main job on built-in defaults: thesis reproduction, ex
 	$(VENV)/bin/velogym evaluate --task ride --policy agent-ride-v3 --compare pid-both pid-both-v3 fuzzy-both fuzzy-force pid constant --out $(OUT)/evaluate/ride-v3
 	$(VENV)/bin/velogym evaluate --task shift --policy agent-shift-v3 --compare threshold-shift fuzzy-shift constant --out $(OUT)/evaluate/shift-v3
 	$(VENV)/bin/velogym stress --task ride --policy fuzzy-both --rides 2000 --out $(OUT)/stress
-	$(VENV)/bin/velogym stress --task ride --policy agent-ride-v3 --rides 2000 --out $(OUT)/stress-v3
+	$(VENV)/bin/velogym stress --task ride --policy agent-ride-v3 --rides 2000 --compare pid-both-v3 --out $(OUT)/stress-v3
 
 .PHONY: lint
 lint: develop ## cargo fmt --check, cargo clippy -D warnings, ruff, stubtest of the .pyi stubs
