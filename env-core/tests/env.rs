@@ -222,69 +222,67 @@ fn the_harsh_riders_profile_is_the_default_roads_with_the_harsh_riders() {
     assert_eq!(presets.len(), Preset::ALL.len());
 }
 
-#[test]
-fn the_wide_cadence_profile_changes_only_the_target_cadences() {
-    let wide = RandomizationConfig::profile("wide_cadence").unwrap();
-    assert_eq!(wide, RandomizationConfig::wide_cadence());
-    assert_eq!(
-        RandomizationConfig {
-            target_cadence_rpm: RandomizationConfig::default().target_cadence_rpm,
-            ..wide.clone()
-        },
-        RandomizationConfig::default()
-    );
-    assert_eq!(wide.target_cadence_rpm, [50.0, 130.0]);
-    assert!(PROFILES.contains(&"wide_cadence"));
+/// Profile `name` is `built`, the default distributions but for one range
+/// (`range` of the config, set back to the default's by `restore`), which is
+/// `wide`; its draws of the scenario's `drawn` value reach both sides of the
+/// default range over 200 resets.
+fn assert_widens_one_range(
+    name: &str,
+    built: RandomizationConfig,
+    range: fn(&RandomizationConfig) -> [f64; 2],
+    restore: fn(RandomizationConfig) -> RandomizationConfig,
+    drawn: fn(&velogym_core::env::EpisodeScenario) -> f64,
+    wide: [f64; 2],
+) {
+    let profile = RandomizationConfig::profile(name).unwrap();
+    assert_eq!(profile, built);
+    assert!(PROFILES.contains(&name));
+    assert_eq!(range(&profile), wide);
+    assert_eq!(restore(profile.clone()), RandomizationConfig::default());
+    let [lo, hi] = range(&RandomizationConfig::default());
     let mut e = Env::new(EnvConfig {
         task: Task::Ride,
-        randomization: wide,
+        randomization: profile,
         ..EnvConfig::default()
     })
     .unwrap();
     let (mut below, mut above) = (0, 0);
     for k in 0..200 {
         e.reset(Some(k), &no_options()).unwrap();
-        let target = e.scenario().unwrap().target_cadence_rpm;
-        assert!((50.0..=130.0).contains(&target));
-        below += usize::from(target < 70.0);
-        above += usize::from(target > 110.0);
+        let x = drawn(e.scenario().unwrap());
+        assert!((wide[0]..=wide[1]).contains(&x), "{name}: {x}");
+        below += usize::from(x < lo);
+        above += usize::from(x > hi);
     }
     assert!(
         below > 0 && above > 0,
-        "targets on both sides of the default range"
+        "{name}: draws on both sides of [{lo}, {hi}]"
     );
 }
 
 #[test]
-fn the_wide_mass_profile_changes_only_the_rider_masses() {
-    let wide = RandomizationConfig::profile("wide_mass").unwrap();
-    assert_eq!(wide, RandomizationConfig::wide_mass());
-    assert_eq!(
-        RandomizationConfig {
-            rider_mass_kg: RandomizationConfig::default().rider_mass_kg,
-            ..wide.clone()
+fn the_wide_profiles_change_only_their_one_range() {
+    assert_widens_one_range(
+        "wide_cadence",
+        RandomizationConfig::wide_cadence(),
+        |r| r.target_cadence_rpm,
+        |r| RandomizationConfig {
+            target_cadence_rpm: RandomizationConfig::default().target_cadence_rpm,
+            ..r
         },
-        RandomizationConfig::default()
+        |s| s.target_cadence_rpm,
+        [50.0, 130.0],
     );
-    assert_eq!(wide.rider_mass_kg, [45.0, 130.0]);
-    assert!(PROFILES.contains(&"wide_mass"));
-    let mut e = Env::new(EnvConfig {
-        task: Task::Ride,
-        randomization: wide,
-        ..EnvConfig::default()
-    })
-    .unwrap();
-    let (mut light, mut heavy) = (0, 0);
-    for k in 0..200 {
-        e.reset(Some(k), &no_options()).unwrap();
-        let mass = e.scenario().unwrap().rider_mass_kg;
-        assert!((45.0..=130.0).contains(&mass));
-        light += usize::from(mass < 55.0);
-        heavy += usize::from(mass > 100.0);
-    }
-    assert!(
-        light > 0 && heavy > 0,
-        "masses on both sides of the default range"
+    assert_widens_one_range(
+        "wide_mass",
+        RandomizationConfig::wide_mass(),
+        |r| r.rider_mass_kg,
+        |r| RandomizationConfig {
+            rider_mass_kg: RandomizationConfig::default().rider_mass_kg,
+            ..r
+        },
+        |s| s.rider_mass_kg,
+        [45.0, 130.0],
     );
 }
 
