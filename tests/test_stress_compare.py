@@ -88,12 +88,14 @@ def test_compare_pairs_each_ride_with_the_same_ride_of_the_other_policy(tmp_path
 
 @pytest.mark.parametrize(("compare", "needle"),
                          [(["bang-bang"], "unknown policy 'bang-bang'"),
-                          (["pid-both", "pid-both"], "--compare pid-both pid-both: a policy named twice")])  # fmt: skip
+                          (["pid-both", "pid-both"], "--compare pid-both pid-both: a policy named twice"),
+                          (["agent-ride"], "--task-version 3: the policies were trained on another "
+                           "version (agent-ride on v1)")])  # fmt: skip
 def test_a_bad_comparison_exits_2_before_any_ride(tmp_path, capsys, compare, needle):
     out = tmp_path / "s"
     assert main([*ARGS, "--policy", "fuzzy-both", "--compare", *compare, "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("velogym: error: ") and needle in err
+    assert err.startswith("velogym: error: ") and needle in err  # before the first ride
     assert list(tmp_path.iterdir()) == []
 
 

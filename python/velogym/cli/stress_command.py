@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from velogym import output
 from velogym.cli.commands import (
@@ -28,15 +29,19 @@ def _stress_started(text: str) -> None:
           flush=True)  # fmt: skip
 
 
-def _compared_policies(args: argparse.Namespace) -> list[str]:
-    """``--compare``'s policies, each loaded once to check it before any ride."""
+def _compared_policies(args: argparse.Namespace, options: Any) -> list[str]:
+    """``--compare``'s policies, each loaded once before any ride to check it and that it
+    was trained on the task version ``--policy`` rides (as ``evaluate --compare`` checks)."""
+    from velogym.evaluation.basics import resolve_version
     from velogym.policies.loading import load_policy
 
     names = [name.strip() for name in args.compare]
     if len(set(names)) < len(names):
         raise UsageError(f"--compare {' '.join(names)}: a policy named twice")
-    for name in names:
-        load_policy(name, args.task, None)
+    if names:
+        sources = [load_policy(args.policy, args.task, options),
+                   *(load_policy(name, args.task, None) for name in names)]  # fmt: skip
+        resolve_version(args.task_version, sources)
     return names
 
 
@@ -48,7 +53,7 @@ def cmd_stress(args: argparse.Namespace) -> int:
     check_int("--worst", args.worst, 0, MAX_WORST)
     check_int("--seed", args.seed, 0, SEED_LIMIT - 1)
     options = model_options(args)
-    compared = _compared_policies(args)
+    compared = _compared_policies(args, options)
     inputs = [*policy_inputs([args.policy, *compared], args.task), *model_option_inputs(options)]
     output.check_folder("--out", args.out, inputs, command="velogym stress",
                         owned=stress.OUTPUT_FILES)  # fmt: skip
