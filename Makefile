@@ -15,6 +15,14 @@ LATEST_TESTS := tests/test_envs.py tests/test_tasks_v1.py tests/test_array_layou
                 tests/test_api_hostile.py tests/test_baselines.py
 OUT    ?= out
 CARGO  ?= cargo
+# uv writes the installed packages' bytecode (.pyc) at install time, and
+# develop compiles velogym's own (editable) modules. Where
+# PYTHONDONTWRITEBYTECODE is set (as on this project's machines and CI), Python
+# would otherwise compile torch, Ray, matplotlib, ... from source in every
+# process the tests start (importing torch, ray, gymnasium, matplotlib and
+# stable_baselines3 took 13-18 s without the .pyc files, 5-7 s with them, on
+# the 2-core AVX2 EPYC of 2026-12-24 during a training run).
+export UV_COMPILE_BYTECODE := 1
 
 .DEFAULT_GOAL := help
 
@@ -34,11 +42,13 @@ $(VENV)/.created:
 .PHONY: develop
 develop: $(VENV)/.created ## Build the Rust extension into .venv (release) with the test, train, zoo, sbx, ray and docs extras
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --uv --quiet --release --extras test,train,zoo,sbx,ray,docs
+	$(PY) -m compileall -q python
 
 # The main job needs only the package's own dependencies (no PyTorch).
 .PHONY: develop-core
 develop-core: $(VENV)/.created ## Build the Rust extension into .venv (release) with the core dependencies only
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --uv --quiet --release
+	$(PY) -m compileall -q python
 
 .PHONY: demo
 demo: develop-core ## The main job on built-in defaults: thesis reproduction, example ride, power curves, baselines and agents on the suite (v1 and v3), stress

@@ -2,9 +2,12 @@
 the README's text (tools/readme_figures.py --check), and a number that
 drifts from the code fails the check."""
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 TOOL = ROOT / "tools" / "readme_figures.py"
@@ -17,8 +20,36 @@ def run_tool(*args):
                           check=False)  # fmt: skip
 
 
-def test_every_measured_table_is_what_the_code_gives():
-    result = run_tool("--check")
+#: The blocks in groups of about a minute's computing each, so that pytest-xdist's workers
+#: share them (all of them in one process took 4.5 minutes); blocks that read the same
+#: cached evaluation stay together.
+GROUPS = [
+    ("suite-table",),
+    ("agent-ride",),
+    ("suite-table-v2", "stress-v2"),
+    ("suite-table-v3", "thesis-table", "measured-figures", "training-table", "training-v2",
+     "training-v3", "training-shift-v3", "reselection-v3", "shift-floor",
+     "bench-env-2026-12-18", "bench-env", "bench-goals"),
+    ("agent-ride-v3", "cadence-by-scenario"),
+    ("return-terms-v3", "agent-shift-v3"),
+]  # fmt: skip
+
+
+def test_the_groups_hold_every_block_once():
+    spec = importlib.util.spec_from_file_location("readme_figures", TOOL)
+    sys.path.insert(0, str(TOOL.parent))
+    try:
+        tool = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(tool)
+    finally:
+        sys.path.remove(str(TOOL.parent))
+    grouped = [name for group in GROUPS for name in group]
+    assert sorted(grouped) == sorted(tool.BLOCKS)
+
+
+@pytest.mark.parametrize("group", GROUPS, ids=lambda group: group[0])
+def test_every_measured_table_is_what_the_code_gives(group):
+    result = run_tool("--check", *(arg for name in group for arg in ("--block", name)))
     assert result.returncode == 0, result.stderr
 
 
