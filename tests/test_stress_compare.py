@@ -9,6 +9,7 @@ import sys
 import time
 
 import pytest
+import velogym
 from velogym.cli import main
 from velogym.evaluation.stress_compare import PAIRED_KINDS, paired_difference
 
@@ -40,9 +41,12 @@ def test_a_few_discordant_rides_are_not_a_difference():
     assert paired_difference(0, 4, 0, 2000)[1] < 0 < paired_difference(0, 12, 0, 2000)[1]
 
 
-@pytest.mark.parametrize("counts", [(5, -1, 0, 10), (5, 4, 3, 10), (0, 0, 0, 0)])
-def test_impossible_counts_are_refused(counts):
-    with pytest.raises(ValueError, match="paired counts"):
+@pytest.mark.parametrize(("counts", "message"),
+                         [((5, -1, 0, 10), r"only_a = -1 is outside the allowed range 0 or more"),
+                          ((5, 4, 3, 10), r"both \+ only_a \+ only_b = 12 is outside the allowed range 0\.\.=10"),
+                          ((0, 0, 0, 0), r"n = 0 is outside the allowed range 1 or more")])  # fmt: skip
+def test_impossible_counts_are_refused_by_name(counts, message):
+    with pytest.raises(velogym.StatsError, match=message):
         paired_difference(*counts)
 
 

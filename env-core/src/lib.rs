@@ -27,6 +27,7 @@
 //!   PID with a threshold shifter, constant).
 //! - [`scenario`]: TOML/JSON scenario files.
 //! - [`stats`]: aggregate metrics over a suite (IQM, stratified bootstrap CIs, probability of improvement; rliable).
+//! - [`proportions`]: intervals of rates over rides (Wilson; Newcombe's paired difference for two controllers on the same rides).
 
 pub mod batch;
 pub mod bike;
@@ -42,6 +43,7 @@ pub mod integration_error;
 mod json;
 pub mod policy;
 pub mod power_curve;
+pub mod proportions;
 pub mod reproduce;
 pub mod rider;
 pub mod rollout;

@@ -176,9 +176,10 @@ impl Statistic {
 pub struct Interval {
     /// The statistic of the data.
     pub point: f64,
-    /// Lower bound, the `(1 − confidence)/2` bootstrap quantile.
+    /// Lower bound: for a bootstrap, its `(1 − confidence)/2` quantile; for a
+    /// rate, the lower end of its score interval ([`crate::proportions`]).
     pub lo: f64,
-    /// Upper bound, the `1 − (1 − confidence)/2` bootstrap quantile.
+    /// Upper bound: for a bootstrap, its `1 − (1 − confidence)/2` quantile.
     pub hi: f64,
 }
 

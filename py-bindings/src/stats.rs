@@ -1,6 +1,8 @@
 //! `velogym._core` aggregate statistics (`velogym_core::stats`): IQM,
 //! stratified bootstrap intervals, probability of improvement, normalized
-//! scores. Conversion and GIL release only; every computation is in the core.
+//! scores; and the intervals of rates over rides (`velogym_core::proportions`):
+//! Wilson's, and Newcombe's paired difference. Conversion and GIL release
+//! only; every computation is in the core.
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLike1, PyArrayLikeDyn};
@@ -8,6 +10,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use velogym_core::proportions::{self, PairedCounts, Z_95};
 use velogym_core::stats::{self, Interval, Statistic, StatsError as CoreStatsError, MAX_REPS};
 
 create_exception!(
@@ -108,6 +111,43 @@ fn probability_of_improvement(
         .map_err(stats_error)
 }
 
+/// A count argument as a u64, or a message naming it for a negative one.
+fn count_arg(field: &str, value: i64) -> PyResult<u64> {
+    u64::try_from(value).map_err(|_| {
+        StatsError::new_err(format!(
+            "{field} = {value} is outside the allowed range 0 or more (a count)"
+        ))
+    })
+}
+
+/// `(rate, lo, hi)`: `k / n` and its Wilson score interval at the normal
+/// quantile `z` (`Z_95` for 95 %).
+#[pyfunction]
+#[pyo3(signature = (k, n, z))]
+fn wilson_interval(k: i64, n: i64, z: f64) -> PyResult<(f64, f64, f64)> {
+    let (k, n) = (count_arg("k", k)?, count_arg("n", n)?);
+    proportions::wilson_interval(k, n, z)
+        .map(triple)
+        .map_err(stats_error)
+}
+
+/// `(difference, lo, hi)`: the difference of two failure rates on the same `n`
+/// rides, `(only_a − only_b) / n`, with Newcombe's hybrid score interval at
+/// the normal quantile `z`.
+#[pyfunction]
+#[pyo3(signature = (both, only_a, only_b, n, z))]
+fn paired_difference(both: i64, only_a: i64, only_b: i64, n: i64, z: f64) -> PyResult<(f64, f64, f64)> {
+    let counts = PairedCounts {
+        both: count_arg("both", both)?,
+        only_a: count_arg("only_a", only_a)?,
+        only_b: count_arg("only_b", only_b)?,
+        n: count_arg("n", n)?,
+    };
+    proportions::paired_difference(counts, z)
+        .map(triple)
+        .map_err(stats_error)
+}
+
 /// `100 (x − low) / (high − low)` elementwise, an array of `x`'s shape.
 #[pyfunction]
 #[pyo3(signature = (x, low, high))]
@@ -132,6 +172,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stratified_bootstrap, m)?)?;
     m.add_function(wrap_pyfunction!(probability_of_improvement, m)?)?;
     m.add_function(wrap_pyfunction!(normalized_score, m)?)?;
+    m.add_function(wrap_pyfunction!(wilson_interval, m)?)?;
+    m.add_function(wrap_pyfunction!(paired_difference, m)?)?;
+    m.add("Z_95", Z_95)?;
     m.add("StatsError", m.py().get_type::<StatsError>())?;
     Ok(())
 }

@@ -17,6 +17,7 @@ __all__ = [
     "RANDOMIZATION_PROFILES",
     "TASK_VERSIONS",
     "TRACE_COLUMNS",
+    "Z_95",
     "Batch",
     "Env",
     "EnvError",
@@ -31,6 +32,7 @@ __all__ = [
     "__version__",
     "iqm",
     "normalized_score",
+    "paired_difference",
     "preset_power_curve",
     "probability_of_improvement",
     "randomization_profile",
@@ -38,6 +40,7 @@ __all__ = [
     "reproduce_json",
     "run_scenario",
     "stratified_bootstrap",
+    "wilson_interval",
 ]
 
 __version__: str
@@ -52,6 +55,8 @@ PID_BOTH_RIDE_V3: str
 TASK_VERSIONS: list[int]
 FORCE_CONTROLLER_FIS: str
 GEAR_SHIFTER_FIS: str
+#: The standard normal's 97.5 % quantile: the ``z`` of a two-sided 95 % interval.
+Z_95: float
 
 class ScenarioError(ValueError): ...
 class FuzzyError(ValueError): ...
@@ -68,6 +73,10 @@ def reproduce_json() -> str: ...
 def reproduce_choices_json() -> str: ...
 def randomization_profile(name: str) -> str: ...
 def iqm(x: npt.ArrayLike) -> float: ...
+def wilson_interval(k: int, n: int, z: float) -> tuple[float, float, float]: ...
+def paired_difference(
+    both: int, only_a: int, only_b: int, n: int, z: float
+) -> tuple[float, float, float]: ...
 def stratified_bootstrap(
     strata: Sequence[npt.ArrayLike], statistic: str, reps: int, confidence: float, seed: int
 ) -> tuple[float, float, float]: ...

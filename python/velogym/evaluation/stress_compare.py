@@ -4,35 +4,24 @@ Two runs of the same task version, profile and seeds ride the same rides
 (ride ``k`` is reset with seed ``S + k`` whatever the policy), so each
 failure kind gives a 2 x 2 table of rides: failed under both, under the
 first only (``only_a``), under the second only (``only_b``), under neither.
-The difference of the two failure rates, ``(only_a - only_b) / n``, and its
-95 % interval by Newcombe's hybrid score method for paired proportions
-(R. G. Newcombe, *Improved confidence intervals for the difference between
-binomial proportions based on paired data*, Statistics in Medicine 17,
-1998, method 10; one of the two that M. W. Fagerland, S. Lydersen and P.
-Laake recommend, BMC Medical Research Methodology 13:91, 2013): with the
-Wilson intervals ``[l_1, u_1]``, ``[l_2, u_2]`` of the two rates
-``p_1``, ``p_2`` and the phi coefficient of the table with Newcombe's
-continuity correction, ``φ = C / √(product of the four margins)`` where
-``A = both · neither - only_a · only_b`` and ``C = A - n/2`` if
-``A > n/2``, 0 if ``0 ≤ A ≤ n/2``, ``A`` if ``A < 0``,
-
-    lo = d - √((p_1 - l_1)² - 2 φ (p_1 - l_1)(u_2 - p_2) + (u_2 - p_2)²)
-    hi = d + √((u_1 - p_1)² - 2 φ (u_1 - p_1)(p_2 - l_2) + (p_2 - l_2)²)
-
-(``φ = 0`` where its denominator is 0). Pairing removes the rides' own
-spread: the interval of the difference is much narrower than the two rates'
-Wilson intervals say, so a difference the overlapping intervals hide shows.
-A kind is ``more_often`` under the first policy when ``lo > 0``.
+The difference of the two failure rates, ``(only_a - only_b) / n``, has the
+95 % interval of Newcombe's hybrid score method for paired proportions, computed
+in the core (``velogym_core::proportions``, which gives the formula and its
+sources): pairing removes the rides' own spread, so the interval of the
+difference is much narrower than the two rates' Wilson intervals say, and a
+difference their overlap hides shows. A kind is ``more_often`` under the first
+policy when ``lo > 0``.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-from velogym.evaluation.stress_report import FEASIBLE_FAILURES, StressResult, wilson_interval
+from velogym import _core
+from velogym._core import Z_95
+from velogym.evaluation.stress_report import FEASIBLE_FAILURES, StressResult
 
 __all__ = [
     "PAIRED_KINDS",
@@ -48,21 +37,9 @@ PAIRED_KINDS = {"stalled": "stalled", **FEASIBLE_FAILURES}
 
 
 def paired_difference(both: int, only_a: int, only_b: int, n: int) -> tuple[float, float, float]:
-    """``(p_a - p_b, lo, hi)`` for ``n`` paired rides: Newcombe's interval (module docs)."""
-    neither = n - both - only_a - only_b
-    if n <= 0 or min(both, only_a, only_b, neither) < 0:
-        raise ValueError(f"paired counts: both={both}, only_a={only_a}, only_b={only_b} must be "
-                         f"at least 0 and add up to at most n={n} (n at least 1)")  # fmt: skip
-    p1, l1, u1 = wilson_interval(both + only_a, n)
-    p2, l2, u2 = wilson_interval(both + only_b, n)
-    margins = (both + only_a) * (only_b + neither) * (both + only_b) * (only_a + neither)
-    a = both * neither - only_a * only_b
-    corrected = a - n / 2 if a > n / 2 else (0.0 if a >= 0 else a)  # Newcombe's own correction
-    phi = corrected / math.sqrt(margins) if margins else 0.0
-    d = p1 - p2
-    lo = d - math.sqrt(max(0.0, (p1 - l1) ** 2 - 2 * phi * (p1 - l1) * (u2 - p2) + (u2 - p2) ** 2))
-    hi = d + math.sqrt(max(0.0, (u1 - p1) ** 2 - 2 * phi * (u1 - p1) * (p2 - l2) + (p2 - l2) ** 2))
-    return d, max(-1.0, lo), min(1.0, hi)
+    """``(p_a - p_b, lo, hi)`` for ``n`` paired rides: Newcombe's 95 % interval (module docs);
+    a ``velogym.StatsError`` for counts that cannot be."""
+    return _core.paired_difference(both, only_a, only_b, n, Z_95)
 
 
 def paired_failures(a: StressResult, b: StressResult) -> dict[str, dict[str, Any]]:

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from velogym import _core
+from velogym._core import Z_95
 from velogym.evaluation.runner import env_id, stat_keys
 from velogym.policies.loading import PolicySource
 
@@ -41,24 +43,17 @@ FEASIBLE_FAILURES = {"fail_cadence": "fail_cadence_feasible", "fail_chatter": "f
                      "any": "fail_any_feasible"}  # fmt: skip
 PERCENTILES = (5, 25, 50, 75, 95)
 CONFIDENCE = 0.95
-_Z = 1.959963984540054  # the standard normal's 97.5 % quantile
 #: What ``stress`` writes in its folder (``velogym.output.check_folder``
 #: patterns): a folder holding anything else is not replaced.
 OUTPUT_FILES = ("report.json", "rides.csv", "worst/", "worst/ride-*.json")
 
 
-def wilson_interval(k: int, n: int, z: float = _Z) -> tuple[float, float, float]:
-    """The share ``k / n`` and its Wilson score interval (95 % by default)."""
+def wilson_interval(k: int, n: int, z: float = Z_95) -> tuple[float, float, float]:
+    """The share ``k / n`` and its Wilson score interval (95 % by default;
+    ``velogym_core::proportions``); NaNs for no rides (``n`` = 0)."""
     if n <= 0:
         return (math.nan, math.nan, math.nan)
-    p = k / n
-    z2 = z * z
-    denom = 1.0 + z2 / n
-    centre = (p + z2 / (2 * n)) / denom
-    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / denom
-    lo = 0.0 if k == 0 else max(0.0, float(centre - half))  # exact ends (no rounding residue)
-    hi = 1.0 if k == n else min(1.0, float(centre + half))
-    return (p, lo, hi)
+    return _core.wilson_interval(k, n, z)
 
 
 @dataclass
