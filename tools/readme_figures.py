@@ -1011,7 +1011,8 @@ def return_terms() -> str:
         f"the best baseline's; its largest shortfall is the {worst_term} term "
         f"({gap[worst_term]:+.1f}), most of it on " + " and on ".join(parts) + ". Both riders' "
         "masses lie outside the default training distribution's ({doc}`training`: the "
-        "seventeenth sweep trains on masses that reach them)."
+        "seventeenth sweep trains on masses that reach them, the eighteenth with twice the "
+        "power weight; neither is shipped)."
     )
     lo, hi = json.loads(velogym._core.randomization_profile("default"))["rider_mass_kg"]
     mass = {sc.name: sc.options["rider_mass_kg"] for sc in scenarios}

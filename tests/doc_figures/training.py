@@ -163,6 +163,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _fifteenth(sweeps, k + 5)
     _sixteenth(sweeps, k + 6)
     _seventeenth(sweeps, k + 7)
+    _eighteenth(sweeps, k + 8)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -275,6 +276,42 @@ def _seventeenth(sweeps: list[dict], k: int) -> None:
     assert len(_admitted(seventeenth)) == 1
     assert max(_admitted(seventeenth)) < max(_admitted(thirteenth))
     assert sum(_off_the_band(seventeenth).values()) == 2
+
+
+def _eighteenth(sweeps: list[dict], k: int) -> None:
+    """The training page's eighteenth sweep (index ``k``): the recipe (the thirteenth's
+    command) with twice the task's power weight in training; no checkpoint admitted; two of
+    the fallback's choices above agent-ride-v3 on validation and in test return, both as
+    high as pid-both-v3's within the intervals; under stress every seed leaves the cadence
+    band more often than pid-both beyond the intervals and one stalls more often."""
+    from velogym.train.recipes import RECIPES
+
+    thirteenth, eighteenth = sweeps[k - 5], sweeps[k]
+    assert _changed(thirteenth, eighteenth) == {"reward"}
+    assert (
+        json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["w_power"] is None
+    )
+    source = _read("env-core/src/env/reward.rs")  # None: the task's default, RIDE_POWER_WEIGHT
+    task = float(re.search(r"pub const RIDE_POWER_WEIGHT: f64 = ([\d.]+);", source)[1])
+    doubled = {**RECIPES["agent-ride-v3"].reward, "w_power": 2 * task}
+    assert eighteenth["sweep"]["reward"] == doubled
+    phrase = f"""(`--reward '{{"w_power": {2 * task:.1f}}}'` over the task's {_g(task)};"""
+    assert phrase in " ".join(_read(TRAINING).split()), phrase
+    assert _admitted(eighteenth) == []
+    ours = max(_admitted(thirteenth))  # agent-ride-v3's validation score
+    per_seed = eighteenth["summary"]["per_seed"]
+    above = [p for p in per_seed if p["selected_validation"]["val_score"] > ours]
+    shipped = thirteenth["summary"]["per_seed"][_shipped(sweeps, "agent-ride-v3")[2]]
+    assert len(above) == 2
+    assert all(p["test"]["return"]["point"] > shipped["test"]["return"]["point"] for p in above)
+    pid = per_seed[0]["test"]["pid-both-v3"]["return"]
+    overlap = [p["test"]["return"]["lo"] <= pid["hi"] and pid["lo"] <= p["test"]["return"]["hi"]
+               for p in above]  # fmt: skip
+    assert all(overlap)
+    assert all(_off_the_band(eighteenth).values())
+    stress = eighteenth["stress"]
+    pid_hi = stress["baseline"]["pid-both"]["stalled"]["hi"]
+    assert [f["stalled"]["lo"] > pid_hi for f in stress["per_seed"].values()].count(True) == 1
 
 
 def _median_score(sweep: dict) -> float:
