@@ -164,6 +164,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _sixteenth(sweeps, k + 6)
     _seventeenth(sweeps, k + 7)
     _eighteenth(sweeps, k + 8)
+    _nineteenth(sweeps, k + 9)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -312,6 +313,34 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
     stress = eighteenth["stress"]
     pid_hi = stress["baseline"]["pid-both"]["stalled"]["hi"]
     assert [f["stalled"]["lo"] > pid_hi for f in stress["per_seed"].values()].count(True) == 1
+
+
+def _nineteenth(sweeps: list[dict], k: int) -> None:
+    """The training page's nineteenth sweep (index ``k``): the recipe (the thirteenth's
+    command) with half the task's shift cost in training; one checkpoint admitted, above
+    agent-ride-v3 on validation; its test cadence error below pid-both-v3's and within
+    agent-ride-v3's interval; under stress it does not leave the cadence band more often
+    than pid-both beyond the intervals, the other two seeds do."""
+    from velogym.train.recipes import RECIPES
+
+    thirteenth, nineteenth = sweeps[k - 6], sweeps[k]
+    assert _changed(thirteenth, nineteenth) == {"reward"}
+    task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["shift_cost"]
+    assert nineteenth["sweep"]["reward"] == {**RECIPES["agent-ride-v3"].reward,
+                                             "shift_cost": task / 2}  # fmt: skip
+    phrase = f"""(`--reward '{{"shift_cost": {_g(task / 2)}}}'` over the task's {_g(task)})"""
+    assert phrase in " ".join(_read(TRAINING).split()), phrase
+    (admitted,) = _admitted(nineteenth)
+    assert admitted > max(_admitted(thirteenth))  # agent-ride-v3's validation score
+    per_seed = nineteenth["summary"]["per_seed"]
+    (best,) = (p for p in per_seed if p["selected_met_rule"])
+    err = "mean_abs_cadence_error_rpm"
+    shipped = thirteenth["summary"]["per_seed"][_shipped(sweeps, "agent-ride-v3")[2]]
+    ours = shipped["test"][err]["point"]
+    assert best["test"][err]["point"] < best["test"]["pid-both-v3"][err]["point"]
+    assert best["test"][err]["lo"] <= ours <= best["test"][err]["hi"]
+    off = _off_the_band(nineteenth)
+    assert not off[str(best["seed"])] and sum(off.values()) == 2
 
 
 def _median_score(sweep: dict) -> float:
