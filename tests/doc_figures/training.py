@@ -341,6 +341,14 @@ def _nineteenth(sweeps: list[dict], k: int) -> None:
     assert best["test"][err]["lo"] <= ours <= best["test"][err]["hi"]
     off = _off_the_band(nineteenth)
     assert not off[str(best["seed"])] and sum(off.values()) == 2
+    # the checkpoint kept for shipping is the admitted one, of this sweep's run
+    kept = "docs/training/candidates/ride-v3-shift-seed-0"
+    assert f"`{kept}/`" in _read(TRAINING)
+    step = best["selected_step"]
+    meta = json.loads(_read(f"{kept}/checkpoints/step-{step:012d}/checkpoint.json"))
+    assert (meta["seed"], meta["steps"]) == (best["seed"], step)
+    assert meta["train_reward"] == nineteenth["sweep"]["reward"]
+    assert json.loads(_read(f"{kept}/velogym.json"))["seed"] == best["seed"]
 
 
 def _median_score(sweep: dict) -> float:
