@@ -786,8 +786,7 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
     kwargs, reward = (json.loads(train[train.index(o) + 1]) for o in ("--env-kwargs", "--reward"))
     shipped = MlpPolicy.load(ROOT / "python/velogym/agents/ride-ppo.npz").env_kwargs
     assert {k: shipped[k] for k in kwargs} == kwargs
-    rust_reward = (ROOT / "env-core/src/env/reward.rs").read_text(encoding="utf-8")
-    power = float(re.search(r"pub const RIDE_POWER_WEIGHT: f64 = ([\d.]+);", rust_reward)[1])
+    power = training.ride_power_weight()
     assert r1["w_power"] is None  # the task's default, RIDE_POWER_WEIGHT
     change, levels = kwargs["max_force_change"], kwargs["force_levels"]
     step = 2 * change / (levels - 1)

@@ -137,7 +137,7 @@ pub fn paired_difference(counts: PairedCounts, z: f64) -> Result<Interval, Stats
         n,
     } = counts;
     let neither = counts.neither()?;
-    check_z(z)?;
+    // `wilson_interval` checks `z`.
     let first = wilson_interval(both + only_a, n, z)?;
     let second = wilson_interval(both + only_b, n, z)?;
     let (p1, l1, u1) = (first.point, first.lo, first.hi);

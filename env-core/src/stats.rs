@@ -179,7 +179,8 @@ pub struct Interval {
     /// Lower bound: for a bootstrap, its `(1 − confidence)/2` quantile; for a
     /// rate, the lower end of its score interval ([`crate::proportions`]).
     pub lo: f64,
-    /// Upper bound: for a bootstrap, its `1 − (1 − confidence)/2` quantile.
+    /// Upper bound: for a bootstrap, its `1 − (1 − confidence)/2` quantile;
+    /// for a rate, the upper end of its score interval.
     pub hi: f64,
 }
 

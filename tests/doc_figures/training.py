@@ -39,6 +39,13 @@ def _g(x: float) -> str:
     return f"{x:g}"
 
 
+def ride_power_weight() -> float:
+    """The Ride tasks' default power weight, ``RIDE_POWER_WEIGHT`` of the core (the
+    reward's ``w_power`` is None in a task's configuration: the task's default)."""
+    source = _read("env-core/src/env/reward.rs")
+    return float(re.search(r"pub const RIDE_POWER_WEIGHT: f64 = ([\d.]+);", source)[1])
+
+
 def _spaced(n: int) -> str:
     """``n`` with its thousands apart, as the pages spell it (262 144)."""
     return f"{n:,}".replace(",", " ")
@@ -292,8 +299,7 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
     assert (
         json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["w_power"] is None
     )
-    source = _read("env-core/src/env/reward.rs")  # None: the task's default, RIDE_POWER_WEIGHT
-    task = float(re.search(r"pub const RIDE_POWER_WEIGHT: f64 = ([\d.]+);", source)[1])
+    task = ride_power_weight()
     doubled = {**RECIPES["agent-ride-v3"].reward, "w_power": 2 * task}
     assert eighteenth["sweep"]["reward"] == doubled
     phrase = f"""(`--reward '{{"w_power": {2 * task:.1f}}}'` over the task's {_g(task)};"""
