@@ -861,7 +861,7 @@ def _typed_parameters(v1: dict, r1: dict, sim: dict, steps: int) -> list[tuple[s
 def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
     """The training page's words on the tenth Ride-v3 sweep (agent-ride-v3 before pid-both-v3's
     start) and the one before it (their record, ``docs/training/sweeps-v3.json``) and the
-    recipe's training reward."""
+    recipe's training reward, as the agents page gives it."""
     from velogym.train.recipes import RECIPES
 
     words = {1: "One", 2: "Two", 3: "Three"}
@@ -878,12 +878,20 @@ def _ride_v3_sweep_figures() -> list[tuple[str, str]]:
     fast = sum(t is not None and t <= 180 for t in times[1])  # "within three minutes"
     assert fast == len(times[1]) - 1 and times[1].count(None) == 1  # "the third never did"
     assert times[0].count(None) == 1  # "nor did one seed of the sweep before it"
-    return [("docs/training.md", f"The ninth raises the force-ceiling cost of training from "
-             f"{_g(costs[0])} to a whole step's reward"),
-            ("docs/training.md", f"{words[fast]} of the {words[len(times[1])].lower()} seeds of "
-             "the tenth sweep below reached fuzzy-both's validation cadence error within "
-             "three minutes"),
-            ("docs/agents.md", f"'{{\"force_ceiling_cost\": {recipe.reward['force_ceiling_cost']}}}'")]  # fmt: skip
+    return [
+        (
+            "docs/training.md",
+            f"The ninth raises the force-ceiling cost of training from "
+            f"{_g(costs[0])} to a whole step's reward",
+        ),
+        (
+            "docs/training.md",
+            f"{words[fast]} of the {words[len(times[1])].lower()} seeds of "
+            "the tenth sweep below reached fuzzy-both's validation cadence error within "
+            "three minutes",
+        ),
+        ("docs/agents.md", f"'{json.dumps(dict(recipe.reward))}'"),
+    ]  # the recipe's reward
 
 
 def _fine_error_figures() -> list[tuple[str, str]]:

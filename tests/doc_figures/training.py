@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
-            12: "twelfth", 13: "thirteenth"}  # fmt: skip
+            12: "twelfth", 13: "thirteenth", 19: "nineteenth"}  # fmt: skip
 WORDS = {3: "three", 10: "ten", 12: "twelve", 20: "twentieth"}
 NUMBERS = {5: "Five", 9: "Nine"}
 
@@ -178,9 +178,9 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
 def _thirteenth(sweeps: list[dict], k: int, teacher: str) -> None:
     """The training page's thirteenth sweep (index ``k``): the twelfth's command with the
     error integral observed; two seeds admitted by the stress-aware rule, the best above the
-    tenth's choice and the teacher on validation, so it is agent-ride-v3 now; under the
-    stress test that seed leaves the cadence band more often than pid-both beyond the
-    intervals, and the tenth's choice does not."""
+    tenth's choice and the teacher on validation, so it was agent-ride-v3 until the
+    nineteenth; under the stress test that seed leaves the cadence band more often than
+    pid-both beyond the intervals, and the tenth's choice does not."""
     from velogym.baselines import make_policy
     from velogym.evaluation.runner import make_vec_env
     from velogym.policies import BASELINE_ENV_KWARGS
@@ -203,11 +203,19 @@ def _thirteenth(sweeps: list[dict], k: int, teacher: str) -> None:
     per_seed = thirteenth["summary"]["per_seed"]
     best = max((p for p in per_seed if p["selected_met_rule"]),
                key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
-    assert best["seed"] == 0  # "its first seed is agent-ride-v3 now"
-    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, best["seed"])
+    assert best == _thirteenths_agent(thirteenth) and best["seed"] == 0  # "its first seed"
+    assert thirteenth["name"].endswith("(agent-ride-v3 before the cheaper shifts)")
+    assert _shipped(sweeps, "agent-ride-v3")[0] == k + 6  # "until the nineteenth"
     assert _off_the_band(thirteenth)[str(best["seed"])]
     pid_hi = thirteenth["stress"]["baseline"]["pid-both"]["fail_cadence"]["hi"]
     assert tenth_stress["fail_cadence"]["lo"] <= pid_hi  # "which the tenth's choice does not"
+
+
+def _thirteenths_agent(thirteenth: dict) -> dict:
+    """The thirteenth sweep's seed that was agent-ride-v3 before the nineteenth's: the best
+    validation score of the seeds whose choice met the sweep's rule."""
+    return max((p for p in thirteenth["summary"]["per_seed"] if p["selected_met_rule"]),
+               key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
 
 
 def _fourteenth(sweeps: list[dict], k: int) -> None:
@@ -228,12 +236,11 @@ def _fifteenth(sweeps: list[dict], k: int) -> None:
     every seed's test force variation below every seed's of the thirteenth, one about half
     pid-both's; the best stress-aware choice below agent-ride-v3 on validation; under stress
     every seed leaves the cadence band more often than pid-both beyond the intervals."""
-    from velogym.train.recipes import RECIPES
 
     thirteenth, fifteenth = sweeps[k - 2], sweeps[k]
     assert _changed(thirteenth, fifteenth) == {"reward"}
     task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["force_cost"]
-    priced = {**RECIPES["agent-ride-v3"].reward, "force_cost": 3}
+    priced = {**thirteenth["sweep"]["reward"], "force_cost": 3}
     assert (task, fifteenth["sweep"]["reward"]) == (1, priced)
     var = "force_variation_per_s"
 
@@ -292,7 +299,6 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
     the fallback's choices above agent-ride-v3 on validation and in test return, both as
     high as pid-both-v3's within the intervals; under stress every seed leaves the cadence
     band more often than pid-both beyond the intervals and one stalls more often."""
-    from velogym.train.recipes import RECIPES
 
     thirteenth, eighteenth = sweeps[k - 5], sweeps[k]
     assert _changed(thirteenth, eighteenth) == {"reward"}
@@ -300,15 +306,15 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
         json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["w_power"] is None
     )
     task = ride_power_weight()
-    doubled = {**RECIPES["agent-ride-v3"].reward, "w_power": 2 * task}
+    doubled = {**thirteenth["sweep"]["reward"], "w_power": 2 * task}
     assert eighteenth["sweep"]["reward"] == doubled
     phrase = f"""(`--reward '{{"w_power": {2 * task:.1f}}}'` over the task's {_g(task)};"""
     assert phrase in " ".join(_read(TRAINING).split()), phrase
     assert _admitted(eighteenth) == []
-    ours = max(_admitted(thirteenth))  # agent-ride-v3's validation score
+    shipped = _thirteenths_agent(thirteenth)
+    ours = shipped["selected_validation"]["val_score"]
     per_seed = eighteenth["summary"]["per_seed"]
     above = [p for p in per_seed if p["selected_validation"]["val_score"] > ours]
-    shipped = thirteenth["summary"]["per_seed"][_shipped(sweeps, "agent-ride-v3")[2]]
     assert len(above) == 2
     assert all(p["test"]["return"]["point"] > shipped["test"]["return"]["point"] for p in above)
     pid = per_seed[0]["test"]["pid-both-v3"]["return"]
@@ -322,39 +328,33 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
 
 
 def _nineteenth(sweeps: list[dict], k: int) -> None:
-    """The training page's nineteenth sweep (index ``k``): the recipe (the thirteenth's
-    command) with half the task's shift cost in training; one checkpoint admitted, above
-    agent-ride-v3 on validation; its test cadence error below pid-both-v3's and within
-    agent-ride-v3's interval; under stress it does not leave the cadence band more often
-    than pid-both beyond the intervals, the other two seeds do."""
+    """The training page's nineteenth sweep (index ``k``): the recipe as it was (the
+    thirteenth's command) with half the task's shift cost in training, the recipe since; one
+    checkpoint admitted, above the thirteenth's agent on validation, so it is agent-ride-v3
+    now; its test cadence error below pid-both-v3's and within the thirteenth's agent's
+    interval; under stress it does not leave the cadence band more often than pid-both
+    beyond the intervals, the other two seeds do."""
     from velogym.train.recipes import RECIPES
 
     thirteenth, nineteenth = sweeps[k - 6], sweeps[k]
     assert _changed(thirteenth, nineteenth) == {"reward"}
     task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["shift_cost"]
-    assert nineteenth["sweep"]["reward"] == {**RECIPES["agent-ride-v3"].reward,
-                                             "shift_cost": task / 2}  # fmt: skip
+    halved = {**thirteenth["sweep"]["reward"], "shift_cost": task / 2}
+    assert nineteenth["sweep"]["reward"] == halved == RECIPES["agent-ride-v3"].reward
     phrase = f"""(`--reward '{{"shift_cost": {_g(task / 2)}}}'` over the task's {_g(task)})"""
     assert phrase in " ".join(_read(TRAINING).split()), phrase
+    before = _thirteenths_agent(thirteenth)
     (admitted,) = _admitted(nineteenth)
-    assert admitted > max(_admitted(thirteenth))  # agent-ride-v3's validation score
+    assert admitted > before["selected_validation"]["val_score"]
     per_seed = nineteenth["summary"]["per_seed"]
     (best,) = (p for p in per_seed if p["selected_met_rule"])
+    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, best["seed"]) and best["seed"] == 0
     err = "mean_abs_cadence_error_rpm"
-    shipped = thirteenth["summary"]["per_seed"][_shipped(sweeps, "agent-ride-v3")[2]]
-    ours = shipped["test"][err]["point"]
+    ours = before["test"][err]["point"]
     assert best["test"][err]["point"] < best["test"]["pid-both-v3"][err]["point"]
     assert best["test"][err]["lo"] <= ours <= best["test"][err]["hi"]
     off = _off_the_band(nineteenth)
     assert not off[str(best["seed"])] and sum(off.values()) == 2
-    # the checkpoint kept for shipping is the admitted one, of this sweep's run
-    kept = "docs/training/candidates/ride-v3-shift-seed-0"
-    assert f"`{kept}/`" in _read(TRAINING)
-    step = best["selected_step"]
-    meta = json.loads(_read(f"{kept}/checkpoints/step-{step:012d}/checkpoint.json"))
-    assert (meta["seed"], meta["steps"]) == (best["seed"], step)
-    assert meta["train_reward"] == nineteenth["sweep"]["reward"]
-    assert json.loads(_read(f"{kept}/velogym.json"))["seed"] == best["seed"]
 
 
 def _median_score(sweep: dict) -> float:
@@ -448,6 +448,16 @@ def _defaults() -> list[tuple[str, str]]:
     ]  # fmt: skip
 
 
+def _shows_the_sweep(agent: str, figure: str, pages: tuple[str, ...] = (README, AGENTS)) -> None:
+    """``pages`` show, as every seed of ``agent``'s sweep, the learning curves ``figure`` of
+    the sweep it was shipped from."""
+    folders = {README: "docs/learning-curves", AGENTS: "learning-curves"}
+    for page, folder in ((page, folders[page]) for page in pages):
+        (shown,) = re.findall(rf"!\[every seed of {agent}'s sweep\]\({folder}/([^)]+)\)",
+                              _read(page))  # fmt: skip
+        assert shown == figure, (page, shown, figure)
+
+
 def _ride_v3_sweeps() -> list[tuple[str, str]]:
     """The Ride-v3 sweeps as the training page tells them: what each changed (their
     record's options), the baselines' dwell, the fine error's scale, the figures' captions."""
@@ -492,7 +502,8 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     assert sorted(captions) == list(range(len(sweeps)))
     costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, tenth)}
     eleventh, twelfth = _after_the_tenth(sweeps, tenth)
-    assert shipped == tenth + 3
+    assert shipped == tenth + 9
+    _shows_the_sweep("agent-ride-v3", f"sweep-v3-{shipped}.png")
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
         7: f"every seed with a {_net(net)} network",
@@ -501,10 +512,11 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         tenth + 1: f"every seed with the learning rate from {eleventh[0]} over {eleventh[1]} M "
         "env-steps",
         tenth + 2: f"every seed started from {twelfth}'s rides",
-        shipped: f"every seed started from {twelfth}'s rides with the error integral observed "
-        "(agent-ride-v3)",
-        shipped + 1: "every seed on the harsh riders' profile",
-        shipped + 2: "every seed with force changes priced three times over",
+        tenth + 3: f"every seed started from {twelfth}'s rides with the error integral "
+        "observed (agent-ride-v3 before the cheaper shifts)",
+        tenth + 4: "every seed on the harsh riders' profile",
+        tenth + 5: "every seed with force changes priced three times over",
+        shipped: "every seed with half the task's shift cost (agent-ride-v3)",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
@@ -540,6 +552,7 @@ def _shift_v3_sweeps() -> list[tuple[str, str]]:
     options = [s["sweep"] for s in sweeps]
     k, first, _ = _shipped(sweeps, "agent-shift-v3")
     assert k == 0 and first["sweep"]["reward_until"] == recipe.reward_until
+    _shows_the_sweep("agent-shift-v3", f"sweep-shift-v3-{k}.png", (README,))
     dwell = baselines.ThresholdShiftPolicy(gym.make("velogym/Shift-v3")).config["min_interval_s"]
     assert recipe.env_kwargs["min_shift_interval_s"] == dwell
     # the second sweep's gamma and its horizon, a control period / (1 - gamma)
@@ -623,10 +636,12 @@ def _goals() -> list[tuple[str, str]]:
     error = "mean_abs_cadence_error_rpm"
     (ride,) = (g[2] for g in _constant("tools/readme_figures.py", "SUITE_GOALS") if g[1] == error)
     (shift,) = (g[2] for g in _constant("tools/readme_figures.py", "SHIFT_GOALS") if g[1] == error)
-    # agent-ride-v3 (README): "shifts less than half as often as either PID", "holds the
-    # cadence more closely than every baseline beyond the noise, but not by the goal's
-    # margin", "its return is above pid-both's and below pid-both-v3's", "on harsh rides it
-    # leaves the cadence band more often than either PID"
+    # agent-ride-v3 (README): "holds the cadence more closely than every baseline beyond the
+    # noise, but not by the goal's margin", "shifts N % less often than pid-both-v3 (the goal
+    # asks for half)", "its force varies less than pid-both-v3's and more than pid-both's",
+    # "its return is level with pid-both-v3's within the noise and above pid-both's", "on harsh
+    # rides it stalls less often than either PID but leaves the cadence band a little more
+    # often, beyond the paired intervals"; (agents page) "though it scores above both"
     title = r"mean \|cadence error\| rpm ≤ {} x {}'s"
     row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "pid-both-v3"))
     agent, pid, pid_v3, fuzzy = map(float, row[1:5])
@@ -638,15 +653,21 @@ def _goals() -> list[tuple[str, str]]:
     assert agent < min(baselines) and re.search(r"\[-[\d.]+, -[\d.]+\]", row[5]), row
     row = _goal_row(README, "agent-ride-v3", "shifts/km ≤ 0.5 x pid-both-v3's")
     agent, pid, pid_v3 = map(float, row[1:4])
-    assert agent < 0.5 * min(pid, pid_v3), row
+    assert 0.5 * pid_v3 < agent < min(pid, pid_v3) and row[-1] == "**no**", row
+    fewer = f"shifts {100 * (1 - agent / pid_v3):.0f} % less often than"  # pid-both-v3
+    row = _goal_row(README, "agent-ride-v3", "force variation /s ≤ fuzzy-both's")
+    agent, pid, pid_v3 = map(float, row[1:4])
+    assert pid < agent < pid_v3, row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both-v3's")
-    assert re.search(r"return -\d+ \[-\d+, -\d+\]", row[5]), row
+    assert re.search(r"return [+-]\d+ \[-\d+, \+\d+\]", row[5]), row
+    agent, *baselines = map(float, row[1:4])
+    assert agent > max(baselines), row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both's")
     assert re.search(r"return \+\d+ \[\+\d+, \+\d+\]", row[5]), row
+    row = _goal_row(README, "agent-ride-v3", "stalled (all time)")
+    assert all(re.fullmatch(r"-[\d.]+ \[-[\d.]+, -[\d.]+\]", cell) for cell in row[4:6]), row
     row = _goal_row(README, "agent-ride-v3", "fail_cadence")
-    low = float(re.search(r"\[([\d.]+),", row[1])[1])
-    highs = [float(re.search(r", ([\d.]+)\]", cell)[1]) for cell in row[2:4]]
-    assert low > max(highs) and row[-1] == "**no**", row
+    assert re.fullmatch(r"\+[\d.]+ \[\+[\d.]+, \+[\d.]+\]", row[4]) and row[-1] == "**no**", row
     # agent-shift-v3: above threshold-shift's beyond the noise, below fuzzy-shift's, but not by
     # the goal's margin
     row = _goal_row(AGENTS, "agent-shift-v3", title.format(_g(shift), "fuzzy-shift"))
@@ -656,7 +677,7 @@ def _goals() -> list[tuple[str, str]]:
         "≤ 1 x threshold-shift's", "≤ threshold-shift's"))  # fmt: skip
     low = float(re.search(r"\[([+-][\d.]+),", row[4])[1])
     assert low > 0, row  # beyond the noise
-    return [(AGENTS, f"'s but not {100 * (1 - shift):.0f} % lower")]
+    return [(AGENTS, f"'s but not {100 * (1 - shift):.0f} % lower"), (README, fewer)]
 
 
 def _stress_choice() -> list[tuple[str, str]]:

@@ -66,7 +66,7 @@ RECIPES: dict[str, Recipe] = {
             "observe_power_error": True,
             "observe_error_integral": True,
         },
-        reward={"force_ceiling_cost": 3.0},
+        reward={"force_ceiling_cost": 3.0, "shift_cost": 2.5},
         warm_start="pid-both-v3",
         select_stress=1000,
     ),
