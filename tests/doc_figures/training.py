@@ -172,6 +172,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _seventeenth(sweeps, k + 7)
     _eighteenth(sweeps, k + 8)
     _nineteenth(sweeps, k + 9)
+    _twentieth(sweeps, k + 10)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -355,6 +356,40 @@ def _nineteenth(sweeps: list[dict], k: int) -> None:
     assert best["test"][err]["lo"] <= ours <= best["test"][err]["hi"]
     off = _off_the_band(nineteenth)
     assert not off[str(best["seed"])] and sum(off.values()) == 2
+
+
+def _twentieth(sweeps: list[dict], k: int) -> None:
+    """The training page's twentieth sweep (index ``k``): the nineteenth's command (the
+    recipe) on the ``harsh_riders`` profile, as the fourteenth the thirteenth's; one
+    checkpoint admitted, below agent-ride-v3 on validation; under stress its seeds close
+    together, their median below the nineteenth's, two of three off the band beyond the
+    intervals and every one more often than agent-ride-v3; on the test seeds every seed's
+    cadence error above agent-ride-v3's, two seeds' force variation below pid-both's."""
+    from velogym.train.recipes import RECIPES
+
+    thirteenth, fourteenth, nineteenth, twentieth = (sweeps[k - i] for i in (7, 6, 1, 0))
+    assert _changed(nineteenth, twentieth) == {"profile"} == _changed(thirteenth, fourteenth)
+    assert twentieth["sweep"]["profile"] == fourteenth["sweep"]["profile"] == "harsh_riders"
+    assert twentieth["sweep"]["reward"] == RECIPES["agent-ride-v3"].reward  # "the recipe"
+    _, shipped_sweep, seed = _shipped(sweeps, "agent-ride-v3")
+    agent = shipped_sweep["summary"]["per_seed"][seed]
+    (admitted,) = _admitted(twentieth)
+    assert admitted < agent["selected_validation"]["val_score"]
+
+    def band(sweep: dict) -> list[float]:
+        return sorted(f["fail_cadence"]["rate"] for f in sweep["stress"]["per_seed"].values())
+
+    ours = nineteenth["stress"]["per_seed"][str(seed)]["fail_cadence"]["rate"]
+    assert band(twentieth)[-1] - band(twentieth)[0] < 0.25 * (
+        band(nineteenth)[-1] - band(nineteenth)[0]
+    )
+    assert statistics.median(band(twentieth)) < statistics.median(band(nineteenth))
+    assert sum(_off_the_band(twentieth).values()) == 2 and band(twentieth)[0] > ours
+    err, var = "mean_abs_cadence_error_rpm", "force_variation_per_s"
+    per_seed = twentieth["summary"]["per_seed"]
+    assert all(p["test"][err]["point"] > agent["test"][err]["point"] for p in per_seed)
+    pid = per_seed[0]["test"]["pid-both"][var]["point"]
+    assert [p["test"][var]["point"] < pid for p in per_seed].count(True) == 2
 
 
 def _median_score(sweep: dict) -> float:
