@@ -173,6 +173,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _eighteenth(sweeps, k + 8)
     _nineteenth(sweeps, k + 9)
     _twentieth(sweeps, k + 10)
+    _twenty_first(sweeps, k + 11)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -392,6 +393,49 @@ def _twentieth(sweeps: list[dict], k: int) -> None:
     assert [p["test"][var]["point"] < pid for p in per_seed].count(True) == 2
 
 
+def _twenty_first(sweeps: list[dict], k: int) -> None:
+    """The training page's twenty-first sweep (index ``k``): the recipe with a shift cost in
+    training between the task's and the nineteenth's; every seed shifting less than every
+    seed of the nineteenth and at most half as often as pid-both-v3 (which agent-ride-v3
+    does not, the thirteenth's agent did); two checkpoints admitted, both below agent-ride-v3
+    on validation; under stress two seeds within pid-both's intervals, their median below the
+    nineteenth's; every seed's test cadence error above agent-ride-v3's."""
+    from velogym.train.recipes import RECIPES
+
+    thirteenth, nineteenth, last = sweeps[k - 8], sweeps[k - 2], sweeps[k]
+    assert _changed(nineteenth, last) == {"reward"}
+    task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["shift_cost"]
+    cost = last["sweep"]["reward"]["shift_cost"]
+    assert last["sweep"]["reward"] == {**RECIPES["agent-ride-v3"].reward, "shift_cost": cost}
+    assert nineteenth["sweep"]["reward"]["shift_cost"] < cost < task
+    phrase = f"""(`--reward '{{"shift_cost": {_g(cost)}}}'`)"""
+    assert phrase in " ".join(_read(TRAINING).split()), phrase
+    _, shipped_sweep, seed = _shipped(sweeps, "agent-ride-v3")
+    agent = shipped_sweep["summary"]["per_seed"][seed]
+    km, err = "shifts_per_km", "mean_abs_cadence_error_rpm"
+
+    def shifts(sweep: dict) -> list[float]:
+        return [p["test"][km]["point"] for p in sweep["summary"]["per_seed"]]
+
+    pid_v3 = last["summary"]["per_seed"][0]["test"]["pid-both-v3"][km]["point"]
+    assert max(shifts(last)) < min(shifts(nineteenth)) and max(shifts(last)) <= 0.5 * pid_v3
+    assert agent["test"][km]["point"] > 0.5 * pid_v3  # "which agent-ride-v3 does not"
+    assert _thirteenths_agent(thirteenth)["test"][km]["point"] <= 0.5 * pid_v3
+    admitted = _admitted(last)
+    assert len(admitted) == 2 and max(admitted) < agent["selected_validation"]["val_score"]
+    off = _off_the_band(last)
+    assert sum(off.values()) == 1
+
+    def median_band(sweep: dict) -> float:
+        return statistics.median(
+            f["fail_cadence"]["rate"] for f in sweep["stress"]["per_seed"].values()
+        )
+
+    assert median_band(last) < median_band(nineteenth)
+    assert all(p["test"][err]["point"] > agent["test"][err]["point"]
+               for p in last["summary"]["per_seed"])  # fmt: skip
+
+
 def _median_score(sweep: dict) -> float:
     return statistics.median(p["selected_validation"]["val_score"]
                              for p in sweep["summary"]["per_seed"])  # fmt: skip
@@ -552,6 +596,9 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         tenth + 4: "every seed on the harsh riders' profile",
         tenth + 5: "every seed with force changes priced three times over",
         shipped: "every seed with half the task's shift cost (agent-ride-v3)",
+        shipped + 1: "every seed of the nineteenth's command on the harsh riders' profile",
+        shipped
+        + 2: f"every seed with a shift cost of {_g(options[shipped + 2]['reward']['shift_cost'])}",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
