@@ -113,6 +113,23 @@ def _admitted(sweep: dict) -> list[float]:
             if p["selected_met_rule"]]  # fmt: skip
 
 
+def _task_reward() -> dict:
+    """Ride-v3's own reward configuration (``w_power`` None: the core's default)."""
+    return json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]
+
+
+def _band_rates(sweep: dict) -> list[float]:
+    """Each seed's rate of leaving the cadence band under the stress test, lowest first."""
+    return sorted(f["fail_cadence"]["rate"] for f in sweep["stress"]["per_seed"].values())
+
+
+def _shipped_seed(sweeps: list[dict], agent: str) -> dict:
+    """The record (``summary.per_seed``) of the seed the shipped agent ``agent`` is."""
+    _, sweep, seed = _shipped(sweeps, agent)
+    (record,) = (p for p in sweep["summary"]["per_seed"] if p["seed"] == seed)
+    return record
+
+
 def _off_the_band(sweep: dict) -> dict[str, bool]:
     """By seed: whether its choice leaves the cadence band under the stress test more often
     than pid-both beyond the intervals."""
@@ -241,7 +258,7 @@ def _fifteenth(sweeps: list[dict], k: int) -> None:
 
     thirteenth, fifteenth = sweeps[k - 2], sweeps[k]
     assert _changed(thirteenth, fifteenth) == {"reward"}
-    task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["force_cost"]
+    task = _task_reward()["force_cost"]
     priced = {**thirteenth["sweep"]["reward"], "force_cost": 3}
     assert (task, fifteenth["sweep"]["reward"]) == (1, priced)
     var = "force_variation_per_s"
@@ -304,9 +321,7 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
 
     thirteenth, eighteenth = sweeps[k - 5], sweeps[k]
     assert _changed(thirteenth, eighteenth) == {"reward"}
-    assert (
-        json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["w_power"] is None
-    )
+    assert _task_reward()["w_power"] is None
     task = ride_power_weight()
     doubled = {**thirteenth["sweep"]["reward"], "w_power": 2 * task}
     assert eighteenth["sweep"]["reward"] == doubled
@@ -340,7 +355,7 @@ def _nineteenth(sweeps: list[dict], k: int) -> None:
 
     thirteenth, nineteenth = sweeps[k - 6], sweeps[k]
     assert _changed(thirteenth, nineteenth) == {"reward"}
-    task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["shift_cost"]
+    task = _task_reward()["shift_cost"]
     halved = {**thirteenth["sweep"]["reward"], "shift_cost": task / 2}
     assert nineteenth["sweep"]["reward"] == halved == RECIPES["agent-ride-v3"].reward
     phrase = f"""(`--reward '{{"shift_cost": {_g(task / 2)}}}'` over the task's {_g(task)})"""
@@ -372,20 +387,15 @@ def _twentieth(sweeps: list[dict], k: int) -> None:
     assert _changed(nineteenth, twentieth) == {"profile"} == _changed(thirteenth, fourteenth)
     assert twentieth["sweep"]["profile"] == fourteenth["sweep"]["profile"] == "harsh_riders"
     assert twentieth["sweep"]["reward"] == RECIPES["agent-ride-v3"].reward  # "the recipe"
-    _, shipped_sweep, seed = _shipped(sweeps, "agent-ride-v3")
-    agent = shipped_sweep["summary"]["per_seed"][seed]
+    agent = _shipped_seed(sweeps, "agent-ride-v3")
     (admitted,) = _admitted(twentieth)
     assert admitted < agent["selected_validation"]["val_score"]
 
-    def band(sweep: dict) -> list[float]:
-        return sorted(f["fail_cadence"]["rate"] for f in sweep["stress"]["per_seed"].values())
-
-    ours = nineteenth["stress"]["per_seed"][str(seed)]["fail_cadence"]["rate"]
-    assert band(twentieth)[-1] - band(twentieth)[0] < 0.25 * (
-        band(nineteenth)[-1] - band(nineteenth)[0]
-    )
-    assert statistics.median(band(twentieth)) < statistics.median(band(nineteenth))
-    assert sum(_off_the_band(twentieth).values()) == 2 and band(twentieth)[0] > ours
+    ours = nineteenth["stress"]["per_seed"][str(agent["seed"])]["fail_cadence"]["rate"]
+    theirs, before = _band_rates(twentieth), _band_rates(nineteenth)
+    assert theirs[-1] - theirs[0] < 0.25 * (before[-1] - before[0])  # "close together"
+    assert statistics.median(theirs) < statistics.median(before)
+    assert sum(_off_the_band(twentieth).values()) == 2 and theirs[0] > ours
     err, var = "mean_abs_cadence_error_rpm", "force_variation_per_s"
     per_seed = twentieth["summary"]["per_seed"]
     assert all(p["test"][err]["point"] > agent["test"][err]["point"] for p in per_seed)
@@ -404,14 +414,13 @@ def _twenty_first(sweeps: list[dict], k: int) -> None:
 
     thirteenth, nineteenth, last = sweeps[k - 8], sweeps[k - 2], sweeps[k]
     assert _changed(nineteenth, last) == {"reward"}
-    task = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]["shift_cost"]
+    task = _task_reward()["shift_cost"]
     cost = last["sweep"]["reward"]["shift_cost"]
     assert last["sweep"]["reward"] == {**RECIPES["agent-ride-v3"].reward, "shift_cost": cost}
     assert nineteenth["sweep"]["reward"]["shift_cost"] < cost < task
     phrase = f"""(`--reward '{{"shift_cost": {_g(cost)}}}'`)"""
     assert phrase in " ".join(_read(TRAINING).split()), phrase
-    _, shipped_sweep, seed = _shipped(sweeps, "agent-ride-v3")
-    agent = shipped_sweep["summary"]["per_seed"][seed]
+    agent = _shipped_seed(sweeps, "agent-ride-v3")
     km, err = "shifts_per_km", "mean_abs_cadence_error_rpm"
 
     def shifts(sweep: dict) -> list[float]:
@@ -426,12 +435,7 @@ def _twenty_first(sweeps: list[dict], k: int) -> None:
     off = _off_the_band(last)
     assert sum(off.values()) == 1
 
-    def median_band(sweep: dict) -> float:
-        return statistics.median(
-            f["fail_cadence"]["rate"] for f in sweep["stress"]["per_seed"].values()
-        )
-
-    assert median_band(last) < median_band(nineteenth)
+    assert statistics.median(_band_rates(last)) < statistics.median(_band_rates(nineteenth))
     assert all(p["test"][err]["point"] > agent["test"][err]["point"]
                for p in last["summary"]["per_seed"])  # fmt: skip
 
@@ -582,6 +586,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, tenth)}
     eleventh, twelfth = _after_the_tenth(sweeps, tenth)
     assert shipped == tenth + 9
+    dearer = options[shipped + 2]["reward"]["shift_cost"]
     _shows_the_sweep("agent-ride-v3", f"sweep-v3-{shipped}.png")
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
@@ -597,8 +602,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         tenth + 5: "every seed with force changes priced three times over",
         shipped: "every seed with half the task's shift cost (agent-ride-v3)",
         shipped + 1: "every seed of the nineteenth's command on the harsh riders' profile",
-        shipped
-        + 2: f"every seed with a shift cost of {_g(options[shipped + 2]['reward']['shift_cost'])}",
+        shipped + 2: f"every seed with a shift cost of {_g(dearer)}",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
