@@ -19,6 +19,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``return-terms-v3`` | the same episodes of agent-ride-v3 and the baselines, stepped with their infos: the mean per episode of each reward term, and the rider's power against its target where the agent's shortfall is largest |
 | ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
 | ``shift-floor`` | ``docs/baselines/shift-floor-v3.json`` (``tools/shift_floor.py``: a grid of threshold shifters on Shift-v3's test seeds, the lowest cadence error in hindsight) beside the same evaluation's agent-shift-v3 and baselines |
+| ``stress-targets`` | ``docs/training/stress-targets-v3.json`` (``tools/stress_targets.py``: the stress goal's 2000 harsh rides of agent-ride-v3 and pid-both as ridden and with their target cadences clamped into the training range), by the rides' target cadence |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
 | ``bench-env-2026-12-18`` | the same table from ``docs/benchmarks/bench-env-2026-12-18-avx2.json``, the measurement of 2026-12-18 on an AVX2 machine, kept as the record |
@@ -52,10 +53,12 @@ from pathlib import Path
 
 import gymnasium as gym
 import shift_floor as shift_floor_tool  # tools/shift_floor.py: the grid and its choice
+import stress_targets as stress_targets_tool  # tools/stress_targets.py: its record, rendered
 import velogym
 from velogym import bench
 from velogym.evaluation import evaluate
 from velogym.evaluation.stress_compare import paired_failures
+from velogym.evaluation.stress_report import StressResult
 from velogym.policies import reference
 from velogym.policies.baselines import ThresholdShiftPolicy
 from velogym.reproduce import compute
@@ -810,11 +813,18 @@ def _score_row(names: tuple[str, ...], suite: dict, against: str, diff: Callable
             f"| {met} |")  # fmt: skip
 
 
+@functools.cache
+def _stress_run(task: str, policy: str) -> StressResult:
+    """``velogym stress`` of ``policy`` on the v3 task's :data:`STRESS_RIDES` harsh rides,
+    once for every block that shows it."""
+    return stress(task, policy, STRESS_RIDES, quiet=True, version=3)
+
+
 def _stress_rows(task: str, agent: str, baselines: tuple[str, ...]) -> list[str]:
     """``velogym stress`` of the agent and the classical baselines on the same rides: each
     failure kind with its Wilson interval, and the agent's difference from each baseline
     with its paired interval; met when no paired interval lies above 0."""
-    runs = {n: stress(task, n, STRESS_RIDES, quiet=True, version=3) for n in (agent, *baselines)}
+    runs = {n: _stress_run(task, n) for n in (agent, *baselines)}
     failures = {n: failures_of(run.report) for n, run in runs.items()}
     paired = {b: paired_failures(runs[agent], runs[b]) for b in baselines}
     rows = ["", f"| velogym stress, {STRESS_RIDES} harsh rides: failure on feasible time "
@@ -1128,6 +1138,20 @@ def shift_floor() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
+def stress_targets() -> str:
+    """agent-ride-v3's stress cadence failures against pid-both's, as ridden and with the
+    rides' target cadences clamped into the training range (``tools/stress_targets.py``)."""
+    doc = json.loads(stress_targets_tool.RECORD.read_text(encoding="utf-8"))
+    for name in stress_targets_tool.POLICIES:  # the record's rides as ridden are the stress goal's
+        run = _stress_run(doc["task"], name)
+        ride = (run.rides, run.config["seed"], run.config["profile"]["name"])
+        assert ride == (doc["rides"], doc["seed"], doc["profile"]), name
+        failing = [k for k, failed in enumerate(run.stats[doc["stat"]]) if failed > 0]
+        assert failing == doc["failed"][name]["as_ridden"], name
+    begin, end = markers("stress-targets")
+    return "\n".join([begin, "", stress_targets_tool.render(), "", end])
+
+
 #: Every block: its name and the function writing it.
 BLOCKS: dict[str, Callable[[], str]] = {
     "suite-table": table,
@@ -1147,6 +1171,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "return-terms-v3": return_terms,
     "agent-shift-v3": agent_shift_goals,
     "shift-floor": shift_floor,
+    "stress-targets": stress_targets,
     "bench-env-2026-12-18": functools.partial(
         bench_env_table, BENCH_EARLIER, "bench-env-2026-12-18"
     ),
