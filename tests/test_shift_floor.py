@@ -3,13 +3,13 @@ docs/agents.md's shift-floor block): the grid's policies are the threshold shift
 the grid's parameters, the record's best points evaluate now to what it says, and the
 check fails on a record that differs."""
 
-import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import gymnasium as gym
+import tool_modules
 import velogym  # noqa: F401  (registers the tasks)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -17,10 +17,7 @@ TOOL = ROOT / "tools" / "shift_floor.py"
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("shift_floor", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return tool_modules.load("shift_floor")
 
 
 def test_each_grid_point_is_the_threshold_shifter_with_its_parameters():

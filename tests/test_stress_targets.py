@@ -1,30 +1,28 @@
-"""agent-ride-v3's stress failures with the rides' target cadences clamped into the training
-range (tools/stress_targets.py, rendered as docs/agents.md's stress-targets block, whose
+"""agent-ride-v3's stress failures with the rides' target cadences clamped into the default
+profile's range (tools/stress_targets.py, rendered as docs/agents.md's stress-targets block, whose
 rides as ridden tools/readme_figures.py checks against ``velogym stress``): clamping changes
 the target and nothing else, a record that differs is caught, and the record's first rides
 ride now as it says."""
 
 import copy
-import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
+
+import tool_modules
 
 ROOT = Path(__file__).resolve().parent.parent
 TOOL = ROOT / "tools" / "stress_targets.py"
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("stress_targets", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return tool_modules.load("stress_targets")
 
 
 def test_clamping_moves_the_target_into_the_range_and_nothing_else():
     tool = _tool()
-    assert tool.training_range() == (70.0, 110.0)
+    assert tool.default_range() == (70.0, 110.0)
     options = tool.ride_options(40)
     out = tool.clamped(options, 70.0, 110.0)
     moved = 0

@@ -80,7 +80,13 @@ def test_options_given_win_over_the_recipes_key_by_key(tmp_path):
     assert cfg.env_kwargs == {**recipe.env_kwargs, "max_episode_steps": 150}
     assert cfg.reward == {"force_ceiling_cost": 0, "shift_cost": 1}
     assert cfg.warm_start == "fuzzy-both"
+    assert cfg.profile == recipe.profile == "wide_cadence"
+    given, _, _ = config_of(
+        "velogym train --recipe agent-ride-v3 --profile harsh", tmp_path / "run"
+    )
+    assert given.profile == "harsh"
     shift, _, _ = config_of("velogym train --recipe agent-shift-v3", tmp_path / "run")
+    assert shift.profile is None
     assert (shift.reward_until, shift.steps) == (8_000_000, 24_000_000)
 
 
@@ -131,6 +137,7 @@ def test_a_recipe_trains_as_a_user_runs_it(tmp_path):
     assert (
         meta["train_reward"] == recipe.reward and meta["warm_start"]["teacher"] == recipe.warm_start
     )
+    assert meta["train_profile"] == recipe.profile
     first = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[1]
     header = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[0]
     row = dict(zip(header.split(","), map(float, first.split(",")), strict=True))

@@ -19,7 +19,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``return-terms-v3`` | the same episodes of agent-ride-v3 and the baselines, stepped with their infos: the mean per episode of each reward term, and the rider's power against its target where the agent's shortfall is largest |
 | ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
 | ``shift-floor`` | ``docs/baselines/shift-floor-v3.json`` (``tools/shift_floor.py``: a grid of threshold shifters on Shift-v3's test seeds, the lowest cadence error in hindsight) beside the same evaluation's agent-shift-v3 and baselines |
-| ``stress-targets`` | ``docs/training/stress-targets-v3.json`` (``tools/stress_targets.py``: the stress goal's 2000 harsh rides of agent-ride-v3 and pid-both as ridden and with their target cadences clamped into the training range), by the rides' target cadence |
+| ``stress-targets`` | ``docs/training/stress-targets-v3.json`` (``tools/stress_targets.py``: the stress goal's 2000 harsh rides of agent-ride-v3 and pid-both as ridden and with their target cadences clamped into the default profile's range), by the rides' target cadence |
 | ``bench-env`` | ``docs/benchmarks/bench-env.json``, the ``velogym bench env`` run that ``tools/bench_table.py`` measured (timings are the machine's, so they are rendered from the measurement, not rerun), with the accuracy of v2's physics step from ``docs/integration.md`` (written by the core's ``integration_table`` example and checked by its tests) |
 | ``bench-goals`` | the same measurement's issue-19 goals, for the README |
 | ``bench-env-2026-12-18`` | the same table from ``docs/benchmarks/bench-env-2026-12-18-avx2.json``, the measurement of 2026-12-18 on an AVX2 machine, kept as the record |
@@ -1140,7 +1140,7 @@ def shift_floor() -> str:
 
 def stress_targets() -> str:
     """agent-ride-v3's stress cadence failures against pid-both's, as ridden and with the
-    rides' target cadences clamped into the training range (``tools/stress_targets.py``)."""
+    rides' target cadences clamped into the default profile's range (``tools/stress_targets.py``)."""
     doc = json.loads(stress_targets_tool.RECORD.read_text(encoding="utf-8"))
     for name in stress_targets_tool.POLICIES:  # the record's rides as ridden are the stress goal's
         run = _stress_run(doc["task"], name)

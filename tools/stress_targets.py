@@ -1,8 +1,9 @@
-"""How much of agent-ride-v3's excess of stress cadence failures its target cadences
+"""How much of agent-ride-v3's excess of stress cadence failures the rides' target cadences
 explain: the 2000 harsh rides of issue 20's stress goal (``velogym stress --task ride
 --task-version 3 --rides 2000``, ride k reset with seed k) ridden by the agent and by
 ``pid-both`` as they are, and again with each ride's target cadence clamped into the
-training range (the default profile's 70-110 rpm), everything else of the ride the same:
+default profile's range (70-110 rpm, the default training distribution's; the stress
+tests' reach 50-130), everything else of the ride the same:
 the ride's reset options as ``VectorEnv.replay_options`` gives them, the same reset seed,
 so the same wind. A ride whose target already lies in the range is the same ride both
 ways. Written to ``docs/training/stress-targets-v3.json`` (the rides that leave the cadence
@@ -48,8 +49,8 @@ def profile(name: str) -> dict[str, Any]:
     return json.loads(value) if isinstance(value, str) else value
 
 
-def training_range() -> tuple[float, float]:
-    """The default profile's target cadences, rpm: the agent's training range."""
+def default_range() -> tuple[float, float]:
+    """The default profile's target cadences, rpm."""
     lo, hi = profile("default")["target_cadence_rpm"]
     return float(lo), float(hi)
 
@@ -91,7 +92,7 @@ def failures(policy: str, options: list[dict[str, Any]] | None, rides: int) -> l
 
 def ride_all(rides: int) -> dict[str, Any]:
     """Every policy's failing rides, both ways, and each ride's target cadence."""
-    lo, hi = training_range()
+    lo, hi = default_range()
     options = ride_options(rides)
     return {
         "format": FORMAT, "task": TASK, "task_version": VERSION, "profile": PROFILE,
@@ -109,7 +110,7 @@ def differences(doc: dict[str, Any], now: dict[str, Any]) -> list[str]:
     rides = now["rides"]
     wrong = []
     if now["range_rpm"] != doc["range_rpm"]:
-        wrong.append(f"the training range is {now['range_rpm']}, the record's {doc['range_rpm']}")
+        wrong.append(f"the range is {now['range_rpm']}, the record's {doc['range_rpm']}")
     if now["target_cadence_rpm"] != doc["target_cadence_rpm"][:rides]:
         wrong.append("the rides' target cadences differ from the record's")
     for name, ways in doc["failed"].items():
@@ -148,7 +149,7 @@ def render(doc: dict[str, Any] | None = None) -> str:
     targets = doc["target_cadence_rpm"]
     inside = {k for k, t in enumerate(targets) if lo <= t <= hi}
     bands = {f"under {lo:g} rpm": {k for k, t in enumerate(targets) if t < lo},
-             f"{lo:g}-{hi:g} rpm (the training range)": inside,
+             f"{lo:g}-{hi:g} rpm (the default profile's)": inside,
              f"above {hi:g} rpm": {k for k, t in enumerate(targets) if t > hi},
              "all": set(range(doc["rides"]))}  # fmt: skip
     agent, baseline = POLICIES
@@ -173,7 +174,7 @@ def render(doc: dict[str, Any] | None = None) -> str:
         f"--task-version {doc['task_version']} --profile {doc['profile']} --seed {doc['seed']}`), "
         f"each failure the ride leaving the cadence band on feasible time (`{doc['stat']}`), "
         f"ridden as they are and again with the ride's target cadence clamped into the "
-        f"training range, the rest of the ride the same (its reset options and seed): "
+        f"default profile's range, the rest of the ride the same (its reset options and seed): "
         f"`python tools/stress_targets.py`, recorded in `docs/training/stress-targets-v3.json`. "
         f"As ridden, {agent} fails {said[0]}; with the targets clamped, {said[1]}."
     )

@@ -12,6 +12,7 @@ the generated goals blocks they are checked against.
 """
 
 import ast
+import csv
 import inspect
 import itertools
 import json
@@ -26,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
-            12: "twelfth", 13: "thirteenth", 19: "nineteenth"}  # fmt: skip
+            12: "twelfth", 13: "thirteenth", 19: "nineteenth", 22: "twenty-second"}  # fmt: skip
 WORDS = {3: "three", 10: "ten", 12: "twelve", 20: "twentieth"}
 NUMBERS = {5: "Five", 9: "Nine"}
 
@@ -69,15 +70,19 @@ def _sweeps(name: str) -> list[dict]:
 
 def _shipped(sweeps: list[dict], agent: str) -> tuple[int, dict, int]:
     """(index, sweep, seed) of the shipped agent ``agent`` in its sweeps' record: the sweep
-    named after it, the seed whose chosen checkpoint the agent is, asserted to be the best
-    validation score of the seeds whose choice met the sweep's rule."""
-    from velogym.agents import SELECTED_AT
+    named after it, the seed whose validation log has the shipped log's row at the agent's
+    checkpoint, asserted to be the best validation score of the seeds whose choice met the
+    sweep's rule."""
+    from velogym.agents import SELECTED_AT, log_path
 
     (k,) = (k for k, s in enumerate(sweeps) if s["name"].endswith(f"({agent})"))
-    per_seed = [p for p in sweeps[k]["summary"]["per_seed"] if p["selected_met_rule"]]
-    (seed,) = (p["seed"] for p in per_seed if p["selected_step"] == SELECTED_AT[agent])
-    best = max(per_seed, key=lambda p: p["selected_validation"]["val_score"])
-    assert best["seed"] == seed, (agent, seed)  # "the seed by the best validation score"
+    step = SELECTED_AT[agent]
+    with log_path(agent).open(encoding="utf-8") as f:
+        (row,) = (r for r in csv.DictReader(f) if r["steps"] and int(r["steps"]) == step)
+    (seed,) = (int(s) for s, log in sweeps[k]["logs"].items()
+               for r in log if r["steps"] == step and r["val_score"] == float(row["val_score"]))  # fmt: skip
+    best = _best_admitted(sweeps[k])
+    assert best["seed"] == seed and best["selected_step"] == step, (agent, seed)
     return k, sweeps[k], seed
 
 
@@ -121,13 +126,6 @@ def _task_reward() -> dict:
 def _band_rates(sweep: dict) -> list[float]:
     """Each seed's rate of leaving the cadence band under the stress test, lowest first."""
     return sorted(f["fail_cadence"]["rate"] for f in sweep["stress"]["per_seed"].values())
-
-
-def _shipped_seed(sweeps: list[dict], agent: str) -> dict:
-    """The record (``summary.per_seed``) of the seed the shipped agent ``agent`` is."""
-    _, sweep, seed = _shipped(sweeps, agent)
-    (record,) = (p for p in sweep["summary"]["per_seed"] if p["seed"] == seed)
-    return record
 
 
 def _off_the_band(sweep: dict) -> dict[str, bool]:
@@ -191,6 +189,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _nineteenth(sweeps, k + 9)
     _twentieth(sweeps, k + 10)
     _twenty_first(sweeps, k + 11)
+    _twenty_second(sweeps, k + 12)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -222,18 +221,20 @@ def _thirteenth(sweeps: list[dict], k: int, teacher: str) -> None:
     per_seed = thirteenth["summary"]["per_seed"]
     best = max((p for p in per_seed if p["selected_met_rule"]),
                key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
-    assert best == _thirteenths_agent(thirteenth) and best["seed"] == 0  # "its first seed"
+    assert best == _best_admitted(thirteenth) and best["seed"] == 0  # "its first seed"
     assert thirteenth["name"].endswith("(agent-ride-v3 before the cheaper shifts)")
-    assert _shipped(sweeps, "agent-ride-v3")[0] == k + 6  # "until the nineteenth"
+    # "until the nineteenth": the nineteenth's agent came after it
+    assert sweeps[k + 6]["name"].endswith("(agent-ride-v3 before the wide targets)")
     assert _off_the_band(thirteenth)[str(best["seed"])]
     pid_hi = thirteenth["stress"]["baseline"]["pid-both"]["fail_cadence"]["hi"]
     assert tenth_stress["fail_cadence"]["lo"] <= pid_hi  # "which the tenth's choice does not"
 
 
-def _thirteenths_agent(thirteenth: dict) -> dict:
-    """The thirteenth sweep's seed that was agent-ride-v3 before the nineteenth's: the best
-    validation score of the seeds whose choice met the sweep's rule."""
-    return max((p for p in thirteenth["summary"]["per_seed"] if p["selected_met_rule"]),
+def _best_admitted(sweep: dict) -> dict:
+    """The seed of ``sweep`` its rule ships: the best validation score of the seeds whose
+    choice met the sweep's rule (the thirteenth's was agent-ride-v3 before the nineteenth's,
+    the nineteenth's before the twenty-second's)."""
+    return max((p for p in sweep["summary"]["per_seed"] if p["selected_met_rule"]),
                key=lambda p: p["selected_validation"]["val_score"])  # fmt: skip
 
 
@@ -328,7 +329,7 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
     phrase = f"""(`--reward '{{"w_power": {2 * task:.1f}}}'` over the task's {_g(task)};"""
     assert phrase in " ".join(_read(TRAINING).split()), phrase
     assert _admitted(eighteenth) == []
-    shipped = _thirteenths_agent(thirteenth)
+    shipped = _best_admitted(thirteenth)
     ours = shipped["selected_validation"]["val_score"]
     per_seed = eighteenth["summary"]["per_seed"]
     above = [p for p in per_seed if p["selected_validation"]["val_score"] > ours]
@@ -347,8 +348,8 @@ def _eighteenth(sweeps: list[dict], k: int) -> None:
 def _nineteenth(sweeps: list[dict], k: int) -> None:
     """The training page's nineteenth sweep (index ``k``): the recipe as it was (the
     thirteenth's command) with half the task's shift cost in training, the recipe since; one
-    checkpoint admitted, above the thirteenth's agent on validation, so it is agent-ride-v3
-    now; its test cadence error below pid-both-v3's and within the thirteenth's agent's
+    checkpoint admitted, above the thirteenth's agent on validation, so it was agent-ride-v3
+    until the twenty-second's; its test cadence error below pid-both-v3's and within the thirteenth's agent's
     interval; under stress it does not leave the cadence band more often than pid-both
     beyond the intervals, the other two seeds do."""
     from velogym.train.recipes import RECIPES
@@ -360,12 +361,13 @@ def _nineteenth(sweeps: list[dict], k: int) -> None:
     assert nineteenth["sweep"]["reward"] == halved == RECIPES["agent-ride-v3"].reward
     phrase = f"""(`--reward '{{"shift_cost": {_g(task / 2)}}}'` over the task's {_g(task)})"""
     assert phrase in " ".join(_read(TRAINING).split()), phrase
-    before = _thirteenths_agent(thirteenth)
+    before = _best_admitted(thirteenth)
     (admitted,) = _admitted(nineteenth)
     assert admitted > before["selected_validation"]["val_score"]
     per_seed = nineteenth["summary"]["per_seed"]
     (best,) = (p for p in per_seed if p["selected_met_rule"])
-    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, best["seed"]) and best["seed"] == 0
+    assert best == _best_admitted(nineteenth) and best["seed"] == 0
+    assert _shipped(sweeps, "agent-ride-v3")[0] == k + 3  # "until the twenty-second"
     err = "mean_abs_cadence_error_rpm"
     ours = before["test"][err]["point"]
     assert best["test"][err]["point"] < best["test"]["pid-both-v3"][err]["point"]
@@ -387,7 +389,7 @@ def _twentieth(sweeps: list[dict], k: int) -> None:
     assert _changed(nineteenth, twentieth) == {"profile"} == _changed(thirteenth, fourteenth)
     assert twentieth["sweep"]["profile"] == fourteenth["sweep"]["profile"] == "harsh_riders"
     assert twentieth["sweep"]["reward"] == RECIPES["agent-ride-v3"].reward  # "the recipe"
-    agent = _shipped_seed(sweeps, "agent-ride-v3")
+    agent = _best_admitted(nineteenth)  # agent-ride-v3 then
     (admitted,) = _admitted(twentieth)
     assert admitted < agent["selected_validation"]["val_score"]
 
@@ -420,7 +422,7 @@ def _twenty_first(sweeps: list[dict], k: int) -> None:
     assert nineteenth["sweep"]["reward"]["shift_cost"] < cost < task
     phrase = f"""(`--reward '{{"shift_cost": {_g(cost)}}}'`)"""
     assert phrase in " ".join(_read(TRAINING).split()), phrase
-    agent = _shipped_seed(sweeps, "agent-ride-v3")
+    agent = _best_admitted(nineteenth)  # agent-ride-v3 then
     km, err = "shifts_per_km", "mean_abs_cadence_error_rpm"
 
     def shifts(sweep: dict) -> list[float]:
@@ -429,7 +431,7 @@ def _twenty_first(sweeps: list[dict], k: int) -> None:
     pid_v3 = last["summary"]["per_seed"][0]["test"]["pid-both-v3"][km]["point"]
     assert max(shifts(last)) < min(shifts(nineteenth)) and max(shifts(last)) <= 0.5 * pid_v3
     assert agent["test"][km]["point"] > 0.5 * pid_v3  # "which agent-ride-v3 does not"
-    assert _thirteenths_agent(thirteenth)["test"][km]["point"] <= 0.5 * pid_v3
+    assert _best_admitted(thirteenth)["test"][km]["point"] <= 0.5 * pid_v3
     admitted = _admitted(last)
     assert len(admitted) == 2 and max(admitted) < agent["selected_validation"]["val_score"]
     off = _off_the_band(last)
@@ -438,6 +440,33 @@ def _twenty_first(sweeps: list[dict], k: int) -> None:
     assert statistics.median(_band_rates(last)) < statistics.median(_band_rates(nineteenth))
     assert all(p["test"][err]["point"] > agent["test"][err]["point"]
                for p in last["summary"]["per_seed"])  # fmt: skip
+
+
+def _twenty_second(sweeps: list[dict], k: int) -> None:
+    """The training page's twenty-second sweep (index ``k``): the nineteenth's command (the
+    recipe then) on the ``wide_cadence`` profile, the recipe since; two checkpoints
+    admitted, the better above the nineteenth's agent on validation, so it is agent-ride-v3
+    now; on the test seeds it shifts less than the nineteenth's agent with a cadence error
+    within that agent's interval; under stress the seeds lie close together, their median
+    below the nineteenth's, but every one leaves the cadence band more often than pid-both
+    beyond the intervals and than the nineteenth's agent."""
+    from velogym.train.recipes import RECIPES
+
+    nineteenth, last = sweeps[k - 3], sweeps[k]
+    assert _changed(nineteenth, last) == {"profile"}
+    assert last["sweep"]["profile"] == RECIPES["agent-ride-v3"].profile == "wide_cadence"
+    before = _best_admitted(nineteenth)
+    admitted = _admitted(last)
+    assert len(admitted) == 2 and max(admitted) > before["selected_validation"]["val_score"]
+    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, 1)  # "its seed 1"
+    best = _best_admitted(last)
+    km, err = "shifts_per_km", "mean_abs_cadence_error_rpm"
+    assert best["test"][km]["point"] < before["test"][km]["point"]
+    assert best["test"][err]["lo"] <= before["test"][err]["point"] <= best["test"][err]["hi"]
+    theirs, earlier = _band_rates(last), _band_rates(nineteenth)
+    assert theirs[-1] - theirs[0] < 0.03 and statistics.median(theirs) < statistics.median(earlier)
+    ours = nineteenth["stress"]["per_seed"][str(before["seed"])]["fail_cadence"]["rate"]
+    assert all(_off_the_band(last).values()) and theirs[0] > ours
 
 
 def _median_score(sweep: dict) -> float:
@@ -585,8 +614,8 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     assert sorted(captions) == list(range(len(sweeps)))
     costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, tenth)}
     eleventh, twelfth = _after_the_tenth(sweeps, tenth)
-    assert shipped == tenth + 9
-    dearer = options[shipped + 2]["reward"]["shift_cost"]
+    assert shipped == tenth + 12
+    dearer = options[shipped - 1]["reward"]["shift_cost"]
     _shows_the_sweep("agent-ride-v3", f"sweep-v3-{shipped}.png")
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
@@ -600,9 +629,11 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         "observed (agent-ride-v3 before the cheaper shifts)",
         tenth + 4: "every seed on the harsh riders' profile",
         tenth + 5: "every seed with force changes priced three times over",
-        shipped: "every seed with half the task's shift cost (agent-ride-v3)",
-        shipped + 1: "every seed of the nineteenth's command on the harsh riders' profile",
-        shipped + 2: f"every seed with a shift cost of {_g(dearer)}",
+        shipped - 3: "every seed with half the task's shift cost (agent-ride-v3 before the wide "
+        "targets)",
+        shipped - 2: "every seed of the nineteenth's command on the harsh riders' profile",
+        shipped - 1: f"every seed with a shift cost of {_g(dearer)}",
+        shipped: "every seed on the stress tests' target cadences (agent-ride-v3)",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
@@ -725,9 +756,8 @@ def _goals() -> list[tuple[str, str]]:
     # agent-ride-v3 (README): "holds the cadence more closely than every baseline beyond the
     # noise, but not by the goal's margin", "shifts N % less often than pid-both-v3 (the goal
     # asks for half)", "its force varies less than pid-both-v3's and more than pid-both's",
-    # "its return is level with pid-both-v3's within the noise and above pid-both's", "on harsh
-    # rides it stalls less often than either PID but leaves the cadence band a little more
-    # often, beyond the paired intervals"; (agents page) "though it scores above both"
+    # "its return is above both PIDs' beyond the noise", "on harsh rides it stalls less often
+    # than either PID but leaves the cadence band more often, beyond the paired intervals"
     title = r"mean \|cadence error\| rpm ≤ {} x {}'s"
     row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "pid-both-v3"))
     agent, pid, pid_v3, fuzzy = map(float, row[1:5])
@@ -745,7 +775,7 @@ def _goals() -> list[tuple[str, str]]:
     agent, pid, pid_v3 = map(float, row[1:4])
     assert pid < agent < pid_v3, row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both-v3's")
-    assert re.search(r"return [+-]\d+ \[-\d+, \+\d+\]", row[5]), row
+    assert re.search(r"return \+\d+ \[\+\d+, \+\d+\]", row[5]) and row[-1] == "yes", row
     agent, *baselines = map(float, row[1:4])
     assert agent > max(baselines), row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both's")

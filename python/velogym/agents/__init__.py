@@ -38,7 +38,7 @@ AGENTS: dict[str, tuple[str, str]] = {
 SELECTED_AT: dict[str, int] = {
     "agent-shift": 2_252_800,
     "agent-ride": 9_502_720,
-    "agent-ride-v3": 8_503_296,
+    "agent-ride-v3": 14_516_224,
     "agent-shift-v3": 19_513_344,
 }
 

@@ -386,7 +386,8 @@ def apply_recipe(args: argparse.Namespace) -> None:
             raise UsageError(f"{option} {given} with --recipe {args.recipe}, which trains "
                              f"{option} {wanted}: drop {option} or the recipe")  # fmt: skip
         setattr(args, name, wanted)
-    for name in ("steps", "reward_until", "warm_start") + ("select_stress",) * bool(args.seeds):
+    for name in ("steps", "reward_until", "profile", "warm_start") + ("select_stress",) * bool(
+            args.seeds):  # fmt: skip
         if getattr(args, name) is None:
             setattr(args, name, getattr(recipe, name))
     args.set = [f"{key}={json.dumps(value)}" for key, value in recipe.overrides.items()] + args.set

@@ -3,9 +3,9 @@
 ``velogym train --recipe agent-ride-v3`` runs ``velogym train`` with every option the
 recipe sets (:data:`RECIPES`): the task and its version, the algorithm, the env-steps,
 the hyperparameters (``--set``), the env kwargs the policy chooses, the training reward,
-the curriculum's switch and the warm start, and with ``--seeds`` how each seed's
+the curriculum's switch, the training envs' randomization profile and the warm start, and with ``--seeds`` how each seed's
 checkpoint is chosen (``--select-stress``). An option given on the command line wins
-over the recipe's: ``--steps``, ``--reward-until``, ``--warm-start`` and ``--select-stress`` replace it,
+over the recipe's: ``--steps``, ``--reward-until``, ``--profile``, ``--warm-start`` and ``--select-stress`` replace it,
 ``--set``, ``--env-kwargs`` and ``--reward`` replace it key by key. ``--task``,
 ``--task-version`` and ``--algo`` may be given only as the recipe has them. Everything
 else (``--seeds``, ``--out``, ``--envs``, ``--backend``, ...) is the command line's.
@@ -44,6 +44,8 @@ class Recipe:
     reward: Mapping[str, Any] = field(default_factory=dict)
     #: ``--reward-until``: the env-step from which the task's own reward is trained on.
     reward_until: int | None = None
+    #: ``--profile``: the randomization profile of the training envs; None: the default.
+    profile: str | None = None
     #: ``--warm-start``: the baseline the model is fitted to before its first update.
     warm_start: str | None = None
     #: ``--select-stress``: with ``--seeds``, the harsh rides of each checkpoint's stress
@@ -67,6 +69,7 @@ RECIPES: dict[str, Recipe] = {
             "observe_error_integral": True,
         },
         reward={"force_ceiling_cost": 3.0, "shift_cost": 2.5},
+        profile="wide_cadence",
         warm_start="pid-both-v3",
         select_stress=1000,
     ),
