@@ -2,8 +2,8 @@
 explain: the 2000 harsh rides of issue 20's stress goal (``velogym stress --task ride
 --task-version 3 --rides 2000``, ride k reset with seed k) ridden by the agent and by
 ``pid-both`` as they are, and again with each ride's target cadence clamped into the
-default profile's range (70-110 rpm, the default training distribution's; the stress
-tests' reach 50-130), everything else of the ride the same:
+default profile's range (the default training distribution's; the stress tests' targets
+reach beyond it on both sides), everything else of the ride the same:
 the ride's reset options as ``VectorEnv.replay_options`` gives them, the same reset seed,
 so the same wind. A ride whose target already lies in the range is the same ride both
 ways. Written to ``docs/training/stress-targets-v3.json`` (the rides that leave the cadence
@@ -85,7 +85,8 @@ def failures(policy: str, options: list[dict[str, Any]] | None, rides: int) -> l
         opts = [None] * m if options is None else options[first : first + m]
         stats, finished, _ = run_first_episodes(vec, source.actor(vec), seeds, opts)
         vec.close()
-        assert finished.all()
+        if not finished.all():
+            raise RuntimeError(f"{policy}: rides {first}..{first + m - 1} did not all end")
         failed += [first + int(i) for i in np.flatnonzero(stats[STAT] > 0)]
     return failed
 
@@ -122,7 +123,7 @@ def differences(doc: dict[str, Any], now: dict[str, Any]) -> list[str]:
     return wrong
 
 
-def _difference(doc: dict[str, Any], way: str, rides: list[int]) -> tuple[float, float, float]:
+def _difference(doc: dict[str, Any], way: str, rides: set[int]) -> tuple[float, float, float]:
     """The agent's failure rate less the baseline's on ``rides``, with Newcombe's paired
     95 % interval."""
     agent, baseline = ({k for k in doc["failed"][name][way] if k in rides} for name in POLICIES)
