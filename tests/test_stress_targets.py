@@ -16,12 +16,8 @@ ROOT = Path(__file__).resolve().parent.parent
 TOOL = ROOT / "tools" / "stress_targets.py"
 
 
-def _tool():
-    return tool_modules.load("stress_targets")
-
-
 def test_clamping_moves_the_target_into_the_range_and_nothing_else():
-    tool = _tool()
+    tool = tool_modules.load("stress_targets")
     assert tool.default_range() == (70.0, 110.0)
     options = tool.ride_options(40)
     out = tool.clamped(options, 70.0, 110.0)
@@ -37,7 +33,7 @@ def test_clamping_moves_the_target_into_the_range_and_nothing_else():
 
 
 def test_a_record_that_differs_is_caught():
-    tool = _tool()
+    tool = tool_modules.load("stress_targets")
     doc = json.loads(tool.RECORD.read_text(encoding="utf-8"))
     rides = 300
     now = copy.deepcopy(doc)
@@ -60,7 +56,7 @@ def test_the_record_is_what_the_rides_give():
     result = subprocess.run([sys.executable, str(TOOL), "--check", "--check-rides", "64"],
                             capture_output=True, text=True, cwd=ROOT / "tools", timeout=600)  # fmt: skip
     assert result.returncode == 0, result.stdout + result.stderr
-    doc = json.loads(_tool().RECORD.read_text(encoding="utf-8"))
+    doc = json.loads(tool_modules.load("stress_targets").RECORD.read_text(encoding="utf-8"))
     assert doc["rides"] == 2000 and doc["range_rpm"] == [70.0, 110.0]
     # The rides checked hold failures of each policy each way, so the check can fail.
     assert all(any(k < 64 for k in failed) for ways in doc["failed"].values()
