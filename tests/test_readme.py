@@ -28,7 +28,7 @@ GROUPS = [
     ("agent-ride",),
     ("suite-table-v2", "stress-v2"),
     ("suite-table-v3", "thesis-table", "measured-figures", "training-table", "training-v2",
-     "training-v3", "training-shift-v3", "reselection-v3", "shift-floor",
+     "training-v3", "training-shift-v3", "reselection-v3", "reselection-paired-v3", "shift-floor",
      "bench-env-2026-12-18", "bench-env", "bench-goals"),
     ("agent-ride-v3", "cadence-by-scenario", "stress-targets"),
     ("return-terms-v3", "agent-shift-v3"),

@@ -1,5 +1,6 @@
-"""The stress-aware choice of checkpoints: eligibility by the Wilson intervals against
-the classical baseline's, the choice among the eligible by validation score, the
+"""The stress-aware choice of checkpoints: eligibility by the paired intervals against
+the classical baseline on the same rides (and the Wilson overlap of older records), the
+choice among the eligible by validation score, the
 refusals, and a re-selection of a real (tiny) sweep whose every figure is what
 ``velogym stress`` and the seeds' logs say."""
 
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from velogym.cli import main
+from velogym.evaluation.stress_compare import paired_difference
 from velogym.train.config import TrainingError
 from velogym.train.reselection import reselect
 from velogym.train.stress_selection import (
@@ -18,8 +20,11 @@ from velogym.train.stress_selection import (
     StressRule,
     choose,
     eligible,
+    eligible_by_overlap,
     failures_of,
+    paired_against,
     stress_failures,
+    stress_run,
 )
 from velogym.train.sweep import read_log
 
@@ -37,24 +42,62 @@ def failures(cadence_lo, force_lo, chatter=0):
             "fail_force_saturated": kind(1, force_lo, 1.0), "fail_chatter": kind(chatter, 0, 1)}  # fmt: skip
 
 
-def test_a_candidate_is_eligible_only_where_no_interval_lies_above_the_baselines():
-    assert eligible(failures(0.34, 0.004), BASELINE)  # both low ends touch the baseline's high ends
-    assert eligible(failures(0.10, 0.0), BASELINE)  # below the baseline's
-    assert not eligible(failures(0.341, 0.0), BASELINE)  # the cadence band beyond the noise
-    assert not eligible(failures(0.30, 0.0041), BASELINE)  # the force limit beyond the noise
-    assert not eligible(failures(0.30, 0.0, chatter=1), BASELINE)  # any chatter
+def paired(only_a, only_b, both=0, n=1000):
+    d, lo, hi = paired_difference(both, only_a, only_b, n)
+    return {"only_a": only_a, "only_b": only_b, "difference": d, "lo": lo, "hi": hi}
+
+
+def candidate(step=1, val_score=100.0, chatter=0, **worse):
+    """A candidate whose kinds are paired with the baseline's as ``(only_a, only_b)`` in
+    ``worse`` (the others: 5 rides each way)."""
+    pairs = {k: paired(*worse.get(k, (5, 5))) for k in STRESS_KINDS}
+    return {"step": step, "val_score": val_score, "paired": pairs,
+            "failures": {**BASELINE, "fail_chatter": kind(chatter, 0, 1)}}  # fmt: skip
+
+
+def test_a_candidate_is_eligible_only_where_no_paired_interval_lies_above_zero():
+    assert eligible(candidate())  # as often as the baseline, each way
+    assert eligible(candidate(fail_cadence=(20, 40)))  # less often
+    assert eligible(candidate(fail_cadence=(30, 20)))  # more often, within the noise
+    for k in ("stalled", "fail_cadence", "fail_force_saturated"):
+        assert not eligible(candidate(**{k: (40, 10)})), k  # more often beyond the noise
+    assert not eligible(candidate(chatter=1))  # any chatter
+
+
+def wilson(count, n=1000):
+    """A failure kind of ``count`` rides in ``n`` with its 95 % Wilson interval."""
+    from velogym import _core
+    from velogym._core import Z_95
+
+    rate, lo, hi = _core.wilson_interval(count, n, Z_95)
+    return {"count": count, "rate": rate, "lo": lo, "hi": hi}
+
+
+def test_the_paired_test_refuses_what_the_wilson_overlap_admitted():
+    """The cadence band left in 350 of 1000 rides against the baseline's 310 (300 by both):
+    the Wilson intervals overlap, the paired interval lies above zero."""
+    both, only_a, only_b = 300, 50, 10
+    mine = {**BASELINE, "fail_cadence": wilson(both + only_a)}
+    theirs = {**BASELINE, "fail_cadence": wilson(both + only_b)}
+    assert eligible_by_overlap(mine, theirs)
+    assert not eligible(candidate(fail_cadence=(only_a, only_b)) | {"failures": mine})
+    # the overlap rule of the older records: low ends at most the baseline's high ends
+    assert eligible_by_overlap(failures(0.34, 0.004), BASELINE)
+    assert not eligible_by_overlap(failures(0.341, 0.0), BASELINE)
+    assert not eligible_by_overlap(failures(0.30, 0.0041), BASELINE)
+    assert not eligible_by_overlap(failures(0.30, 0.0, chatter=1), BASELINE)
 
 
 def test_the_choice_is_the_eligible_candidate_with_the_best_validation_score():
     candidates = [
-        {"step": 1, "val_score": 120.0, "failures": failures(0.5, 0.0)},  # best, not eligible
-        {"step": 2, "val_score": 105.0, "failures": failures(0.3, 0.0)},
-        {"step": 3, "val_score": 108.0, "failures": failures(0.3, 0.0)},
-        {"step": 4, "val_score": 108.0, "failures": failures(0.3, 0.0)},  # a tie: the earlier
+        candidate(1, 120.0, fail_cadence=(60, 10)),  # best, not eligible
+        candidate(2, 105.0),
+        candidate(3, 108.0),
+        candidate(4, 108.0),  # a tie: the earlier
     ]
-    assert choose(candidates, BASELINE)["step"] == 3
-    assert choose(candidates[:1], BASELINE) is None
-    assert choose([], BASELINE) is None
+    assert choose(candidates)["step"] == 3
+    assert choose(candidates[:1]) is None
+    assert choose([]) is None
 
 
 @pytest.mark.parametrize(("kwargs", "names"), [
@@ -88,7 +131,9 @@ def tiny_sweep(tmp_path_factory):
     args = ["train", "--task", "ride", "--task-version", "3", "--algo", "ppo", "--steps", "1024",
             "--eval-every", "256", "--out", str(out), "--envs", "4", "--set", "n_steps=32",
             "--set", "n_epochs=1", "--quiet", "--seeds", "2", "--select-stress", "8",
-            # the dwell: no chatter, so that some checkpoint of so short a run is eligible
+            # cloned from the baseline and with the dwell (no chatter), so that some
+            # checkpoint of so short a run fails no more often than the baseline
+            "--warm-start", "pid-both", "--warm-start-steps", "65536",
             "--env-kwargs", '{"max_episode_steps": 150, "min_shift_interval_s": 1.1}']  # fmt: skip
     assert main(args) == 0
     return out
@@ -104,7 +149,8 @@ def test_a_sweep_with_select_stress_and_reselect_ride_every_candidate_and_agree(
     rule = StressRule(rides=8)
     assert json.loads((out / "sweep.json").read_text())["stress_selection"] == rule.to_json()
     summary = json.loads((out / "summary.json").read_text())
-    baseline = stress_failures("ride", STRESS_BASELINE["ride"], 8, 3, rule.seed)
+    baseline_run = stress_run("ride", STRESS_BASELINE["ride"], 8, 3, rule.seed)
+    baseline = failures_of(baseline_run.report)
     assert summary["selection"]["stress_baseline"] == {"name": "pid-both", "failures": baseline}
     assert summary["selection"]["text"].startswith(rule.describe())
     said = []
@@ -119,10 +165,12 @@ def test_a_sweep_with_select_stress_and_reselect_ride_every_candidate_and_agree(
         assert mine["candidates"] == seed_doc["candidates"]  # the sweep and reselect agree
         last = mine["candidates"][-1]
         policy = out / f"seed-{entry['seed']}" / "checkpoints" / f"step-{last['step']:012d}"
+        run = stress_run("ride", str(policy / "policy.npz"), 8, 3, rule.seed)
         assert last["failures"] == stress_failures("ride", str(policy / "policy.npz"), 8, 3,
                                                    rule.seed)  # fmt: skip
+        assert last["paired"] == paired_against(run, baseline_run)
         assert last["val_score"] == rows[-1]["val_score"]
-        want = choose(mine["candidates"], baseline)
+        want = choose(mine["candidates"])
         assert mine["chosen_step"] == seed_doc["chosen_step"] == (want and want["step"])
         assert entry["selected_met_rule"] == (want is not None)
         if want is not None:
@@ -168,6 +216,13 @@ def test_the_reselection_tool_records_every_seeds_choice_and_the_best(tiny_sweep
     assert sweep["per_seed"][0]["candidates"] == again["per_seed"][0]["candidates"]
     chosen = [p for p in sweep["per_seed"] if p["chosen_step"] is not None]
     assert chosen and all(set(p["stress"]) == set(STRESS_KINDS) for p in chosen)
+    first = chosen[0]
+    policy = (
+        tiny_sweep / f"seed-{first['seed']}" / "checkpoints" / f"step-{first['chosen_step']:012d}"
+    )
+    ridden = stress_run("ride", str(policy / "policy.npz"), 4, 3)
+    assert first["stress_paired"] == paired_against(ridden, stress_run("ride", "pid-both", 4, 3))
+    assert first["stress"] == failures_of(ridden.report)
     score = {p["seed"]: next(c["val_score"] for c in p["candidates"] if c["step"] == p["chosen_step"])
              for p in chosen}  # fmt: skip
     assert doc["chosen"] == {"sweep": "tiny", "seed": max(score, key=score.get)}

@@ -85,6 +85,11 @@ def test_options_given_win_over_the_recipes_key_by_key(tmp_path):
         "velogym train --recipe agent-ride-v3 --profile harsh", tmp_path / "run"
     )
     assert given.profile == "harsh"
+    assert given.profile_from == recipe.profile_from  # the recipe's curriculum, if any
+    staged, _, _ = config_of(
+        "velogym train --recipe agent-ride-v3 --profile-from 512=harsh", tmp_path / "run"
+    )
+    assert staged.profile_from == ((512, "harsh"),)
     shift, _, _ = config_of("velogym train --recipe agent-shift-v3", tmp_path / "run")
     assert shift.profile is None
     assert (shift.reward_until, shift.steps) == (8_000_000, 24_000_000)
@@ -142,3 +147,21 @@ def test_a_recipe_trains_as_a_user_runs_it(tmp_path):
     header = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[0]
     row = dict(zip(header.split(","), map(float, first.split(",")), strict=True))
     assert row["steps"] == 0 and row["val_score"] > 50, row
+
+
+def test_a_recipes_curriculum_of_profiles_is_given_unless_the_command_line_has_one(
+    tmp_path, monkeypatch
+):
+    import dataclasses
+
+    from velogym.train import recipes
+
+    staged = dataclasses.replace(recipes.RECIPES["agent-ride-v3"],
+                                 profile_from=((600, "harsh_riders"), (900, "harsh")))  # fmt: skip
+    monkeypatch.setitem(recipes.RECIPES, "agent-ride-v3", staged)
+    cfg, _, _ = config_of("velogym train --recipe agent-ride-v3", tmp_path / "run")
+    assert cfg.profile_from == ((600, "harsh_riders"), (900, "harsh"))
+    cfg, _, _ = config_of(
+        "velogym train --recipe agent-ride-v3 --profile-from 700=harsh", tmp_path / "run"
+    )
+    assert cfg.profile_from == ((700, "harsh"),)

@@ -63,7 +63,13 @@ from velogym.policies import reference
 from velogym.policies.baselines import ThresholdShiftPolicy
 from velogym.reproduce import compute
 from velogym.stress import stress
-from velogym.train.stress_selection import STRESS_KINDS, eligible, failures_of
+from velogym.train.stress_selection import (
+    STRESS_KINDS,
+    choose,
+    eligible,
+    eligible_by_overlap,
+    failures_of,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -686,7 +692,7 @@ def reselection() -> str:
     for sweep in doc["sweeps"]:
         base = sweep["baseline"]["failures"]
         for seed in sweep["per_seed"]:
-            good = [c for c in seed["candidates"] if eligible(c["failures"], base)]
+            good = [c for c in seed["candidates"] if eligible_by_overlap(c["failures"], base)]
             head = (
                 f"| {sweep['name']} | {seed['seed']} | {len(good)} of {len(seed['candidates'])} |"
             )
@@ -722,6 +728,91 @@ def reselection() -> str:
             "`python tools/reselect_by_stress.py --stress 2000`.")  # fmt: skip
     begin, end = markers("reselection-v3")
     return "\n".join([begin, "", *rows, "", note, "", end])
+
+
+RESELECTION_PAIRED = README.parent / "docs" / "training" / "reselection-paired-v3.json"
+#: Issue 20's stress goal: the most rides in which a controller may chatter.
+CHATTER_GOAL = 0.01
+
+
+def _stress_goal_met(failures: dict, paired: dict) -> bool:
+    """No failure kind more frequent than the baseline's beyond the paired interval, and
+    chatter in at most :data:`CHATTER_GOAL` of the rides."""
+    return (failures["fail_chatter"]["rate"] <= CHATTER_GOAL
+            and all(p["lo"] <= 0 for p in paired.values()))  # fmt: skip
+
+
+#: The failure kinds' names in the re-selection's table.
+_KIND_TITLES = {"fail_cadence": "cadence band", "stalled": "stalls",
+                "fail_force_saturated": "force limit"}  # fmt: skip
+
+
+def _nearest(candidates: list[dict]) -> dict:
+    """The candidate nearest to eligible: the smallest highest low end of its kinds' paired
+    intervals (the earlier of equal ones)."""
+    return min(candidates, key=lambda c: (max(p["lo"] for p in c["paired"].values()), c["step"]))
+
+
+def reselection_paired() -> str:
+    """The stress-aware choice by the paired test over the kept Ride-v3 sweeps
+    (``tools/reselect_by_stress.py``, ``reselection-paired-v3.json``): per seed, how many
+    candidates are eligible and its choice, and the paired differences from the baseline
+    of its choice or, without one, of its candidate nearest to eligible; then each choice's
+    test results and stress test, with the paired difference and the stress goal."""
+    doc = json.loads(RESELECTION_PAIRED.read_text(encoding="utf-8"))
+    rule, base = doc["rule"], doc["sweeps"][-1]["baseline"]["name"]
+    kinds = ("fail_cadence", "stalled", "fail_force_saturated")
+    rows = ["| run | seed | eligible | chosen step | shown candidate | val. score | "
+            + " | ".join(f"{_KIND_TITLES[k]} - {base}, pp" for k in kinds) + " |",
+            "| --- " * 9 + "|"]  # fmt: skip
+    chosen_rows = []
+    for sweep in doc["sweeps"]:
+        for seed in sweep["per_seed"]:
+            good = [c for c in seed["candidates"] if eligible(c)]
+            assert seed["chosen_step"] == (choose(seed["candidates"]) or {}).get("step")
+            step = seed["chosen_step"]
+            shown = (next(c for c in seed["candidates"] if c["step"] == step) if step is not None
+                     else _nearest(seed["candidates"]))  # fmt: skip
+            rows.append(f"| {sweep['name']} | {seed['seed']} | {len(good)} of "
+                        f"{len(seed['candidates'])} | {'none' if step is None else f'{step:,}'} | "
+                        f"{shown['step']:,} | {shown['val_score']:.2f} | "
+                        + " | ".join(_paired_cell(shown["paired"][k]) for k in kinds) + " |")  # fmt: skip
+            if step is not None:
+                chosen_rows.append(_chosen_row(sweep["name"], seed))
+    chosen = doc["chosen"]
+    note = (f"The rule: {rule['text']}. Shown candidate: the seed's choice or, where none is "
+            "eligible, the candidate nearest to eligible (the smallest highest low end of its "
+            f"paired intervals); its failures on those {rule['rides']} rides less {base}'s, with "
+            "Newcombe's paired 95 % interval (stalls over all the time, the rest on feasible "
+            "time). The choice over all seeds: "
+            + (f"{chosen['sweep']!r}, seed {chosen['seed']}" if chosen else
+               "none, no seed having an eligible checkpoint")
+            + f". Computed on {_machine_text(doc['machine'])} with `python "
+            "tools/reselect_by_stress.py --stress 2000 --json "
+            "docs/training/reselection-paired-v3.json`.")  # fmt: skip
+    if chosen_rows:
+        stress_rides = doc["sweeps"][-1]["stress"]["rides"]
+        chosen_rows = ["", "| run | seed | test \\|error\\| rpm | shifts/km | force var/s | "
+                       f"test score | stress: cadence band | - {base}, pp | stress goal |",
+                       "| --- " * 9 + "|", *chosen_rows, "",
+                       f"Test: the suite's test seeds, 95 % intervals; stress: `velogym stress`, "
+                       f"{stress_rides} harsh rides (seeds 0 on), the 95 % Wilson interval and "
+                       f"the paired difference from {base} on the same rides; the stress goal: "
+                       f"no failure kind more frequent than {base}'s beyond the paired interval "
+                       f"and chatter in at most {100 * CHATTER_GOAL:g} % of rides."]  # fmt: skip
+    begin, end = markers("reselection-paired-v3")
+    return "\n".join([begin, "", *rows, "", note, *chosen_rows, "", end])
+
+
+def _chosen_row(name: str, seed: dict) -> str:
+    """A chosen checkpoint's test results and stress test (:func:`reselection_paired`)."""
+    t, st, sp = seed["test"], seed["stress"], seed["stress_paired"]
+    return (f"| {name} | {seed['seed']} | "
+            f"{_with_interval(t['mean_abs_cadence_error_rpm'], '.2f')} | "
+            f"{t['shifts_per_km']['point']:.2f} | {t['force_variation_per_s']['point']:.3f} | "
+            f"{t['normalized_score']:.1f} | {_wilson(st['fail_cadence'])} | "
+            f"{_paired_cell(sp['fail_cadence'])} | "
+            f"{'met' if _stress_goal_met(st, sp) else 'missed'} |")  # fmt: skip
 
 
 #: The v3 agent issue 20's goals are checked for, and the baselines it must beat.
@@ -834,9 +925,9 @@ def _stress_rows(task: str, agent: str, baselines: tuple[str, ...]) -> list[str]
     for kind in STRESS_KINDS:
         a = failures[agent][kind]
         met = not any(paired[b][kind]["more_often"] for b in baselines) and (
-            kind != "fail_chatter" or a["rate"] <= 0.01
+            kind != "fail_chatter" or a["rate"] <= CHATTER_GOAL
         )
-        label = kind + (" (≤ 1 % of rides)" if kind == "fail_chatter" else "")
+        label = kind + (f" (≤ {100 * CHATTER_GOAL:g} % of rides)" if kind == "fail_chatter" else "")
         label += " (all time)" if kind == "stalled" else ""
         cells = " | ".join(_wilson(failures[n][kind]) for n in (agent, *baselines))
         diffs = " | ".join(_paired_cell(paired[b][kind]) for b in baselines)
@@ -1166,6 +1257,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "training-v3": functools.partial(training_sweeps, 3),
     "training-shift-v3": functools.partial(training_sweeps, 3, "shift"),
     "reselection-v3": reselection,
+    "reselection-paired-v3": reselection_paired,
     "agent-ride-v3": agent_goals,
     "cadence-by-scenario": cadence_by_scenario,
     "return-terms-v3": return_terms,

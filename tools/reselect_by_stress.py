@@ -2,7 +2,8 @@
 over finished sweeps for the docs: every seed's candidates with their validation
 score and stress-validation failures, the classical baseline's on the same rides,
 each seed's choice with its test results on the suite and, with ``--stress``, its
-``velogym stress`` failures on the stress test's own rides (seeds 0 on), and the
+``velogym stress`` failures on the stress test's own rides (seeds 0 on) with
+their paired comparison with the baseline's on those rides, and the
 choice over all the sweeps' seeds. ``tools/readme_figures.py`` renders the record
 (``docs/training/reselection-v<N>.json``) in ``docs/training.md``.
 
@@ -21,7 +22,13 @@ from pathlib import Path
 from record_sweeps import ROOT, machine
 from velogym.train.checkpoints import checkpoint_name
 from velogym.train.reselection import reselect
-from velogym.train.stress_selection import STRESS_BASELINE, StressRule, stress_failures
+from velogym.train.stress_selection import (
+    STRESS_BASELINE,
+    StressRule,
+    failures_of,
+    paired_against,
+    stress_run,
+)
 
 
 def json_path(version: int) -> Path:
@@ -54,15 +61,17 @@ def main(argv: list[str] | None = None) -> int:
         from velogym.train.sweep import seed_folder
 
         name = STRESS_BASELINE[task]  # the same rides for every sweep: ridden once
-        baseline = {"rides": args.stress,
-                    "baseline": {name: stress_failures(task, name, args.stress, version)}}  # fmt: skip
+        tested = stress_run(task, name, args.stress, version)
+        baseline = {"rides": args.stress, "baseline": {name: failures_of(tested.report)}}
         for sweep in sweeps:
             out = folders[sweep["name"]]
             for seed in sweep["per_seed"]:
                 if seed["chosen_step"] is not None:
                     policy = (seed_folder(out, seed["seed"]) / "checkpoints"
                               / checkpoint_name(seed["chosen_step"]) / "policy.npz")  # fmt: skip
-                    seed["stress"] = stress_failures(task, str(policy), args.stress, version)
+                    run = stress_run(task, str(policy), args.stress, version)
+                    seed["stress"] = failures_of(run.report)
+                    seed["stress_paired"] = paired_against(run, tested)
             sweep["stress"] = baseline
     scores = [(c["val_score"], sweep["name"], seed["seed"]) for sweep in sweeps
               for seed in sweep["per_seed"] for c in seed["candidates"]

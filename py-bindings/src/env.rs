@@ -422,6 +422,15 @@ impl Batch {
         self.inner.set_reward(&config).map_err(env_error)
     }
 
+    /// Draws every env's episodes from the next reset on from the
+    /// randomization of `config_json` (the batch's own EnvConfig but for its
+    /// randomization), the episodes going on left as they are: a training
+    /// curriculum's switch.
+    fn set_randomization(&mut self, config_json: &str) -> PyResult<()> {
+        let config = EnvConfig::from_json(config_json).map_err(env_error)?;
+        self.inner.set_randomization(&config).map_err(env_error)
+    }
+
     /// (names, units, low, high) of one env's observation vector.
     fn observation_layout<'py>(&self, py: Python<'py>) -> PyResult<Layout<'py>> {
         let env = self

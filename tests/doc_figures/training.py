@@ -27,8 +27,9 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
-            12: "twelfth", 13: "thirteenth", 19: "nineteenth", 22: "twenty-second"}  # fmt: skip
-WORDS = {3: "three", 10: "ten", 12: "twelve", 20: "twentieth"}
+            12: "twelfth", 13: "thirteenth", 19: "nineteenth", 20: "twentieth",
+            22: "twenty-second"}  # fmt: skip
+WORDS = {3: "three", 4: "four", 9: "nine", 10: "ten", 12: "twelve", 20: "twentieth"}
 NUMBERS = {5: "Five", 9: "Nine"}
 
 
@@ -497,6 +498,7 @@ def phrases() -> list[tuple[str, str]]:
         *_agents(),
         *_goals(),
         *_stress_choice(),
+        *_paired_choice(),
     ]
 
 
@@ -800,7 +802,7 @@ def _stress_choice() -> list[tuple[str, str]]:
     """The stress-aware choice as the training and agents pages tell it, from its record
     (``docs/training/reselection-v3.json``) and the sweeps' (``sweeps-v3.json``)."""
     from velogym.evaluation import CONFIDENCE
-    from velogym.train.stress_selection import eligible
+    from velogym.train.stress_selection import eligible_by_overlap
 
     record = json.loads(_read("docs/training/reselection-v3.json"))
     sweeps = {s["name"]: s for s in _sweeps("sweeps-v3")}
@@ -817,7 +819,7 @@ def _stress_choice() -> list[tuple[str, str]]:
     # one, the tenth's seed 0, not to its cadence band
     tested = record["sweeps"][-1]["stress"]["baseline"]["pid-both"]
     above = [(n, p["seed"]) for n, p in seeds if p["chosen_step"] is not None
-             and not eligible(p["stress"], tested)]  # fmt: skip
+             and not eligible_by_overlap(p["stress"], tested)]  # fmt: skip
     ((where, worse),) = above
     assert where == names[-1]
     (fails,) = {k for k in ("fail_cadence", "fail_force_saturated")
@@ -837,6 +839,48 @@ def _stress_choice() -> list[tuple[str, str]]:
         (TRAINING, f"tenth sweep has one, and its seed {chosen} has the best validation score"),
         (TRAINING, f"other seeds' choices but the tenth's seed {worse}, which leaves the cadence"),
         (TRAINING, f"where the ninth's seed {before}, shipped before, scored above it"),
+    ]
+
+
+def _paired_choice() -> list[tuple[str, str]]:
+    """The stress goal's own test as the training page tells it, from its record
+    (``docs/training/reselection-paired-v3.json``) and the sweeps' (``sweeps-v3.json``)."""
+    from velogym.train.stress_selection import StressRule, eligible
+
+    record = json.loads(_read("docs/training/reselection-paired-v3.json"))
+    sweeps = {s["name"]: s for s in _sweeps("sweeps-v3")}
+    order = list(sweeps)
+    names = [w["name"] for w in record["sweeps"]]
+    assert [ORDINALS[order.index(n) + 1] for n in names] == [
+        "nineteenth", "twentieth", "twenty-second"]  # fmt: skip
+    assert _shipped(list(sweeps.values()), "agent-ride-v3")[0] == order.index(names[-1])
+    assert record["rule"] == StressRule().to_json() and StressRule().rides == 2000
+    seeds = [p for w in record["sweeps"] for p in w["per_seed"]]
+    assert len(seeds) == 9 and not any(eligible(c) for p in seeds for c in p["candidates"])
+    assert all(p["chosen_step"] is None for p in seeds) and record["chosen"] is None
+    admitted = sum(p["selected_met_rule"] for n in names
+                   for p in sweeps[n]["summary"]["per_seed"])  # fmt: skip
+    # each seed's candidate nearest to eligible (the renderer's)
+    nearest = [min(p["candidates"], key=lambda c: (max(q["lo"] for q in c["paired"].values()),
+                                                   c["step"]))["paired"] for p in seeds]  # fmt: skip
+    assert all(n["fail_cadence"]["lo"] > 0 and n["stalled"]["hi"] < 0 for n in nearest)
+    assert 2 * sum(n["fail_force_saturated"]["lo"] > 0 for n in nearest) > len(nearest)
+    # the rule before: Wilson intervals on 1000 rides, some 3 points on either side
+    base = sweeps[names[-1]]["summary"]["selection"]["stress_baseline"]["failures"]["fail_cadence"]
+    assert sweeps[names[-1]]["summary"]["selection"]["stress"]["rides"] == 1000
+    half = round(100 * (base["hi"] - base["rate"]))
+    assert half == 3, base
+    goal = record["sweeps"][-1]["stress"]["rides"]
+    assert goal == StressRule().rides == 2000
+    return [
+        (TRAINING, f"No checkpoint of the {WORDS[len(seeds)]} seeds is eligible"),
+        (TRAINING, f"admitted checkpoints of {WORDS[admitted]} of them"),
+        (TRAINING, "Wilson interval on 1000 rides reaches down to"),
+        (TRAINING, f"is some {half} points wide on either side, so a checkpoint about "
+                   f"{2 * half} points worse passes"),
+        (TRAINING, f"controllers ride by ride on {goal} rides (Newcombe's interval"),
+        (TRAINING, f"on the same {StressRule().rides} harsh rides as"),
+        (TRAINING, f"(seeds {_spaced(StressRule().seed)} on), no failure kind"),
     ]
 
 

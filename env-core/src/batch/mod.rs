@@ -234,24 +234,57 @@ impl Batch {
     /// batch's own but for its reward, and is checked whole; on an error
     /// nothing changes.
     pub fn set_reward(&mut self, config: &EnvConfig) -> Result<(), EnvError> {
-        let rest = EnvConfig {
+        let own = EnvConfig {
             reward: self.config.reward,
             ..config.clone()
         };
-        if rest != self.config {
+        self.share_config(config, own, "reward")
+    }
+
+    /// Draws every env's episodes from the next reset on from the
+    /// randomization of `config`, the episodes going on left as they are: a
+    /// training curriculum's switch (the default roads first, then harsher
+    /// ones). Each env's random stream goes on, so the draws stay
+    /// deterministic. `config` must be the batch's own but for its
+    /// randomization, and is checked whole; on an error nothing changes.
+    pub fn set_randomization(&mut self, config: &EnvConfig) -> Result<(), EnvError> {
+        let own = EnvConfig {
+            randomization: self.config.randomization.clone(),
+            ..config.clone()
+        };
+        self.share_config(config, own, "randomization")
+    }
+
+    /// Every env on `config`, which differs from the batch's own only in its
+    /// `section` (`with_own_section`: `config` with the batch's `section`).
+    fn share_config(
+        &mut self,
+        config: &EnvConfig,
+        with_own_section: EnvConfig,
+        section: &str,
+    ) -> Result<(), EnvError> {
+        if with_own_section != self.config {
             return Err(EnvError::Invalid {
-                field: "reward".into(),
-                message: "set_reward takes the batch's own configuration with another reward, \
-                          and this one differs beyond its reward"
-                    .into(),
+                field: section.into(),
+                message: format!(
+                    "set_{section} takes the batch's own configuration with another {section}, \
+                     and this one differs beyond its {section}"
+                ),
             });
         }
         config.validate()?;
+        crate::check::budget(
+            "num_envs",
+            self.slots.len() as f64,
+            Batch::estimated_bytes(config, self.slots.len()),
+            MAX_BATCH_BYTES,
+            "; see velogym_core::batch::MAX_BATCH_BYTES",
+        )?;
         let shared = Arc::new(config.clone());
         for slot in &mut self.slots {
-            slot.env.share_reward(Arc::clone(&shared));
+            slot.env.share_config(Arc::clone(&shared));
         }
-        self.config.reward = config.reward;
+        self.config = config.clone();
         Ok(())
     }
 

@@ -527,14 +527,16 @@ impl Env {
         &self.config
     }
 
-    /// Rewards the steps from the next one on with the reward of `config`,
-    /// the episode going on ([`crate::batch::Batch::set_reward`], which
-    /// checks it): `config` is this env's own but for its reward, and shared
-    /// by every env of the batch.
-    pub(crate) fn share_reward(&mut self, config: Arc<EnvConfig>) {
+    /// This env on `config` from the next step on, the episode going on
+    /// ([`crate::batch::Batch::set_reward`] and
+    /// [`crate::batch::Batch::set_randomization`], which check it): `config`
+    /// is this env's own but for its reward or its randomization (used from
+    /// the next reset), and shared by every env of the batch.
+    pub(crate) fn share_config(&mut self, config: Arc<EnvConfig>) {
         debug_assert!(
             EnvConfig {
                 reward: self.config.reward,
+                randomization: self.config.randomization.clone(),
                 ..(*config).clone()
             } == *self.config
         );

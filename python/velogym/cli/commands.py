@@ -390,6 +390,8 @@ def apply_recipe(args: argparse.Namespace) -> None:
             args.seeds):  # fmt: skip
         if getattr(args, name) is None:
             setattr(args, name, getattr(recipe, name))
+    if args.profile_from is None and recipe.profile_from:
+        args.profile_from = [f"{step}={name}" for step, name in recipe.profile_from]
     args.set = [f"{key}={json.dumps(value)}" for key, value in recipe.overrides.items()] + args.set
     for option, name in (("--env-kwargs", "env_kwargs"), ("--reward", "reward")):
         given = _json_object(option, getattr(args, name)) or {}
@@ -445,6 +447,7 @@ def train_config(args: argparse.Namespace) -> tuple[Any, list[int] | None, bool]
                             backend=args.backend, env_runners=args.env_runners,
                             envs_per_runner=args.envs_per_runner,
                             ray_address=ray_address, profile=args.profile,
+                            profile_from=train.parse_profile_from(args.profile_from),
                             task_version=args.task_version, warm_start=args.warm_start,
                             warm_start_steps=args.warm_start_steps)  # fmt: skip
     selects = (args.select_shift_ratio, args.select_stall_rate, args.select_stress)

@@ -220,9 +220,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "episodes (default 0)")  # fmt: skip
     tr.add_argument("--select-stress", type=int, default=None, metavar="RIDES",
                     help="with --seeds: choose each seed's checkpoint by stress validation too: "
-                    "the best validation score among the second half's checkpoints that fail no "
-                    "more often than the classical baseline on RIDES harsh rides apart from the "
-                    "stress test's (velogym.train.stress_selection)")  # fmt: skip
+                    "the best validation score among the second half's checkpoints that never "
+                    "chatter and fail no more often than the classical baseline beyond the paired "
+                    "95 %% interval on the same RIDES harsh rides, apart from the stress test's "
+                    "(velogym.train.stress_selection)")  # fmt: skip
     tr.add_argument("--seed", type=int, default=None,
                     help="sub-env i is seeded with seed + i (default 0)")  # fmt: skip
     tr.add_argument("--out", default=None,
@@ -251,6 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "with harsh's riders, targets and bikes; wide_cadence, wide_mass: the default "
                     "ones with harsh's target cadences, rider masses); validation and the final "
                     "evaluation ride the suite either way")  # fmt: skip
+    tr.add_argument("--profile-from", action="append", default=None, metavar="STEP=PROFILE",
+                    help="a curriculum: from env-step STEP on, draw the training episodes from "
+                    "PROFILE (the episodes going on ride on); repeat for more stages, e.g. "
+                    "--profile-from 6000000=harsh_riders --profile-from 10000000=harsh "
+                    "(sb3 and sbx backends)")  # fmt: skip
     tr.add_argument("--warm-start", default=None, metavar="BASELINE",
                     help="fit the new PPO model to a baseline's rides (pid-both, fuzzy-both, "
                     "...) before its first update (see velogym.train.warm_start)")  # fmt: skip

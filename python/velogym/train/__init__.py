@@ -38,6 +38,7 @@ What a run does:
 | ``--reward`` | reward terms (``RewardConfig`` fields, e.g. ``{"shift_cost": 0.3}``) for the training env only: validation, the final evaluation and the exported policy keep the task's own reward, so every score stays comparable with the baselines'; recorded as ``train_reward`` |
 | ``--reward-until`` | train on ``--reward`` up to this env-step, then on the task's own reward (a curriculum: shifts at almost no cost first, so that exploring them costs little until the agent knows when one pays; the switch happens at the first rollout from that step on, at once when a resumed run is past it); the sb3 and sbx backends; recorded as ``train_reward_until`` |
 | ``--profile`` | the randomization of the training envs' episodes: ``default`` (the env's own), ``harsh`` (the distributions of ``velogym stress``), ``harsh_riders`` (the default roads and winds with the stress tests' riders, targets and bikes) ``wide_cadence`` (the default distributions with the stress tests' target cadences, 50 to 130 rpm) or ``wide_mass`` (the default distributions with the stress tests' rider masses, 45 to 130 kg); validation and the final evaluation ride the suite's scenarios either way; recorded as ``train_profile`` |
+| ``--profile-from STEP=PROFILE`` | a curriculum of profiles: from env-step ``STEP`` on the training envs draw their episodes from ``PROFILE`` (the episodes going on ride on; repeat the option for more stages, at increasing steps); ``--profile`` before the first; recorded as ``train_profile_from``; a resume past a stage draws from its profile from the first rollout (sb3 and sbx backends) |
 | ``--resume`` | continues from the latest checkpoint: the step count goes on (``reset_num_timesteps=False``) up to ``--steps`` (the total), ``log.csv`` is appended to; another task's, algorithm's or backend's folder, a corrupt checkpoint or changed ``--envs`` / ``--seed`` / ``--set`` / ``--env-kwargs`` / ``--reward`` / ``--profile`` are refused (exit 2) before anything is written |
 | ``--backend`` | ``sb3`` (the default), ``sbx`` (the ``sbx`` extra: the same algorithms in JAX, the same folder; the final evaluation runs ``policy.npz``) or ``rllib`` (the ``ray`` extra: RLlib PPO on Ray env runners, :mod:`~velogym.train.rllib_backend`; no ``model.zip``, the checkpoints hold RLlib's state) |
 | ``--seeds`` | several seeds as one run (:mod:`~velogym.train.sweep`): a folder per seed, each seed's checkpoint chosen by a selection rule fixed before training and recorded, evaluated on the test seeds, and ``summary.json``, ``summary.md``, ``learning_curves.png`` over seeds; with ``--ray [ADDRESS]`` the seeds run as Ray tasks |
@@ -97,6 +98,7 @@ from velogym.train.config import (
     env_id,
     hyperparameters,
     model_kwargs,
+    parse_profile_from,
     parse_set,
     require_sb3,
 )
@@ -137,6 +139,7 @@ __all__ = [
     "hyperparameters",
     "learning_curve",
     "model_kwargs",
+    "parse_profile_from",
     "parse_set",
     "require_sb3",
     "train",

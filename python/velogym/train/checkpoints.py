@@ -145,6 +145,10 @@ def check_dir(cfg: TrainConfig, default_env_kwargs: dict[str, Any]) -> Checkpoin
     if cfg.profile is not None and cfg.profile != meta.get("train_profile", DEFAULT_PROFILE):
         changed.append(f"--profile {cfg.profile} (the checkpoint: "
                        f"{meta.get('train_profile', DEFAULT_PROFILE)})")  # fmt: skip
+    stages = [list(stage) for stage in cfg.profile_from or ()]
+    if cfg.profile_from is not None and stages != meta.get("train_profile_from", []):
+        changed.append(f"--profile-from {_stages_text(stages)} (the checkpoint: "
+                       f"{_stages_text(meta.get('train_profile_from', [])) or 'none'})")  # fmt: skip
     teacher = (meta.get("warm_start") or {}).get("teacher")
     if cfg.warm_start is not None and cfg.warm_start != teacher:
         changed.append(f"--warm-start {cfg.warm_start} (the checkpoint: {teacher})")
@@ -159,3 +163,7 @@ def check_dir(cfg: TrainConfig, default_env_kwargs: dict[str, Any]) -> Checkpoin
                             f"{'; '.join(changed)}; leave them out to continue with the "
                             "checkpoint's, or give another --out")  # fmt: skip
     return ckpt
+
+
+def _stages_text(stages: list[list[Any]]) -> str:
+    return " ".join(f"{step}={name}" for step, name in stages)

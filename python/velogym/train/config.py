@@ -367,6 +367,10 @@ class TrainConfig:
     #: ``default``, ``harsh``, ``harsh_riders``, ``wide_cadence`` or ``wide_mass``); None: ``default``. Validation and the final evaluation ride the
     #: suite's scenarios, whatever the profile; recorded as ``train_profile``.
     profile: str | None = None
+    #: ``--profile-from STEP=PROFILE``: a curriculum of profiles, each ``(step, profile)``
+    #: trained on from that env-step on (episodes begun after it; those going on ride on),
+    #: the steps increasing; ``profile`` before the first. Recorded as ``train_profile_from``.
+    profile_from: tuple[tuple[int, str], ...] | None = None
     #: Rayon threads of the SB3 batch (0: one per CPU); RLlib's env runners use one each.
     threads: int = 0
     #: One of :data:`BACKENDS`.
@@ -442,3 +446,22 @@ def randomization(profile: str) -> dict[str, Any] | None:
     if profile == DEFAULT_PROFILE:
         return None
     return json.loads(value) if isinstance(value, str) else dict(value)
+
+
+def parse_profile_from(items: list[str] | None) -> tuple[tuple[int, str], ...] | None:
+    """``--profile-from STEP=PROFILE`` options as ``((step, profile), ...)``; None for none.
+    :class:`TrainingError` for an item of another form (the steps and names are checked
+    with the run's ``--steps``)."""
+    if not items:
+        return None
+    stages = []
+    for item in items:
+        step, sep, profile = item.partition("=")
+        try:
+            stages.append((int(step.replace("_", "")), profile))
+        except ValueError:
+            sep = ""
+        if not sep or not profile:
+            raise TrainingError(f"--profile-from {item!r}: expected STEP=PROFILE, e.g. "
+                                "8000000=harsh")  # fmt: skip
+    return tuple(stages)

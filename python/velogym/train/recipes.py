@@ -3,9 +3,10 @@
 ``velogym train --recipe agent-ride-v3`` runs ``velogym train`` with every option the
 recipe sets (:data:`RECIPES`): the task and its version, the algorithm, the env-steps,
 the hyperparameters (``--set``), the env kwargs the policy chooses, the training reward,
-the curriculum's switch, the training envs' randomization profile and the warm start, and with ``--seeds`` how each seed's
+the curriculum's switches, the training envs' randomization profiles and the warm start, and with ``--seeds`` how each seed's
 checkpoint is chosen (``--select-stress``). An option given on the command line wins
-over the recipe's: ``--steps``, ``--reward-until``, ``--profile``, ``--warm-start`` and ``--select-stress`` replace it,
+over the recipe's: ``--steps``, ``--reward-until``, ``--profile``, ``--profile-from``, ``--warm-start`` and
+``--select-stress`` replace it,
 ``--set``, ``--env-kwargs`` and ``--reward`` replace it key by key. ``--task``,
 ``--task-version`` and ``--algo`` may be given only as the recipe has them. Everything
 else (``--seeds``, ``--out``, ``--envs``, ``--backend``, ...) is the command line's.
@@ -46,6 +47,8 @@ class Recipe:
     reward_until: int | None = None
     #: ``--profile``: the randomization profile of the training envs; None: the default.
     profile: str | None = None
+    #: ``--profile-from``: the curriculum's later profiles, ``(env-step, profile)``; None: none.
+    profile_from: tuple[tuple[int, str], ...] | None = None
     #: ``--warm-start``: the baseline the model is fitted to before its first update.
     warm_start: str | None = None
     #: ``--select-stress``: with ``--seeds``, the harsh rides of each checkpoint's stress

@@ -10,7 +10,7 @@ from typing import Any
 
 from velogym.train.checkpoints import checkpoint_name
 from velogym.train.config import TrainingError
-from velogym.train.stress_selection import StressRule, baseline_failures, candidates_of, choose
+from velogym.train.stress_selection import StressRule, candidates_of, choose, stress_baseline
 from velogym.train.sweep import read_log, seed_folder, test_results
 
 
@@ -24,14 +24,13 @@ def reselect(out: Path, rule: StressRule, say: Callable[[str], None] = print) ->
         raise TrainingError(f"{out}: not a finished sweep (no summary.json)")
     summary = json.loads(summary_path.read_text(encoding="utf-8"))
     task, version = summary["task"], int(summary.get("task_version", 1))
-    base = baseline_failures(task, version, rule)
-    baseline = base["failures"]
+    base, baseline = stress_baseline(task, version, rule)
     per_seed = []
     for entry in summary["per_seed"]:
         folder = seed_folder(out, entry["seed"])
         candidates = candidates_of(folder, read_log(folder), entry["steps_trained"], task,
-                                   version, rule)  # fmt: skip
-        chosen = choose(candidates, baseline)
+                                   version, rule, baseline)  # fmt: skip
+        chosen = choose(candidates)
         say(f"{out} seed {entry['seed']}: {len(candidates)} candidates, "
             + (f"chose step {chosen['step']:,}" if chosen else "none eligible"))  # fmt: skip
         seed_doc: dict[str, Any] = {"seed": entry["seed"], "candidates": candidates,

@@ -123,8 +123,9 @@ def finish(trainer: Trainer, result: TrainResult, *, evaluate: bool = True) -> N
     meta = {"task": cfg.task, "task_version": trainer.task_version, "algorithm": cfg.algo.upper(), "backend": trainer.backend,
             "env_kwargs": trainer.env_kwargs, "train_reward": trainer.train_reward,
             "train_reward_until": trainer.train_reward_until,
-            "train_profile": trainer.train_profile, "warm_start": trainer.warm_start,
-            "steps": result.steps, "seed": trainer.seed, **trainer.run_info(),
+            "train_profile": trainer.train_profile,
+            "train_profile_from": [list(stage) for stage in trainer.train_profile_from],
+            "warm_start": trainer.warm_start, "steps": result.steps, "seed": trainer.seed, **trainer.run_info(),
             "hyperparameters": trainer.hp, "wall_s": round(result.wall_s, 3),
             "validation": {"suite": SUITE, "seeds": [str(s) for s in VALIDATION_SEEDS]},
             "versions": trainer.versions()}  # fmt: skip

@@ -134,6 +134,14 @@ class VelogymSB3VecEnv(VecEnv):
         changes nothing."""
         self._batch.set_reward(build_config(self.task, **{**self._kwargs, "reward": reward}))
 
+    def set_randomization(self, randomization: dict[str, Any] | None = None) -> None:
+        """Draw every sub-env's episodes from the next reset on from ``randomization``
+        (the ``randomization`` kwarg; None: the task's own), the episodes going on left as
+        they are: the switch of a training curriculum. A bad field raises
+        :class:`velogym.EnvError` and changes nothing."""
+        self._batch.set_randomization(
+            build_config(self.task, **{**self._kwargs, "randomization": randomization}))  # fmt: skip
+
     def reset(self) -> np.ndarray:
         seed = self._seeds[0] if any(s is not None for s in self._seeds) else self._seed
         options = self._options[0] if self._options and self._options[0] else None

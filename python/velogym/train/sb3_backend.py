@@ -16,6 +16,7 @@ from velogym.train.config import (
     env_seed,
     hyperparameters,
     model_kwargs,
+    randomization,
 )
 from velogym.train.files import copy_atomic
 from velogym.train.trainer import Stop, Trainer
@@ -27,7 +28,7 @@ class SB3Trainer(Trainer):
     """Stable-Baselines3 PPO / SAC on the native batch (see the module docs)."""
 
     backend = "sb3"
-    switches_reward = True
+    switches_training_envs = True
 
     def configure(self, meta: Mapping[str, Any] | None) -> None:
         cfg = self.cfg
@@ -187,6 +188,7 @@ class SB3Trainer(Trainer):
                 # After the previous update: the checkpoint has trained on every step it counts.
                 steps = int(self.model.num_timesteps)
                 trainer.switch_reward_when_due(steps)
+                trainer.switch_profile_when_due(steps)
                 if steps // trainer.eval_every > trainer.done_evals:
                     trainer.done_evals = steps // trainer.eval_every
                     trainer.evaluate_and_checkpoint()
@@ -201,6 +203,11 @@ class SB3Trainer(Trainer):
         self.base.set_reward(None)
         self.note(f"step {self.steps():,}: training on the task's own reward from here on "
                   f"(--reward-until {self.train_reward_until})")  # fmt: skip
+
+    def switch_profile(self, profile: str) -> None:
+        self.base.set_randomization(randomization(profile))
+        self.note(f"step {self.steps():,}: episodes drawn from the {profile} profile from here "
+                  "on (--profile-from)")  # fmt: skip
 
     def export_policy(self, path: Path) -> None:
         from velogym import mlp_policy

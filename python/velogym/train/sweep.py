@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from velogym.evaluation.stress_report import StressResult
 from velogym.train.checkpoints import checkpoint_dirs, checkpoint_name
 from velogym.train.config import (
     DEFAULT_TASK_VERSION,
@@ -47,7 +48,7 @@ from velogym.train.config import (
     env_id,
 )
 from velogym.train.files import atomic_file, copy_atomic, write_json
-from velogym.train.stress_selection import StressRule, baseline_failures, candidates_of, choose
+from velogym.train.stress_selection import StressRule, candidates_of, choose, stress_baseline
 
 __all__ = ["MAX_SEEDS", "SelectionRule", "SweepResult", "train_seeds"]
 
@@ -145,6 +146,7 @@ def sweep_document(cfg: TrainConfig, seeds: Sequence[int], rule: SelectionRule,
             "envs": cfg.envs, "eval_every": cfg.eval_every, "overrides": cfg.overrides or {},
             "env_kwargs": cfg.env_kwargs, "reward": cfg.reward,
             "reward_until": cfg.reward_until, "profile": cfg.profile,
+            **({"profile_from": [list(st) for st in cfg.profile_from]} if cfg.profile_from else {}),
             "selection": rule.to_json(), "ray": ray}  # fmt: skip
 
 
@@ -267,18 +269,18 @@ def test_results(task: str, version: int, policy: Path, out: Path | None = None
 
 def summarize_seed(cfg: TrainConfig, folder: Path, rule: SelectionRule,
                    reference: Mapping[str, float], stress: StressRule | None = None,
-                   baseline: Mapping[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+                   baseline: StressResult | None = None) -> dict[str, Any]:  # fmt: skip
     """A seed's line of ``summary.json`` (its checkpoint chosen and evaluated); with
-    ``stress``, chosen by it against ``baseline``'s stress-validation failures where a
-    checkpoint is eligible, the candidates recorded."""
+    ``stress``, chosen by it against the baseline's stress-validation run ``baseline`` where
+    a checkpoint is eligible, the candidates recorded."""
     rows = read_log(folder)
     row, met = rule.select(rows, reference["val_shifts_per_min"])
     meta = json.loads((folder / "velogym.json").read_text(encoding="utf-8"))
     extra: dict[str, Any] = {}
     if stress is not None and baseline is not None:
         candidates = candidates_of(folder, rows, int(meta["steps"]), cfg.task,
-                                   int(cfg.task_version or 1), stress)  # fmt: skip
-        chosen = choose(candidates, baseline["failures"])
+                                   int(cfg.task_version or 1), stress, baseline)  # fmt: skip
+        chosen = choose(candidates)
         if chosen is not None:
             (row,) = (r for r in rows if int(r["steps"]) == chosen["step"])
         met = chosen is not None
@@ -561,8 +563,9 @@ def train_seeds(cfg: TrainConfig, seeds: Sequence[int], *,
                 result.stopped_by, result.stopped_seed = run.stopped_by, c.seed
                 return result
     reference = _reference(cfg.task, cfg.task_version)
-    baseline = None if stress is None else baseline_failures(cfg.task, cfg.task_version, stress)
-    per_seed = [summarize_seed(cfg, seed_folder(cfg.out, s), rule, reference, stress, baseline)
+    baseline, baseline_run = (None, None) if stress is None else stress_baseline(
+        cfg.task, cfg.task_version, stress)  # fmt: skip
+    per_seed = [summarize_seed(cfg, seed_folder(cfg.out, s), rule, reference, stress, baseline_run)
                 for s in seeds]  # fmt: skip
     selection = rule.to_json()
     if stress is not None:  # the stress rule first, the sweep's where no checkpoint is eligible

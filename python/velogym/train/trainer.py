@@ -103,8 +103,9 @@ class Trainer(abc.ABC):
 
     #: ``--backend`` (recorded in the checkpoints and ``velogym.json``).
     backend = ""
-    #: Whether the backend can switch its training envs' reward (:meth:`switch_reward`).
-    switches_reward = False
+    #: Whether the backend can switch its training envs' reward and randomization
+    #: (:meth:`switch_reward`, :meth:`switch_profile`).
+    switches_training_envs = False
 
     def __init__(self, cfg: TrainConfig, say: Callable[[str], None]) -> None:
         self.cfg = cfg
@@ -199,6 +200,7 @@ class Trainer(abc.ABC):
             self.train_reward = dict(cfg.reward or {})
             self.train_reward_until = cfg.reward_until
             self.train_profile = cfg.profile or DEFAULT_PROFILE
+            self.train_profile_from = tuple(cfg.profile_from or ())
             self.warm_start = warm_start_settings(cfg)
             self.done = 0
             self.wall_base = 0.0
@@ -212,6 +214,8 @@ class Trainer(abc.ABC):
             self.train_reward = dict(m.get("train_reward", {}))
             self.train_reward_until = m.get("train_reward_until")
             self.train_profile = str(m.get("train_profile", DEFAULT_PROFILE))
+            self.train_profile_from = tuple((int(step), str(name))
+                                            for step, name in m.get("train_profile_from", []))  # fmt: skip
             self.warm_start = m.get("warm_start")
             self.done, self.wall_base = int(m["steps"]), float(m["wall_s"])
             self.log_rows = int(m["log_rows"])
@@ -233,6 +237,9 @@ class Trainer(abc.ABC):
                                 "of the exported policy's env kwargs")  # fmt: skip
         self.check_reward_until()
         self.train_randomization = randomization(self.train_profile)
+        self.check_profile_from()
+        #: The profile the training envs draw their episodes from now.
+        self.profile_in_use = self.train_profile
         self.build(ckpt)
         self.validation = Validation.build(cfg.task, self.env_kwargs, self.task_version)
 
@@ -252,13 +259,51 @@ class Trainer(abc.ABC):
         ):
             raise TrainingError(f"--reward-until = {until!r} must be an env-step in "
                                 f"[1, --steps = {self.cfg.steps}]")  # fmt: skip
-        if not self.switches_reward:
+        if not self.switches_training_envs:
             raise TrainingError(f"--reward-until with --backend {self.backend}: only the sb3 "
                                 "and sbx backends switch the training reward; leave it out")  # fmt: skip
+
+    def check_profile_from(self) -> None:
+        """``--profile-from``: known profiles at increasing env-steps within ``--steps``, and
+        a backend that can switch the randomization of its training envs."""
+        steps = [step for step, _ in self.train_profile_from]
+        for step, name in self.train_profile_from:
+            if name not in _core.RANDOMIZATION_PROFILES:
+                raise TrainingError(f"--profile-from {step}={name}: unknown profile {name!r}; "
+                                    f"expected one of {', '.join(_core.RANDOMIZATION_PROFILES)}")  # fmt: skip
+            if (
+                isinstance(step, bool)
+                or not isinstance(step, int)
+                or not 1 <= step <= self.cfg.steps
+            ):
+                raise TrainingError(f"--profile-from {step}={name}: the step must be an env-step "
+                                    f"in [1, --steps = {self.cfg.steps}]")  # fmt: skip
+        if steps != sorted(set(steps)):
+            raise TrainingError(f"--profile-from at env-steps {steps}: expected increasing steps, "
+                                "each once")  # fmt: skip
+        if steps and not self.switches_training_envs:
+            raise TrainingError(f"--profile-from with --backend {self.backend}: only the sb3 "
+                                "and sbx backends switch the training profile; leave it out")  # fmt: skip
 
     def switch_reward(self) -> None:
         """Train on the task's own reward from the next step on (``--reward-until``)."""
         raise NotImplementedError
+
+    def switch_profile(self, profile: str) -> None:
+        """Draw the training envs' episodes from ``profile`` from the next reset on
+        (``--profile-from``)."""
+        raise NotImplementedError
+
+    def switch_profile_when_due(self, steps: int) -> None:
+        """At a rollout's start, ``steps`` trained: :meth:`switch_profile` to the profile of
+        the last ``--profile-from`` stage begun by then (at once on a resume past it)."""
+        due = self.train_profile
+        for step, name in self.train_profile_from:
+            if steps >= step:
+                due = name
+        if due != self.profile_in_use:
+            self.profile_in_use = due
+            self.switch_profile(due)
 
     def switch_reward_when_due(self, steps: int) -> None:
         """At a rollout's start, ``steps`` trained: :meth:`switch_reward` once, at the first
@@ -422,6 +467,7 @@ class Trainer(abc.ABC):
             "train_reward": self.train_reward,
             "train_reward_until": self.train_reward_until,
             "train_profile": self.train_profile,
+            "train_profile_from": [list(stage) for stage in self.train_profile_from],
             "warm_start": self.warm_start,
             "hyperparameters": self.hp,
             **self.run_info(),
