@@ -876,8 +876,11 @@ def _paired_choice() -> list[tuple[str, str]]:
         (TRAINING, f"No checkpoint of the {WORDS[len(seeds)]} seeds is eligible"),
         (TRAINING, f"admitted checkpoints of {WORDS[admitted]} of them"),
         (TRAINING, "Wilson interval on 1000 rides reaches down to"),
-        (TRAINING, f"is some {half} points wide on either side, so a checkpoint about "
-                   f"{2 * half} points worse passes"),
+        (
+            TRAINING,
+            f"is some {half} points wide on either side, so a checkpoint about "
+            f"{2 * half} points worse passes",
+        ),
         (TRAINING, f"controllers ride by ride on {goal} rides (Newcombe's interval"),
         (TRAINING, f"on the same {StressRule().rides} harsh rides as"),
         (TRAINING, f"(seeds {_spaced(StressRule().seed)} on), no failure kind"),
