@@ -187,6 +187,8 @@ SHORTEN = {
     "stress": [],
     "train": ["--steps", "512", "--envs", "4", "--set", "n_steps=32", "--set", "n_epochs=1",
               "--eval-every", "256", "--warm-start-steps", "256",
+              # the recipe's curriculum, shortened as its steps are
+              "--profile-from", "256=harsh_riders", "--profile-from", "384=harsh",
               "--env-kwargs", '{"max_episode_steps": 150}', "--quiet"],
 }  # fmt: skip
 SHORT_VALUES = {"--rides": "20", "--steps": "512"}
@@ -908,10 +910,10 @@ def _fine_error_figures() -> list[tuple[str, str]]:
     index = seen.unwrapped.observation_names.index  # the agent's own layout
     spread = float(np.sqrt(agent["obs_var"][index("cadence_error_rpm")]))
     fine = float(np.tanh(1 / scale) / np.sqrt(agent["obs_var"][index("cadence_error_fine")]))
-    assert round(spread, -1) == 20 and 0.7 < fine < 0.82, (
+    assert round(spread / 5) == 5 and 0.7 < fine < 0.82, (
         spread,
         fine,
-    )  # "a twentieth", "three quarters"
+    )  # "a twenty-fifth", "three quarters"
     lens = f"tanh(error / {_g(round(scale, 6))} rpm)"
     return [("docs/tasks/index.md", f"`cadence_error_fine = {lens}`"),
             ("docs/tasks/index.md", f"about {spread:.0f} rpm for the cadence error"),

@@ -53,7 +53,7 @@ def test_each_recipe_is_the_command_its_agent_says_it_was_trained_with(agent, tm
 
 def test_a_recipes_checkpoint_choice_applies_to_its_sweeps_only(tmp_path):
     sweep = selection_of("velogym train --recipe agent-ride-v3 --seeds 3", tmp_path / "run")
-    assert sweep[2] == RECIPES["agent-ride-v3"].select_stress == 1000
+    assert sweep[2] == RECIPES["agent-ride-v3"].select_stress == 2000
     assert selection_of("velogym train --recipe agent-ride-v3", tmp_path / "run")[2] is None
     given = "velogym train --recipe agent-ride-v3 --seeds 3 --select-stress 50"
     assert selection_of(given, tmp_path / "run")[2] == 50
@@ -126,11 +126,14 @@ def test_a_recipe_against_its_task_version_or_algorithm_exits_2_and_writes_nothi
 
 def test_a_recipe_trains_as_a_user_runs_it(tmp_path):
     """``velogym train --recipe agent-ride-v3`` with the task's own episodes and a relative
-    ``--out``, shortened in steps only: the run records the recipe's options, and the warm
-    start from pid-both rides the first validation far above a uniform policy."""
+    ``--out``, shortened in steps only (its curriculum's too): the run records the recipe's
+    options, and the warm start from pid-both rides the first validation far above a
+    uniform policy."""
     pytest.importorskip("stable_baselines3")
     done = subprocess.run([sys.executable, "-m", "velogym.cli", "train", "--recipe",
                            "agent-ride-v3", "--steps", "300000", "--eval-every", "300000",
+                           "--profile-from", "100000=harsh_riders", "--profile-from",
+                           "200000=harsh",
                            "--warm-start-steps", "65536", "--out", "run", "--quiet"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=900)  # fmt: skip
     assert done.returncode == 0, done.stderr
@@ -143,6 +146,7 @@ def test_a_recipe_trains_as_a_user_runs_it(tmp_path):
         meta["train_reward"] == recipe.reward and meta["warm_start"]["teacher"] == recipe.warm_start
     )
     assert meta["train_profile"] == recipe.profile
+    assert [name for _, name in meta["train_profile_from"]] == [n for _, n in recipe.profile_from]
     first = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[1]
     header = (tmp_path / "run" / "log.csv").read_text(encoding="utf-8").splitlines()[0]
     row = dict(zip(header.split(","), map(float, first.split(",")), strict=True))

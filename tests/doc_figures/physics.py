@@ -86,7 +86,8 @@ def _tasks_index(v1: dict) -> list[tuple[str, str]]:
     error = 1.0  # rpm
     coarse = error / float(np.sqrt(agent["obs_var"][index("cadence_error_rpm")]))
     fine = float(np.tanh(error / scale) / np.sqrt(agent["obs_var"][index("cadence_error_fine")]))
-    part = {10: "a tenth", 20: "a twentieth", 30: "a thirtieth"}[round(1 / coarse, -1)]
+    part = {10: "a tenth", 20: "a twentieth", 25: "a twenty-fifth", 30: "a thirtieth"}[
+        5 * round(1 / coarse / 5)]  # fmt: skip
     assert 0.7 < fine < 0.82, fine  # "about three quarters of a unit"
     out.append((page, f"sees {_g(error)} rpm of error as {part} of a unit in"))
     # v1's reward floor: q >= 0 times (1 - the largest control cost, at most 1), no stall penalty

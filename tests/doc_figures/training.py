@@ -28,8 +28,16 @@ TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
             12: "twelfth", 13: "thirteenth", 19: "nineteenth", 20: "twentieth",
-            22: "twenty-second"}  # fmt: skip
-WORDS = {3: "three", 4: "four", 9: "nine", 10: "ten", 12: "twelve", 20: "twentieth"}
+            22: "twenty-second", 23: "twenty-third"}  # fmt: skip
+WORDS = {
+    3: "three",
+    4: "four",
+    9: "nine",
+    10: "ten",
+    12: "twelve",
+    20: "twentieth",
+    25: "twenty-fifth",
+}
 NUMBERS = {5: "Five", 9: "Nine"}
 
 
@@ -191,6 +199,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _twentieth(sweeps, k + 10)
     _twenty_first(sweeps, k + 11)
     _twenty_second(sweeps, k + 12)
+    _twenty_third(sweeps, k + 13)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -368,7 +377,7 @@ def _nineteenth(sweeps: list[dict], k: int) -> None:
     per_seed = nineteenth["summary"]["per_seed"]
     (best,) = (p for p in per_seed if p["selected_met_rule"])
     assert best == _best_admitted(nineteenth) and best["seed"] == 0
-    assert _shipped(sweeps, "agent-ride-v3")[0] == k + 3  # "until the twenty-second"
+    assert ORDINALS[k + 4] == "twenty-second"  # "until the twenty-second's" (its check)
     err = "mean_abs_cadence_error_rpm"
     ours = before["test"][err]["point"]
     assert best["test"][err]["point"] < best["test"]["pid-both-v3"][err]["point"]
@@ -459,7 +468,7 @@ def _twenty_second(sweeps: list[dict], k: int) -> None:
     before = _best_admitted(nineteenth)
     admitted = _admitted(last)
     assert len(admitted) == 2 and max(admitted) > before["selected_validation"]["val_score"]
-    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, 1)  # "its seed 1"
+    assert _best_admitted(last)["seed"] == 1  # "its seed 1 was agent-ride-v3"
     best = _best_admitted(last)
     km, err = "shifts_per_km", "mean_abs_cadence_error_rpm"
     assert best["test"][km]["point"] < before["test"][km]["point"]
@@ -468,6 +477,33 @@ def _twenty_second(sweeps: list[dict], k: int) -> None:
     assert theirs[-1] - theirs[0] < 0.03 and statistics.median(theirs) < statistics.median(earlier)
     ours = nineteenth["stress"]["per_seed"][str(before["seed"])]["fail_cadence"]["rate"]
     assert all(_off_the_band(last).values()) and theirs[0] > ours
+
+
+def _twenty_third(sweeps: list[dict], k: int) -> None:
+    """The training page's twenty-third sweep (index ``k``): the recipe (the twenty-second's
+    command) with a curriculum of profiles, its checkpoints chosen by the paired test on
+    2000 rides; one seed's checkpoint admitted, the first any Ride-v3 sweep has under that
+    test, so it is agent-ride-v3 now; under stress on the test's own rides it meets the
+    stress goal against pid-both, where the twenty-second's agent did not, and the other
+    seed 2's choice (the sweep's own rule's) does not."""
+    from velogym.train.recipes import RECIPES
+    from velogym.train.stress_selection import StressRule
+
+    before, last = sweeps[k - 1], sweeps[k]
+    recipe = RECIPES["agent-ride-v3"]
+    assert _changed(before, last) == {"profile_from", "stress_selection"}
+    assert [tuple(st) for st in last["sweep"]["profile_from"]] == list(recipe.profile_from)
+    assert last["sweep"]["stress_selection"] == StressRule(rides=recipe.select_stress).to_json()
+    assert recipe.select_stress == StressRule().rides
+    assert _admitted(last) == [_best_admitted(last)["selected_validation"]["val_score"]]
+    assert _shipped(sweeps, "agent-ride-v3")[::2] == (k, 1)  # "its seed 1"
+    # its validation score below the twenty-second's agent's, which the paired test refuses
+    assert max(_admitted(last)) < _best_admitted(before)["selected_validation"]["val_score"]
+    off = _off_the_band(last)
+    assert not off["1"] and off["2"], off
+    # the curriculum's first stages
+    assert recipe.profile == "wide_cadence" and [n for _, n in recipe.profile_from] == [
+        "harsh_riders", "harsh"]  # fmt: skip
 
 
 def _median_score(sweep: dict) -> float:
@@ -606,18 +642,18 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
     assert sweeps[ninth]["name"].endswith("(agent-ride-v3 before the stress-aware choice)")
     assert ninth == tenth - 1
     cores = last["machine"]["cores"]
-    # the fine error: 1 rpm is a twentieth of the spread the agents' inputs are scaled by
+    # the fine error: 1 rpm is a twenty-fifth of the spread the agent's inputs are scaled by
     agent = np.load(agents.path("agent-ride-v3"))
     seen = gym.make("velogym/Ride-v3", **load_policy("agent-ride-v3", "ride").env_kwargs)
     index = seen.unwrapped.observation_names.index("cadence_error_rpm")
-    spread = round(float(np.sqrt(agent["obs_var"][index])), -1)
+    spread = 5 * round(float(np.sqrt(agent["obs_var"][index])) / 5)
     # the learning curves' captions, one per sweep in the record's order
     captions = _curve_captions(TRAINING, "sweep-v3")
     assert sorted(captions) == list(range(len(sweeps)))
     costs = {k: options[k]["reward"]["force_ceiling_cost"] for k in (ninth, tenth)}
     eleventh, twelfth = _after_the_tenth(sweeps, tenth)
-    assert shipped == tenth + 12
-    dearer = options[shipped - 1]["reward"]["shift_cost"]
+    assert shipped == tenth + 13
+    dearer = options[shipped - 2]["reward"]["shift_cost"]
     _shows_the_sweep("agent-ride-v3", f"sweep-v3-{shipped}.png")
     want = {
         2: f"every seed with the dwell and lambda {_g(lam)}",
@@ -631,11 +667,13 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         "observed (agent-ride-v3 before the cheaper shifts)",
         tenth + 4: "every seed on the harsh riders' profile",
         tenth + 5: "every seed with force changes priced three times over",
-        shipped - 3: "every seed with half the task's shift cost (agent-ride-v3 before the wide "
+        shipped - 4: "every seed with half the task's shift cost (agent-ride-v3 before the wide "
         "targets)",
-        shipped - 2: "every seed of the nineteenth's command on the harsh riders' profile",
-        shipped - 1: f"every seed with a shift cost of {_g(dearer)}",
-        shipped: "every seed on the stress tests' target cadences (agent-ride-v3)",
+        shipped - 3: "every seed of the nineteenth's command on the harsh riders' profile",
+        shipped - 2: f"every seed with a shift cost of {_g(dearer)}",
+        shipped - 1: "every seed on the stress tests' target cadences (agent-ride-v3 before the "
+        "curriculum)",
+        shipped: "every seed with a curriculum toward the harsh profile (agent-ride-v3)",
     }
     assert f"cost of {_g(costs[tenth])} (agent-ride-v3" in sweeps[tenth]["name"]
     for k, alt in want.items():
@@ -651,7 +689,7 @@ def _ride_v3_sweeps() -> list[tuple[str, str]]:
         (TRAINING, f"within three minutes of training on {cores} cores"),
         (TRAINING, f"'s own {_g(dwell)} s dwell between shifts"),
         (TRAINING, f"the third also sets GAE's λ to {_g(lam)}"),
-        (TRAINING, f"because 1 rpm is a {WORDS[round(spread)]} of the spread of the cadence error"),
+        (TRAINING, f"1 rpm is a {WORDS[round(spread)]} of the spread of the cadence error"),
         (TRAINING, f"The sixth trains the fifth's agent with a cost of {_g(cost)} of a step's "
          "reward for each step at full force"),
         (TRAINING, f"The eighth trains the seventh's agent with a {_net(net)} network instead of "
@@ -738,6 +776,11 @@ def _agents() -> list[tuple[str, str]]:
          f"{_net(PPO_DEFAULTS['net_arch'])}, and trained"),
         (AGENTS, f"It is seed {seed} of the {ORDINALS[k + 1]} {WORDS[n_seeds]}-seed sweep"),
         (AGENTS, f"on the suite's test seeds and on {rides} harsh rides"),
+        (AGENTS, f"for {ride.profile_from[0][0] / 1e6:.0f} M env-steps, then their riders and "
+         "bikes too"),
+        (AGENTS, f"then from {ride.profile_from[1][0] / 1e6:.0f} M on the stress test's own "
+         "distribution"),
+        (AGENTS, f"seeds that, on {ride.select_stress} harsh rides apart from the"),
         (AGENTS, f"shifts at almost no cost for the first {shift.reward_until / 1e6:.0f} M "
          "env-steps"),
         (AGENTS, f"then the task's own reward up to {shift.steps / 1e6:.0f} M, holding"),
@@ -755,16 +798,17 @@ def _goals() -> list[tuple[str, str]]:
     error = "mean_abs_cadence_error_rpm"
     (ride,) = (g[2] for g in _constant("tools/readme_figures.py", "SUITE_GOALS") if g[1] == error)
     (shift,) = (g[2] for g in _constant("tools/readme_figures.py", "SHIFT_GOALS") if g[1] == error)
-    # agent-ride-v3 (README): "holds the cadence more closely than every baseline beyond the
-    # noise, but not by the goal's margin", "shifts N % less often than pid-both-v3 (the goal
-    # asks for half)", "its force varies less than pid-both-v3's and more than pid-both's",
-    # "its return is above both PIDs' beyond the noise", "on harsh rides it stalls less often
-    # than either PID but leaves the cadence band more often, beyond the paired intervals"
+    # agent-ride-v3 (README): "holds the cadence as closely as pid-both-v3 within the noise",
+    # "shifts N % less often than pid-both-v3 (the goal asks for half)", "its force varies
+    # less than pid-both-v3's and more than pid-both's", "its return is above pid-both's
+    # beyond the noise and level with pid-both-v3's within it", "on harsh rides it stalls
+    # less often than either PID and leaves the cadence band as often as pid-both within the
+    # paired interval, but more often than pid-both-v3 beyond it"
     title = r"mean \|cadence error\| rpm ≤ {} x {}'s"
     row = _goal_row(README, "agent-ride-v3", title.format(_g(ride), "pid-both-v3"))
     agent, pid, pid_v3, fuzzy = map(float, row[1:5])
-    high = float(re.search(r"\[[+-][\d.]+, ([+-][\d.]+)\]", row[5])[1])
-    assert pid_v3 < min(pid, fuzzy) and high < 0 and agent > ride * pid_v3, row
+    low, high = map(float, re.search(r"\[([+-][\d.]+), ([+-][\d.]+)\]", row[5]).groups())
+    assert pid_v3 < min(pid, fuzzy) and low < 0 < high and agent < min(pid, fuzzy), row
     row = _goal_row(README, "agent-ride-v3",
                     f"(not the goal) the same on feasible time, ≤ {_g(ride)} x pid-both-v3's")  # fmt: skip
     agent, *baselines = map(float, row[1:5])
@@ -777,15 +821,15 @@ def _goals() -> list[tuple[str, str]]:
     agent, pid, pid_v3 = map(float, row[1:4])
     assert pid < agent < pid_v3, row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both-v3's")
-    assert re.search(r"return \+\d+ \[\+\d+, \+\d+\]", row[5]) and row[-1] == "yes", row
-    agent, *baselines = map(float, row[1:4])
-    assert agent > max(baselines), row
+    assert re.search(r"return -\d+ \[-\d+, \+\d+\]", row[5]), row
+    assert row[-1] == "**no** (within the noise)", row
     row = _goal_row(README, "agent-ride-v3", "score above pid-both's")
     assert re.search(r"return \+\d+ \[\+\d+, \+\d+\]", row[5]), row
     row = _goal_row(README, "agent-ride-v3", "stalled (all time)")
     assert all(re.fullmatch(r"-[\d.]+ \[-[\d.]+, -[\d.]+\]", cell) for cell in row[4:6]), row
     row = _goal_row(README, "agent-ride-v3", "fail_cadence")
-    assert re.fullmatch(r"\+[\d.]+ \[\+[\d.]+, \+[\d.]+\]", row[4]) and row[-1] == "**no**", row
+    assert re.fullmatch(r"\+[\d.]+ \[-[\d.]+, \+[\d.]+\]", row[4]), row  # pid-both
+    assert re.fullmatch(r"\+[\d.]+ \[\+[\d.]+, \+[\d.]+\]", row[5]) and row[-1] == "**no**", row
     # agent-shift-v3: above threshold-shift's beyond the noise, below fuzzy-shift's, but not by
     # the goal's margin
     row = _goal_row(AGENTS, "agent-shift-v3", title.format(_g(shift), "fuzzy-shift"))
@@ -853,7 +897,8 @@ def _paired_choice() -> list[tuple[str, str]]:
     names = [w["name"] for w in record["sweeps"]]
     assert [ORDINALS[order.index(n) + 1] for n in names] == [
         "nineteenth", "twentieth", "twenty-second"]  # fmt: skip
-    assert _shipped(list(sweeps.values()), "agent-ride-v3")[0] == order.index(names[-1])
+    # "the agent shipped then among them": the sweep before the shipped agent's
+    assert _shipped(list(sweeps.values()), "agent-ride-v3")[0] == order.index(names[-1]) + 1
     assert record["rule"] == StressRule().to_json() and StressRule().rides == 2000
     seeds = [p for w in record["sweeps"] for p in w["per_seed"]]
     assert len(seeds) == 9 and not any(eligible(c) for p in seeds for c in p["candidates"])

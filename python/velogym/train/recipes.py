@@ -73,8 +73,9 @@ RECIPES: dict[str, Recipe] = {
         },
         reward={"force_ceiling_cost": 3.0, "shift_cost": 2.5},
         profile="wide_cadence",
+        profile_from=((6_000_000, "harsh_riders"), (10_000_000, "harsh")),
         warm_start="pid-both-v3",
-        select_stress=1000,
+        select_stress=2000,
     ),
     "agent-shift-v3": Recipe(
         task="shift",
