@@ -1111,13 +1111,17 @@ def return_terms() -> str:
         f"to the return. {AGENT_V3}'s mean return is {sum(gap.values()):+.1f} from {best}'s, "
         f"the best baseline's; its largest shortfall is the {worst_term} term "
         f"({gap[worst_term]:+.1f}), most of it on " + " and on ".join(parts) + ". Both riders' "
-        "masses lie outside the default training distribution's ({doc}`training`: the "
-        "seventeenth sweep trains on masses that reach them, the eighteenth with twice the "
-        "power weight; neither is shipped)."
+        "masses lie outside the default profile's and inside the harsh riders', which the "
+        "agent's curriculum trains on from its second stage on ({doc}`training`: the "
+        "seventeenth sweep trains on masses that reach them throughout, the eighteenth with "
+        "twice the power weight; neither is shipped)."
     )
-    lo, hi = json.loads(velogym._core.randomization_profile("default"))["rider_mass_kg"]
+    profile = velogym._core.randomization_profile
+    lo, hi = json.loads(profile("default"))["rider_mass_kg"]
+    wide_lo, wide_hi = json.loads(profile("harsh_riders"))["rider_mass_kg"]
     mass = {sc.name: sc.options["rider_mass_kg"] for sc in scenarios}
-    assert all(not lo <= mass[sc] <= hi for sc in behind), (behind, mass)
+    assert all(not lo <= mass[sc] <= hi and wide_lo <= mass[sc] <= wide_hi for sc in behind), (
+        behind, mass)  # fmt: skip
     begin, end = markers("return-terms-v3")
     return "\n".join([begin, "", *rows, "", note, "", end])
 
