@@ -30,7 +30,7 @@ GROUPS = [
     ("suite-table-v3", "thesis-table", "measured-figures", "training-table", "training-v2",
      "training-v3", "training-shift-v3", "reselection-v3", "reselection-paired-v3", "shift-floor",
      "bench-env-2026-12-18", "bench-env", "bench-goals"),
-    ("agent-ride-v3", "cadence-by-scenario", "stress-targets"),
+    ("agent-ride-v3", "cadence-by-scenario", "force-by-scenario", "stress-targets"),
     ("return-terms-v3", "agent-shift-v3"),
 ]  # fmt: skip
 

@@ -16,6 +16,7 @@ come from the code. Each table sits between ``<!-- NAME:begin ... -->`` and
 | ``training-table`` | ``docs/training/train-table.json``, the sweeps that ``tools/train_table.py`` measured side by side (training is minutes a candidate, so it is rendered from the measurement, not rerun); the default is marked by comparing each candidate's settings with ``velogym.train``'s defaults |
 | ``agent-ride-v3`` | issue 20's goals for agent-ride-v3 on Ride-v3: ``velogym evaluate`` against pid-both and fuzzy-both with paired intervals, and ``velogym stress`` of it and pid-both on 2000 harsh rides (about 30 s) |
 | ``cadence-by-scenario`` | the same evaluation of agent-ride-v3, per scenario: the cadence error over all and over feasible time, the share of infeasible time, and what the 0.9 x goal asks of the scenarios other than the fast descent |
+| ``force-by-scenario`` | the same evaluation of agent-ride-v3, per scenario: the force variation of the agent and the baselines, and of pid-both-v3 ridden through the agent's force levels |
 | ``return-terms-v3`` | the same episodes of agent-ride-v3 and the baselines, stepped with their infos: the mean per episode of each reward term, and the rider's power against its target where the agent's shortfall is largest |
 | ``agent-shift-v3`` | the same for agent-shift-v3 on Shift-v3, against fuzzy-shift (issue 20's goals) and threshold-shift, and ``velogym stress`` against threshold-shift |
 | ``shift-floor`` | ``docs/baselines/shift-floor-v3.json`` (``tools/shift_floor.py``: a grid of threshold shifters on Shift-v3's test seeds, the lowest cadence error in hindsight) beside the same evaluation's agent-shift-v3 and baselines |
@@ -50,8 +51,10 @@ import statistics
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import shift_floor as shift_floor_tool  # tools/shift_floor.py: the grid and its choice
 import stress_targets as stress_targets_tool  # tools/stress_targets.py: its record, rendered
 import velogym
@@ -1037,6 +1040,96 @@ def cadence_by_scenario() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
+#: The agent's force action: Ride's multi_discrete levels (the training default for PPO).
+AGENT_FORCE_MODE = {"action_mode": "multi_discrete"}
+
+
+def _act(policy: Any, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """A baseline's actions for ``run_first_episodes``."""
+    return policy.predict(obs, episode_start=starts)[0]
+
+
+def _quantized_force_variation(teacher: str) -> dict[str, float]:
+    """Each scenario's mean force variation per second of baseline ``teacher`` on Ride-v3
+    ridden through the agent's force levels (``AGENT_FORCE_MODE``), the suite's test seeds."""
+    from velogym import suites
+    from velogym.evaluation.basics import make_vec_env
+    from velogym.evaluation.runner import run_first_episodes
+    from velogym.policies import baselines
+    from velogym.policies.loading import BASELINES
+
+    out = {}
+    for scenario in suites.load("standard-v1").for_task("ride"):
+        vec = make_vec_env("ride", len(scenario.seeds), AGENT_FORCE_MODE, version=3)
+        try:
+            policy = baselines.make_policy(BASELINES[teacher], vec)
+            stats, _, _ = run_first_episodes(
+                vec,
+                functools.partial(_act, policy),
+                scenario.seeds,
+                [scenario.options] * len(scenario.seeds),
+            )
+        finally:
+            vec.close()
+        out[scenario.name] = float(np.mean(stats["force_variation_per_s"]))
+    return out
+
+
+def force_by_scenario() -> str:
+    """Where the agent's force varies: per scenario the mean force variation per second
+    of agent-ride-v3 and the baselines, and of pid-both-v3 ridden through the agent's
+    force levels, so that the levels are not taken for the cause of a dither."""
+    names = (AGENT_V3, *BASELINES_V3)
+    res = _results_v3("ride", names)
+    key = "force_variation_per_s"
+
+    def value(name: str, scenario: str) -> float:
+        return res["policies"][name]["scenarios"][scenario]["metrics"][key]["mean"]["point"]
+
+    quantized = _quantized_force_variation("pid-both-v3")
+    scenarios = list(res["policies"][AGENT_V3]["scenarios"])
+    levels = "pid-both-v3 through the agent's force levels"
+    rows = [f"| scenario | {' | '.join(names)} | {levels} | {AGENT_V3} / pid-both-v3 |",
+            "|" + " --- |" * (3 + len(names))]  # fmt: skip
+    for sc in scenarios:
+        cells = [f"{value(n, sc):.3f}" for n in names] + [f"{quantized[sc]:.3f}"]
+        rows.append(
+            f"| {sc} | "
+            + " | ".join(cells)
+            + f" | {value(AGENT_V3, sc) / value('pid-both-v3', sc):.1f} |"
+        )
+    config = json.loads(gym.make("velogym/Ride-v3", **AGENT_FORCE_MODE).unwrapped.config_json)
+    level = 2 * config["max_force_change"] / (config["force_levels"] - 1)
+    period, ride = config["sim"]["control_period_s"], config["episode"]["max_episode_steps"]
+    more = [sc for sc in scenarios if value(AGENT_V3, sc) > value("pid-both-v3", sc)]
+    most = max(scenarios, key=lambda sc: value(AGENT_V3, sc) / value("pid-both-v3", sc))
+    episodes = res["policies"][AGENT_V3]["scenarios"][scenarios[0]]["metrics"][key]["mean"]["n"]
+    note = (
+        f"Force variation: the total variation of the force fraction per second, the mean over "
+        f"each scenario's {episodes} test episodes (`velogym evaluate --task ride --policy "
+        f"{AGENT_V3} --compare {' '.join(BASELINES_V3)}`). The baselines act on a continuous force; "
+        f"the agent picks one of Ride's {config['force_levels']} force levels a step "
+        f"(`multi_discrete`, a change of {level:.2f} a level); the column before the last rides "
+        f"pid-both-v3 through the same levels. "
+        f"{AGENT_V3}'s force varies more than pid-both-v3's on {len(more)} of the "
+        f"{len(scenarios)} scenarios ({', '.join(more) or 'none'}), most on {most} "
+        f"({value(AGENT_V3, most) / value('pid-both-v3', most):.1f} x), where pid-both-v3 "
+        f"through the agent's levels varies {quantized[most]:.3f}: "
+        + (
+            "the levels do not force the dither."
+            if value(AGENT_V3, most) > 1.5 * quantized[most]
+            else "as much as the agent."
+        )
+    )
+    extra = (value(AGENT_V3, most) - quantized[most]) * period  # force change a step
+    cost = config["reward"]["force_cost"] * extra
+    note += (f" Under the task's force cost ({config['reward']['force_cost']:g} per unit of "
+             f"change) the agent's variation above that costs {cost:.4f} of a step's reward "
+             f"there, {cost * ride:.0f} over a ride of {ride} steps.")  # fmt: skip
+    begin, end = markers("force-by-scenario")
+    return "\n".join([begin, "", *rows, "", note, "", end])
+
+
 #: The reward terms of the v3 tasks as the infos carry them, in the reward table's order.
 REWARD_TERMS = ("cadence", "power", "shift", "shift_recency", "reversal", "force", "stall",
                 "finish")  # fmt: skip
@@ -1264,6 +1357,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "reselection-paired-v3": reselection_paired,
     "agent-ride-v3": agent_goals,
     "cadence-by-scenario": cadence_by_scenario,
+    "force-by-scenario": force_by_scenario,
     "return-terms-v3": return_terms,
     "agent-shift-v3": agent_shift_goals,
     "shift-floor": shift_floor,
