@@ -27,8 +27,9 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
-            12: "twelfth", 13: "thirteenth", 19: "nineteenth", 20: "twentieth",
-            22: "twenty-second", 23: "twenty-third"}  # fmt: skip
+            12: "twelfth", 13: "thirteenth", 15: "fifteenth", 19: "nineteenth",
+            20: "twentieth", 22: "twenty-second", 23: "twenty-third",
+            24: "twenty-fourth"}  # fmt: skip
 WORDS = {
     3: "three",
     4: "four",
@@ -200,6 +201,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _twenty_first(sweeps, k + 11)
     _twenty_second(sweeps, k + 12)
     _twenty_third(sweeps, k + 13)
+    _twenty_fourth(sweeps, k + 14)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -504,6 +506,40 @@ def _twenty_third(sweeps: list[dict], k: int) -> None:
     # the curriculum's first stages
     assert recipe.profile == "wide_cadence" and [n for _, n in recipe.profile_from] == [
         "harsh_riders", "harsh"]  # fmt: skip
+
+
+def _twenty_fourth(sweeps: list[dict], k: int) -> None:
+    """The training page's twenty-fourth sweep (index ``k``): the recipe with the force
+    change priced three times over in training; every seed's force varies less on the test
+    seeds than the shipped agent's, no checkpoint meets the paired stress test, every seed's
+    choice leaves the cadence band more often than pid-both under the stress test, and every
+    seed has checkpoints from the harsh stage on that stall more often than pid-both."""
+    from velogym.agents import SELECTED_AT
+    from velogym.train.recipes import RECIPES
+
+    before, last = sweeps[k - 1], sweeps[k]
+    assert ORDINALS[k + 1] == "twenty-fourth" and ORDINALS[15] == "fifteenth"
+    assert _changed(before, last) == {"reward"}
+    recipe_reward = dict(RECIPES["agent-ride-v3"].reward)
+    assert last["sweep"]["reward"] == {
+        **recipe_reward,
+        "force_cost": 3 * _task_reward()["force_cost"],
+    }
+    assert sweeps[14]["sweep"]["reward"]["force_cost"] == last["sweep"]["reward"]["force_cost"]
+    assert _admitted(last) == []
+    var = "force_variation_per_s"
+    shipped = _shipped(sweeps, "agent-ride-v3")
+    (agent,) = (p for p in shipped[1]["summary"]["per_seed"] if p["seed"] == shipped[2])
+    assert SELECTED_AT["agent-ride-v3"] == agent["selected_step"]
+    assert (
+        max(p["test"][var]["point"] for p in last["summary"]["per_seed"])
+        < agent["test"][var]["point"]
+    )
+    assert all(_off_the_band(last).values())
+    harsh = max(step for step, _ in last["sweep"]["profile_from"])
+    for p in last["summary"]["per_seed"]:
+        late = [c for c in p["stress_validation"]["candidates"] if c["step"] >= harsh]
+        assert any(c["paired"]["stalled"]["lo"] > 0 for c in late), p["seed"]
 
 
 def _median_score(sweep: dict) -> float:
