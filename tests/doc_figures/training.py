@@ -29,7 +29,7 @@ ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "si
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
             12: "twelfth", 13: "thirteenth", 15: "fifteenth", 19: "nineteenth",
             20: "twentieth", 22: "twenty-second", 23: "twenty-third",
-            24: "twenty-fourth"}  # fmt: skip
+            24: "twenty-fourth", 25: "twenty-fifth"}  # fmt: skip
 WORDS = {
     3: "three",
     4: "four",
@@ -202,6 +202,7 @@ def _after_the_tenth(sweeps: list[dict], k: int) -> tuple[tuple[str, int], str]:
     _twenty_second(sweeps, k + 12)
     _twenty_third(sweeps, k + 13)
     _twenty_fourth(sweeps, k + 14)
+    _twenty_fifth(sweeps, k + 15)
     return (lr, b["steps"] // 10**6), teacher
 
 
@@ -540,6 +541,36 @@ def _twenty_fourth(sweeps: list[dict], k: int) -> None:
     for p in last["summary"]["per_seed"]:
         late = [c for c in p["stress_validation"]["candidates"] if c["step"] >= harsh]
         assert any(c["paired"]["stalled"]["lo"] > 0 for c in late), p["seed"]
+
+
+def _twenty_fifth(sweeps: list[dict], k: int) -> None:
+    """The training page's twenty-fifth sweep (index ``k``): the recipe (the twenty-third's
+    command) with twice as many force levels; every seed's force varies less on the test
+    seeds than the shipped agent's, two seeds' choices shift at most half as often as
+    pid-both-v3, no checkpoint meets the paired stress test and no seed's validation score
+    reaches the shipped agent's."""
+    from velogym.agents import SELECTED_AT
+    from velogym.train.recipes import RECIPES
+
+    recipe, last = RECIPES["agent-ride-v3"], sweeps[k]
+    assert ORDINALS[k + 1] == "twenty-fifth"
+    assert _changed(sweeps[k - 2], last) == {"env_kwargs"}
+    default = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["force_levels"]
+    levels = last["sweep"]["env_kwargs"]["force_levels"]
+    assert last["sweep"]["env_kwargs"] == {**recipe.env_kwargs, "force_levels": levels}
+    assert levels - 1 == 2 * (default - 1)  # each level half the size
+    assert _admitted(last) == []
+    shipped = _shipped(sweeps, "agent-ride-v3")
+    (agent,) = (p for p in shipped[1]["summary"]["per_seed"] if p["seed"] == shipped[2])
+    assert SELECTED_AT["agent-ride-v3"] == agent["selected_step"]
+    seeds = last["summary"]["per_seed"]
+    var, shifts = "force_variation_per_s", "shifts_per_km"
+    assert max(p["test"][var]["point"] for p in seeds) < agent["test"][var]["point"]
+    half = [p["test"][shifts]["point"] <= 0.5 * p["test"]["pid-both-v3"][shifts]["point"]
+            for p in seeds]  # fmt: skip
+    assert sum(half) == 2
+    best = max(r["val_score"] for log in last["logs"].values() for r in log)
+    assert best < agent["selected_validation"]["val_score"]
 
 
 def _median_score(sweep: dict) -> float:
