@@ -1040,8 +1040,16 @@ def cadence_by_scenario() -> str:
     return "\n".join([begin, "", *rows, "", note, "", end])
 
 
-#: The agent's force action: Ride's multi_discrete levels (the training default for PPO).
-AGENT_FORCE_MODE = {"action_mode": "multi_discrete"}
+def _agent_force_mode() -> dict[str, Any]:
+    """How the shipped agent-ride-v3 acts on the force: the action kwargs it was trained with
+    (its ``.npz`` header), the force levels among them."""
+    from velogym.agents import path
+    from velogym.policies.mlp import MlpPolicy
+
+    kwargs = MlpPolicy.load(path(AGENT_V3)).header["env_kwargs"]
+    return {
+        k: kwargs[k] for k in ("action_mode", "force_levels", "max_force_change") if k in kwargs
+    }
 
 
 def _act(policy: Any, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -1051,16 +1059,16 @@ def _act(policy: Any, obs: np.ndarray, starts: np.ndarray) -> np.ndarray:
 
 def _quantized_force_variation(teacher: str) -> dict[str, float]:
     """Each scenario's mean force variation per second of baseline ``teacher`` on Ride-v3
-    ridden through the agent's force levels (``AGENT_FORCE_MODE``), the suite's test seeds."""
+    ridden through the agent's force levels (:func:`_agent_force_mode`), the suite's test seeds."""
     from velogym import suites
     from velogym.evaluation.basics import make_vec_env
     from velogym.evaluation.runner import run_first_episodes
     from velogym.policies import baselines
     from velogym.policies.loading import BASELINES
 
-    out = {}
+    out, mode = {}, _agent_force_mode()
     for scenario in suites.load("standard-v1").for_task("ride"):
-        vec = make_vec_env("ride", len(scenario.seeds), AGENT_FORCE_MODE, version=3)
+        vec = make_vec_env("ride", len(scenario.seeds), mode, version=3)
         try:
             policy = baselines.make_policy(BASELINES[teacher], vec)
             stats, _, _ = run_first_episodes(
@@ -1098,7 +1106,7 @@ def force_by_scenario() -> str:
             + " | ".join(cells)
             + f" | {value(AGENT_V3, sc) / value('pid-both-v3', sc):.1f} |"
         )
-    config = json.loads(gym.make("velogym/Ride-v3", **AGENT_FORCE_MODE).unwrapped.config_json)
+    config = json.loads(gym.make("velogym/Ride-v3", **_agent_force_mode()).unwrapped.config_json)
     level = 2 * config["max_force_change"] / (config["force_levels"] - 1)
     period, ride = config["sim"]["control_period_s"], config["episode"]["max_episode_steps"]
     more = [sc for sc in scenarios if value(AGENT_V3, sc) > value("pid-both-v3", sc)]
