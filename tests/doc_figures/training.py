@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAINING, AGENTS, README = "docs/training.md", "docs/agents.md", "README.md"
 ORDINALS = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth", 6: "sixth",
             7: "seventh", 8: "eighth", 9: "ninth", 10: "tenth", 11: "eleventh",
-            12: "twelfth", 13: "thirteenth", 15: "fifteenth", 19: "nineteenth",
+            12: "twelfth", 13: "thirteenth", 19: "nineteenth",
             20: "twentieth", 22: "twenty-second", 23: "twenty-third",
             24: "twenty-fourth", 25: "twenty-fifth"}  # fmt: skip
 WORDS = {
@@ -128,9 +128,14 @@ def _admitted(sweep: dict) -> list[float]:
             if p["selected_met_rule"]]  # fmt: skip
 
 
+def _task_config() -> dict:
+    """Ride-v3's own configuration, as the core reports it."""
+    return json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)
+
+
 def _task_reward() -> dict:
     """Ride-v3's own reward configuration (``w_power`` None: the core's default)."""
-    return json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["reward"]
+    return _task_config()["reward"]
 
 
 def _band_rates(sweep: dict) -> list[float]:
@@ -509,29 +514,35 @@ def _twenty_third(sweeps: list[dict], k: int) -> None:
         "harsh_riders", "harsh"]  # fmt: skip
 
 
+def _shipped_row(sweeps: list[dict]) -> dict:
+    """The per-seed summary of the seed agent-ride-v3 was shipped from (its choice is the
+    shipped checkpoint: :func:`_shipped` asserts it)."""
+    _, sweep, seed = _shipped(sweeps, "agent-ride-v3")
+    (row,) = (p for p in sweep["summary"]["per_seed"] if p["seed"] == seed)
+    return row
+
+
 def _twenty_fourth(sweeps: list[dict], k: int) -> None:
     """The training page's twenty-fourth sweep (index ``k``): the recipe with the force
     change priced three times over in training; every seed's force varies less on the test
     seeds than the shipped agent's, no checkpoint meets the paired stress test, every seed's
     choice leaves the cadence band more often than pid-both under the stress test, and every
     seed has checkpoints from the harsh stage on that stall more often than pid-both."""
-    from velogym.agents import SELECTED_AT
     from velogym.train.recipes import RECIPES
 
     before, last = sweeps[k - 1], sweeps[k]
-    assert ORDINALS[k + 1] == "twenty-fourth" and ORDINALS[15] == "fifteenth"
+    assert ORDINALS[k + 1] == "twenty-fourth"
     assert _changed(before, last) == {"reward"}
     recipe_reward = dict(RECIPES["agent-ride-v3"].reward)
     assert last["sweep"]["reward"] == {
         **recipe_reward,
         "force_cost": 3 * _task_reward()["force_cost"],
     }
+    # "as the fifteenth did" (index 14)
     assert sweeps[14]["sweep"]["reward"]["force_cost"] == last["sweep"]["reward"]["force_cost"]
     assert _admitted(last) == []
     var = "force_variation_per_s"
-    shipped = _shipped(sweeps, "agent-ride-v3")
-    (agent,) = (p for p in shipped[1]["summary"]["per_seed"] if p["seed"] == shipped[2])
-    assert SELECTED_AT["agent-ride-v3"] == agent["selected_step"]
+    agent = _shipped_row(sweeps)
     assert (
         max(p["test"][var]["point"] for p in last["summary"]["per_seed"])
         < agent["test"][var]["point"]
@@ -549,20 +560,17 @@ def _twenty_fifth(sweeps: list[dict], k: int) -> None:
     seeds than the shipped agent's, two seeds' choices shift at most half as often as
     pid-both-v3, no checkpoint meets the paired stress test and no seed's validation score
     reaches the shipped agent's."""
-    from velogym.agents import SELECTED_AT
     from velogym.train.recipes import RECIPES
 
     recipe, last = RECIPES["agent-ride-v3"], sweeps[k]
     assert ORDINALS[k + 1] == "twenty-fifth"
     assert _changed(sweeps[k - 2], last) == {"env_kwargs"}
-    default = json.loads(gym.make("velogym/Ride-v3").unwrapped.config_json)["force_levels"]
+    default = _task_config()["force_levels"]
     levels = last["sweep"]["env_kwargs"]["force_levels"]
     assert last["sweep"]["env_kwargs"] == {**recipe.env_kwargs, "force_levels": levels}
     assert levels - 1 == 2 * (default - 1)  # each level half the size
     assert _admitted(last) == []
-    shipped = _shipped(sweeps, "agent-ride-v3")
-    (agent,) = (p for p in shipped[1]["summary"]["per_seed"] if p["seed"] == shipped[2])
-    assert SELECTED_AT["agent-ride-v3"] == agent["selected_step"]
+    agent = _shipped_row(sweeps)
     seeds = last["summary"]["per_seed"]
     var, shifts = "force_variation_per_s", "shifts_per_km"
     assert max(p["test"][var]["point"] for p in seeds) < agent["test"][var]["point"]
